@@ -68,8 +68,8 @@ static uint32_t fw_wheel_raw(const fw_wheel_t *w)
 
 static botlab_firmware_config_t fw_config(void)
 {
-    const botlab_encoder_config_t left_enc = {20, 78.0f, 0.042f, 1};
-    const botlab_encoder_config_t right_enc = {20, 78.0f, 0.042f, -1};
+    const botlab_encoder_config_t left_enc = {20, 78.0f, 0.042f, 1, 0.0f}; /* 0: the firmware derives the guard */
+    const botlab_encoder_config_t right_enc = {20, 78.0f, 0.042f, -1, 0.0f};
     botlab_firmware_config_t cfg = {
         .left_encoder = left_enc,
         .right_encoder = right_enc,

@@ -43,7 +43,7 @@ def test_invalid_config_names_the_field(make, message):
 
 def test_unknown_drive_mode_lists_the_valid_ones():
     drive = Drive(DriveConfig(gains=preset_gains("wheel_pid")))
-    with pytest.raises(ValueError, match="DriveCommand.mode: unknown value 'turbo'; valid: pwm, open_loop, wheel_pid, frame_simple, frame_advanced"):
+    with pytest.raises(ValueError, match="DriveCommand.mode: unknown value 'turbo'; valid: pwm, open-loop, wheel-pid, frame-simple, frame-advanced"):
         drive.command(DriveCommand(mode="turbo"))
 
 

@@ -3,6 +3,7 @@ and the profiles' truth (the numbers the experiments must recover)."""
 
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -21,7 +22,12 @@ def mbot105():
     return load_profile("mbot-105")
 
 
-@pytest.fixture(scope="module")
+def module_scope_unless_mutating(fixture_name, config):
+    """Module scope, but function scope under mutmut (tests/test_strength_calibration.py: why)."""
+    return "function" if "MUTANT_UNDER_TEST" in os.environ else "module"
+
+
+@pytest.fixture(scope=module_scope_unless_mutating)
 def calibration105(mbot105):
     return run_calibration(sim_robot_factory(mbot105), mbot105, seed=3)
 
@@ -121,7 +127,7 @@ def test_calibrate_json_and_file(tmp_path):
 def test_unknown_controller_lists_the_valid_ones():
     done = run_cli("step", "--controller", "bang-bang", "--vx", "0.5")
     assert done.returncode == 2
-    assert "unknown controller 'bang-bang'" in done.stderr and "frame-advanced" in done.stderr
+    assert "invalid choice: 'bang-bang'" in done.stderr and "frame-advanced" in done.stderr
 
 
 def test_invalid_calibration_file_is_refused_naming_file_and_key(tmp_path):

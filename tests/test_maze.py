@@ -340,6 +340,41 @@ def test_distance_to_polyline_by_hand():
 
 # ---- property: the planner is a shortest path on random grids ------------------------
 
+def grid_reachable(grid: list[list[str]], start: tuple[int, int], goal: tuple[int, int]) -> bool:
+    """Independent flood fill on the raw character grid (4-connected, '#' blocks,
+    outside the grid blocks): whether G can be reached from S at all."""
+    rows, cols = len(grid), len(grid[0])
+    seen, stack = {start}, [start]
+    while stack:
+        r, c = stack.pop()
+        for nr, nc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            if 0 <= nr < rows and 0 <= nc < cols and grid[nr][nc] != "#" and (nr, nc) not in seen:
+                seen.add((nr, nc))
+                stack.append((nr, nc))
+    return goal in seen
+
+
+def test_flood_fill_on_constructed_grids():
+    # The test's own helper on grids whose answer is plain: a wall column between
+    # S and G, and the same column with one gap.
+    blocked = [list(r) for r in ("S.#..", "..#..", "..#.G")]
+    assert not grid_reachable(blocked, (0, 0), (2, 4))
+    blocked[1][2] = " "
+    assert grid_reachable(blocked, (0, 0), (2, 4))
+
+
+def test_a_maze_without_a_path_is_refused_naming_the_goal():
+    # S boxed in by walls on every side but the maze's edge: no path, provably.
+    text = "#######\n#S#   #\n###   #\n#    G#\n#######\n"
+    assert not grid_reachable([list(r) for r in text.splitlines()], (1, 1), (3, 5))
+    with pytest.raises(MazeError, match="no 4-connected path") as err:
+        parse_maze(text, "boxed")
+    assert (err.value.line, err.value.column) == (4, 6)
+    # a gap in the box: (1,1) (2,1) (3,1) then east to G (3,5), 6 moves
+    opened = parse_maze(text.replace("###   #", "# #   #"), "opened")
+    assert bfs_length(opened) == 6 and len(path_cells(opened)) == 7
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.lists(st.sampled_from("#  ."), min_size=3, max_size=7), min_size=3, max_size=7),
        st.data())
@@ -351,11 +386,46 @@ def test_random_grids_plan_a_shortest_path(rows, data):
     grid[s[0]][s[1]] = "S"
     grid[g[0]][g[1]] = "G"
     text = "\n".join("".join(r) for r in grid)
+    reachable = grid_reachable(grid, s, g)
     try:
         m = parse_maze(text, "random")
     except MazeError as err:
+        # refused only for the reason that there is, independently, no path
+        assert not reachable, str(err)
         assert "no 4-connected path" in str(err)
         assert (err.line, err.column) == (g[0] + 1, g[1] + 1)
         return
+    assert reachable
     check_path_is_valid(m)
     assert plan_path(m)[-1] == m.goal_xy
+
+
+# ---- from the mutation run (issue 9): what the hand-made cases above left open ----------
+
+def test_distance_to_polyline_against_dense_sampling():
+    # A polyline away from the origin with oblique segments, against an independent
+    # second method: the distance to 20001 points along each segment (spacing below
+    # 0.2 mm, so the sampled minimum is within 0.1 mm of the true one).
+    poly = np.array([[2.0, 1.0], [4.0, 1.5], [3.5, 3.0], [1.0, 2.5]])
+    rng = np.random.default_rng(9)
+    pts = rng.uniform([0.0, 0.0], [5.0, 4.0], (40, 2))
+    s = np.linspace(0.0, 1.0, 20001)[:, None]
+    dense = np.concatenate([a + s * (b - a) for a, b in zip(poly[:-1], poly[1:])])
+    brute = np.min(np.hypot(*(pts[:, None, :] - dense[None, :, :]).transpose(2, 0, 1)), axis=1)
+    np.testing.assert_allclose(distance_to_polyline(pts, poly), brute, atol=1e-4)
+    # a one-point polyline is that point: (4, 6) is 5 from (1, 2)
+    np.testing.assert_allclose(distance_to_polyline([[4.0, 6.0], [1.0, 2.0]], [[1.0, 2.0]]), [5.0, 0.0])
+
+
+def test_a_file_that_is_not_utf8_is_refused_at_the_bad_byte(tmp_path):
+    # byte 0xff at line 2, column 4 (1-based), after a first line of 7 characters
+    bad = tmp_path / "bad.txt"
+    bad.write_bytes(b"#######\n#S \xff  G#\n#######\n")
+    with pytest.raises(MazeError, match=r"not UTF-8 text \(byte 0xff\)") as err:
+        load_maze(bad)
+    assert (err.value.line, err.value.column) == (2, 4)
+    # and on the first line
+    bad.write_bytes(b"#\xfe#\n")
+    with pytest.raises(MazeError) as err:
+        load_maze(bad)
+    assert (err.value.line, err.value.column) == (1, 2)

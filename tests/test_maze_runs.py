@@ -99,6 +99,15 @@ def test_every_run_completes_without_collision_and_ends_on_the_goal(name, world,
     # means the true path stayed within 0.15 m of the corridor's centre line
     assert r.max_cross_track_m < 0.15
     assert 0.0 < r.rms_cross_track_m <= r.max_cross_track_m
+    # Near the figures docs/maze.md reports (the bounds and their margins are those of
+    # tests/test_strength_maze.py, which holds seeds 2 and 3 to them): final error
+    # <= 3.0 cm (2.69 cm worst documented, 1.12x); cross-track 5.0 cm for turn-then-drive
+    # (4.4 cm, 1.14x), 6.5 cm for slow pursuit (6 cm, 1.08x), 10 cm for fast pursuit
+    # (9.3 cm, 1.08x); odometry against truth 0.15 cm on mbot-105, 1.0 cm on mbot-26.
+    from test_strength_maze import CROSS_TRACK_M, FINAL_ERROR_M, FINAL_ODOMETRY_M
+    assert r.final_position_error_m <= FINAL_ERROR_M
+    assert r.max_cross_track_m <= CROSS_TRACK_M[(controller, speed)]
+    assert r.final_odometry_error_m <= FINAL_ODOMETRY_M[name]
 
 
 @pytest.mark.parametrize("world", WORLDS)
@@ -225,7 +234,7 @@ def test_limit_overrides_and_their_refusals():
     assert (config.max_speed_m_s, config.max_turn_rate_rad_s) == pytest.approx((0.5, 2.0))
     assert config.regulated_min_radius_m == preset("pursuit", "fast").regulated_min_radius_m
     for bad in (0.0, -1.0, math.nan, math.inf):
-        with pytest.raises(ValueError, match="--vmax"):
+        with pytest.raises(ValueError, match="speed limit"):
             follower_config("pursuit", "fast", vmax_m_s=bad)
     with pytest.raises(ValueError, match="turn-drive"):
         follower_config("zigzag", "fast")

@@ -100,13 +100,19 @@ def test_missing_keys_take_the_documented_defaults(tmp_path):
 def test_an_invalid_profile_is_refused_naming_file_and_key(tmp_path, old, new, key):
     path = _write(tmp_path, lambda t: t.replace(old, new, 1))
     assert path.read_text() != resolve_profile_path("mbot-105").read_text()
-    with pytest.raises(ConfigFileError, match=re.escape(f"{path}: key '{key}'")):
+    line = _line_of(path, new)
+    with pytest.raises(ConfigFileError, match=re.escape(f"{path}:{line}: key '{key}'")):
         read_plant(load_profile(path))
+
+
+def _line_of(path, text: str) -> int:
+    """1-based line of the first line that starts with text (what the error must point at)."""
+    return next(i for i, line in enumerate(path.read_text().splitlines(), 1) if line.strip().startswith(text))
 
 
 def test_unknown_plant_table_is_refused(tmp_path):
     path = _write(tmp_path, lambda t: t + "\n[plant.wind]\nspeed_m_s = 3.0\n")
-    with pytest.raises(ConfigFileError, match=re.escape(f"{path}: key 'plant.wind'")):
+    with pytest.raises(ConfigFileError, match=re.escape(f"{path}:{_line_of(path, '[plant.wind]')}: key 'plant.wind'")):
         Simulator(load_profile(path))
 
 

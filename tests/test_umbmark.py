@@ -107,30 +107,47 @@ def test_centroids_and_e_max_syst():
     assert e_max_syst(cw, ccw) == pytest.approx(0.5)
 
 
-def test_wheel_corrections_keep_the_mean_diameter():
-    # E_d = 1.01: c_L = 2 / 2.01 = 0.995025, c_R = 2 / (1/1.01 + 1) = 1.004975;
-    # their ratio is E_d and their mean 1.
-    c_left, c_right = umbmark.wheel_corrections(1.01)
-    assert c_left == pytest.approx(2.0 / 2.01)
-    assert c_right == pytest.approx(2.0 * 1.01 / 2.01)
-    assert c_right / c_left == pytest.approx(1.01)
-    assert (c_left + c_right) / 2.0 == pytest.approx(1.0)
+@pytest.mark.parametrize("r_left, r_right, e_b", [(1.003, 0.997, 1.0), (0.996, 1.004, 1.02), (1.001, 0.999, 0.985)])
+def test_wheel_corrections_are_the_true_wheels_and_close_the_square(r_left, r_right, e_b):
+    # A robot built with true wheel radii r_left, r_right (over nominal, mean 1: the
+    # distance scale is calibrated) and base e_b.  Its diameter ratio is
+    # E_d = r_right / r_left; the corrections for it must be the radii themselves
+    # (the known answer of the construction), and with them and E_b its odometry
+    # must follow the truth around both squares: the fine integration, which knows
+    # nothing of the module's formulas, returns to where the odometry believes.
+    e_d = r_right / r_left
+    c_left, c_right = umbmark.wheel_corrections(e_d)
+    assert (c_left, c_right) == (pytest.approx(r_left, rel=1e-12), pytest.approx(r_right, rel=1e-12))
+    factors = OdometryFactors(c_left, c_right, e_b)
+    for direction in ("cw", "ccw"):
+        np.testing.assert_allclose(fine_errors(direction, 4.0, runs=1, e_d=e_d, e_b=e_b, factors=factors),
+                                   [[0.0, 0.0]], atol=1e-9)
+        # and without them it does not (a 0.2-0.4 % ratio error bends 4 m legs by metres)
+        assert np.hypot(*fine_errors(direction, 4.0, runs=1, e_d=e_d, e_b=e_b)[0]) > 0.1
 
 
-def test_borenstein_closed_form_on_hand_values():
-    # L = 4, b = 0.15; x_cw = -0.3, x_ccw = 0.1:
-    # alpha = (-0.3 + 0.1) / -16 = 0.0125 rad, beta = (-0.3 - 0.1) / -16 = 0.025 rad,
-    # E_b = (pi/2) / (pi/2 - 0.0125) = 1.008022, R = 2 / sin(0.0125) = 160.004 m,
-    # E_d = (R + E_b b / 2) / (R - E_b b / 2) with E_b b / 2 = 0.0756016.
-    first = umbmark.borenstein([-0.3, 0.0], [0.1, 0.0], 4.0, 0.15)
-    assert first.alpha_rad == pytest.approx(0.0125)
-    assert first.beta_rad == pytest.approx(0.025)
-    e_b = (math.pi / 2) / (math.pi / 2 - 0.0125)
-    assert first.e_b == pytest.approx(e_b)
-    radius = 2.0 / math.sin(0.0125)
-    assert first.radius_m == pytest.approx(radius)
-    half_base = e_b * 0.15 / 2.0
-    assert first.e_d == pytest.approx((radius + half_base) / (radius - half_base))
+@pytest.mark.parametrize("e_d, e_b", [(1.0005, 1.002), (0.9995, 0.997), (1.001, 1.0)])
+def test_borenstein_closed_form_on_a_simulated_wide_robot(e_d, e_b):
+    # Borenstein's own setting, where the first-order formulas are meant to hold: a
+    # 0.5 m base, small errors, a 4 m square; the robot simulated by fine integration.
+    # Expected values from the robot's construction, not from the formulas:
+    #  - Type A: each true turn is (pi/2) / E_b, alpha = (pi/2)(1 - 1/E_b) short;
+    #  - Type B: a believed-straight leg is an arc of radius R = (b_true/2)(r_R + r_L)/(r_R - r_L)
+    #    (the centre of rotation of a differential drive), and its heading change is
+    #    L / R = (r_R - r_L) L / b_true, which is the paper's beta.
+    # Measured errors of the closed form here: E_d 6e-6, E_b 6e-5, R and beta 1.2 %;
+    # bounds 2e-5 (3x), 1.5e-4 (2.4x), 3 % (2.5x).
+    base, side = 0.5, 4.0
+    end = {d: np.subtract(*fine_square(d, side, base, e_d=e_d, e_b=e_b)) for d in ("cw", "ccw")}
+    first = umbmark.borenstein(end["cw"], end["ccw"], side, base)
+    r_left, r_right = 2.0 / (e_d + 1.0), 2.0 * e_d / (e_d + 1.0)
+    true_base = e_b * base
+    assert first.e_d == pytest.approx(e_d, abs=2e-5)
+    assert first.e_b == pytest.approx(e_b, abs=1.5e-4)
+    assert first.alpha_rad == pytest.approx((math.pi / 2) * (1 - 1 / e_b), abs=1e-4)
+    leg_turn = (r_right - r_left) * side / true_base
+    assert first.beta_rad == pytest.approx(leg_turn, rel=0.03)
+    assert first.radius_m == pytest.approx((true_base / 2) * (r_right + r_left) / (r_right - r_left), rel=0.03)
 
 
 def test_borenstein_without_type_b_has_infinite_radius_and_unit_ratio():
@@ -257,18 +274,26 @@ def test_analysis_recovers_injected_errors_within_the_targets(side, e_d, e_b):
 def test_fit_converges_on_many_noisy_sessions():
     # 150 sessions with 5 mm of tape-measure noise per run on a 1 m square
     # (regression: a noisy minimum once made the fit spin without converging).
-    # The spread is what docs/umbmark.md quotes: E_d ~0.01 %, E_b ~0.04 %.
+    # The sessions' noise-free end points come from the independent fine integration,
+    # not from the module's own model (which the fit inverts).
+    # The spread is what docs/umbmark.md quotes: E_d ~0.01 %, E_b ~0.04 %; measured
+    # 0.0083 % and 0.033 %; bounds 0.012 % (1.2x the documented, 1.45x the measured)
+    # and 0.05 % (1.25x, 1.5x).  Every session within the issue's 0.1 % and 0.5 %
+    # (worst measured 0.027 %, 0.106 %).
     rng = np.random.default_rng(2024)
-    base = {d: umbmark.model_return_error(d, 1.0, B, 1.004, 1.015) for d in ("cw", "ccw")}
+    base = {d: fine_errors(d, 1.0, e_d=1.004, e_b=1.015) for d in ("cw", "ccw")}
     e_d, e_b = [], []
     for _ in range(150):
         result = analyse(base["cw"] + rng.normal(0.0, 0.005, (5, 2)),
                          base["ccw"] + rng.normal(0.0, 0.005, (5, 2)), 1.0, B)
         e_d.append(result.e_d / 1.004 - 1.0)
         e_b.append(result.e_b / 1.015 - 1.0)
-    assert np.std(e_d) < 2e-4
-    assert np.std(e_b) < 1e-3
-    assert abs(np.mean(e_b)) < 3 * np.std(e_b) / math.sqrt(150) + 1e-5  # unbiased
+    assert np.std(e_d) < 1.2e-4
+    assert np.std(e_b) < 5e-4
+    assert max(np.abs(e_d)) < 1e-3 and max(np.abs(e_b)) < 5e-3
+    # unbiased
+    assert abs(np.mean(e_d)) < 3 * np.std(e_d) / math.sqrt(150) + 1e-6
+    assert abs(np.mean(e_b)) < 3 * np.std(e_b) / math.sqrt(150) + 1e-5
 
 
 def test_analysis_without_noise_is_exact():
@@ -353,14 +378,28 @@ def test_uniform_scale_error_looks_like_a_base_error():
     assert result.e_d == pytest.approx(1.0, abs=1e-6)
 
 
-def test_updated_factors_multiply_in_the_distance_scale():
-    errors_cw = fine_errors("cw", 4.0, e_d=1.004, e_b=1.01)
-    errors_ccw = fine_errors("ccw", 4.0, e_d=1.004, e_b=1.01)
-    result = analyse(errors_cw, errors_ccw, 4.0, B)
-    factors = updated_factors(result, distance_scale=1.02)
-    assert factors.left_radius_factor == pytest.approx(1.02 * result.c_left)
-    assert factors.right_radius_factor == pytest.approx(1.02 * result.c_right)
-    assert factors.wheel_base_factor == pytest.approx(result.e_b)
+@pytest.mark.parametrize("scale, e_d, e_b", [(1.02, 1.004, 1.01), (0.985, 0.994, 0.98)])
+def test_the_procedure_ends_with_the_true_wheels_relative_to_nominal(scale, e_d, e_b):
+    # The whole procedure of docs/umbmark.md on a robot whose true wheels are known:
+    # radii scale * 2/(1 + E_d) and scale * 2 E_d/(1 + E_d) of nominal (ratio E_d,
+    # mean scale), base E_b.  The distance scale first (straight runs: the odometry's
+    # mean wheel arc is 1/scale of the true one), the squares with it, then the
+    # composition: the factors must be the true wheels over nominal.
+    r_left, r_right = scale * 2.0 / (1.0 + e_d), scale * 2.0 * e_d / (1.0 + e_d)
+    measured_scale = distance_scale([scale * d for d in (1.0, 2.0, 3.0)], [1.0, 2.0, 3.0])
+    assert measured_scale == pytest.approx(scale, rel=1e-12)
+    during = OdometryFactors(measured_scale, measured_scale, 1.0)
+    robot = dict(e_d=e_d, e_b=e_b, scale=scale, factors=during)
+    result = analyse(fine_errors("cw", 4.0, **robot), fine_errors("ccw", 4.0, **robot), 4.0, B)
+    factors = updated_factors(result, previous=during)
+    assert factors.left_radius_factor == pytest.approx(r_left, rel=1e-7)
+    assert factors.right_radius_factor == pytest.approx(r_right, rel=1e-7)
+    assert factors.wheel_base_factor == pytest.approx(e_b, rel=1e-7)
+    # The scale given to updated_factors instead of in the test's factors: both wheels
+    # by it, the base untouched (E_b measured with the scale in place above).
+    moved = updated_factors(result, previous=OdometryFactors(1.0, 1.0, 1.0), distance_scale=measured_scale)
+    assert (moved.left_radius_factor, moved.right_radius_factor, moved.wheel_base_factor) == (
+        pytest.approx(r_left, rel=1e-7), pytest.approx(r_right, rel=1e-7), pytest.approx(e_b, rel=1e-7))
     with pytest.raises(ValueError, match="distance_scale"):
         updated_factors(result, distance_scale=0.0)
 

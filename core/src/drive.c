@@ -200,8 +200,30 @@ static botlab_status_t validate_loop(const botlab_drive_loop_gains_t *g, float d
     return st;
 }
 
+static float min_f(float a, float b)
+{
+    return a < b ? a : b;
+}
+
+/* max_wheel_speed_m_s, or when 0 the speed both wheels reach in both
+ * directions at |duty| = 1 (calibrations already validated). */
+static float resolved_max_wheel_speed(const botlab_drive_config_t *cfg)
+{
+    botlab_wheel_calibration_t left, right;
+    float m;
+    if (cfg->max_wheel_speed_m_s > 0.0f) return cfg->max_wheel_speed_m_s;
+    left.cfg = cfg->left_calibration;
+    right.cfg = cfg->right_calibration;
+    m = min_f(min_f(botlab_wheel_calibration_max_forward_m_s(&left),
+                    botlab_wheel_calibration_max_reverse_m_s(&left)),
+              min_f(botlab_wheel_calibration_max_forward_m_s(&right),
+                    botlab_wheel_calibration_max_reverse_m_s(&right)));
+    return m > 0.0f ? m : 0.0f; /* duty 1 stays in the deadband: no velocity is reachable */
+}
+
 botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, const char **field)
 {
+    float m;
     botlab_status_t st;
     if (cfg == NULL) {
         return BOTLAB_ERR_NULL;
@@ -232,6 +254,17 @@ botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, const ch
         set_field(field, calibration_field(&cfg->right_calibration, st, &k_right_cal_names));
         return st;
     }
+    /* init's frame-loop limits, 2 m and 4 m / b, must be finite floats: a
+     * denormal base or slope would otherwise pass here and fail in init. */
+    m = resolved_max_wheel_speed(cfg);
+    if (!isfinite(2.0f * m)) {
+        set_field(field, "max_wheel_speed_m_s");
+        return BOTLAB_ERR_RANGE;
+    }
+    if (!isfinite(4.0f * m / cfg->wheel_base_m)) {
+        set_field(field, "wheel_base_m");
+        return BOTLAB_ERR_RANGE;
+    }
     st = validate_loop(&cfg->gains.left_wheel, cfg->dt_s, &k_loop_names[0], field);
     if (st != BOTLAB_OK) return st;
     st = validate_loop(&cfg->gains.right_wheel, cfg->dt_s, &k_loop_names[1], field);
@@ -259,11 +292,6 @@ static void reset_pids(botlab_drive_t *drive)
     botlab_pid_reset(&drive->turn_pid);
 }
 
-static float min_f(float a, float b)
-{
-    return a < b ? a : b;
-}
-
 botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_config_t *cfg)
 {
     botlab_status_t st;
@@ -281,18 +309,7 @@ botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_conf
     (void)botlab_wheel_calibration_init(&drive->left_cal, &cfg->left_calibration);
     (void)botlab_wheel_calibration_init(&drive->right_cal, &cfg->right_calibration);
 
-    if (cfg->max_wheel_speed_m_s > 0.0f) {
-        m = cfg->max_wheel_speed_m_s;
-    } else {
-        /* The speed both wheels reach in both directions at |duty| = 1. */
-        m = min_f(min_f(botlab_wheel_calibration_max_forward_m_s(&drive->left_cal),
-                        botlab_wheel_calibration_max_reverse_m_s(&drive->left_cal)),
-                  min_f(botlab_wheel_calibration_max_forward_m_s(&drive->right_cal),
-                        botlab_wheel_calibration_max_reverse_m_s(&drive->right_cal)));
-        if (!(m > 0.0f)) {
-            m = 0.0f; /* duty 1 stays in the deadband: no velocity is reachable */
-        }
-    }
+    m = resolved_max_wheel_speed(cfg);
     drive->max_wheel_speed_m_s = m;
 
     forward_limit = 2.0f * m;

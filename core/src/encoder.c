@@ -26,14 +26,30 @@ botlab_status_t botlab_encoder_validate(const botlab_encoder_config_t *cfg, cons
     if (!isfinite((float)cfg->encoder_resolution * cfg->gear_ratio)) {
         return botlab_fail(BOTLAB_ERR_NONFINITE, "gear_ratio", field);
     }
+    /* ... or be so small that the angle of the largest step the counter can
+     * show (2^31 counts) overflows: a denormal gear ratio gives inf rad. */
+    if (!isfinite(BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio) * 2147483648.0f)) {
+        return botlab_fail(BOTLAB_ERR_NONFINITE, "gear_ratio", field);
+    }
     if (!isfinite(cfg->wheel_radius_m)) {
         return botlab_fail(BOTLAB_ERR_NONFINITE, "wheel_radius_m", field);
     }
     if (cfg->wheel_radius_m <= 0.0f) {
         return botlab_fail(BOTLAB_ERR_RADIUS, "wheel_radius_m", field);
     }
+    /* Likewise that step's arc, or odometry would be handed an infinite arc. */
+    if (!isfinite(cfg->wheel_radius_m * (BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio)) *
+                  2147483648.0f)) {
+        return botlab_fail(BOTLAB_ERR_RANGE, "wheel_radius_m", field);
+    }
     if (cfg->polarity != 1 && cfg->polarity != -1) {
         return botlab_fail(BOTLAB_ERR_POLARITY, "polarity", field);
+    }
+    if (!isfinite(cfg->max_speed_m_s)) {
+        return botlab_fail(BOTLAB_ERR_NONFINITE, "max_speed_m_s", field);
+    }
+    if (cfg->max_speed_m_s < 0.0f) {
+        return botlab_fail(BOTLAB_ERR_RANGE, "max_speed_m_s", field);
     }
     return BOTLAB_OK;
 }
@@ -50,6 +66,7 @@ botlab_status_t botlab_encoder_init(botlab_encoder_t *enc, const botlab_encoder_
     }
     enc->cfg = *cfg;
     enc->rad_per_count = BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio);
+    enc->m_per_count = cfg->wheel_radius_m * enc->rad_per_count;
     botlab_encoder_reset(enc);
     return BOTLAB_OK;
 }
@@ -63,6 +80,9 @@ void botlab_encoder_reset(botlab_encoder_t *enc)
     enc->primed = false;
     enc->total_counts = 0;
     enc->speed_m_s = 0.0f;
+    enc->rejected = false;
+    enc->held_dt_s = 0.0f;
+    enc->implausible_samples = 0u;
 }
 
 /* (int32_t)(raw - last) without the implementation-defined conversion of an
@@ -74,6 +94,14 @@ static int32_t wrapped_difference(uint32_t raw, uint32_t last)
         return (int32_t)diff;
     }
     return -(int32_t)(UINT32_MAX - diff) - 1;
+}
+
+/* The guard of encoder.h: may a rim have turned dcounts over span_s? */
+static bool plausible(const botlab_encoder_t *enc, int64_t dcounts, float span_s)
+{
+    const float limit = enc->cfg.max_speed_m_s * span_s / enc->m_per_count + 1.0f;
+    const float magnitude = (float)(dcounts < 0 ? -dcounts : dcounts);
+    return !(magnitude > limit);
 }
 
 botlab_status_t botlab_encoder_step(botlab_encoder_t *enc, uint32_t raw_count, float measured_dt_s,
@@ -88,14 +116,33 @@ botlab_status_t botlab_encoder_step(botlab_encoder_t *enc, uint32_t raw_count, f
         return BOTLAB_ERR_NULL;
     }
     if (enc->primed) {
+        const bool dt_ok = measured_dt_s > 0.0f && isfinite(measured_dt_s);
+        const float span_s = enc->rejected ? enc->held_dt_s + measured_dt_s : measured_dt_s;
         /* In int64 so that polarity -1 on a half-turn (-2^31) cannot overflow. */
         dcounts = (int64_t)enc->cfg.polarity * (int64_t)wrapped_difference(raw_count, enc->last_raw);
+        if (enc->cfg.max_speed_m_s > 0.0f && dt_ok && !plausible(enc, dcounts, span_s)) {
+            enc->implausible_samples += 1u;
+            if (enc->rejected) {
+                enc->last_raw = raw_count; /* the counter did jump: re-latch */
+                enc->rejected = false;
+            } else {
+                enc->rejected = true;
+                enc->held_dt_s = measured_dt_s;
+            }
+            if (out != NULL) {
+                out->delta_counts = 0;
+                out->delta_angle_rad = 0.0f;
+                out->arc_m = 0.0f;
+                out->speed_m_s = enc->speed_m_s;
+            }
+            return BOTLAB_ERR_RANGE;
+        }
         enc->total_counts += dcounts;
         dphi_rad = (float)dcounts * enc->rad_per_count;
         arc_m = enc->cfg.wheel_radius_m * dphi_rad;
         /* A denormal dt can make arc / dt overflow: treat it as no period. */
-        if (measured_dt_s > 0.0f && isfinite(measured_dt_s) && isfinite(arc_m / measured_dt_s)) {
-            enc->speed_m_s = arc_m / measured_dt_s;
+        if (dt_ok && isfinite(arc_m / span_s)) {
+            enc->speed_m_s = arc_m / span_s;
         } else {
             st = BOTLAB_ERR_PERIOD;
         }
@@ -103,6 +150,7 @@ botlab_status_t botlab_encoder_step(botlab_encoder_t *enc, uint32_t raw_count, f
     /* The first step has no previous sample: it only latches, whatever its dt. */
     enc->last_raw = raw_count;
     enc->primed = true;
+    enc->rejected = false;
 
     if (out != NULL) {
         /* Only +2^31 (a half-turn seen through polarity -1) does not fit. */

@@ -46,8 +46,22 @@ static bool gyro_fusion(const botlab_firmware_t *fw)
     return fw->cfg.heading_source == BOTLAB_HEADING_GYRODOMETRY;
 }
 
+/* The encoder guard's speed of firmware.h for one wheel. */
+static float guard_speed(const botlab_wheel_calibration_t *cal, float max_wheel_speed_m_s)
+{
+    const float fwd = botlab_wheel_calibration_max_forward_m_s(cal);
+    const float rev = botlab_wheel_calibration_max_reverse_m_s(cal);
+    float v = fwd > rev ? fwd : rev;
+    if (max_wheel_speed_m_s > v) {
+        v = max_wheel_speed_m_s;
+    }
+    v *= BOTLAB_FIRMWARE_ENCODER_SPEED_MARGIN;
+    return isfinite(v) && v > 0.0f ? v : 0.0f;
+}
+
 botlab_status_t botlab_firmware_init(botlab_firmware_t *fw, const botlab_firmware_config_t *cfg)
 {
+    botlab_encoder_config_t left, right;
     botlab_status_t st;
     if (fw == NULL || cfg == NULL) {
         return BOTLAB_ERR_NULL;
@@ -57,10 +71,18 @@ botlab_status_t botlab_firmware_init(botlab_firmware_t *fw, const botlab_firmwar
         return st;
     }
     fw->cfg = *cfg;
-    (void)botlab_encoder_init(&fw->left_encoder, &cfg->left_encoder);
-    (void)botlab_encoder_init(&fw->right_encoder, &cfg->right_encoder);
-    (void)botlab_odometry_init(&fw->odometry, &cfg->odometry);
     (void)botlab_drive_init(&fw->drive, &cfg->drive);
+    left = cfg->left_encoder;
+    right = cfg->right_encoder;
+    if (!(left.max_speed_m_s > 0.0f)) {
+        left.max_speed_m_s = guard_speed(&fw->drive.left_cal, cfg->drive.max_wheel_speed_m_s);
+    }
+    if (!(right.max_speed_m_s > 0.0f)) {
+        right.max_speed_m_s = guard_speed(&fw->drive.right_cal, cfg->drive.max_wheel_speed_m_s);
+    }
+    (void)botlab_encoder_init(&fw->left_encoder, &left);
+    (void)botlab_encoder_init(&fw->right_encoder, &right);
+    (void)botlab_odometry_init(&fw->odometry, &cfg->odometry);
     if (gyro_fusion(fw)) {
         (void)botlab_imu_health_init(&fw->imu_health, &cfg->imu_health);
         (void)botlab_gyro_bias_init(&fw->gyro_bias, &cfg->gyro_bias);
@@ -140,6 +162,20 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
     return botlab_odometry_step_increments(&fw->odometry, distance_m, out->dtheta_rad);
 }
 
+/* The command timeout in time, not ticks (firmware.h): the drive ages the
+ * command by dt_s in its step; the rest of the measured period is added
+ * here first, so the step ages it by the measured dt in all. */
+static void age_command(botlab_firmware_t *fw, float measured_dt_s)
+{
+    botlab_drive_t *d = &fw->drive;
+    if (!(measured_dt_s > 0.0f) || !isfinite(measured_dt_s)) {
+        return; /* no period: the nominal one, as the gyro increment does */
+    }
+    if (d->has_command && d->cfg.command_timeout_s > 0.0f && !(d->command_age_s > d->cfg.command_timeout_s)) {
+        d->command_age_s += measured_dt_s - d->cfg.dt_s;
+    }
+}
+
 botlab_status_t botlab_firmware_step(botlab_firmware_t *fw, const botlab_firmware_input_t *in,
                                      botlab_firmware_output_t *out)
 {
@@ -153,6 +189,7 @@ botlab_status_t botlab_firmware_step(botlab_firmware_t *fw, const botlab_firmwar
                                              &out->right));
     st = first_error(st, heading_step(fw, in, out));
     out->pose = *botlab_odometry_pose(&fw->odometry);
+    age_command(fw, in->measured_dt_s);
     st = first_error(st, botlab_drive_step(&fw->drive, out->left.speed_m_s, out->right.speed_m_s,
                                            &out->drive));
     out->duty_left = (float)fw->cfg.left_motor_polarity * out->drive.duty_left;

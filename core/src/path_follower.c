@@ -540,6 +540,11 @@ botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botl
         c = pure_pursuit(pf, &r, &proj, lookahead_m, dt_s);
     }
 
+    /* Finite but huge coordinates (a waypoint near FLT_MAX) overflow a
+     * segment's vector to inf and its projection to 0 * inf = NaN: as
+     * unusable as a NaN estimate. */
+    if (!isfinite(c.v) || !isfinite(c.w)) return abort_run(pf, BOTLAB_ERR_NONFINITE, out);
+
     pf->v_m_s = maxf(0.0f, ramp(pf->v_m_s, c.v, cfg->max_accel_m_s2, dt_s));
     pf->w_rad_s = c.w_ramped ? c.w : ramp(pf->w_rad_s, c.w, cfg->max_angular_accel_rad_s2, dt_s);
 

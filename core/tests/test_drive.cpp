@@ -933,6 +933,50 @@ TEST(DriveValidate, ZeroLimitsMeanUnlimitedAndAreValid)
     EXPECT_EQ(botlab_drive_validate(&cfg, &field), BOTLAB_OK);
 }
 
+// init sets the frame loops' output limits to 2 m (forward) and 4 m / b
+// (turn), m the resolved max wheel speed; validate refuses a config for
+// which either is not a finite float (FLT_MAX = 3.4028e38), so init never
+// builds a PID with an infinite limit:
+//   m = 0.579157 (from the calibration), b = 1e-39 (denormal, > 0):
+//     4 m / b = 2.3166 / 1e-39 = 2.3e39 > FLT_MAX  -> RANGE "wheel_base_m";
+//     b = 1e-37: 2.3e37 < FLT_MAX, accepted.
+//   m = 3e38 (given), b = 0.15: 2 m = 6e38 > FLT_MAX -> RANGE
+//     "max_wheel_speed_m_s" (2 m is checked first; 4 m / b = 8e39 too);
+//     m = 1e37: 2 m = 2e37, 4 m / b = 2.67e38 < FLT_MAX, accepted.
+TEST(DriveValidate, FrameLoopLimitsThatOverflowFloatAreRefused)
+{
+    struct Case {
+        const char *name;
+        float wheel_base_m, max_wheel_speed_m_s;
+        botlab_status_t status;
+        const char *field;  // nullptr when accepted
+    };
+    constexpr double kFltMax = std::numeric_limits<float>::max();
+    ASSERT_GT(4.0 * kMaxSpeed / 1e-39, kFltMax);
+    ASSERT_LT(4.0 * kMaxSpeed / 1e-37, kFltMax);
+    ASSERT_GT(2.0 * 3e38, kFltMax);
+    ASSERT_LT(4.0 * 1e37 / kBase, kFltMax);
+    const Case cases[] = {
+        {"denormal base", 1e-39f, 0.0f, BOTLAB_ERR_RANGE, "wheel_base_m"},
+        {"tiny normal base", 1e-37f, 0.0f, BOTLAB_OK, nullptr},
+        {"huge max speed", kBase, 3e38f, BOTLAB_ERR_RANGE, "max_wheel_speed_m_s"},
+        {"large max speed", kBase, 1e37f, BOTLAB_OK, nullptr},
+    };
+    for (const Case &k : cases) {
+        botlab_drive_config_t cfg = make_config(BOTLAB_GAINS_FRAME_ADVANCED);
+        cfg.wheel_base_m = k.wheel_base_m;
+        cfg.max_wheel_speed_m_s = k.max_wheel_speed_m_s;
+        const char *field = nullptr;
+        EXPECT_EQ(botlab_drive_validate(&cfg, &field), k.status) << k.name;
+        if (k.field != nullptr) {
+            EXPECT_STREQ(field, k.field) << k.name;
+        }
+        // validate and init agree.
+        botlab_drive_t drive{};
+        EXPECT_EQ(botlab_drive_init(&drive, &cfg), k.status) << k.name;
+    }
+}
+
 }  // namespace
 
 // A zero body set-point releases the motors: duty exactly 0 whatever the

@@ -424,6 +424,40 @@ TEST(Encoder, NonFiniteRadius)
     expect_invalid(cfg, BOTLAB_ERR_NONFINITE, "wheel_radius_m");
 }
 
+TEST(Encoder, LargestStepAngleAndArcMustBeFinite)
+{
+    // The largest step the counter can show is 2^31 counts; its angle
+    // 2 pi 2^31 / (20 g) = 6.7465e8 / g rad and its arc r times that must be
+    // finite floats (FLT_MAX = 3.4028e38).
+    constexpr double kFltMax = std::numeric_limits<float>::max();
+    constexpr double kTwoPow31 = 2147483648.0;
+    // MBot: 2^31 * 2 pi / 1560 = 8.6495e6 rad, 0.042 * that = 3.6328e5 m.
+    botlab_encoder_config_t cfg = mbot_cfg();
+    const char *field = "untouched";
+    EXPECT_EQ(botlab_encoder_validate(&cfg, &field), BOTLAB_OK);
+    EXPECT_EQ(field, nullptr);
+    // Gear ratio: the angle overflows below 6.7465e8 / FLT_MAX = 1.98e-30.
+    // 1e-30 gives 6.7e38 rad, a denormal 1e-39 6.7e47: NONFINITE; 1e-29
+    // gives 6.7e37 rad (arc 2.8e36 m) and passes.
+    ASSERT_GT(2.0 * kPi * kTwoPow31 / (20.0 * 1e-30), kFltMax);
+    ASSERT_LT(2.0 * kPi * kTwoPow31 / (20.0 * 1e-29), kFltMax);
+    for (float g : {1e-30f, 1e-39f}) {
+        cfg.gear_ratio = g;
+        expect_invalid(cfg, BOTLAB_ERR_NONFINITE, "gear_ratio");
+    }
+    cfg.gear_ratio = 1e-29f;
+    EXPECT_EQ(botlab_encoder_validate(&cfg, nullptr), BOTLAB_OK);
+    // Wheel radius at gear 78: the arc overflows above FLT_MAX / 8.6495e6 =
+    // 3.93e31 m. 1e32 gives 8.6e38 m: RANGE; 1e31 gives 8.6e37 m and passes.
+    cfg = mbot_cfg();
+    ASSERT_GT(1e32 * 2.0 * kPi * kTwoPow31 / kCountsPerRev, kFltMax);
+    ASSERT_LT(1e31 * 2.0 * kPi * kTwoPow31 / kCountsPerRev, kFltMax);
+    cfg.wheel_radius_m = 1e32f;
+    expect_invalid(cfg, BOTLAB_ERR_RANGE, "wheel_radius_m");
+    cfg.wheel_radius_m = 1e31f;
+    EXPECT_EQ(botlab_encoder_validate(&cfg, nullptr), BOTLAB_OK);
+}
+
 TEST(Encoder, InvalidPolarity)
 {
     for (int p : {0, 2, -2, 127, -128}) {
@@ -431,4 +465,159 @@ TEST(Encoder, InvalidPolarity)
         cfg.polarity = static_cast<int8_t>(p);
         expect_invalid(cfg, BOTLAB_ERR_POLARITY, "polarity");
     }
+}
+
+// ------------------------------------------------ plausibility guard
+// max_speed_m_s = 1 m/s at dt = 0.02: 0.02 m of rim per tick, 0.02 / a
+// counts (a = 2 pi 0.042 / 1560 = 1.6916e-4 m): 118.23 + 1 = 119.23 counts
+// are plausible, 120 are not.
+
+namespace {
+
+botlab_encoder_t guarded(float max_speed_m_s = 1.0f)
+{
+    botlab_encoder_config_t cfg = mbot_cfg();
+    cfg.max_speed_m_s = max_speed_m_s;
+    botlab_encoder_t enc = make(cfg);
+    botlab_encoder_step(&enc, 1000u, 0.02f, nullptr);  // latch
+    return enc;
+}
+
+}  // namespace
+
+TEST(EncoderGuard, TheBoundIsTheMaxSpeedOverTheSpanPlusOneCount)
+{
+    const double limit = 1.0 * 0.02 / arc_of(1.0) + 1.0;
+    ASSERT_GT(limit, 119.0);
+    ASSERT_LT(limit, 120.0);
+    botlab_encoder_t enc = guarded();
+    botlab_encoder_sample_t s{};
+    EXPECT_EQ(botlab_encoder_step(&enc, 1000u + 119u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 119);
+    EXPECT_EQ(botlab_encoder_step(&enc, 1119u + 120u, 0.02f, &s), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(s.delta_counts, 0);
+    EXPECT_EQ(enc.implausible_samples, 1u);
+    // Backwards alike.
+    botlab_encoder_t back = guarded();
+    EXPECT_EQ(botlab_encoder_step(&back, 1000u - 119u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(botlab_encoder_step(&back, 881u - 120u, 0.02f, &s), BOTLAB_ERR_RANGE);
+}
+
+TEST(EncoderGuard, TheBoundScalesWithTheMeasuredDt)
+{
+    // Three periods late (a loop overrun): three times the travel is plausible.
+    botlab_encoder_t enc = guarded();
+    botlab_encoder_sample_t s{};
+    EXPECT_EQ(botlab_encoder_step(&enc, 1000u + 300u, 0.06f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 300);
+    EXPECT_NEAR(s.speed_m_s, arc_of(300) / 0.06, 1e-6);
+}
+
+// One corrupted read: dropped, the speed held, and the next read, counted
+// against the last good one, brings the dropped tick's motion with it: the
+// total is exact and the speed is the arc over both periods.
+TEST(EncoderGuard, ASpikeIsDroppedAndItsTickIsRecoveredByTheNextSample)
+{
+    botlab_encoder_t enc = guarded();
+    botlab_encoder_sample_t s{};
+    ASSERT_EQ(botlab_encoder_step(&enc, 1050u, 0.02f, &s), BOTLAB_OK);  // 50 counts, 0.42 m/s
+    const float speed = s.speed_m_s;
+    EXPECT_EQ(botlab_encoder_step(&enc, 1100u + 1000000u, 0.02f, &s), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(s.delta_counts, 0);
+    EXPECT_EQ(s.arc_m, 0.0f);
+    EXPECT_EQ(s.speed_m_s, speed);  // held
+    EXPECT_EQ(botlab_encoder_total_counts(&enc), 50);
+    EXPECT_EQ(botlab_encoder_step(&enc, 1150u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 100);  // both ticks
+    EXPECT_NEAR(s.speed_m_s, arc_of(100) / 0.04, 1e-6);
+    EXPECT_EQ(botlab_encoder_total_counts(&enc), 150);  // nothing lost
+    EXPECT_EQ(enc.implausible_samples, 1u);
+    EXPECT_EQ(botlab_encoder_step(&enc, 1200u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_NEAR(s.speed_m_s, arc_of(50) / 0.02, 1e-6);  // back to one period
+}
+
+// The counter itself jumped (a reset, a swapped wire): the second
+// implausible sample in a row becomes the new reference; the two ticks'
+// motion is lost and counting goes on from there.
+TEST(EncoderGuard, APersistentJumpIsRelatchedOnTheSecondSample)
+{
+    botlab_encoder_t enc = guarded();
+    botlab_encoder_sample_t s{};
+    EXPECT_EQ(botlab_encoder_step(&enc, 1000u + 1000000u, 0.02f, &s), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(botlab_encoder_step(&enc, 1050u + 1000000u, 0.02f, &s), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(s.delta_counts, 0);
+    EXPECT_EQ(botlab_encoder_total_counts(&enc), 0);
+    EXPECT_EQ(botlab_encoder_step(&enc, 1100u + 1000000u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 50);
+    EXPECT_NEAR(s.speed_m_s, arc_of(50) / 0.02, 1e-6);  // one period: the span restarted
+    EXPECT_EQ(enc.implausible_samples, 2u);
+}
+
+TEST(EncoderGuard, AJumpAcrossTheWrapIsStillAJump)
+{
+    botlab_encoder_config_t cfg = mbot_cfg();
+    cfg.max_speed_m_s = 1.0f;
+    botlab_encoder_t enc = make(cfg);
+    botlab_encoder_sample_t s{};
+    botlab_encoder_step(&enc, 0xFFFFFFF0u, 0.02f, nullptr);
+    EXPECT_EQ(botlab_encoder_step(&enc, 0x00000010u, 0.02f, &s), BOTLAB_OK);  // +32 across the wrap
+    EXPECT_EQ(s.delta_counts, 32);
+    EXPECT_EQ(botlab_encoder_step(&enc, 0x80000010u, 0.02f, &s), BOTLAB_ERR_RANGE);  // half a turn of 2^32
+}
+
+TEST(EncoderGuard, ZeroMeansNoGuard)
+{
+    botlab_encoder_t enc = guarded(0.0f);
+    botlab_encoder_sample_t s{};
+    EXPECT_EQ(botlab_encoder_step(&enc, 1000u + 1000000u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 1000000);
+    EXPECT_EQ(enc.implausible_samples, 0u);
+}
+
+// Without a valid period there is no span to judge by: counted as without
+// the guard (and the speed held, as always with a bad dt).
+TEST(EncoderGuard, ABadDtCannotBeJudgedAndIsCounted)
+{
+    botlab_encoder_t enc = guarded();
+    botlab_encoder_sample_t s{};
+    EXPECT_EQ(botlab_encoder_step(&enc, 1000u + 5000u, 0.0f, &s), BOTLAB_ERR_PERIOD);
+    EXPECT_EQ(s.delta_counts, 5000);
+    EXPECT_EQ(botlab_encoder_step(&enc, 6000u + 5000u, kNan, &s), BOTLAB_ERR_PERIOD);
+    EXPECT_EQ(s.delta_counts, 5000);
+    EXPECT_EQ(enc.implausible_samples, 0u);
+}
+
+TEST(EncoderGuard, TheFirstSampleOnlyLatches)
+{
+    botlab_encoder_config_t cfg = mbot_cfg();
+    cfg.max_speed_m_s = 1.0f;
+    botlab_encoder_t enc = make(cfg);
+    botlab_encoder_sample_t s{};
+    EXPECT_EQ(botlab_encoder_step(&enc, 123456789u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 0);
+}
+
+TEST(EncoderGuard, ResetClearsARejection)
+{
+    botlab_encoder_t enc = guarded();
+    EXPECT_EQ(botlab_encoder_step(&enc, 1000u + 1000000u, 0.02f, nullptr), BOTLAB_ERR_RANGE);
+    botlab_encoder_reset(&enc);
+    EXPECT_EQ(enc.implausible_samples, 0u);
+    botlab_encoder_step(&enc, 5000u, 0.02f, nullptr);  // latch again
+    botlab_encoder_sample_t s{};
+    // A second jump after the reset is a first rejection (not a re-latch).
+    EXPECT_EQ(botlab_encoder_step(&enc, 5000u + 1000000u, 0.02f, &s), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(botlab_encoder_step(&enc, 5050u, 0.02f, &s), BOTLAB_OK);
+    EXPECT_EQ(s.delta_counts, 50);
+}
+
+TEST(EncoderGuard, InvalidMaxSpeed)
+{
+    botlab_encoder_config_t cfg = mbot_cfg();
+    cfg.max_speed_m_s = -1.0f;
+    expect_invalid(cfg, BOTLAB_ERR_RANGE, "max_speed_m_s");
+    cfg.max_speed_m_s = kNan;
+    expect_invalid(cfg, BOTLAB_ERR_NONFINITE, "max_speed_m_s");
+    cfg.max_speed_m_s = kInf;
+    expect_invalid(cfg, BOTLAB_ERR_NONFINITE, "max_speed_m_s");
 }

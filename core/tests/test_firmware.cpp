@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <cstdint>
 #include <initializer_list>
 
@@ -22,8 +23,8 @@ const double kArcPerCount = 0.042 * 2.0 * kPi / 1560.0;  // 1.691648e-4 m
 botlab_firmware_config_t make_config()
 {
     botlab_firmware_config_t c{};
-    c.left_encoder = {20, 78.0f, 0.042f, 1};
-    c.right_encoder = {20, 78.0f, 0.042f, 1};
+    c.left_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
+    c.right_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
     c.odometry.wheel_base_m = 0.15f;
     c.odometry.left_radius_factor = 1.0f;
     c.odometry.right_radius_factor = 1.0f;
@@ -244,6 +245,124 @@ TEST_F(FirmwareTest, ResetReturnsToTheOriginAndStops)
     EXPECT_EQ(out.pose.x_m, 0.0f);
     EXPECT_EQ(out.left.speed_m_s, 0.0f);
     EXPECT_EQ(out.duty_left, 0.0f);  // the command was cleared
+}
+
+// The encoder guard's speed (firmware.h): 4 times the faster direction of
+// each wheel's calibration at |duty| = 1: left max((1 - 0.0922) / 1.449,
+// (1 - 0.0924) / 1.5149) = 0.62650, right (1 - 0.1102) / 1.5339 = 0.58009.
+TEST_F(FirmwareTest, TheEncoderGuardIsDerivedFromTheCalibration)
+{
+    EXPECT_NEAR(fw.left_encoder.cfg.max_speed_m_s, 4.0 * (1.0 - 0.0922) / 1.449, 1e-5);
+    EXPECT_NEAR(fw.right_encoder.cfg.max_speed_m_s, 4.0 * (1.0 - 0.1102) / 1.5339, 1e-5);
+    botlab_firmware_config_t cfg = make_config();
+    cfg.drive.max_wheel_speed_m_s = 1.0f;  // a configured limit above the lines' speed counts
+    cfg.right_encoder.max_speed_m_s = 0.5f; // a given guard is used as given
+    botlab_firmware_t other{};
+    ASSERT_EQ(botlab_firmware_init(&other, &cfg), BOTLAB_OK);
+    EXPECT_FLOAT_EQ(other.left_encoder.cfg.max_speed_m_s, 4.0f);
+    EXPECT_FLOAT_EQ(other.right_encoder.cfg.max_speed_m_s, 0.5f);
+    EXPECT_EQ(other.cfg.left_encoder.max_speed_m_s, 0.0f);  // the config is kept as given
+}
+
+// A corrupted read of a million counts on one wheel: the tick reports RANGE
+// and that wheel adds nothing to the pose; the next tick brings both ticks'
+// counts, so from then on the heading equals the clean run's and the
+// position differs only by the two ticks' increments being taken at other
+// midpoint headings.  Both glitched increments are turned by s_L / (2 b)
+// against the clean ones (midpoint headings, s_L, s_R the arcs of a tick),
+// and the first is s_L / 2 shorter and the second s_L / 2 longer, at clean
+// headings (s_R - s_L) / b apart, so the offset is at most
+//     e = (s_L + s_R) s_L / (2 b) + (s_L / 2) |s_R - s_L| / b
+// (2.29e-5 m here, against a tick's travel of 1.9 mm).
+TEST_F(FirmwareTest, AMillionCountGlitchLeavesThePoseAsWithoutIt)
+{
+    botlab_firmware_t ref{};
+    const botlab_firmware_config_t cfg = make_config();
+    ASSERT_EQ(botlab_firmware_init(&ref, &cfg), BOTLAB_OK);
+    botlab_firmware_output_t out{}, out_ref{};
+    for (uint32_t k = 0; k <= 20; ++k) {
+        const uint32_t l = 10u * k, r = 12u * k;
+        botlab_firmware_input_t in{k == 10 ? l + 1000000u : l, r, kDt, false, 0.0f};
+        botlab_firmware_input_t in_ref{l, r, kDt, false, 0.0f};
+        const botlab_status_t st = botlab_firmware_step(&fw, &in, &out);
+        ASSERT_EQ(botlab_firmware_step(&ref, &in_ref, &out_ref), BOTLAB_OK);
+        EXPECT_EQ(st, k == 10 ? BOTLAB_ERR_RANGE : BOTLAB_OK) << "tick " << k;
+        EXPECT_EQ(out.status, st);
+        if (k == 10) {
+            EXPECT_EQ(out.left.delta_counts, 0);
+            EXPECT_EQ(out.left.speed_m_s, out_ref.left.speed_m_s);  // held: the same steady speed
+        }
+        if (k > 10) {
+            const double s_l = 10 * kArcPerCount, s_r = 12 * kArcPerCount, b = 0.15;
+            const double e = (s_l + s_r) * s_l / (2 * b) + 0.5 * s_l * std::fabs(s_r - s_l) / b;
+            EXPECT_LE(std::hypot(out.pose.x_m - out_ref.pose.x_m, out.pose.y_m - out_ref.pose.y_m),
+                      1.01 * e + 1e-7) << "tick " << k;
+            EXPECT_NEAR(out.pose.heading_rad, out_ref.pose.heading_rad, 1e-6f) << "tick " << k;
+            EXPECT_NEAR(out.left.speed_m_s, out_ref.left.speed_m_s, 1e-5f) << "tick " << k;
+        }
+    }
+    EXPECT_EQ(fw.left_encoder.implausible_samples, 1u);
+}
+
+// Command timeout 0.11 s with every tick three periods late (0.06 s): the
+// command's age is 0.06 at the first tick, 0.12 > 0.11 at the second, so
+// the duty is 0 from the second late tick: 0.12 s after, as in time.  Aged
+// in ticks (0.02 each) it would run until the sixth: 0.36 s.
+TEST(FirmwareTimeout, TheCommandAgesByTheMeasuredDt)
+{
+    botlab_firmware_config_t cfg = make_config();
+    cfg.drive.command_timeout_s = 0.11f;
+    botlab_firmware_t fw{};
+    ASSERT_EQ(botlab_firmware_init(&fw, &cfg), BOTLAB_OK);
+    const botlab_drive_command_t c = pwm(0.4f, 0.4f);
+    botlab_firmware_input_t in{0u, 0u, kDt, false, 0.0f};
+    botlab_firmware_output_t out{};
+    botlab_firmware_step(&fw, &in, &out);
+    ASSERT_EQ(botlab_firmware_command(&fw, &c), BOTLAB_OK);
+    in.measured_dt_s = 3.0f * kDt;
+    botlab_firmware_step(&fw, &in, &out);
+    EXPECT_FLOAT_EQ(out.duty_left, 0.4f);
+    EXPECT_NEAR(fw.drive.command_age_s, 0.06f, 1e-6f);
+    botlab_firmware_step(&fw, &in, &out);
+    EXPECT_EQ(out.duty_left, 0.0f);
+    EXPECT_TRUE(out.drive.timed_out);
+}
+
+// A bad measured dt ages the command by the nominal period (the drive's own).
+TEST(FirmwareTimeout, ABadDtAgesByTheNominalPeriod)
+{
+    botlab_firmware_config_t cfg = make_config();
+    cfg.drive.command_timeout_s = 0.11f;
+    botlab_firmware_t fw{};
+    ASSERT_EQ(botlab_firmware_init(&fw, &cfg), BOTLAB_OK);
+    const botlab_drive_command_t c = pwm(0.4f, 0.4f);
+    ASSERT_EQ(botlab_firmware_command(&fw, &c), BOTLAB_OK);
+    botlab_firmware_output_t out{};
+    for (float dt : {0.0f, -1.0f, std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+        botlab_firmware_input_t in{0u, 0u, dt, false, 0.0f};
+        botlab_firmware_step(&fw, &in, &out);
+    }
+    EXPECT_NEAR(fw.drive.command_age_s, 4 * kDt, 1e-6f);
+    EXPECT_FLOAT_EQ(out.duty_left, 0.4f);
+}
+
+// Jitter both ways: the age is the sum of the measured periods.
+TEST(FirmwareTimeout, JitterAgesByTheMeasuredTime)
+{
+    botlab_firmware_config_t cfg = make_config();
+    cfg.drive.command_timeout_s = 1.0f;
+    botlab_firmware_t fw{};
+    ASSERT_EQ(botlab_firmware_init(&fw, &cfg), BOTLAB_OK);
+    const botlab_drive_command_t c = pwm(0.4f, 0.4f);
+    ASSERT_EQ(botlab_firmware_command(&fw, &c), BOTLAB_OK);
+    botlab_firmware_output_t out{};
+    double total = 0.0;
+    for (float dt : {0.019f, 0.021f, 0.0185f, 0.0223f}) {
+        botlab_firmware_input_t in{0u, 0u, dt, false, 0.0f};
+        botlab_firmware_step(&fw, &in, &out);
+        total += dt;
+    }
+    EXPECT_NEAR(fw.drive.command_age_s, total, 1e-6);
 }
 
 TEST(FirmwareValidate, SubConfigErrorsComeThrough)

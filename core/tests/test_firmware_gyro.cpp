@@ -22,8 +22,8 @@ const double kArc = 0.042 * 2.0 * kPi / 1560.0;
 botlab_firmware_config_t gyro_config()
 {
     botlab_firmware_config_t c{};
-    c.left_encoder = {20, 78.0f, 0.042f, 1};
-    c.right_encoder = {20, 78.0f, 0.042f, 1};
+    c.left_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
+    c.right_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
     c.odometry = {0.15f, 1.0f, 1.0f, 1.0f, BOTLAB_ODOMETRY_MIDPOINT};
     c.drive.dt_s = kDt;
     c.drive.wheel_base_m = 0.15f;

@@ -464,27 +464,83 @@ TEST(Odometry, FactorsScaleTheStep)
     EXPECT_NEAR(odo.last_dtheta_rad, dth, 1e-7);
 }
 
-TEST(Odometry, StepIncrementsEqualsStep)
+// step_increments() on its own: n equal increments (dd, dtheta) from the origin,
+// against closed-form sums computed in double, independent of the integrators'
+// code.  With phi = dtheta and k = 0 .. n-1:
+//   EULER      x = dd sum cos(k phi)         = dd sin(n phi/2) cos((n-1) phi/2) / sin(phi/2)
+//   MIDPOINT   x = dd sum cos((k+1/2) phi)   = dd sin(n phi/2) cos(n phi/2) / sin(phi/2)
+//   EXACT_ARC  the circle of radius R = dd/phi: x = R sin(n phi), y = R (1 - cos(n phi))
+// (y likewise with sin for cos).  Float accumulation over 40 steps of 0.02 m:
+// about 1e-6 m; bound 2e-5 m.
+TEST(Odometry, StepIncrementsFollowTheClosedFormSums)
 {
-    botlab_odometry_config_t cfg = cfg_with(BOTLAB_ODOMETRY_EULER);
+    const int n = 40;
+    const double dd = 0.02, phi = 0.05;
+    const double half = std::sin(n * phi / 2.0) / std::sin(phi / 2.0);
+    struct {
+        botlab_odometry_integrator_t integrator;
+        double x, y;
+    } expected[] = {
+        {BOTLAB_ODOMETRY_EULER, dd * half * std::cos((n - 1) * phi / 2.0), dd * half * std::sin((n - 1) * phi / 2.0)},
+        {BOTLAB_ODOMETRY_MIDPOINT, dd * half * std::cos(n * phi / 2.0), dd * half * std::sin(n * phi / 2.0)},
+        {BOTLAB_ODOMETRY_EXACT_ARC, dd / phi * std::sin(n * phi), dd / phi * (1.0 - std::cos(n * phi))},
+    };
+    for (const auto &e : expected) {
+        // factors != 1 must not touch increments given directly (they apply to arcs only)
+        botlab_odometry_config_t cfg = cfg_with(e.integrator);
+        cfg.left_radius_factor = 1.02f;
+        cfg.right_radius_factor = 0.97f;
+        cfg.wheel_base_factor = 1.05f;
+        botlab_odometry_t odo = make(cfg);
+        for (int k = 0; k < n; ++k) {
+            ASSERT_EQ(botlab_odometry_step_increments(&odo, static_cast<float>(dd), static_cast<float>(phi)),
+                      BOTLAB_OK);
+        }
+        EXPECT_NEAR(odo.pose.x_m, e.x, 2e-5) << e.integrator;
+        EXPECT_NEAR(odo.pose.y_m, e.y, 2e-5) << e.integrator;
+        EXPECT_NEAR(odo.pose.heading_unwrapped_rad, n * phi, 1e-5) << e.integrator;
+        EXPECT_NEAR(odo.pose.heading_rad, n * phi, 1e-5) << e.integrator;  // 2 rad: no wrap
+    }
+    // The three differ by more than the bound, so each integrator is told apart:
+    // Euler lags the circle, the midpoint rule sits on its chord polygon.
+    EXPECT_GT(std::hypot(expected[0].x - expected[2].x, expected[0].y - expected[2].y), 1e-3);
+    EXPECT_GT(std::hypot(expected[1].x - expected[2].x, expected[1].y - expected[2].y), 5e-5);
+}
+
+// step() with correction factors against the increments written out in double
+// from the header's equations (not from botlab_odometry_increments()):
+//   sL = fL aL, sR = fR aR, b = fb b0, dd = (sR + sL)/2, dtheta = (sR - sL)/b,
+// then the exact-arc pose of each step, accumulated in double.
+TEST(Odometry, StepWithFactorsMatchesIncrementsWrittenOut)
+{
+    botlab_odometry_config_t cfg = cfg_with(BOTLAB_ODOMETRY_EXACT_ARC);
     cfg.left_radius_factor = 1.02f;
     cfg.right_radius_factor = 0.97f;
     cfg.wheel_base_factor = 1.05f;
-    const float arcs[][2] = {{0.010f, 0.012f}, {0.011f, 0.009f}, {-0.005f, 0.006f},
-                             {0.020f, 0.020f}, {0.0f, 0.0f}, {-0.01f, -0.013f}};
-    for (botlab_odometry_integrator_t integrator : kAll) {
-        cfg.integrator = integrator;
-        botlab_odometry_t a = make(cfg);
-        botlab_odometry_t b = make(cfg);
-        for (const auto &arc : arcs) {
-            float dd = 0.0f, dth = 0.0f;
-            botlab_odometry_increments(&b, arc[0], arc[1], &dd, &dth);
-            ASSERT_EQ(botlab_odometry_step(&a, arc[0], arc[1]), BOTLAB_OK);
-            ASSERT_EQ(botlab_odometry_step_increments(&b, dd, dth), BOTLAB_OK);
-            EXPECT_EQ(std::memcmp(&a.pose, &b.pose, sizeof a.pose), 0) << integrator;
+    const double fl = 1.02, fr = 0.97, b = 1.05 * 0.15;
+    const double arcs[][2] = {{0.010, 0.012}, {0.011, 0.009}, {-0.005, 0.006},
+                              {0.020, 0.020}, {0.0, 0.0}, {-0.01, -0.013}};
+    botlab_odometry_t odo = make(cfg);
+    double x = 0.0, y = 0.0, th = 0.0;
+    for (const auto &arc : arcs) {
+        ASSERT_EQ(botlab_odometry_step(&odo, static_cast<float>(arc[0]), static_cast<float>(arc[1])), BOTLAB_OK);
+        const double sl = fl * arc[0], sr = fr * arc[1];
+        const double dd = (sr + sl) / 2.0, dth = (sr - sl) / b;
+        if (std::fabs(dth) < 1e-9) {
+            x += dd * std::cos(th);
+            y += dd * std::sin(th);
+        } else {
+            x += dd / dth * (std::sin(th + dth) - std::sin(th));
+            y -= dd / dth * (std::cos(th + dth) - std::cos(th));
         }
-        EXPECT_NE(a.pose.x_m, 0.0f);  // it did move
+        th += dth;
+        EXPECT_NEAR(odo.last_distance_m, dd, 1e-7);
+        EXPECT_NEAR(odo.last_dtheta_rad, dth, 1e-6);
+        EXPECT_NEAR(odo.pose.x_m, x, 1e-6);
+        EXPECT_NEAR(odo.pose.y_m, y, 1e-6);
+        EXPECT_NEAR(odo.pose.heading_unwrapped_rad, th, 1e-6);
     }
+    EXPECT_GT(std::fabs(x), 0.01);  // it did move
 }
 
 // ---- degenerate input ------------------------------------------------------------
@@ -528,6 +584,19 @@ TEST(Odometry, OverflowLeavesPoseUnchanged)
     EXPECT_EQ(botlab_odometry_step(&odo2, -3e38f, 3e38f), BOTLAB_ERR_NONFINITE);
     EXPECT_EQ(odo2.pose.x_m, 0.0f);
     EXPECT_EQ(odo2.pose.heading_unwrapped_rad, 0.0f);
+}
+
+TEST(Odometry, OverflowOfYAloneLeavesPoseUnchanged)
+{
+    // The same along +y (heading pi/2: cos is -4.4e-8, so x stays finite):
+    // only y overflows, and the step must still be refused.
+    for (botlab_odometry_integrator_t integrator : kAll) {
+        botlab_odometry_t odo = make(cfg_with(integrator));
+        botlab_odometry_reset_to(&odo, 0.0f, 3e38f, kPiF / 2.0f);
+        const botlab_odometry_t before = odo;
+        EXPECT_EQ(botlab_odometry_step_increments(&odo, 3e38f, 0.0f), BOTLAB_ERR_NONFINITE) << integrator;
+        EXPECT_EQ(std::memcmp(&odo, &before, sizeof odo), 0) << integrator;
+    }
 }
 
 TEST(Odometry, NullPointers)

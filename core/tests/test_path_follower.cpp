@@ -924,6 +924,41 @@ TEST(PathFollowerFaults, NonFinitePoseAborts)
     }
 }
 
+// A finite estimate so far from a valid (finite) path that the geometry
+// overflows: segment 0 runs from the start P_s = (-5e33, 0) to the goal
+// W_0 = (FLT_MAX, 0), so D_x = 3.4028e38 + 5e33 = 3.40287e38 > FLT_MAX is inf
+// (5e33 is more than half an ulp of FLT_MAX, 2^103 = 1.0e31), and with it
+// |D|^2; the projection (P - A) . D / |D|^2 = 0 * inf / inf is NaN, and so
+// are v and w.  (On an ordinary path, e.g. W_0 = (2, 0), D = 5e33 is finite
+// and the step stays finite.)  Aborted like a NaN estimate: v = w = 0 at once,
+// ERR_NONFINITE, sticky.
+TEST(PathFollowerFaults, FarFiniteEstimateThatOverflowsTheGeometryAborts)
+{
+    const float kFltMax = std::numeric_limits<float>::max();
+    ASSERT_TRUE(std::isinf(kFltMax - (-5e33f)));
+    const botlab_waypoint_t goal[] = {{kFltMax, 0.0f, 0.0f}};
+    ASSERT_EQ(botlab_path_follower_validate_path(goal, 1, nullptr), BOTLAB_OK);
+    for (botlab_path_controller_t c : kBoth) {
+        const botlab_path_follower_config_t cfg = slow(c);
+        botlab_path_follower_t pf{};
+        botlab_path_follower_output_t out{};
+        ASSERT_EQ(botlab_path_follower_init(&pf, &cfg, goal, 1), BOTLAB_OK);
+        const botlab_pose_t far{-5e33f, 0.0f, 0.0f, 0.0f};  // facing the goal
+        EXPECT_EQ(botlab_path_follower_step(&pf, &far, kDt, &out), BOTLAB_ERR_NONFINITE) << c;
+        EXPECT_EQ(out.status, BOTLAB_PATH_ABORTED) << c;
+        EXPECT_EQ(out.v_m_s, 0.0f) << c;  // exactly: not NaN, not ramped
+        EXPECT_EQ(out.w_rad_s, 0.0f) << c;
+        EXPECT_EQ(botlab_path_follower_status(&pf), BOTLAB_PATH_ABORTED) << c;
+        // Sticky: later steps return OK, ABORTED, v = w = 0.
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_EQ(botlab_path_follower_step(&pf, &far, kDt, &out), BOTLAB_OK) << c;
+            EXPECT_EQ(out.status, BOTLAB_PATH_ABORTED) << c;
+            EXPECT_EQ(out.v_m_s, 0.0f) << c;
+            EXPECT_EQ(out.w_rad_s, 0.0f) << c;
+        }
+    }
+}
+
 TEST(PathFollowerFaults, PoseJumpAborts)
 {
     // max_pose_jump_m = 0.1: a step of 0.09 m is accepted, one of 0.11 m aborts.

@@ -208,6 +208,13 @@ void botlab_sim_reset(botlab_sim_t *sim)
     sim->event_count = 0;
     sim->next_event = 0;
     sim->hand_turn_rad_s = 0.0;
+    sim->glitch_counts[LEFT] = sim->glitch_counts[RIGHT] = 0u;
+    sim->overrun_ticks = 0;
+    sim->brownout_v = 0.0;
+    sim->brownout_end_s = -1.0;
+    sim->supply_v = sim->battery.terminal_v;
+    sim->stall_mask = 0;
+    sim->stall_end_s = 0.0;
 }
 
 static void update_terrain(botlab_sim_t *sim);
@@ -216,6 +223,38 @@ static bool command_finite(const botlab_drive_command_t *c)
 {
     return isfinite(c->vx_m_s) && isfinite(c->wz_rad_s) && isfinite(c->left_m_s) &&
            isfinite(c->right_m_s) && isfinite(c->duty_left) && isfinite(c->duty_right);
+}
+
+/* The rules of the fault kinds (sim.h); *name is the refused field. */
+static botlab_status_t check_fault(const botlab_sim_event_t *e, const char **name)
+{
+    switch (e->kind) {
+    case BOTLAB_SIM_EVENT_ENCODER_GLITCH:
+        if (e->value < 0 || e->value > 1) { *name = "value"; return BOTLAB_ERR_MODE; }
+        if (!isfinite(e->amount)) { *name = "amount"; return BOTLAB_ERR_NONFINITE; }
+        if (e->amount != floor(e->amount) || e->amount == 0.0 || fabs(e->amount) > 2147483647.0) {
+            *name = "amount";
+            return BOTLAB_ERR_RANGE;
+        }
+        return BOTLAB_OK;
+    case BOTLAB_SIM_EVENT_LOOP_OVERRUN:
+        if (e->value < 1 || e->value > BOTLAB_SIM_MAX_OVERRUN_TICKS) { *name = "value"; return BOTLAB_ERR_RANGE; }
+        return BOTLAB_OK;
+    case BOTLAB_SIM_EVENT_BROWNOUT:
+    case BOTLAB_SIM_EVENT_STALL:
+        if (e->kind == BOTLAB_SIM_EVENT_BROWNOUT) {
+            if (!isfinite(e->amount)) { *name = "amount"; return BOTLAB_ERR_NONFINITE; }
+            if (e->amount < 0.0) { *name = "amount"; return BOTLAB_ERR_RANGE; }
+        } else if (e->value < 1 || e->value > 3) {
+            *name = "value";
+            return BOTLAB_ERR_MODE;
+        }
+        if (!isfinite(e->duration_s)) { *name = "duration_s"; return BOTLAB_ERR_NONFINITE; }
+        if (e->duration_s <= 0.0) { *name = "duration_s"; return BOTLAB_ERR_RANGE; }
+        return BOTLAB_OK;
+    default:
+        return BOTLAB_OK;
+    }
 }
 
 botlab_status_t botlab_sim_validate_events(const botlab_sim_event_t *events, uint32_t count,
@@ -249,6 +288,8 @@ botlab_status_t botlab_sim_validate_events(const botlab_sim_event_t *events, uin
             name = "command.mode"; st = BOTLAB_ERR_MODE;
         } else if (e->kind == BOTLAB_SIM_EVENT_COMMAND && !command_finite(&e->command)) {
             name = "command"; st = BOTLAB_ERR_NONFINITE;
+        } else {
+            st = check_fault(e, &name);
         }
         if (st != BOTLAB_OK) {
             if (bad_index != NULL) *bad_index = i;
@@ -354,6 +395,21 @@ static void apply_events(botlab_sim_t *sim, double t_s)
         case BOTLAB_SIM_EVENT_TERRAIN:
             sim->base_terrain = e->value;
             break;
+        case BOTLAB_SIM_EVENT_ENCODER_GLITCH:
+            /* The two's complement of a negative amount: mod 2^32 as the counter. */
+            sim->glitch_counts[e->value] += (uint32_t)(int64_t)e->amount;
+            break;
+        case BOTLAB_SIM_EVENT_LOOP_OVERRUN:
+            sim->overrun_ticks += e->value;
+            break;
+        case BOTLAB_SIM_EVENT_BROWNOUT:
+            sim->brownout_v = e->amount;
+            sim->brownout_end_s = e->time_s + e->duration_s;
+            break;
+        case BOTLAB_SIM_EVENT_STALL:
+            sim->stall_mask = e->value;
+            sim->stall_end_s = e->time_s + e->duration_s;
+            break;
         default:
             break;
         }
@@ -417,6 +473,20 @@ static void check_walls(botlab_sim_t *sim, double h_s, const botlab_sim_wheel_st
     botlab_sim_world_account(&sim->world, contacts.count > 0, h_s);
 }
 
+/* A wheel held still (STALL): no motion, the winding at its stall current. */
+static void held_wheel(botlab_sim_wheel_t *wheel, const botlab_sim_motor_t *motor, double duty_eff,
+                       botlab_sim_wheel_step_t *out)
+{
+    wheel->rim_m_s = 0.0;
+    wheel->ground_m_s = 0.0;
+    wheel->slipping = false;
+    out->rim_m = 0.0;
+    out->ground_m = 0.0;
+    out->rim_m_s = 0.0;
+    out->ground_m_s = 0.0;
+    out->current_a = current_of(motor, duty_eff, 0.0);
+}
+
 /* One physics (sub)step from t_s, of length f[w].h_s, with the duties held. */
 static void physics_step(botlab_sim_t *sim, double t_s, const botlab_sim_wheel_factors_t *f)
 {
@@ -436,10 +506,17 @@ static void physics_step(botlab_sim_t *sim, double t_s, const botlab_sim_wheel_f
     }
     update_terrain(sim);
 
+    if (sim->stall_mask != 0 && t_s >= sim->stall_end_s - BOTLAB_SIM_TIME_EPS_S) {
+        sim->stall_mask = 0;
+    }
     for (w = 0; w < 2; ++w) {
         double battery_a;
-        botlab_sim_wheel_step_inline(&sim->wheel[w], &sim->motor[w], &f[w], sim->duty[w] * scale, sim->rub_n[w],
-                              &sim->contact[w][sim->terrain[w]], &ws[w]);
+        if (sim->stall_mask & (1 << w)) {
+            held_wheel(&sim->wheel[w], &sim->motor[w], sim->duty[w] * scale, &ws[w]);
+        } else {
+            botlab_sim_wheel_step_inline(&sim->wheel[w], &sim->motor[w], &f[w], sim->duty[w] * scale,
+                                         sim->rub_n[w], &sim->contact[w][sim->terrain[w]], &ws[w]);
+        }
         /* PWM: the battery carries the winding current for the on-time only. */
         battery_a = sim->duty[w] * ws[w].current_a;
         current_a += battery_a > 0.0 ? battery_a : 0.0;
@@ -623,14 +700,22 @@ static void split_factors(const botlab_sim_t *sim, double h1_s, botlab_sim_wheel
  * of the last control period: the voltage the motors see changes at the
  * ticks, with the duties.  (Updating it every physics step would chain the
  * whole step through the battery, serialising the two wheels.) */
-static void battery_tick(botlab_sim_t *sim)
+static void battery_tick(botlab_sim_t *sim, double t_s)
 {
     if (sim->battery_s > 0.0) {
         botlab_sim_battery_step(&sim->battery, sim->battery_as / sim->battery_s, sim->battery_s);
     }
     sim->battery_as = 0.0;
     sim->battery_s = 0.0;
-    sim->battery_scale = botlab_sim_battery_scale(&sim->battery);
+    sim->supply_v = sim->battery.terminal_v;
+    if (sim->brownout_end_s >= 0.0) {
+        if (t_s < sim->brownout_end_s - BOTLAB_SIM_TIME_EPS_S) {
+            sim->supply_v = fmin(sim->supply_v, sim->brownout_v);
+        } else {
+            sim->brownout_end_s = -1.0;
+        }
+    }
+    sim->battery_scale = sim->supply_v * sim->battery.inv_nominal_v;
 }
 
 static double clamp_duty(float duty)
@@ -644,7 +729,8 @@ static double clamp_duty(float duty)
     return d > 1.0 ? 1.0 : (d < -1.0 ? -1.0 : d);
 }
 
-static void control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *row)
+/* Returns false for a tick missed by a loop overrun (no firmware step, no row). */
+static bool control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *row)
 {
     botlab_firmware_input_t in;
     botlab_sim_imu_reading_t gyro;
@@ -655,16 +741,23 @@ static void control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *ro
     if (sim->next_event < sim->event_count) {
         apply_events(sim, t_s);
     }
+    if (sim->overrun_ticks > 0) {
+        /* Still on the timer's grid: the tick after is where it would have been. */
+        sim->overrun_ticks -= 1;
+        sim->next_tick_s = botlab_sim_jitter_next_s(&sim->jitter);
+        return false;
+    }
     botlab_sim_body_resync(&sim->body);
-    battery_tick(sim);
+    battery_tick(sim, t_s);
     dt_s = sim->ticks == 0 ? sim->period_s : t_s - sim->last_tick_s;
     if (cfg->timer_resolution_s > 0.0) {
         dt_s = cfg->timer_resolution_s * nearbyint(dt_s / cfg->timer_resolution_s);
     }
     gyro = botlab_sim_imu_read(&sim->imu);
     memset(&in, 0, sizeof(in));
-    in.left_count = botlab_sim_encoder_raw(&sim->encoder[LEFT]);
-    in.right_count = botlab_sim_encoder_raw(&sim->encoder[RIGHT]);
+    in.left_count = botlab_sim_encoder_raw(&sim->encoder[LEFT]) + sim->glitch_counts[LEFT];
+    in.right_count = botlab_sim_encoder_raw(&sim->encoder[RIGHT]) + sim->glitch_counts[RIGHT];
+    sim->glitch_counts[LEFT] = sim->glitch_counts[RIGHT] = 0u;
     in.measured_dt_s = (float)dt_s;
     in.gyro_new_sample = gyro.new_samples > 0;
     in.gyro_z_rad_s = (float)gyro.gyro_z_rad_s;
@@ -713,7 +806,7 @@ static void control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *ro
     r->contact_time_s = sim->world.contact_time_s;
     r->terrain_left = (double)sim->terrain[LEFT];
     r->terrain_right = (double)sim->terrain[RIGHT];
-    r->battery_v = sim->battery.terminal_v;
+    r->battery_v = sim->supply_v;
     r->battery_charge = sim->battery.charge;
     r->rub_left_n = sim->rub_n[LEFT];
     r->rub_right_n = sim->rub_n[RIGHT];
@@ -732,6 +825,7 @@ static void control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *ro
     sim->last_tick_s = t_s;
     sim->ticks += 1;
     sim->next_tick_s = botlab_sim_jitter_next_s(&sim->jitter);
+    return true;
 }
 
 botlab_status_t botlab_sim_advance(botlab_sim_t *sim, double duration_s, botlab_sim_log_row_t *log,
@@ -759,8 +853,8 @@ botlab_status_t botlab_sim_advance(botlab_sim_t *sim, double duration_s, botlab_
         double t = t0;
         botlab_sim_wheel_factors_t pieces[2][2];
         bool split = false;
-        /* The fast path knows neither regions nor a hand turn. */
-        if (sim->cfg.region_count == 0 && sim->hand_turn_rad_s == 0.0) {
+        /* The fast path knows neither regions, a hand turn nor a held wheel. */
+        if (sim->cfg.region_count == 0 && sim->hand_turn_rad_s == 0.0 && sim->stall_mask == 0) {
             int64_t free = free_steps(sim, t0);
             if (free > n - k) {
                 free = n - k;
@@ -798,11 +892,15 @@ botlab_status_t botlab_sim_advance(botlab_sim_t *sim, double duration_s, botlab_
                 t = tick;
             }
             if (written < capacity) {
-                row = &log[written++];
-            } else {
-                overflow = true;
+                row = &log[written];
             }
-            control_tick(sim, t, row);
+            if (control_tick(sim, t, row)) {
+                if (row != NULL) {
+                    ++written;
+                } else {
+                    overflow = true;
+                }
+            }
         }
         if (t == t0) {
             physics_step(sim, t0, sim->factors);

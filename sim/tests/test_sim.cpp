@@ -513,7 +513,7 @@ TEST(Sim, EventsAreValidated)
     EXPECT_STREQ(field, "value");
     ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_TERRAIN, -1)};
     EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_MODE);
-    ev = {value_event_at(0.0, static_cast<botlab_sim_event_kind_t>(5), 0)};
+    ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_KIND_COUNT, 0)};  // the first unknown kind
     EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_MODE);
     EXPECT_STREQ(field, "kind");
     EXPECT_EQ(botlab_sim_validate_events(nullptr, 1, &bad, &field), BOTLAB_ERR_NULL);

@@ -12,6 +12,8 @@ import enum
 import typing
 from typing import Any
 
+from botlab.names import spelling
+
 
 def enum_value(enum_type: type[enum.Enum], value: str | enum.Enum, where: str) -> enum.Enum:
     """Looks up a C enum by its lower-case name ('midpoint'), or passes it through."""
@@ -21,7 +23,7 @@ def enum_value(enum_type: type[enum.Enum], value: str | enum.Enum, where: str) -
         key = value.strip().upper().replace("-", "_")
         if key in enum_type.__members__:
             return enum_type.__members__[key]
-    valid = ", ".join(name.lower() for name in enum_type.__members__)
+    valid = ", ".join(spelling(name) for name in enum_type.__members__)
     raise ValueError(f"{where}: unknown value {value!r}; valid: {valid}")
 
 
@@ -52,7 +54,7 @@ def from_c(config_type: type, c_struct: Any) -> Any:
     for field in dataclasses.fields(config_type):
         value = getattr(c_struct, field.name)
         if field.name in enums:
-            value = enums[field.name](value).name.lower()
+            value = spelling(enums[field.name](value).name)
         elif field.name in nested:
             value = from_c(nested[field.name], value)
         values[field.name] = value

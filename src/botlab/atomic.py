@@ -54,7 +54,11 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[byte
         mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:
         mode = 0o666 & ~_umask()
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    except OSError as error:
+        # the error would name the hidden temporary: name the user's file
+        raise OSError(error.errno, f"cannot write {target}: {error.strerror}") from None
     try:
         with os.fdopen(fd, "wb") as tmp:
             for chunk in ((data,) if isinstance(data, (bytes, bytearray, memoryview)) else data):
@@ -63,11 +67,14 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[byte
             os.fsync(tmp.fileno())
         os.chmod(tmp_name, mode)
         os.replace(tmp_name, target)
-    except BaseException:
+    except BaseException as error:
         try:
             os.unlink(tmp_name)
         except FileNotFoundError:
             pass
+        if isinstance(error, OSError) and error.errno is not None:
+            # the OS names the hidden temporary, or nothing: name the user's file
+            raise OSError(error.errno, f"cannot write {target}: {error.strerror}") from error
         raise
     _fsync_directory(directory)
     return target
@@ -95,8 +102,11 @@ def atomic_directory(final_dir: str | os.PathLike[str]) -> Iterator[Path]:
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final}: exists and is not a directory")
     parent = final.parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=parent))
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=parent))
+    except OSError as error:
+        raise OSError(error.errno, f"cannot write {final}: {error.strerror}") from None
     try:
         try:
             mode = final.stat().st_mode & 0o7777

@@ -7,12 +7,14 @@ from typing import ClassVar, Literal
 
 from botlab import _core
 from botlab._convert import enum_value, from_c, to_c
+from botlab.names import spelled
 from botlab.wheel_calibration import WheelCalibrationConfig, identity_line_pair
 
-DriveMode = Literal["pwm", "open_loop", "wheel_pid", "frame_simple", "frame_advanced"]
-GainsPreset = Literal["wheel_pid", "frame_simple", "frame_advanced"]
-DRIVE_MODES: tuple[str, ...] = tuple(name.lower() for name in _core.DriveMode.__members__)
-GAINS_PRESETS: tuple[str, ...] = tuple(name.lower() for name in _core.GainsPreset.__members__)
+DriveMode = Literal["pwm", "open-loop", "wheel-pid", "frame-simple", "frame-advanced"]
+GainsPreset = Literal["wheel-pid", "frame-simple", "frame-advanced"]
+# in botlab's one spelling (botlab.names); the C enums' names with '-' for '_'
+DRIVE_MODES: tuple[str, ...] = spelled(_core.DriveMode.__members__)
+GAINS_PRESETS: tuple[str, ...] = spelled(_core.GainsPreset.__members__)
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,8 @@ and the planner that turns a maze into the path the follower drives.
 
 One character per square cell of side ``cell_m`` metres: ``#`` wall, space or
 ``.`` free, ``S`` start, ``G`` goal (one of each).  Optional header lines come
-first, each ``# key: value``; the keys are ``cell_m`` (metres, > 0, default
-0.5) and ``description`` (free text).  A header line is told from a grid row
+first, each ``# key: value``; the keys are ``cell_m`` (metres, > 0 and
+<= 10, default 0.5; a run refuses cells narrower than its robot) and ``description`` (free text).  A header line is told from a grid row
 by its first non-blank character after the ``#`` being a lower-case letter,
 which no grid row can hold, so a typo in a grid row is never silently taken
 for a header: it fails as a bad header line.
@@ -65,6 +65,10 @@ Cell = tuple[int, int]  # (row, column), row 0 = the first grid line
 # downwards, so +y is d_row = -1.
 MOVES: tuple[Cell, ...] = ((0, 1), (-1, 0), (0, -1), (1, 0))
 EAST = 0
+
+# Cells wider than this are no maze for a small robot (a typo in cell_m);
+# the narrowest a robot can pass is checked against its profile when driven.
+MAX_CELL_M = 10.0
 
 _HEADER = re.compile(r"#\s*(?P<key>[a-z_][a-z0-9_]*)\s*:\s*(?P<value>.*?)\s*$")
 _HEADER_START = re.compile(r"#\s*[a-z]")
@@ -143,6 +147,9 @@ def _parse_header(name: str, lineno: int, raw: str, cell_m: float, description: 
             raise MazeError(name, lineno, value_col, f"cell_m must be a number, not {value!r}") from None
         if not math.isfinite(cell_m) or cell_m <= 0.0:
             raise MazeError(name, lineno, value_col, f"cell_m must be finite and > 0, not {value!r}")
+        if cell_m > MAX_CELL_M:
+            raise MazeError(name, lineno, value_col, f"cell_m must be <= {MAX_CELL_M:g} m (a maze for a small "
+                                                     f"robot), not {value!r}")
         return cell_m, description
     if key == "description":
         return cell_m, value
@@ -321,7 +328,15 @@ def load_maze(name_or_path: str | os.PathLike[str]) -> Maze:
     """Loads a shipped maze by name or a maze file by path; refuses malformed ones."""
     path = resolve_world_path(name_or_path)
     name = path.stem if str(name_or_path) in shipped_worlds() else str(path)
-    return parse_maze(path.read_text(encoding="utf-8"), name)
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = raw.count(b"\n", 0, error.start) + 1
+        column = error.start - (raw.rfind(b"\n", 0, error.start) + 1) + 1
+        raise MazeError(name, line, column, f"not UTF-8 text (byte 0x{raw[error.start]:02x}); "
+                                            "is this a binary file?") from None
+    return parse_maze(text, name)
 
 
 __all__ = [

@@ -2,7 +2,7 @@
 
 Example: the ROS 2 diff_drive_controller case, one exact-arc step.
     >>> from botlab.odometry import Odometry, OdometryConfig
-    >>> odo = Odometry(OdometryConfig(wheel_base_m=1.0, integrator="exact_arc"))
+    >>> odo = Odometry(OdometryConfig(wheel_base_m=1.0, integrator="exact-arc"))
     >>> _ = odo.step(1.0, 2.0)
     >>> [round(v, 4) for v in odo.pose[:3]]
     [1.2622, 0.6895, 1.0]
@@ -16,7 +16,7 @@ from typing import ClassVar, Literal, NamedTuple
 from botlab import _core
 from botlab._convert import to_c
 
-Integrator = Literal["euler", "midpoint", "exact_arc"]
+Integrator = Literal["euler", "midpoint", "exact-arc"]
 
 
 class Pose(NamedTuple):
@@ -32,6 +32,7 @@ class EncoderConfig:
     gear_ratio: float = 78.0
     wheel_radius_m: float = 0.042
     polarity: int = 1             # +1 or -1
+    max_speed_m_s: float = 0.0    # plausibility guard (encoder.h); 0: none here, the firmware derives one
 
     _C: ClassVar = _core.EncoderConfigC
 

@@ -15,11 +15,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from botlab.drive import DRIVE_MODES, GAINS_PRESETS
+from botlab.drive import DRIVE_MODES, GAINS_PRESETS, preset_gains
 from botlab.tomlkeys import ConfigFileError, Table, load_toml
 from botlab.wheel_calibration import CalibrationLine, WheelCalibrationConfig
 
-ODOMETRY_INTEGRATORS = ("euler", "midpoint", "exact_arc")
+ODOMETRY_INTEGRATORS = ("euler", "midpoint", "exact-arc")
 HEADING_SOURCES = ("odometry", "gyrodometry")
 WHEELS = ("left", "right")
 DIRECTIONS = ("forward", "reverse")
@@ -48,7 +48,7 @@ class Geometry:
 class ControlSettings:
     """Firmware settings of the drive and odometry."""
 
-    gains_preset: str = "frame_advanced"
+    gains_preset: str = "frame-advanced"
     max_accel_m_s2: float = 0.0            # 0 = unlimited
     max_angular_accel_rad_s2: float = 0.0  # 0 = unlimited
     command_timeout_s: float = 1.0         # the MBot firmware's 1 s; 0 = never
@@ -100,16 +100,20 @@ def shipped_profiles() -> list[str]:
 
 
 def resolve_profile_path(name_or_path: str | os.PathLike[str]) -> Path:
-    """A shipped profile's name, or the path of a TOML file."""
+    """A shipped profile's name, or the path of a TOML file.  A shipped name
+    always means the shipped profile (a directory of that name in the
+    working directory does not shadow it); ./mbot-105.toml names a file."""
     text = str(name_or_path)
-    if text.endswith(".toml") or os.sep in text or Path(text).exists():
+    if text in shipped_profiles():
+        return Path(str(resources.files("botlab") / "robots" / f"{text}.toml"))
+    if text.endswith(".toml") or os.sep in text or Path(text).is_file():
         path = Path(text)
+        if path.is_dir():
+            raise ConfigFileError(path, None, "is a directory, not a profile file")
         if not path.is_file():
             raise ConfigFileError(path, None, "no such profile file")
         return path
-    if text not in shipped_profiles():
-        raise ValueError(f"unknown robot {text!r}; valid: {', '.join(shipped_profiles())} or a path to a .toml file")
-    return Path(str(resources.files("botlab") / "robots" / f"{text}.toml"))
+    raise ValueError(f"unknown robot {text!r}; valid: {', '.join(shipped_profiles())} or a path to a .toml file")
 
 
 def read_line(table: Table, direction: str) -> CalibrationLine:
@@ -132,18 +136,28 @@ def read_motor_lines(table: Table) -> MotorLines:
     return MotorLines(**wheels)
 
 
+# Plausible ranges for a small differential-drive robot: far wider than any
+# MBot, narrow enough that nothing derived from them (counts per metre, the
+# control period) overflows a float or divides by nearly nothing in the core.
+MAX_WHEEL_RADIUS_M = 1.0
+MAX_LENGTH_M = 10.0
+MAX_GEAR_RATIO = 1e4
+MAX_ENCODER_RESOLUTION = 1_000_000
+MAX_CONTROL_RATE_HZ = 10_000.0
+
+
 def _geometry(root: Table) -> Geometry:
     g = root.table("geometry")
     return Geometry(
-        wheel_radius_m=g.float("wheel_radius_m", positive=True),
-        wheel_base_m=g.float("wheel_base_m", positive=True),
-        gear_ratio=g.float("gear_ratio", positive=True),
-        encoder_resolution=g.int("encoder_resolution", positive=True),
+        wheel_radius_m=g.float("wheel_radius_m", positive=True, maximum=MAX_WHEEL_RADIUS_M),
+        wheel_base_m=g.float("wheel_base_m", positive=True, maximum=MAX_LENGTH_M),
+        gear_ratio=g.float("gear_ratio", positive=True, maximum=MAX_GEAR_RATIO),
+        encoder_resolution=g.int("encoder_resolution", positive=True, maximum=MAX_ENCODER_RESOLUTION),
         left_encoder_polarity=g.int("left_encoder_polarity", 1, choices=(1, -1)),
         right_encoder_polarity=g.int("right_encoder_polarity", 1, choices=(1, -1)),
         left_motor_polarity=g.int("left_motor_polarity", 1, choices=(1, -1)),
         right_motor_polarity=g.int("right_motor_polarity", 1, choices=(1, -1)),
-        body_radius_m=g.float("body_radius_m", 0.1, positive=True),
+        body_radius_m=g.float("body_radius_m", 0.1, positive=True, maximum=MAX_LENGTH_M),
     )
 
 
@@ -164,22 +178,41 @@ def _control(root: Table) -> ControlSettings:
     )
 
 
+def _control_rate_hz(root: Table, control: ControlSettings) -> float:
+    rate = root.float("control_rate_hz", positive=True, maximum=MAX_CONTROL_RATE_HZ)
+    # the drive's derivative filters must sit below Nyquist at this rate
+    gains = preset_gains(control.gains_preset)
+    cutoff_hz = max(getattr(gains, loop).d_cutoff_hz for loop in ("left_wheel", "right_wheel", "forward", "turn"))
+    if not rate > 2.0 * cutoff_hz:
+        raise root.error("control_rate_hz", f"must be > {2.0 * cutoff_hz:g} Hz, twice the {cutoff_hz:g} Hz "
+                                            f"derivative-filter cutoff of gains_preset {control.gains_preset}; "
+                                            f"got {rate:g}")
+    return rate
+
+
 def parse_profile(path: str | os.PathLike[str], data: dict[str, Any]) -> RobotProfile:
-    root = Table(path, data)
+    """The profile's own keys; load_profile also checks [plant] and the
+    firmware configuration they make, and refuses unknown keys."""
+    return _parse(Table(path, data))
+
+
+def _parse(root: Table) -> RobotProfile:
+    path, data = root.path, root.data
     geometry = _geometry(root)
-    rate = root.float("control_rate_hz", positive=True)
+    control = _control(root)
+    rate = _control_rate_hz(root, control)
     plant = root.table("plant")
     return RobotProfile(
         name=root.str("name"),
         path=str(path),
         control_rate_hz=rate,
         geometry=geometry,
-        control=_control(root),
+        control=control,
         calibration=read_motor_lines(root.table("calibration")),
         plant_geometry=PlantGeometry(
-            left_wheel_radius_m=plant.float("left_wheel_radius_m", positive=True),
-            right_wheel_radius_m=plant.float("right_wheel_radius_m", positive=True),
-            wheel_base_m=plant.float("wheel_base_m", positive=True),
+            left_wheel_radius_m=plant.float("left_wheel_radius_m", positive=True, maximum=MAX_WHEEL_RADIUS_M),
+            right_wheel_radius_m=plant.float("right_wheel_radius_m", positive=True, maximum=MAX_WHEEL_RADIUS_M),
+            wheel_base_m=plant.float("wheel_base_m", positive=True, maximum=MAX_LENGTH_M),
         ),
         plant_motors=read_motor_lines(plant.table("motor")),
         plant=plant,
@@ -188,9 +221,31 @@ def parse_profile(path: str | os.PathLike[str], data: dict[str, Any]) -> RobotPr
 
 
 def load_profile(name_or_path: str | os.PathLike[str]) -> RobotProfile:
-    """Loads a shipped profile by name or a TOML file by path; refuses invalid ones."""
+    """Loads a shipped profile by name or a TOML file by path; refuses invalid
+    ones: a bad value, a [plant] the simulator cannot build, a configuration
+    the firmware refuses, or a key or table no reader knows (a typo)."""
     path = resolve_profile_path(name_or_path)
-    return parse_profile(path, load_toml(path))
+    root = Table(path, load_toml(path))
+    profile = _parse(root)
+    check_buildable(profile)  # reads [plant] through the same tables
+    # every reader has now asked for its keys: whatever is left is a typo
+    root.refuse_unknown()
+    return profile
+
+
+def check_buildable(profile: RobotProfile) -> None:
+    """Builds the simulated robot once, so that a value that passes its own
+    check but fails in what it derives (the C core's validation) is refused
+    now, naming the profile's file, rather than in the middle of a run."""
+    from botlab.sim.simulator import Simulator  # the sim reads [plant]; it imports this module
+
+    try:
+        Simulator(profile, seed=0)
+    except ConfigFileError:
+        raise
+    except ValueError as error:
+        raise ConfigFileError(profile.path, None, f"the firmware or simulator built from this profile refuses it: "
+                                                  f"{error}") from None
 
 
 __all__ = [

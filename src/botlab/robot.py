@@ -10,6 +10,7 @@ Ground truth (``x_m``, ``y_m``, ``heading_rad``, ...) is present only where
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Iterable, Mapping, Protocol
 
 import numpy as np
@@ -30,6 +31,30 @@ TRUTH_COLUMNS: tuple[str, ...] = (
     "x_m", "y_m", "heading_rad", "heading_unwrapped_rad", "rim_left_m_s", "rim_right_m_s",
     "ground_left_m_s", "ground_right_m_s", "collisions", "in_contact",
 )
+
+
+# A run's log lives in memory, one row per control tick.  A run whose log
+# would pass MAX_LOG_BYTES is refused before it starts, rather than left to
+# exhaust the machine (a typo such as --duration 1e9).
+MAX_LOG_BYTES = 1 << 30          # 1 GiB
+ROW_BYTES = 64 * 8               # at most 64 float64 columns a row (the simulator logs 52)
+
+
+def longest_run_s(control_rate_hz: float, row_bytes: int = ROW_BYTES) -> float:
+    """The longest run whose log fits in MAX_LOG_BYTES (at 50 Hz: 11.6 h)."""
+    return (MAX_LOG_BYTES / row_bytes - 2) / control_rate_hz
+
+
+def check_run_fits(duration_s: float, control_rate_hz: float, what: str, row_bytes: int = ROW_BYTES) -> None:
+    """Refuses a run of duration_s whose log would not fit in MAX_LOG_BYTES."""
+    if not (math.isfinite(duration_s) and duration_s >= 0.0):
+        raise ValueError(f"{what}: the duration must be a finite number of seconds >= 0, got {duration_s}")
+    longest_s = longest_run_s(control_rate_hz, row_bytes)
+    if duration_s > longest_s:
+        need_gib = (duration_s * control_rate_hz + 2) * row_bytes / 2**30
+        raise ValueError(f"{what}: {duration_s:.6g} s at {control_rate_hz:g} Hz would log {need_gib:.3g} GiB, over "
+                         f"the {MAX_LOG_BYTES / 2**30:g} GiB a run may hold in memory; the longest run is "
+                         f"{longest_s:.0f} s ({longest_s / 3600:.1f} h)")
 
 
 class Telemetry:

@@ -12,7 +12,7 @@ from typing import Sequence
 from botlab.drive import DriveCommand
 from botlab.firmware import FirmwareConfig
 from botlab.profile import RobotProfile
-from botlab.robot import RobotFactory, Telemetry
+from botlab.robot import RobotFactory, Telemetry, check_run_fits
 from botlab.sim import TERRAINS, PlantConfig, Region, Simulator
 
 __all__ = ["SimRobot", "TERRAINS", "sim_robot_factory"]
@@ -46,8 +46,7 @@ class SimRobot:
         self._command = command
 
     def advance(self, duration_s: float) -> Telemetry:
-        if not duration_s >= 0.0:
-            raise ValueError(f"duration must be >= 0, got {duration_s}")
+        check_run_fits(duration_s, self.profile.control_rate_hz, "the robot's advance")
         logs = []
         end = self.sim.time_s + duration_s
         while end - self.sim.time_s > 1e-9:

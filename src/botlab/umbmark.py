@@ -58,6 +58,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from botlab.tomlkeys import decode_utf8
+
 Direction = Literal["cw", "ccw"]
 Method = Literal["model", "borenstein"]
 DIRECTIONS: tuple[Direction, Direction] = ("cw", "ccw")
@@ -486,43 +488,47 @@ def read_measured_positions(path: str | PathLike[str], runs: int = 5) -> Measure
     file = Path(path)
     rows: dict[Direction, dict[int, tuple[int, tuple[float, float]]]] = {"cw": {}, "ccw": {}}
     header_seen = False
+    try:
+        raw = file.read_bytes()
+    except OSError as error:
+        raise ValueError(f"{file}: cannot be read ({error.strerror})") from None
     # utf-8-sig: a spreadsheet's "CSV UTF-8" export starts with a byte-order mark.
-    with file.open(newline="", encoding="utf-8-sig") as handle:
-        for line_number, line in enumerate(handle, start=1):
-            text = line.strip()
-            if not text or text.startswith("#"):
-                continue
-            where = f"{file}: line {line_number} ({text!r})"
-            fields = [field.strip() for field in next(csv.reader([text]))]
-            if not header_seen:
-                if tuple(field.lower() for field in fields) != MEASURED_HEADER:
-                    raise ValueError(f"{where}: expected the header {','.join(MEASURED_HEADER)}")
-                header_seen = True
-                continue
-            if len(fields) != len(MEASURED_HEADER):
-                raise ValueError(f"{where}: expected 4 fields direction,run,x_m,y_m, got {len(fields)}")
-            direction = fields[0].lower()
-            if direction not in DIRECTIONS:
-                raise ValueError(f"{where}: direction must be cw or ccw, got {fields[0]!r}")
+    text_all = decode_utf8(file, raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw)
+    for line_number, line in enumerate(text_all.splitlines(), start=1):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        where = f"{file}: line {line_number} ({text!r})"
+        fields = [field.strip() for field in next(csv.reader([text]))]
+        if not header_seen:
+            if tuple(field.lower() for field in fields) != MEASURED_HEADER:
+                raise ValueError(f"{where}: expected the header {','.join(MEASURED_HEADER)}")
+            header_seen = True
+            continue
+        if len(fields) != len(MEASURED_HEADER):
+            raise ValueError(f"{where}: expected 4 fields direction,run,x_m,y_m, got {len(fields)}")
+        direction = fields[0].lower()
+        if direction not in DIRECTIONS:
+            raise ValueError(f"{where}: direction must be cw or ccw, got {fields[0]!r}")
+        try:
+            run = int(fields[1])
+        except ValueError:
+            raise ValueError(f"{where}: run must be an integer, got {fields[1]!r}") from None
+        if not 1 <= run <= runs:
+            raise ValueError(f"{where}: run must be 1..{runs}, got {run}")
+        xy = []
+        for name, field in zip(MEASURED_HEADER[2:], fields[2:]):
             try:
-                run = int(fields[1])
+                value = float(field)
             except ValueError:
-                raise ValueError(f"{where}: run must be an integer, got {fields[1]!r}") from None
-            if not 1 <= run <= runs:
-                raise ValueError(f"{where}: run must be 1..{runs}, got {run}")
-            xy = []
-            for name, field in zip(MEASURED_HEADER[2:], fields[2:]):
-                try:
-                    value = float(field)
-                except ValueError:
-                    raise ValueError(f"{where}: {name} must be a number in metres, got {field!r}") from None
-                if not math.isfinite(value):
-                    raise ValueError(f"{where}: {name} must be finite, got {field!r}")
-                xy.append(value)
-            seen = rows[direction]  # type: ignore[index]
-            if run in seen:
-                raise ValueError(f"{where}: {direction} run {run} repeats line {seen[run][0]}")
-            seen[run] = (line_number, (xy[0], xy[1]))
+                raise ValueError(f"{where}: {name} must be a number in metres, got {field!r}") from None
+            if not math.isfinite(value):
+                raise ValueError(f"{where}: {name} must be finite, got {field!r}")
+            xy.append(value)
+        seen = rows[direction]  # type: ignore[index]
+        if run in seen:
+            raise ValueError(f"{where}: {direction} run {run} repeats line {seen[run][0]}")
+        seen[run] = (line_number, (xy[0], xy[1]))
     if not header_seen:
         raise ValueError(f"{file}: no header line {','.join(MEASURED_HEADER)}")
     arrays = {}

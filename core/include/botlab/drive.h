@@ -180,7 +180,9 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset);
  * "gains.turn.d_cutoff_hz" (NYQUIST: must be below 1 / (2 dt_s)),
  * "gains.forward.integral_limit" (LIMITS when negative), "max_accel_m_s2",
  * "max_angular_accel_rad_s2", "max_wheel_speed_m_s", "command_timeout_s"
- * (RANGE when negative); any non-finite value: NONFINITE with its name. */
+ * (RANGE when negative); "max_wheel_speed_m_s" and "wheel_base_m" (RANGE)
+ * also when the frame loops' limits 2 m and 4 m / b overflow float (m the
+ * resolved max wheel speed); any non-finite value: NONFINITE with its name. */
 botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, const char **field);
 botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_config_t *cfg);
 /* Clears PIDs, shaping and the command (duty 0 until the next command). */

@@ -12,6 +12,32 @@
  * after init/reset only latches the count (zero increment, speed 0) and
  * returns BOTLAB_OK whatever its measured_dt_s (there is no previous sample).
  *
+ * Plausibility guard (max_speed_m_s > 0): a rim cannot turn faster than
+ * max_speed_m_s, so over the time span_s since the last accepted sample
+ * (this tick's measured dt plus that of a tick just rejected) a sample is
+ * implausible when
+ *     |dcounts| > max_speed_m_s span_s / m_per_count + 1
+ *     m_per_count = wheel_radius_m 2 pi / counts_per_rev
+ * (the + 1: a count edge can fall on either side of a sample).  Why: one
+ * corrupted read (noise on the counter's bus, a torn 32-bit read) of
+ * 10^6 counts is 169 m of arc at once; counted, it moves the odometry by
+ * that and back, through the heading, leaving the pose metres off for good,
+ * and a speed of 8,000 m/s hits every loop that uses it.  An implausible
+ * sample is not counted: zero increment, the speed holds its previous value,
+ * the previous raw count stays the reference, and BOTLAB_ERR_RANGE is
+ * returned.  Then
+ *   - a plausible next sample (the read was corrupted, the counter was not):
+ *     counted against the old reference, so the dropped tick's motion comes
+ *     in with it, and the speed is arc / span_s over both ticks: nothing is
+ *     lost, the pose lags one tick and catches up;
+ *   - an implausible next sample too (the counter really jumped: a reset, a
+ *     swapped wire): the new raw count becomes the reference (re-latched),
+ *     the two ticks' motion is lost, BOTLAB_ERR_RANGE again.  A jump costs at
+ *     most two ticks of travel, whatever its size; the wheel is never frozen.
+ * A measured dt that is not valid (below) gives no span: the guard cannot
+ * judge and the sample is counted as without it.  0 = no guard.
+ * implausible_samples counts the samples refused since init/reset.
+ *
  * Degenerate input: measured_dt_s <= 0 or non-finite (or so small that
  * arc / dt overflows): the arc is still counted, the speed keeps its previous
  * value, and BOTLAB_ERR_PERIOD is returned.  out may be NULL.
@@ -32,6 +58,7 @@ typedef struct {
     float gear_ratio;           /* motor revolutions per wheel revolution, > 0 */
     float wheel_radius_m;       /* nominal, > 0 */
     int8_t polarity;            /* +1 or -1: sign that makes forward positive */
+    float max_speed_m_s;        /* >= 0: plausibility guard (above); 0 = none */
 } botlab_encoder_config_t;
 
 typedef struct {
@@ -48,8 +75,14 @@ typedef struct {
     bool primed;
     int64_t total_counts;  /* polarity applied, unwrapped */
     float speed_m_s;
+    float m_per_count;     /* wheel_radius_m * rad_per_count */
+    bool rejected;         /* the last sample was implausible */
+    float held_dt_s;       /* measured dt of that rejected sample */
+    uint32_t implausible_samples;
 } botlab_encoder_t;
 
+/* Fields: as above; max_speed_m_s negative is RANGE, not finite NONFINITE.
+ * 2^31 counts overflowing float: as angle NONFINITE "gear_ratio", as arc RANGE "wheel_radius_m". */
 botlab_status_t botlab_encoder_validate(const botlab_encoder_config_t *cfg, const char **field);
 botlab_status_t botlab_encoder_init(botlab_encoder_t *enc, const botlab_encoder_config_t *cfg);
 void botlab_encoder_reset(botlab_encoder_t *enc);

@@ -19,6 +19,26 @@
  * stale or frozen IMU).  A measured dt that is not finite or <= 0 is
  * replaced by the nominal period for the gyro increment.
  *
+ * Encoder plausibility (encoder.h): an encoder config whose max_speed_m_s
+ * is 0 gets the guard at
+ *     BOTLAB_FIRMWARE_ENCODER_SPEED_MARGIN * max(v_free, max_wheel_speed_m_s)
+ * with v_free that wheel's calibration speed at |duty| = 1 (the faster
+ * direction) and max_wheel_speed_m_s the drive's configured limit: four
+ * times the fastest the motor can drive the rim (a battery above nominal,
+ * a push, a slipping wheel stay far inside it), while a corrupted count of
+ * thousands of counts per tick is far outside (#105: 4 * 0.63 m/s = 2.5 m/s,
+ * 300 counts per 20 ms tick).  A calibration whose full duty stays in the
+ * deadband gives 0: no guard.  A positive max_speed_m_s is used as given.
+ *
+ * Command timeout: the drive ages its command by its nominal dt_s per step
+ * (drive.h); the firmware adds the rest of the measured dt before the step,
+ * so the command's age is the time measured since it arrived, not ticks
+ * times T.  Why: a loop that overruns (every tick three periods late)
+ * would otherwise stop the motors after three times the timeout (#105's
+ * 1 s timeout took 3.0 s in the sim).  A measured dt that is not finite
+ * or <= 0 counts as the nominal period.  Age is never decreased below
+ * what the drive adds (measured dt > 0).
+ *
  * Motor polarity: the drive computes duties positive for "this wheel drives
  * the robot forward"; the firmware multiplies each by its motor polarity
  * (+1 or -1, BOTLAB_ERR_POLARITY otherwise) on the way to the H-bridge, as
@@ -43,6 +63,8 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+#define BOTLAB_FIRMWARE_ENCODER_SPEED_MARGIN 4.0f
 
 typedef enum {
     BOTLAB_HEADING_ODOMETRY = 0,    /* wheels only (the MBot firmware) */

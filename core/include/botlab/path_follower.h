@@ -84,6 +84,8 @@
  *     later steps return BOTLAB_OK with status ABORTED and v = w = 0.  The
  *     jump is the distance between consecutive accepted estimates (the
  *     heading is not checked for jumps); the checks run after REACHED too.
+ *     Finite coordinates so large that the geometry overflows float (v or
+ *     w would be NaN) abort the same way (ERR_NONFINITE).
  * A real MBot at 50 Hz moves at most 0.8 m/s * 0.02 s = 16 mm per tick, so
  * the presets' 0.1 m jump limit only trips on a faulty estimate.
  */

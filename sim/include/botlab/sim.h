@@ -62,18 +62,57 @@ extern "C" {
 
 #define BOTLAB_SIM_GRAVITY_M_S2 9.80665
 
+/* Faults (kinds 3-6) are what the hardware does to the loop, never what
+ * the core is told: the core sees only their consequences (a wrong count, a
+ * late tick, less voltage, a wheel that does not turn).
+ *
+ *   ENCODER_GLITCH  value: wheel (0 left, 1 right); amount: counts, an
+ *                   integer, 0 < |amount| <= 2^31 - 1.  The next counter read
+ *                   of that wheel (the next tick) is off by amount counts,
+ *                   mod 2^32; the counter itself is untouched, so the read
+ *                   after is right again (a corrupted transfer, not a lost
+ *                   count).
+ *   LOOP_OVERRUN    value: ticks missed, 1 .. 1000.  The next value ticks do
+ *                   not happen (the loop is busy elsewhere): the duties are
+ *                   held and the first tick after sees a measured dt of
+ *                   (value + 1) T (plus jitter).  The jitter grid is kept,
+ *                   so the loop is back on its schedule afterwards and the
+ *                   jitter stream is not shifted.
+ *   BROWNOUT        amount: supply voltage, V, finite, >= 0; duration_s > 0.
+ *                   The voltage the motors see is min(V_t, amount) from the
+ *                   first tick at or after the event until the first tick at
+ *                   or after time_s + duration_s (the battery is stepped at
+ *                   the ticks: sim_battery.h).  The battery's own charge and
+ *                   sag go on underneath.  The board is assumed to stay up
+ *                   (its regulator holds the logic supply).
+ *   STALL           value: wheels held, a mask (1 left, 2 right, 3 both);
+ *                   duration_s > 0.  The held wheels' rims and contact points
+ *                   do not move (a jammed gearbox, a wheel pressed into an
+ *                   obstacle): speed 0, the motor at stall current, the
+ *                   encoder still.  Released at the first physics boundary
+ *                   at or after time_s + duration_s, from rest.
+ * A second BROWNOUT or STALL replaces the first (its end time too).
+ */
 typedef enum {
     BOTLAB_SIM_EVENT_COMMAND = 0,   /* command: handed to botlab_firmware_command() */
     BOTLAB_SIM_EVENT_IMU_FAULT = 1, /* value: a botlab_sim_imu_fault_t */
     BOTLAB_SIM_EVENT_TERRAIN = 2,   /* value: the base terrain from now on */
-    BOTLAB_SIM_EVENT_KIND_COUNT = 3
+    BOTLAB_SIM_EVENT_ENCODER_GLITCH = 3,
+    BOTLAB_SIM_EVENT_LOOP_OVERRUN = 4,
+    BOTLAB_SIM_EVENT_BROWNOUT = 5,
+    BOTLAB_SIM_EVENT_STALL = 6,
+    BOTLAB_SIM_EVENT_KIND_COUNT = 7
 } botlab_sim_event_kind_t;
+
+#define BOTLAB_SIM_MAX_OVERRUN_TICKS 1000
 
 typedef struct {
     double time_s;   /* sim time (since init/reset), >= 0; non-decreasing in a schedule */
     int32_t kind;    /* botlab_sim_event_kind_t */
-    int32_t value;   /* IMU fault or terrain id */
+    int32_t value;   /* IMU fault, terrain id, wheel, ticks missed or wheel mask */
     botlab_drive_command_t command;
+    double amount;     /* ENCODER_GLITCH counts, BROWNOUT volts; else unused */
+    double duration_s; /* BROWNOUT, STALL; else unused */
 } botlab_sim_event_t;
 
 typedef struct {
@@ -141,6 +180,15 @@ typedef struct {
     const botlab_sim_event_t *events; /* caller-owned schedule */
     uint32_t event_count, next_event;
     double hand_turn_rad_s;        /* botlab_sim_set_hand_turn; 0 = not carried */
+
+    /* faults (botlab_sim_event_kind_t) */
+    uint32_t glitch_counts[2];     /* added to the next read, mod 2^32 (0 = none) */
+    int32_t overrun_ticks;         /* ticks still to be missed */
+    double brownout_v;             /* supply cap while t < brownout_end_s */
+    double brownout_end_s;         /* -1: none */
+    double supply_v;               /* what the motors see until the next tick */
+    int32_t stall_mask;            /* wheels held while t < stall_end_s (1 left, 2 right) */
+    double stall_end_s;
 } botlab_sim_t;
 
 /* Names the refused field as section ("left_motor", "firmware", ...) and
@@ -153,7 +201,9 @@ botlab_status_t botlab_sim_init(botlab_sim_t *sim, const botlab_sim_config_t *cf
 void botlab_sim_reset(botlab_sim_t *sim);
 
 /* Checks a schedule: finite non-negative non-decreasing times, known kinds
- * and values, finite commands; *bad_index names the first bad event. */
+ * and values, finite commands, the faults' amounts and durations as above
+ * (field "value", "amount" or "duration_s"); *bad_index names the first
+ * bad event. */
 botlab_status_t botlab_sim_validate_events(const botlab_sim_event_t *events, uint32_t count,
                                            uint32_t *bad_index, const char **field);
 /* Replaces the schedule (caller-owned, must outlive its use); events

@@ -175,7 +175,8 @@ void bind_wheels(nb::module_ &m)
         .RW(botlab_encoder_config_t, encoder_resolution)
         .RW(botlab_encoder_config_t, gear_ratio)
         .RW(botlab_encoder_config_t, wheel_radius_m)
-        .RW(botlab_encoder_config_t, polarity);
+        .RW(botlab_encoder_config_t, polarity)
+        .RW(botlab_encoder_config_t, max_speed_m_s);
     nb::class_<botlab_encoder_sample_t>(m, "EncoderSampleC")
         .def(nb::init<>())
         .def_ro("delta_counts", &botlab_encoder_sample_t::delta_counts)

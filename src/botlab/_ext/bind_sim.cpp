@@ -26,8 +26,8 @@ namespace {
 
 using LogArray = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
 using WallArray = nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-// (time_s, kind, value, command or None)
-using EventTuple = std::tuple<double, int32_t, int32_t, std::optional<botlab_drive_command_t>>;
+// (time_s, kind, value, command or None, amount, duration_s)
+using EventTuple = std::tuple<double, int32_t, int32_t, std::optional<botlab_drive_command_t>, double, double>;
 // (x_min, y_min, x_max, y_max, terrain)
 using RegionTuple = std::tuple<double, double, double, double, int32_t>;
 
@@ -102,6 +102,8 @@ struct Sim {
             if (std::get<3>(t).has_value()) {
                 e.command = *std::get<3>(t);
             }
+            e.amount = std::get<4>(t);
+            e.duration_s = std::get<5>(t);
             next.push_back(e);
         }
         uint32_t bad = 0;
@@ -140,6 +142,39 @@ struct Sim {
         return LogArray(data, {static_cast<size_t>(rows), static_cast<size_t>(BOTLAB_SIM_LOG_COLUMNS)}, owner);
     }
 };
+
+// The core's internal state, read-only, for soak and fault checks (bounded
+// integrators and filters, the encoder guard's count): names are the C
+// fields, "<loop>_<field>" for the drive's four PIDs.
+nb::dict core_state(const Sim &s)
+{
+    const botlab_firmware_t &fw = s.state->fw;
+    nb::dict d;
+    const std::pair<const char *, const botlab_pid_t *> loops[] = {
+        {"left", &fw.drive.left_pid}, {"right", &fw.drive.right_pid},
+        {"forward", &fw.drive.forward_pid}, {"turn", &fw.drive.turn_pid}};
+    for (const auto &loop : loops) {
+        const std::string name = loop.first;
+        d[(name + "_integral").c_str()] = loop.second->integral;
+        d[(name + "_integral_limit").c_str()] = loop.second->cfg.integral_max;
+        d[(name + "_d_filter").c_str()] = loop.second->d_filter.output;
+        d[(name + "_prev_signal").c_str()] = loop.second->prev_signal;
+        d[(name + "_output").c_str()] = loop.second->output;
+    }
+    d["v_shaped_m_s"] = fw.drive.v_shaped_m_s;
+    d["w_shaped_rad_s"] = fw.drive.w_shaped_rad_s;
+    d["command_age_s"] = fw.drive.command_age_s;
+    d["left_speed_m_s"] = fw.left_encoder.speed_m_s;
+    d["right_speed_m_s"] = fw.right_encoder.speed_m_s;
+    d["left_implausible_samples"] = fw.left_encoder.implausible_samples;
+    d["right_implausible_samples"] = fw.right_encoder.implausible_samples;
+    d["left_guard_speed_m_s"] = fw.left_encoder.cfg.max_speed_m_s;
+    d["right_guard_speed_m_s"] = fw.right_encoder.cfg.max_speed_m_s;
+    d["gyro_bias_rad_s"] = fw.gyro_bias.bias_rad_s;
+    d["gyrodometry_heading_rad"] = fw.gyrodometry.heading_rad;
+    d["battery_charge"] = s.state->battery.charge;
+    return d;
+}
 
 void bind_configs(nb::module_ &m)
 {
@@ -247,7 +282,8 @@ void bind_handle(nb::module_ &m)
             std::vector<botlab_sim_log_row_t> one(1, *botlab_sim_last_row(s.state.get()));
             return make_log(one, 1);
         })
-        .def("max_rows", [](const Sim &s, double d) { return botlab_sim_max_rows(s.state.get(), d); });
+        .def("max_rows", [](const Sim &s, double d) { return botlab_sim_max_rows(s.state.get(), d); })
+        .def("core_state", &core_state);
 
     std::vector<std::string> names(botlab_sim_log_column_names,
                                    botlab_sim_log_column_names + BOTLAB_SIM_LOG_COLUMNS);
@@ -255,6 +291,11 @@ void bind_handle(nb::module_ &m)
     m.attr("SIM_EVENT_COMMAND") = static_cast<int>(BOTLAB_SIM_EVENT_COMMAND);
     m.attr("SIM_EVENT_IMU_FAULT") = static_cast<int>(BOTLAB_SIM_EVENT_IMU_FAULT);
     m.attr("SIM_EVENT_TERRAIN") = static_cast<int>(BOTLAB_SIM_EVENT_TERRAIN);
+    m.attr("SIM_EVENT_ENCODER_GLITCH") = static_cast<int>(BOTLAB_SIM_EVENT_ENCODER_GLITCH);
+    m.attr("SIM_EVENT_LOOP_OVERRUN") = static_cast<int>(BOTLAB_SIM_EVENT_LOOP_OVERRUN);
+    m.attr("SIM_EVENT_BROWNOUT") = static_cast<int>(BOTLAB_SIM_EVENT_BROWNOUT);
+    m.attr("SIM_EVENT_STALL") = static_cast<int>(BOTLAB_SIM_EVENT_STALL);
+    m.attr("SIM_MAX_OVERRUN_TICKS") = static_cast<int>(BOTLAB_SIM_MAX_OVERRUN_TICKS);
     std::vector<std::string> faults, terrains;
     for (int i = 0; i < BOTLAB_SIM_IMU_FAULT_COUNT; ++i) faults.emplace_back(botlab_sim_imu_fault_name(i));
     for (int i = 0; i < BOTLAB_SIM_TERRAIN_COUNT; ++i) terrains.emplace_back(botlab_sim_terrain_name(i));

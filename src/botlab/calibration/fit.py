@@ -63,7 +63,9 @@ def _least_squares(v: np.ndarray, d: np.ndarray, n_all: int, deadband: float) ->
         raise ValueError(f"only {n} of {n_all} points moved the wheel: cannot fit a line")
     s_v, s_d = v.sum(), d.sum()
     denominator = n * np.dot(v, v) - s_v**2
-    if denominator <= 0.0:
+    # Equal speeds give a denominator of rounding noise, not always <= 0 (0.01 m/s
+    # three times: +1e-19, and a slope of 32): compare the speeds themselves.
+    if not np.ptp(v) > 0.0 or denominator <= 0.0:
         raise ValueError("all moving points have the same speed: cannot fit a line")
     slope = (n * np.dot(v, d) - s_v * s_d) / denominator
     intercept = (s_d - slope * s_v) / n

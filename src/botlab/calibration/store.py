@@ -30,6 +30,13 @@ from botlab.wheel_calibration import WheelCalibrationConfig
 from botlab.calibration.fit import LineFit
 
 GAIN_LOOPS = ("left_wheel", "right_wheel", "forward", "turn")
+# [meta]: where the file came from.  The tools write these; any other key is
+# refused like a typo anywhere else in the file.
+META_KEYS = (
+    "robot", "terrain", "seed", "date", "botlab_version", "source", "duty_step", "step_s", "repeats",
+    "umbmark_date", "umbmark_botlab_version", "umbmark_seed", "umbmark_side_m", "umbmark_runs", "umbmark_terrain",
+    "umbmark_source", "umbmark_e_d", "umbmark_e_b", "umbmark_emax_syst_before_m", "umbmark_emax_syst_after_m",
+)
 # UMBmark-style corrections outside this band are a measurement fault, not a robot.
 PLAUSIBLE_FACTOR = (0.9, 1.1)
 
@@ -86,6 +93,9 @@ def calibration_to_toml(cal: Calibration) -> str:
 def write_calibration(path: str | os.PathLike[str], cal: Calibration) -> Path:
     """Writes atomically: the old file survives any failure."""
     check_factors(cal.odometry, path)
+    unknown = sorted(set(cal.meta) - set(META_KEYS))
+    if unknown:  # the file would be refused when read back
+        raise ValueError(f"{path}: meta keys {unknown} are not calibration meta keys ({', '.join(META_KEYS)})")
     return atomic_write_text(Path(path), calibration_to_toml(cal))
 
 
@@ -105,7 +115,8 @@ def _line_fit(table: Table, direction: str) -> LineFit:
 
 
 def load_calibration(path: str | os.PathLike[str]) -> Calibration:
-    """Reads and validates a calibration file; errors name the file and key."""
+    """Reads and validates a calibration file; errors name the file, line and
+    key, and an unknown table or key (a typo) is refused."""
     root = Table(path, load_toml(path))
     lines = {side: {d: _line_fit(root.table(side).table(d), d) for d in DIRECTIONS} for side in WHEELS}
     pol = root.table("polarity", required=False)
@@ -121,5 +132,10 @@ def load_calibration(path: str | os.PathLike[str]) -> Calibration:
         gains = DriveGains(*(LoopGains(**{k: g.table(loop).float(k, 0.0, non_negative=True)
                                           for k in ("kp", "ki", "kd", "d_cutoff_hz", "integral_limit", "integral_band")})
                              for loop in GAIN_LOOPS))
-    meta = dict(root.data.get("meta", {}))
+    meta_table = root.table("meta", required=False)
+    meta_table.only(META_KEYS)
+    meta = dict(meta_table.data)
+    if "robot" in meta:
+        meta["robot"] = meta_table.str("robot")
+    root.refuse_unknown()
     return Calibration(lines=lines, polarity=polarity, odometry=factors, gains=gains, meta=meta)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Callable, Iterator
 
 from botlab.calibration.store import Calibration, load_calibration
@@ -15,18 +17,72 @@ from botlab.robot import RobotFactory
 def add_calibration_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration file from `botlab calibrate` (default: the profile's uncalibrated lines)")
+    parser.add_argument("--force", action="store_true",
+                        help="use a --calibration made on another robot than --robot (refused otherwise)")
 
 
 def add_terrain_argument(parser: argparse.ArgumentParser) -> None:
+    from botlab.names import add_choice_argument
     from botlab.sim_robot import TERRAINS
 
-    parser.add_argument("--terrain", default="mat", choices=TERRAINS, help="floor under the robot (default: mat)")
+    add_choice_argument(parser, "--terrain", TERRAINS, default="mat", help="floor under the robot (default: mat)")
 
 
 def robot_and_calibration(args: argparse.Namespace) -> tuple[RobotProfile, Calibration | None]:
+    """The profile, and the calibration checked to be this robot's (unless --force)."""
     profile = load_profile(args.robot)
     path = getattr(args, "calibration", None)
-    return profile, (load_calibration(path) if path else None)
+    if not path:
+        return profile, None
+    calibration = load_calibration(path)
+    check_calibration_robot(calibration, profile, path, force=getattr(args, "force", False))
+    return profile, calibration
+
+
+def check_calibration_robot(calibration: Calibration, profile: RobotProfile, path: str, *, force: bool) -> None:
+    """Each robot's motors differ (the report's MBot #26 and #105 by up to
+    10 % in slope): another robot's lines make every controller worse."""
+    made_on = calibration.meta.get("robot")
+    if made_on is None or made_on == profile.name:
+        return
+    if force:
+        print(f"botlab: warning: {path} was made on robot {made_on!r}, used on {profile.name!r} (--force)",
+              file=sys.stderr)
+        return
+    raise ValueError(f"{path}: this calibration was made on robot {made_on!r} but --robot is {profile.name!r}; "
+                     f"each robot's motors differ, so calibrate this one (botlab calibrate --robot {profile.name} "
+                     f"--out FILE) or pass --force to use it anyway")
+
+
+def check_output_file(path: str | None, flag: str) -> None:
+    """Refuses, before anything runs, an output file that could not be written."""
+    if not path:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise ValueError(f"{flag} {path}: is a directory; give a file name")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {path}: directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path}: directory {str(parent)!r} is not writable")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise ValueError(f"{flag} {path}: the file exists and is not writable")
+
+
+def check_output_directory(path: str, flag: str) -> None:
+    """Refuses, before anything runs, an output directory that could not be
+    made: the nearest existing ancestor must be a writable directory."""
+    target = Path(os.path.abspath(path))
+    if target.exists() and not target.is_dir():
+        raise ValueError(f"{flag} {path}: exists and is not a directory")
+    ancestor = target.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{flag} {path}: {str(ancestor)!r} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path}: directory {str(ancestor)!r} is not writable")
 
 
 def factory_for(profile: RobotProfile) -> RobotFactory:

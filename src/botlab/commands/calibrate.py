@@ -14,7 +14,7 @@ import argparse
 import sys
 
 from botlab.calibration.store import write_calibration
-from botlab.commands._common import add_terrain_argument, factory_for
+from botlab.commands._common import add_terrain_argument, check_output_file, factory_for
 from botlab.experiments.calibrate import run_calibration
 from botlab.experiments.sections import calibration_metrics
 from botlab.profile import load_profile
@@ -31,6 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    check_output_file(args.out, "--out")
     profile = load_profile(args.robot)
     result = run_calibration(factory_for(profile), profile, seed=args.seed, terrain=args.terrain,
                              duty_step=args.duty_step, step_s=args.step_time)

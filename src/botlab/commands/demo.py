@@ -15,6 +15,7 @@ import numpy as np
 from botlab.drive import Drive, DriveCommand, DriveConfig, preset_gains
 from botlab.metrics import step_metrics
 from botlab.profile import load_profile
+from botlab.robot import check_run_fits
 from botlab.wheel_calibration import WheelCalibration
 
 NAME = "demo"
@@ -34,7 +35,7 @@ def simulate_wheel_step(mode: str, speed_m_s: float, duration_s: float, tau_s: f
     truth = WheelCalibration(profile.plant_motors.left)
     config = DriveConfig(dt_s=dt, wheel_base_m=profile.geometry.wheel_base_m,
                          left_calibration=believed, right_calibration=believed,
-                         gains=preset_gains("wheel_pid"))
+                         gains=preset_gains("wheel-pid"))
     drive = Drive(config)
     drive.command(DriveCommand.wheels(mode, speed_m_s, speed_m_s))
     decay = 1.0 - np.exp(-dt / tau_s)
@@ -53,8 +54,10 @@ def run(args: argparse.Namespace) -> dict:
     if not args.speed > 0 or not args.duration > 0 or not args.tau > 0:
         raise ValueError("--speed, --duration and --tau must be > 0")
     profile = load_profile(args.robot)
-    result = {mode: simulate_wheel_step(mode, args.speed, args.duration, args.tau, profile)
-              for mode in ("open_loop", "wheel_pid")}
+    check_run_fits(args.duration, profile.control_rate_hz, "the demo")
+    # JSON keys are identifiers (snake_case, as in metrics.json); the values name the modes
+    result = {mode.replace("-", "_"): simulate_wheel_step(mode, args.speed, args.duration, args.tau, profile)
+              for mode in ("open-loop", "wheel-pid")}
     if not args.json:
         print(f"wheel-speed step to {args.speed} m/s on {profile.name} (first-order motor, tau {args.tau} s)")
         for mode, m in result.items():

@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from botlab.commands._common import add_calibration_argument, factory_for, progress, robot_and_calibration
+from botlab.commands._common import add_calibration_argument, check_output_directory, factory_for, progress, \
+    robot_and_calibration
+from botlab.errors import ExperimentFailed
 from botlab.experiments.lab import LabContext, run_lab
 from botlab.report import metrics_document, write_report
 
@@ -47,15 +49,22 @@ def print_summary(run_data) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    check_output_directory(args.out, "--out")
     profile, calibration = robot_and_calibration(args)
     ctx = LabContext(profile=profile, factory=factory_for, seed=args.seed, calibration=calibration)
     with progress(f"lab on {profile.name}") as update:
         run_data, extra = run_lab(ctx, ["botlab", *sys.argv[1:]], update)
+    failed = [s for s in run_data.sections if s.status == "failed"]
+    if failed and len(failed) == len(run_data.sections):
+        # nothing worth a page: the previous report (and its calibration) stays
+        first = failed[0].paragraphs[0] if failed[0].paragraphs else ""
+        raise RuntimeError(f"every section failed, so nothing was written and {args.out} is as it was; "
+                           f"the first, {failed[0].key}: {first}")
     index = write_report(run_data, args.out, extra_files=extra)
-    failed = [s.key for s in run_data.sections if s.status == "failed"]
     if not args.json:
         print_summary(run_data)
     print(f"wrote {index}", file=sys.stderr)
     if failed:
-        raise RuntimeError(f"experiments failed: {', '.join(failed)} (see {index})")
+        raise ExperimentFailed(f"sections failed: {', '.join(s.key for s in failed)} (see {index})",
+                               metrics_document(run_data))
     return metrics_document(run_data)

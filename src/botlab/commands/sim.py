@@ -12,9 +12,13 @@ import argparse
 import math
 import sys
 
+from botlab.commands._common import check_output_file
 from botlab.drive import DRIVE_MODES, DriveCommand
+from botlab.experiments.maze import check_robot_fits
 from botlab.maze import load_maze
+from botlab.names import add_choice_argument
 from botlab.profile import load_profile
+from botlab.robot import check_run_fits
 from botlab.sim import TERRAINS, Schedule, Simulator
 
 NAME = "sim"
@@ -25,9 +29,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="seconds of sim time (default 10)")
     parser.add_argument("--vx", type=float, default=0.2, help="forward velocity set-point, m/s (default 0.2)")
     parser.add_argument("--wz", type=float, default=0.0, help="turn rate set-point, rad/s (default 0)")
-    parser.add_argument("--mode", default="frame_advanced", choices=[m for m in DRIVE_MODES if m != "pwm"],
-                        help="the firmware's drive mode (default frame_advanced)")
-    parser.add_argument("--terrain", default=None, choices=TERRAINS, help="base terrain (default: the profile's)")
+    add_choice_argument(parser, "--mode", [m for m in DRIVE_MODES if m != "pwm"], default="frame-advanced",
+                        help="the firmware's drive mode (default: frame-advanced)")
+    add_choice_argument(parser, "--terrain", TERRAINS, default=None, help="base terrain (default: the profile's)")
     parser.add_argument("--maze", default=None, help="a shipped world name or a maze file: walls and start")
     parser.add_argument("--log", default=None, metavar="FILE.csv", help="write the log as CSV")
 
@@ -37,8 +41,13 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--duration must be > 0, got {args.duration}")
     if not (math.isfinite(args.vx) and math.isfinite(args.wz)):
         raise ValueError("--vx and --wz must be finite")
+    check_output_file(args.log, "--log")
     profile = load_profile(args.robot)
+    # before the schedule: a held command is one event every 0.1 s
+    check_run_fits(args.duration, profile.control_rate_hz, "--duration")
     maze = load_maze(args.maze) if args.maze else None
+    if maze is not None:
+        check_robot_fits(maze, profile)
     sim = Simulator(profile, seed=args.seed, maze=maze)
     schedule = Schedule()
     if args.terrain is not None:

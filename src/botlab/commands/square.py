@@ -9,6 +9,8 @@ import argparse
 
 from botlab.commands._common import add_calibration_argument, add_terrain_argument, factory_for, robot_and_calibration
 from botlab.experiments.square import run_square
+from botlab.names import add_choice_argument
+from botlab.profile import HEADING_SOURCES
 
 NAME = "square"
 HELP = "drive a square on odometry: end pose against the start, odometry against truth"
@@ -17,7 +19,7 @@ HELP = "drive a square on odometry: end pose against the start, odometry against
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--side", type=float, default=1.0, help="side of the square in m (default 1.0)")
     parser.add_argument("--speed", type=float, default=0.25, help="speed on the legs in m/s (default 0.25)")
-    parser.add_argument("--heading", choices=("odometry", "gyrodometry"), default=None,
+    add_choice_argument(parser, "--heading", HEADING_SOURCES, default=None,
                         help="heading source of the firmware (default: the profile's)")
     add_calibration_argument(parser)
     add_terrain_argument(parser)

@@ -14,13 +14,15 @@ import argparse
 
 from botlab.commands._common import add_calibration_argument, add_terrain_argument, factory_for, robot_and_calibration
 from botlab.experiments.step import CONTROLLERS, run_step
+from botlab.names import add_choice_argument
 
 NAME = "step"
 HELP = "step response of a drive controller (rise, overshoot, settling, steady-state error, IAE, ITAE)"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--controller", required=True, help=f"one of: {', '.join(CONTROLLERS)}")
+    add_choice_argument(parser, "--controller", tuple(CONTROLLERS), required=True,
+                        help="the drive controller (its drive mode and gains)")
     parser.add_argument("--vx", type=float, default=0.0, help="forward set-point in m/s")
     parser.add_argument("--wz", type=float, default=0.0, help="turn set-point in rad/s")
     parser.add_argument("--duration", type=float, default=2.0, help="seconds of the step (default 2)")

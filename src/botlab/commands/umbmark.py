@@ -24,8 +24,8 @@ import math
 import sys
 
 from botlab.calibration.store import write_calibration
-from botlab.commands._common import add_calibration_argument, add_terrain_argument, factory_for, progress, \
-    robot_and_calibration
+from botlab.commands._common import add_calibration_argument, add_terrain_argument, check_output_file, factory_for, \
+    progress, robot_and_calibration
 from botlab.experiments.calibrate import run_calibration
 from botlab.experiments.umbmark_run import DEFAULT_RUNS, DEFAULT_SIDE_M, run_umbmark, true_corrections
 from botlab.umbmark import read_measured_positions
@@ -55,6 +55,7 @@ def run(args: argparse.Namespace) -> dict:
     out = args.out or args.calibration
     if not out:
         raise ValueError("give --out FILE (the calibration file to write) or --calibration FILE to extend")
+    check_output_file(out, "--out" if args.out else "--calibration")
     if not (isinstance(args.runs, int) and args.runs >= 1):
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
     if not (math.isfinite(args.side) and args.side > 0.0):

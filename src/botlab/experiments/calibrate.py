@@ -31,11 +31,13 @@ from botlab.calibration.store import Calibration, Polarity
 from botlab.drive import DriveCommand
 from botlab.firmware import FirmwareConfig
 from botlab.profile import DIRECTIONS, WHEELS, RobotProfile
-from botlab.robot import Robot, RobotFactory, Telemetry, count_delta
+from botlab.robot import Robot, RobotFactory, Telemetry, check_run_fits, count_delta
 from botlab.robot_config import firmware_config
 
 POLARITY_DUTY = 0.4
 POLARITY_STEP_S = 0.4
+POLARITY_REST_S = 0.3
+SWEEP_REST_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,7 @@ def detect_polarity(robot: Robot) -> tuple[Polarity, list[dict[str, float]]]:
                            "counts_left": count_delta(log.count_left[0], log.count_left[-1]),
                            "counts_right": count_delta(log.count_right[0], log.count_right[-1])})
             robot.command(DriveCommand.pwm(0.0, 0.0))
-            robot.advance(0.3)
+            robot.advance(POLARITY_REST_S)
     ccw = max(trials, key=lambda t: t["gyro_z_rad_s"])
     if not ccw["gyro_z_rad_s"] > 0.0 or ccw["counts_left"] == 0 or ccw["counts_right"] == 0:
         raise RuntimeError("polarity check failed: no duty combination turned the robot "
@@ -100,7 +102,7 @@ def sweep(robot: Robot, profile: RobotProfile, duty_step: float, step_s: float,
           settle_fraction: float) -> tuple[dict[str, dict[str, SweepPoints]], Telemetry]:
     """Both wheels at each duty; speeds from encoder counts (polarity applied by the firmware's config)."""
     metres_per_count = 2.0 * math.pi * profile.geometry.wheel_radius_m / profile.geometry.counts_per_wheel_rev
-    levels = np.round(np.arange(0.0, 1.0 + duty_step / 2, duty_step), 10)
+    levels = duty_levels(duty_step)
     points: dict[str, dict[str, list[tuple[float, float]]]] = {s: {d: [] for d in DIRECTIONS} for s in WHEELS}
     logs = []
     for direction, sign in (("forward", 1.0), ("reverse", -1.0)):
@@ -116,9 +118,19 @@ def sweep(robot: Robot, profile: RobotProfile, duty_step: float, step_s: float,
                 speed = polarity * count_delta(counts[0], counts[-1]) * metres_per_count / span_s
                 points[side][direction].append((duty, speed))
         robot.command(DriveCommand.pwm(0.0, 0.0))
-        logs.append(robot.advance(1.0))
+        logs.append(robot.advance(SWEEP_REST_S))
     return ({s: {d: SweepPoints(np.array([p[0] for p in points[s][d]]), np.array([p[1] for p in points[s][d]]))
                  for d in DIRECTIONS} for s in WHEELS}, Telemetry.concat(logs))
+
+
+def duty_levels(duty_step: float) -> np.ndarray:
+    return np.round(np.arange(0.0, 1.0 + duty_step / 2, duty_step), 10)
+
+
+def calibration_duration_s(duty_step: float, step_s: float, repeats: int) -> float:
+    """How long the whole procedure drives: the polarity check and the sweeps."""
+    polarity_s = 4 * (POLARITY_STEP_S + POLARITY_REST_S)
+    return polarity_s + repeats * 2 * (len(duty_levels(duty_step)) * step_s + SWEEP_REST_S)
 
 
 def robot_polarity(robot: Robot, side: str) -> int:
@@ -136,6 +148,9 @@ def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, 
         raise ValueError("step_s must be > 0 and settle_fraction in [0, 1)")
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
+    # the sweeps' logs are kept until the fit: refuse a procedure they would not fit
+    check_run_fits(calibration_duration_s(duty_step, step_s, repeats), profile.control_rate_hz,
+                   f"the calibration ({repeats} sweeps of {step_s:g} s per duty step of {duty_step:g})")
     robot = factory(_raw_polarity_config(profile), terrain=terrain, seed=seed)
     polarity, trials = detect_polarity(robot)
     robot = factory(firmware_config(profile, polarity=polarity), terrain=terrain, seed=seed + 1)

@@ -119,7 +119,7 @@ SCENARIOS: tuple[Scenario, ...] = (
              "bit.", imu_fault="freeze", fault_at="leg2"),
     Scenario("imu-never-starts", "IMU never starts",
              "The IMU never delivers a sample (the report's IMU that did not turn on); the gyro reads 0.",
-             imu_fault="never_starts"),
+             imu_fault="never-starts"),
     Scenario("imu-stop", "IMU stops delivering",
              f"The IMU stops delivering {FAULT_INTO_LEG_S:g} s into leg 2; the firmware keeps the last value.",
              imu_fault="stop", fault_at="leg2"),
@@ -185,7 +185,7 @@ def estimator_config(profile: RobotProfile, calibration: Calibration | None, est
     if estimator not in ESTIMATORS:
         raise ValueError(f"unknown heading estimator {estimator!r}; valid: {', '.join(ESTIMATORS)}")
     source = "odometry" if estimator == "odometry" else "gyrodometry"
-    return firmware_config(profile, calibration, gains="frame_advanced", heading_source=source,
+    return firmware_config(profile, calibration, gains="frame-advanced", heading_source=source,
                            gyro_use_health=estimator != "unmonitored")
 
 
@@ -228,7 +228,7 @@ def _drive(robot, s: Scenario, side_m: float, speed_m_s: float, turn_rate_rad_s:
             parts.append(_lift_and_turn(robot, LIFT_RATE_RAD_S, LIFT_ANGLE_RAD))
         if s.imu_fault is not None and s.fault_at == f"turn{leg}":
             began = _schedule_fault(robot, s.imu_fault, FAULT_INTO_TURN_S)
-        turn = turn_angle(robot, math.pi / 2, rate_rad_s=turn_rate_rad_s, max_time_s=turn_timeout_s)
+        turn = turn_angle(robot, math.pi / 2, rate_rad_s=turn_rate_rad_s, give_up_after_s=turn_timeout_s)
         parts.append(turn)
         # the estimate never arrived at the quarter turn: turn_angle gave up
         turned = turn.last("odo_heading_unwrapped_rad") - turn.odo_heading_unwrapped_rad[0]

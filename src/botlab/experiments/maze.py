@@ -5,7 +5,7 @@ own odometry, as the MBot's host program would:
     every control tick (profile.dt_s):
         pose  = the latest odometry pose in the telemetry
         (v, w) = PathFollower.step(pose, dt_s)         path = plan_path(maze)
-        robot.command(DriveCommand.body("frame_advanced", v, w))
+        robot.command(DriveCommand.body("frame-advanced", v, w))
 
 The firmware's odometry starts at the start pose (the centre of S heading
 +x), so the follower's frame is the maze's.  Fast limits (0.8 m/s, pi rad/s)
@@ -47,10 +47,10 @@ from botlab.drive import DriveCommand
 from botlab.maze import Maze, distance_to_polyline, plan_path, planned_polyline
 from botlab.path_follower import CONTROLLER_NAMES, SPEEDS, PathFollower, PathFollowerConfig, preset
 from botlab.profile import RobotProfile
-from botlab.robot import RobotFactory, Telemetry
+from botlab.robot import RobotFactory, Telemetry, check_run_fits
 from botlab.robot_config import firmware_config
 
-DRIVE_MODE = "frame_advanced"
+DRIVE_MODE = "frame-advanced"
 DEFAULT_TIMEOUT_S = 120.0
 SETTLE_S = 0.5  # after the follower's stop: the robot comes to rest before the final error is taken
 
@@ -91,7 +91,7 @@ class MazeResult:
     def as_dict(self) -> dict:
         out = {k: getattr(self, k) for k in CONTRACT_KEYS}
         out.update(aborted=self.aborted, timed_out=self.timed_out, robot=self.robot, maze=self.maze,
-                   controller=self.controller, speed=self.speed, vmax_m_s=self.vmax_m_s,
+                   controller=self.controller, limits=self.speed, vmax_m_s=self.vmax_m_s,
                    wmax_rad_s=self.wmax_rad_s, final_odometry_error_m=self.final_odometry_error_m)
         return out
 
@@ -104,7 +104,8 @@ def follower_config(controller: str, speed: str, vmax_m_s: float | None = None,
     if speed not in SPEEDS:
         raise ValueError(f"unknown speed {speed!r}; valid: {', '.join(SPEEDS)}")
     config = preset(controller, speed)
-    for name, value, key in (("--vmax", vmax_m_s, "max_speed_m_s"), ("--wmax", wmax_rad_s, "max_turn_rate_rad_s")):
+    for name, value, key in (("speed limit", vmax_m_s, "max_speed_m_s"), ("turn-rate limit", wmax_rad_s,
+                                                                        "max_turn_rate_rad_s")):
         if value is None:
             continue
         if not (math.isfinite(value) and value > 0.0):
@@ -130,6 +131,8 @@ def run_maze(factory: RobotFactory, profile: RobotProfile, maze: Maze, controlle
     """One run from S to G; see the module doc for the loop and the metrics."""
     if not (math.isfinite(timeout_s) and timeout_s > 0.0):
         raise ValueError(f"timeout must be a positive number of seconds, got {timeout_s}")
+    check_run_fits(timeout_s + SETTLE_S, profile.control_rate_hz, "the maze run (its timeout)")
+    check_robot_fits(maze, profile)
     config = follower_config(controller, speed, vmax_m_s, wmax_rad_s)
     waypoints = [(x, y, 0.0) for x, y in plan_path(maze)]
     follower = PathFollower(config, waypoints)  # refuses a bad path or config (ValueError)
@@ -193,6 +196,15 @@ def run_maze(factory: RobotFactory, profile: RobotProfile, maze: Maze, controlle
         follower_t_s=np.asarray(ts) - start_t, follower_v_m_s=np.asarray(vs), follower_w_rad_s=np.asarray(ws),
         follower_cross_track_m=np.asarray(es), telemetry=telemetry, planned_xy=polyline, walls=maze.walls,
         goal_xy=maze.goal_xy, start_time_s=start_t)
+
+
+def check_robot_fits(maze: Maze, profile: RobotProfile) -> None:
+    """A corridor one cell wide must be wider than the robot's body."""
+    across_m = 2.0 * profile.geometry.body_radius_m
+    if not maze.cell_m > across_m:
+        raise ValueError(f"{maze.name}: cell_m {maze.cell_m:g} m is narrower than {profile.name} "
+                         f"({across_m:g} m across, geometry.body_radius_m {profile.geometry.body_radius_m:g} m): "
+                         "the robot cannot pass a corridor one cell wide")
 
 
 def has_odometry_factors(calibration: Calibration | None) -> bool:

@@ -52,7 +52,7 @@ def run_odometry_check(factory: RobotFactory, profile: RobotProfile, *, seed: in
                        tests: tuple[tuple[str, float], ...] = REPORT_TESTS) -> list[OdometryTrial]:
     trials = []
     for index, (kind, target) in enumerate(tests):
-        robot = factory(firmware_config(profile, calibration, gains="frame_advanced"), terrain=terrain,
+        robot = factory(firmware_config(profile, calibration, gains="frame-advanced"), terrain=terrain,
                         seed=seed + index)
         if not robot.has_truth:
             raise ValueError("the odometry check needs ground truth (a simulated robot)")

@@ -50,7 +50,7 @@ def run_square(factory: RobotFactory, profile: RobotProfile, *, side_m: float = 
                turn_rate_rad_s: float = 1.0, heading_source: str | None = None) -> SquareResult:
     if not side_m > 0.0 or not math.isfinite(side_m):
         raise ValueError(f"--side must be a positive number of metres, got {side_m}")
-    robot = factory(firmware_config(profile, calibration, gains="frame_advanced", heading_source=heading_source),
+    robot = factory(firmware_config(profile, calibration, gains="frame-advanced", heading_source=heading_source),
                     terrain=terrain, seed=seed)
     start_t = robot.time_s
     log = drive_square(robot, side_m, speed_m_s, turn_rate_rad_s)

@@ -17,16 +17,17 @@ import numpy as np
 from botlab.calibration.store import Calibration
 from botlab.drive import DriveCommand
 from botlab.metrics import StepMetrics, step_metrics
+from botlab.names import parse_choice
 from botlab.profile import RobotProfile
 from botlab.robot import RobotFactory, Telemetry
 from botlab.robot_config import firmware_config
 
 # CLI name -> (drive mode, gain preset)
 CONTROLLERS: dict[str, tuple[str, str]] = {
-    "open-loop": ("open_loop", "wheel_pid"),
-    "wheel-pid": ("wheel_pid", "wheel_pid"),
-    "frame-simple": ("frame_simple", "frame_simple"),
-    "frame-advanced": ("frame_advanced", "frame_advanced"),
+    "open-loop": ("open-loop", "wheel-pid"),
+    "wheel-pid": ("wheel-pid", "wheel-pid"),
+    "frame-simple": ("frame-simple", "frame-simple"),
+    "frame-advanced": ("frame-advanced", "frame-advanced"),
 }
 # The report's set-points and durations.
 REPORT_LINEAR_STEPS = ((0.25, 2.0), (0.5, 2.0), (1.0, 1.0))
@@ -34,9 +35,7 @@ REPORT_ANGULAR_STEPS = ((math.pi / 8, 2.0), (math.pi / 2, 2.0), (math.pi, 2.0))
 
 
 def check_controller(name: str) -> tuple[str, str]:
-    if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[name]
+    return CONTROLLERS[parse_choice(name, CONTROLLERS, "controller")]
 
 
 @dataclass(frozen=True)

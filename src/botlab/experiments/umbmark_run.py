@@ -169,7 +169,7 @@ def _start_frame(x: np.ndarray, y: np.ndarray, heading0: float) -> np.ndarray:
 
 def _robot(factory: RobotFactory, profile: RobotProfile, calibration: Calibration, seed: int, terrain: str):
     # UMBmark calibrates the wheels' odometry: the gyro stays out of the heading.
-    config = firmware_config(profile, calibration, gains="frame_advanced", heading_source="odometry")
+    config = firmware_config(profile, calibration, gains="frame-advanced", heading_source="odometry")
     return factory(config, seed=seed, terrain=terrain)
 
 

@@ -194,6 +194,36 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray] | None:
         raise RunDataError(f"{path}: not a readable .npz archive ({error})") from None
 
 
+def strict_json(text: str, path: Path) -> Any:
+    """json.loads, refusing NaN and Infinity: they are not JSON (RFC 8259),
+    and save_run never writes them."""
+    def refuse(token: str) -> None:
+        # parse_constant is not told where: find the token outside strings
+        index = _constant_position(text, token)
+        line = text.count("\n", 0, index) + 1
+        column = index - (text.rfind("\n", 0, index) + 1) + 1
+        raise RunDataError(f"{path}: not strict JSON (line {line}, column {column}): {token} is not a JSON "
+                           "number (write null for a missing value)")
+    return json.loads(text, parse_constant=refuse)
+
+
+def _constant_position(text: str, token: str) -> int:
+    index, in_string = 0, False
+    while index < len(text):
+        char = text[index]
+        if in_string:
+            if char == "\\":
+                index += 2  # an escaped character, a quote included
+                continue
+            in_string = char != '"'
+        elif char == '"':
+            in_string = True
+        elif text.startswith(token, index):
+            return index
+        index += 1
+    return 0
+
+
 def load_run(directory: str | os.PathLike[str]) -> RunData:
     """Read back what `save_run` wrote: same values, arrays bit-identical."""
     source = Path(directory)
@@ -204,7 +234,7 @@ def load_run(directory: str | os.PathLike[str]) -> RunData:
         raise RunDataError(f"{run_json}: missing, so {source} holds no saved botlab run "
                            f"(write one with `botlab lab --out {source}`)")
     try:
-        doc = json.loads(run_json.read_text(encoding="utf-8"))
+        doc = strict_json(run_json.read_text(encoding="utf-8"), run_json)
     except json.JSONDecodeError as error:
         raise RunDataError(f"{run_json}: not valid JSON (line {error.lineno}, column {error.colno}): "
                            f"{error.msg}") from None

@@ -11,11 +11,13 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from botlab import _core
+from botlab.names import spelled
 from botlab.profile import RobotProfile
 from botlab.tomlkeys import Table
 
-TERRAINS: tuple[str, ...] = tuple(_core.SIM_TERRAINS)
-IMU_FAULTS: tuple[str, ...] = tuple(_core.SIM_IMU_FAULTS)
+# in botlab's one spelling (botlab.names): never-starts, not never_starts
+TERRAINS: tuple[str, ...] = spelled(_core.SIM_TERRAINS)
+IMU_FAULTS: tuple[str, ...] = spelled(_core.SIM_IMU_FAULTS)
 WHEELS = ("left", "right")
 DIRECTIONS = ("forward", "reverse")
 
@@ -127,9 +129,7 @@ class PlantConfig:
 
 
 def _only(table: Table, allowed: set[str]) -> None:
-    for key in table.data:
-        if key not in allowed:
-            raise table.error(key, f"unknown key; valid: {', '.join(sorted(allowed))}")
+    table.only(allowed)
 
 
 def _line(table: Table, direction: str) -> MotorLine:

@@ -14,7 +14,8 @@ from botlab.drive import DriveCommand
 from botlab.firmware import FirmwareConfig
 from botlab.profile import RobotProfile, load_profile
 from botlab.robot_config import firmware_config
-from botlab.sim.log import SimLog
+from botlab.robot import check_run_fits
+from botlab.sim.log import LOG_COLUMNS, SimLog
 from botlab.sim.plant import (IMU_FAULTS, TERRAINS, BatteryConfig, EncoderTruth, ImuConfig, MotorConfig,
                               PlantConfig, RubConfig, TerrainConfig, read_plant)
 from botlab.sim.schedule import Schedule, _index
@@ -132,17 +133,22 @@ class Simulator:
 
     def _restart(self) -> None:
         if self.plant.imu_fault != "ok":
-            self._c.set_imu_fault(IMU_FAULTS.index(self.plant.imu_fault))
+            self._c.set_imu_fault(_index(self.plant.imu_fault, IMU_FAULTS, "IMU fault"))
         if self.odometry_at_start:
             self._c.reset_odometry(*self.start)
 
     # --- whole runs ---------------------------------------------------------
     def run(self, duration_s: float, schedule: Schedule | None = None) -> SimLog:
         """Restarts at t = 0, applies the schedule, runs duration_s: one C call."""
+        self._check_fits(duration_s)
         self.reset()
         if schedule is not None:
             self._c.set_schedule(schedule.c_events())
         return SimLog(self._c.advance(float(duration_s)))
+
+    def _check_fits(self, duration_s: float) -> None:
+        check_run_fits(float(duration_s), self.profile.control_rate_hz, "the simulated run",
+                       row_bytes=8 * len(LOG_COLUMNS))
 
     # --- step by step -------------------------------------------------------
     def reset(self) -> None:
@@ -171,6 +177,7 @@ class Simulator:
 
     def advance(self, duration_s: float) -> SimLog:
         """Runs duration_s (whole physics steps) from now; the ticks' rows."""
+        self._check_fits(duration_s)
         return SimLog(self._c.advance(float(duration_s)))
 
     def reset_odometry(self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0) -> None:
@@ -180,6 +187,11 @@ class Simulator:
     @property
     def time_s(self) -> float:
         return self._c.time_s
+
+    def core_state(self) -> dict:
+        """The firmware's inner state, read-only: PID integrals, filter states,
+        encoder samples refused (what a soak or a fault test bounds)."""
+        return dict(self._c.core_state())
 
     @property
     def last(self) -> SimLog:

@@ -1,0 +1,151 @@
+"""Set-up without root: the Makefile's Debian packages go through one helper
+(tools/apt-install.sh) that uses sudo when not root and, when it cannot,
+prints the install line and stops; `make run` asks only for what running needs.
+
+Every case runs the real make targets on a copy of the Makefile and the
+helper, with PATH holding only stub executables: a fake `id` (the uid), and
+fake `sudo` and `apt-get` that record their argv, so nothing is installed.
+BOTLAB_SETUP_MAKEFILE=<file> runs the same cases on another Makefile (the
+cases fail on the one before this change, which called apt-get directly).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+MAKEFILE = Path(os.environ.get("BOTLAB_SETUP_MAKEFILE", ROOT / "Makefile"))
+MAKE = shutil.which("make")
+RUN_PACKAGES = {"cmake", "ninja-build", "g++"}
+NOT_FOR_RUN = {"libgtest-dev", "chromium", "gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "clang",
+               "libclang-rt-dev"}
+
+pytestmark = pytest.mark.skipif(MAKE is None, reason="needs GNU make")
+
+
+def _stub(folder: Path, name: str, body: str) -> None:
+    path = folder / name
+    path.write_text("#!/bin/sh\n" + body)
+    path.chmod(0o755)
+
+
+@pytest.fixture
+def box(tmp_path):
+    """A repository copy and a stub-only PATH; returns a runner of make."""
+    repo = tmp_path / "repo"
+    (repo / "tools").mkdir(parents=True)
+    shutil.copy(MAKEFILE, repo / "Makefile")
+    helper = ROOT / "tools" / "apt-install.sh"
+    if helper.exists():
+        shutil.copy(helper, repo / "tools" / "apt-install.sh")
+    for name in ("pyproject.toml", "CMakeLists.txt"):
+        (repo / name).write_text("")
+    stubs = tmp_path / "bin"
+    stubs.mkdir()
+    log = tmp_path / "calls.log"
+    _stub(stubs, "id", 'echo "${STUB_UID:-1000}"\n')
+    _stub(stubs, "apt-get", f'echo "apt-get $*" >> "{log}"\n')
+    for tool in ("mkdir", "touch", "find", "cat", "uname"):
+        found = shutil.which(tool)
+        if found:
+            (stubs / tool).symlink_to(found)
+
+    def make(*args: str, uid: int = 1000, sudo_rc: int | None = 0, present: tuple[str, ...] = (),
+             python: str = "python3-not-installed") -> subprocess.CompletedProcess[str]:
+        if sudo_rc is None:
+            (stubs / "sudo").unlink(missing_ok=True)
+        else:
+            _stub(stubs, "sudo", f'echo "sudo $*" >> "{log}"\nexit {sudo_rc}\n')
+        for command in present:
+            _stub(stubs, command, "exit 0\n")
+        # A clean environment: no MAKEFLAGS of an outer make, no real PATH.
+        env = {"PATH": str(stubs), "HOME": str(tmp_path), "STUB_UID": str(uid), "LC_ALL": "C"}
+        return subprocess.run([MAKE, "--no-print-directory", f"PYTHON={python}", *args], cwd=repo,
+                              env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                              timeout=60)
+
+    make.repo = repo
+    make.calls = lambda: log.read_text().splitlines() if log.exists() else []
+    return make
+
+
+def _installed(calls: list[str]) -> set[str]:
+    """Packages named by the apt-get install calls (direct or through sudo)."""
+    packages: set[str] = set()
+    for call in calls:
+        words = call.split()
+        if "install" in words:
+            packages |= {w for w in words[words.index("install") + 1:] if not w.startswith("-")}
+    return packages
+
+
+def test_not_root_installs_the_run_packages_through_sudo_without_a_prompt(box):
+    result = box("system-deps", uid=1000)
+    assert result.returncode == 0, result.stderr
+    calls = box.calls()
+    # Only sudo ran apt-get (as a user, apt-get itself cannot lock dpkg);
+    # -n because stdin is no terminal: fail at once rather than wait for a password.
+    assert calls and all(c.startswith("sudo -n ") for c in calls), calls
+    assert calls[0] == "sudo -n apt-get update -qq"
+    assert RUN_PACKAGES <= _installed(calls)
+    assert not _installed(calls) & NOT_FOR_RUN
+    assert (box.repo / ".venv" / ".system-deps").exists()
+
+
+def test_root_runs_apt_get_itself(box):
+    result = box("system-deps", uid=0)
+    assert result.returncode == 0, result.stderr
+    calls = box.calls()
+    assert calls and all(c.startswith("apt-get ") for c in calls), calls
+    assert RUN_PACKAGES <= _installed(calls)
+
+
+def test_without_sudo_the_install_line_is_printed_and_the_build_stops(box):
+    result = box("system-deps", uid=1000, sudo_rc=None)
+    assert result.returncode != 0
+    assert box.calls() == []
+    line = next(l for l in result.stderr.splitlines() if "apt-get install" in l)
+    command = line[line.index("apt-get install"):].split()
+    assert command[:3] == ["apt-get", "install", "-y"]
+    assert RUN_PACKAGES <= set(command[3:]) and not set(command[3:]) & NOT_FOR_RUN
+    assert not (box.repo / ".venv" / ".system-deps").exists()
+
+
+def test_sudo_that_needs_a_password_prints_the_sudo_line_and_stops(box):
+    result = box("system-deps", uid=1000, sudo_rc=1)
+    assert result.returncode != 0
+    assert box.calls() == ["sudo -n apt-get update -qq"]
+    assert "sudo apt-get install -y cmake ninja-build g++" in result.stderr
+    assert not (box.repo / ".venv" / ".system-deps").exists()
+
+
+def test_nothing_is_installed_when_every_probe_passes(box):
+    # sys.executable has ensurepip and its headers, as a working Python set-up does.
+    result = box("system-deps", uid=1000, present=("cmake", "ninja", "g++"), python=sys.executable)
+    assert result.returncode == 0, result.stderr
+    assert box.calls() == []
+
+
+def test_dry_run_of_make_run_asks_for_no_test_only_package(box):
+    result = box("-n", "run", uid=1000)
+    assert result.returncode == 0, result.stderr
+    assert "apt-install.sh" in result.stdout and "cmake:cmake" in result.stdout
+    for package in NOT_FOR_RUN:
+        assert package not in result.stdout, package
+    assert box.calls() == []
+
+
+def test_every_install_target_goes_through_the_one_helper(box):
+    targets = ("system-deps", "test-deps", "chromium", "arm-toolchain", "clang")
+    result = box("-n", *targets, uid=1000)
+    assert result.returncode == 0, result.stderr
+    assert "apt-get" not in result.stdout
+    assert result.stdout.count("tools/apt-install.sh") == len(targets)
+    for package in ("libgtest-dev", "chromium", "gcc-arm-none-eabi", "clang", "libclang-rt-dev"):
+        assert package in result.stdout, package

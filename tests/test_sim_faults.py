@@ -1,0 +1,110 @@
+"""The simulator's faults through botlab.sim.Schedule, on the shipped
+profiles as the experiments build them (sim/tests/test_faults.cpp has the
+figures on the quiet fixture; this is the same faults reaching the C sim
+from Python, and the shipped robots' own firmware config)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from botlab.drive import DriveCommand
+from botlab.sim import Schedule, Simulator
+
+MODE = "frame-advanced"
+DT = 0.02
+COUNT_M = 2 * math.pi * 0.042 / 1560  # nominal rim travel per count
+
+
+@pytest.fixture(scope="module")
+def sim() -> Simulator:
+    return Simulator("mbot-105", seed=3)
+
+
+def cruise(until_s: float = 6.0) -> Schedule:
+    return Schedule().hold(0.0, until_s, DriveCommand.body(MODE, 0.3, 0.0))
+
+
+def test_a_million_count_glitch_leaves_the_shipped_robots_odometry_as_without_it(sim):
+    clean = sim.run(6.0, cruise())
+    glitched = sim.run(6.0, cruise().encoder_glitch(3.005, "left", 1_000_000))
+    k = int(np.searchsorted(glitched.time_s, 3.005))
+    assert glitched.count_left[k] == (clean.count_left[k] + 1_000_000) % 2**32  # the core did read it
+    assert sim.core_state()["left_implausible_samples"] == 1
+    gap = np.hypot(glitched.odo_x_m - clean.odo_x_m, glitched.odo_y_m - clean.odo_y_m)
+    travel = 0.3 * DT  # one tick's travel
+    assert gap[k] < travel          # the dropped tick: one tick behind at most
+    assert np.max(gap[k + 1:]) < travel
+    assert np.all(np.isfinite(glitched.data))
+    # The speed estimate: held on the dropped tick (the previous tick's), then
+    # within the clean run's own error against the truth (or one count per
+    # period, whichever is larger).
+    assert glitched.measured_left_m_s[k] == glitched.measured_left_m_s[k - 1]
+    clean_err = np.max(np.abs(clean.measured_left_m_s[k:] - clean.rim_left_m_s[k:]))
+    err = np.max(np.abs(glitched.measured_left_m_s[k + 1:] - glitched.rim_left_m_s[k + 1:]))
+    assert err <= max(clean_err, COUNT_M / DT)
+
+
+def test_the_command_stream_stopping_zeroes_the_motors_within_the_profiles_timeout_plus_a_tick(sim):
+    timeout_s = sim.firmware.drive.command_timeout_s
+    log = sim.run(5.0, cruise(2.0))  # the last command at 1.9 s (re-sent every 0.1 s)
+    t_last = 1.9
+    after = log.time_s >= t_last
+    zero = after & (log.duty_left == 0.0) & (log.duty_right == 0.0)
+    t_zero = log.time_s[np.argmax(zero)]
+    # The age counts the tick that takes the command (drive.h), so the stop
+    # comes between one period before and one after the timeout; the
+    # profile's loop jitter moves a tick by at most T/4 (sim_jitter.h).
+    jitter = DT / 4
+    assert t_last + timeout_s - DT - jitter < t_zero <= t_last + timeout_s + DT + jitter
+    assert np.all(log.duty_left[log.time_s >= t_zero] == 0.0)
+    assert np.all(log.duty_right[log.time_s >= t_zero] == 0.0)
+    assert np.all(log.duty_left[after & (log.time_s < t_zero)] != 0.0)
+
+
+def test_an_overrun_misses_ticks_and_the_next_one_measures_three_periods(sim):
+    log = sim.run(4.0, cruise().loop_overrun(2.005))
+    clean = sim.run(4.0, cruise())
+    assert len(log) == len(clean) - 2
+    k = int(np.searchsorted(log.time_s, 2.005))
+    assert log.measured_dt_s[k] == pytest.approx(3 * DT, abs=2e-3)  # the profile's jitter is on
+    assert np.all(np.abs(log.duty_left) <= 1.0) and np.all(np.isfinite(log.data))
+
+
+def test_a_brownout_caps_the_supply_and_a_stall_holds_the_wheels(sim):
+    log = sim.run(6.0, cruise().brownout(2.0, 6.0, 1.0).stall(4.0, "both", 1.0))
+    during = (log.time_s >= 2.0) & (log.time_s < 3.0 - 1e-9)
+    assert np.all(log.battery_v[during] == 6.0)
+    assert np.all(log.battery_v[(log.time_s > 3.0 + 1e-9)] > 11.0)
+    held = (log.time_s > 4.05) & (log.time_s < 5.0 - 1e-9)
+    assert np.all(log.rim_left_m_s[held] == 0.0) and np.all(log.rim_right_m_s[held] == 0.0)
+    state = sim.core_state()
+    for loop in ("left", "right", "forward", "turn"):
+        assert abs(state[f"{loop}_integral"]) <= state[f"{loop}_integral_limit"]
+    assert log.rim_left_m_s[-1] == pytest.approx(0.3, abs=0.02)  # recovered
+
+
+@pytest.mark.parametrize("build, match", [
+    (lambda s: s.encoder_glitch(0.0, "middle", 5), "unknown wheel"),
+    (lambda s: s.encoder_glitch(0.0, "left", 0.5), "integer"),
+    (lambda s: s.loop_overrun(0.0, 1.5), "integer"),
+    (lambda s: s.stall(0.0, "front", 1.0), "unknown wheels"),
+])
+def test_the_schedule_refuses_bad_fault_arguments(build, match):
+    with pytest.raises(ValueError, match=match):
+        build(Schedule())
+
+
+@pytest.mark.parametrize("build, field", [
+    (lambda s: s.encoder_glitch(0.0, "left", 0), "amount"),
+    (lambda s: s.encoder_glitch(0.0, "left", 2**31), "amount"),
+    (lambda s: s.loop_overrun(0.0, 0), "value"),
+    (lambda s: s.brownout(0.0, -1.0, 1.0), "amount"),
+    (lambda s: s.brownout(0.0, 6.0, 0.0), "duration_s"),
+    (lambda s: s.stall(0.0, "left", math.inf), "duration_s"),
+])
+def test_the_c_sim_refuses_bad_fault_values_naming_the_field(sim, build, field):
+    with pytest.raises(ValueError, match=rf"Schedule\[0\]\.{field}"):
+        sim.run(0.1, build(Schedule()))

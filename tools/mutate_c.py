@@ -1,0 +1,243 @@
+#!/usr/bin/env python3
+"""Deliberate bugs in the C core, one at a time, against the core's GoogleTests.
+
+Usage: python3 tools/mutate_c.py [--work DIR] [--only SUBSTRING] [--list]
+
+The core (core/) is copied into a scratch directory (default build/mutate-c),
+built there once with a minimal CMake project (core only, tests on), and its
+ctest run must pass.  Then each mutation of MUTATIONS below is applied to the
+scratch copy -- never to the working tree --, the core and its tests rebuilt,
+and `ctest` run: a failing test kills the mutant, a passing suite lets it
+survive, and a mutant that does not compile (-Werror) is reported as not
+viable and left out of the score.  Each mutation names one exact text that must
+occur exactly once in its file, so a mutation made stale by an edit of the
+source is reported as such instead of silently testing nothing.
+
+Exit status 0 when the run completed (whatever the score); 1 on a set-up
+failure (the clean build or the clean tests fail, a stale mutation).
+The docs/reliability.md write-up judges the survivors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    file: str      # under core/src
+    old: str
+    new: str
+    why: str       # the deliberate bug, in words
+
+
+MUTATIONS = [
+    # odometry.c
+    Mutation("odometry-distance-sign", "odometry.c", "*distance_m = 0.5f * s_right_m + 0.5f * s_left_m;",
+             "*distance_m = 0.5f * s_right_m - 0.5f * s_left_m;", "dd = (sR - sL)/2: sign of a term"),
+    Mutation("odometry-dtheta-sign", "odometry.c", "*dtheta_rad = (s_right_m - s_left_m) / odo->effective_base_m;",
+             "*dtheta_rad = (s_left_m - s_right_m) / odo->effective_base_m;", "heading increment sign flipped"),
+    Mutation("odometry-left-factor-dropped", "odometry.c", "s_left_m = odo->cfg.left_radius_factor * arc_left_m;",
+             "s_left_m = arc_left_m;", "UMBmark's left radius factor ignored"),
+    Mutation("odometry-midpoint-as-euler", "odometry.c", "direction_rad = theta_rad + 0.5f * dtheta_rad;\n        length_m = distance_m;\n        break;\n    case BOTLAB_ODOMETRY_EXACT_ARC:",
+             "direction_rad = theta_rad;\n        length_m = distance_m;\n        break;\n    case BOTLAB_ODOMETRY_EXACT_ARC:",
+             "midpoint integrator uses the start heading"),
+    Mutation("odometry-arc-chord-dropped", "odometry.c", ": distance_m * (sinf(half_rad) / half_rad);",
+             ": distance_m * 1.0f;", "exact arc without its chord factor (= midpoint)"),
+    Mutation("odometry-wrap-dropped", "odometry.c", "odo->pose.heading_rad = botlab_wrap_angle(theta_rad + dtheta_rad);",
+             "odo->pose.heading_rad = theta_rad + dtheta_rad;", "heading never wrapped"),
+    Mutation("odometry-overflow-check-y", "odometry.c", "if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(unwrapped_rad)) {",
+             "if (!isfinite(x_m) || !isfinite(unwrapped_rad)) {", "overflow of y not caught"),
+    # pid.c
+    Mutation("pid-lower-clamp-dropped", "pid.c", "return (x < lo) ? lo : ((x > hi) ? hi : x);",
+             "return (x < lo) ? x : ((x > hi) ? hi : x);", "clamp ignores its lower limit"),
+    Mutation("pid-output-clamp-dropped", "pid.c", "const float o = clampf(u, c->out_min, c->out_max);",
+             "const float o = u + 0.0f * c->out_min;", "output not saturated"),
+    Mutation("pid-integral-band-flipped", "pid.c", "fabsf(e) > c->integral_band;", "fabsf(e) < c->integral_band;",
+             "integral separation inverted"),
+    Mutation("pid-integral-dt-dropped", "pid.c", "const float increment = separated ? 0.0f : c->ki * e * c->dt_s;",
+             "const float increment = separated ? 0.0f : c->ki * e;", "integral gain not scaled by dt"),
+    Mutation("pid-derivative-sign", "pid.c", "const float slope = (signal - pid->prev_signal) / c->dt_s;",
+             "const float slope = (pid->prev_signal - signal) / c->dt_s;", "derivative sign flipped"),
+    Mutation("pid-back-calculation-sign", "pid.c", "pid->tracking_gain * (o - u)", "pid->tracking_gain * (u - o)",
+             "back-calculation winds up instead of down"),
+    Mutation("pid-conditional-direction", "pid.c", "(u0 >= c->out_max && increment > 0.0f)",
+             "(u0 >= c->out_max && increment < 0.0f)", "conditional integration stops the wrong way"),
+    Mutation("pid-tracking-time-inverted", "pid.c", "tt = c->kp / c->ki; /* Ti */", "tt = c->ki / c->kp; /* Ti */",
+             "tracking time Ti = ki/kp"),
+    Mutation("pid-zero-gain-gate", "pid.c", "return (gain < 0.0f) ? BOTLAB_ERR_GAIN : BOTLAB_OK;",
+             "return (gain <= 0.0f) ? BOTLAB_ERR_GAIN : BOTLAB_OK;", "a zero gain refused (boundary)"),
+    # lowpass.c
+    Mutation("lowpass-alpha-half-cutoff", "lowpass.c", "-expm1f(-k_two_pi * cfg->cutoff_hz * cfg->dt_s)",
+             "-expm1f(-0.5f * k_two_pi * cfg->cutoff_hz * cfg->dt_s)", "cutoff halved"),
+    Mutation("lowpass-update-sign", "lowpass.c", "lp->output + lp->alpha * (x - lp->output)",
+             "lp->output + lp->alpha * (lp->output - x)", "filter runs away from the input"),
+    Mutation("lowpass-nyquist-boundary", "lowpass.c", "cfg->cutoff_hz >= 0.5f / cfg->dt_s", "cfg->cutoff_hz > 0.5f / cfg->dt_s",
+             "the Nyquist frequency itself accepted (boundary)"),
+    # encoder.c
+    Mutation("encoder-wrap-off-by-one", "encoder.c", "return -(int32_t)(UINT32_MAX - diff) - 1;",
+             "return -(int32_t)(UINT32_MAX - diff);", "counter wrap one count off"),
+    Mutation("encoder-plausible-slack-dropped", "encoder.c", "enc->cfg.max_speed_m_s * span_s / enc->m_per_count + 1.0f;",
+             "enc->cfg.max_speed_m_s * span_s / enc->m_per_count + 0.0f;", "no one-count slack in the jump guard"),
+    Mutation("encoder-held-span-dropped", "encoder.c", "const float span_s = enc->rejected ? enc->held_dt_s + measured_dt_s : measured_dt_s;",
+             "const float span_s = enc->rejected ? measured_dt_s : measured_dt_s;", "a rejected sample's period forgotten"),
+    Mutation("encoder-radius-dropped", "encoder.c", "arc_m = enc->cfg.wheel_radius_m * dphi_rad;", "arc_m = dphi_rad;",
+             "arc without the wheel radius"),
+    # wheel_calibration.c
+    Mutation("calibration-direction-flipped", "wheel_calibration.c",
+             "line = rim_speed_m_s > 0.0f ? &cal->cfg.forward : &cal->cfg.reverse;",
+             "line = rim_speed_m_s < 0.0f ? &cal->cfg.forward : &cal->cfg.reverse;", "forward line used in reverse"),
+    Mutation("calibration-deadband-boundary", "wheel_calibration.c", "if (duty > cal->cfg.forward.intercept) {",
+             "if (duty >= cal->cfg.forward.intercept) {", "duty equal to the intercept (boundary)"),
+    Mutation("calibration-zero-intercept-refused", "wheel_calibration.c", "cfg->forward.intercept >= 0.0f, \"forward.intercept\"",
+             "cfg->forward.intercept > 0.0f, \"forward.intercept\"", "a zero forward intercept refused (boundary)"),
+    # gyrodometry.c
+    Mutation("gyrodometry-threshold-flipped", "gyrodometry.c", "if (!(fabsf(difference) <= g->threshold_rad)) {",
+             "if (!(fabsf(difference) >= g->threshold_rad)) {", "gyro used when it agrees, odometry when not"),
+    Mutation("gyrodometry-pending-sign", "gyrodometry.c", "dtheta += g->pending_rad;", "dtheta -= g->pending_rad;",
+             "held provisional ticks subtracted"),
+    # imu_health.c
+    Mutation("imu-frozen-off-by-one", "imu_health.c", "if (mon->identical_count >= mon->cfg.frozen_count) enter_fault",
+             "if (mon->identical_count > mon->cfg.frozen_count) enter_fault", "frozen declared one sample late"),
+    Mutation("imu-rate-abs-dropped", "imu_health.c", "if (fabsf(gyro_z_rad_s) > mon->cfg.max_abs_rate_rad_s) {",
+             "if (gyro_z_rad_s > mon->cfg.max_abs_rate_rad_s) {", "large negative rates accepted"),
+    Mutation("imu-recover-off-by-one", "imu_health.c", "if (mon->good_count >= mon->cfg.recover_count) mon->state",
+             "if (mon->good_count > mon->cfg.recover_count) mon->state", "recovery one sample late"),
+    # gyro_bias.c
+    Mutation("gyro-bias-settle-boundary", "gyro_bias.c", "if (b->still_ticks <= b->settle_ticks) return b->bias_rad_s;",
+             "if (b->still_ticks < b->settle_ticks) return b->bias_rad_s;", "one settling tick too few"),
+    Mutation("gyro-bias-update-sign", "gyro_bias.c", "b->bias_rad_s += a * (gyro_z_rad_s - b->bias_rad_s);",
+             "b->bias_rad_s -= a * (gyro_z_rad_s - b->bias_rad_s);", "bias estimate runs away"),
+    # drive.c
+    Mutation("drive-duty-clamp-dropped", "drive.c", "if (duty > 1.0f) return 1.0f;", "if (duty > 2.0f) return 1.0f;",
+             "duty above 1 reaches the motors"),
+    Mutation("drive-wheel-split-sign", "drive.c", "sp_left = v_cmd - w_cmd * half_base;", "sp_left = v_cmd + w_cmd * half_base;",
+             "frame controller's left wheel set-point turns the wrong way"),
+    Mutation("drive-measured-turn-sign", "drive.c", "w_meas = (speed_right_m_s - speed_left_m_s) / drive->cfg.wheel_base_m;",
+             "w_meas = (speed_left_m_s - speed_right_m_s) / drive->cfg.wheel_base_m;", "measured turn rate sign"),
+    # path_follower.c
+    Mutation("follower-ramp-doubled", "path_follower.c", "return prev + clampf(target - prev, -rate * dt_s, rate * dt_s);",
+             "return prev + clampf(target - prev, -rate * dt_s, 2.0f * rate * dt_s);", "acceleration limit doubled"),
+    Mutation("follower-brake-sign", "path_follower.c", "return sqrtf(h * h + 2.0f * rate * dist) - h;",
+             "return sqrtf(h * h + 2.0f * rate * dist) + h;", "braking speed one step too high"),
+    Mutation("follower-goal-tolerance-doubled", "path_follower.c", "goal->x_m, goal->y_m) <= cfg->goal_tolerance_m) {",
+             "goal->x_m, goal->y_m) <= 2.0f * cfg->goal_tolerance_m) {", "goal declared reached twice as far"),
+    Mutation("follower-lookahead-max-dropped", "path_follower.c",
+             "cfg->min_lookahead_m, cfg->max_lookahead_m)\n", "cfg->min_lookahead_m, 1e9f)\n",
+             "pursuit's lookahead unbounded"),
+]
+
+CMAKE_PROJECT = """cmake_minimum_required(VERSION 3.20)
+project(botlab_core_mutate C CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(BOTLAB_BUILD_TESTS ON)
+enable_testing()
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_subdirectory(core)
+"""
+
+
+def run(cmd: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+def build_and_test(work: Path, jobs: int) -> tuple[str, str]:
+    """('ok' | 'build' | 'tests', output tail)."""
+    built = run(["cmake", "--build", "build", "-j", str(jobs)], work)
+    if built.returncode != 0:
+        return "build", (built.stdout + built.stderr)[-2000:]
+    try:
+        tested = run(["ctest", "--test-dir", "build", "-j", str(jobs), "--timeout", "60"], work, timeout=900)
+    except subprocess.TimeoutExpired:
+        return "tests", "ctest timed out"
+    return ("ok" if tested.returncode == 0 else "tests"), (tested.stdout + tested.stderr)[-2000:]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--work", default=str(ROOT / "build" / "mutate-c"), help="scratch directory")
+    parser.add_argument("--only", default="", help="run the mutations whose name contains this")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--list", action="store_true", help="list the mutations and exit")
+    args = parser.parse_args()
+    mutations = [m for m in MUTATIONS if args.only in m.name]
+    if args.list:
+        for m in mutations:
+            print(f"{m.name:38s} core/src/{m.file}: {m.why}")
+        return 0
+
+    work = Path(args.work).resolve()
+    if work in (ROOT, ROOT / "core", ROOT / "build"):
+        print(f"refusing to use {work} as scratch", file=sys.stderr)
+        return 1
+    if (work / "core").exists():
+        shutil.rmtree(work / "core")
+    work.mkdir(parents=True, exist_ok=True)
+    shutil.copytree(ROOT / "core", work / "core")
+    (work / "CMakeLists.txt").write_text(CMAKE_PROJECT)
+
+    # Every mutation must still match its source exactly once.
+    stale = []
+    for m in mutations:
+        count = (work / "core" / "src" / m.file).read_text().count(m.old)
+        if count != 1:
+            stale.append(f"{m.name}: {m.file} has the text {count} times")
+    if stale:
+        print("stale mutations (update tools/mutate_c.py):\n  " + "\n  ".join(stale), file=sys.stderr)
+        return 1
+
+    configured = run(["cmake", "-S", ".", "-B", "build", "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release"], work)
+    if configured.returncode != 0:
+        print(configured.stdout + configured.stderr, file=sys.stderr)
+        return 1
+    start = time.monotonic()
+    status, tail = build_and_test(work, args.jobs)
+    if status != "ok":
+        print(f"the unmutated core does not pass ({status}):\n{tail}", file=sys.stderr)
+        return 1
+    print(f"clean build and tests: {time.monotonic() - start:.1f} s; {len(mutations)} mutations", flush=True)
+
+    results = {"killed": [], "survived": [], "not viable": []}
+    for m in mutations:
+        path = work / "core" / "src" / m.file
+        original = path.read_text()
+        path.write_text(original.replace(m.old, m.new))
+        t0 = time.monotonic()
+        try:
+            status, tail = build_and_test(work, args.jobs)
+        finally:
+            path.write_text(original)
+            os.utime(path)  # newer than the mutant's objects: the next build recompiles it
+        verdict = {"ok": "survived", "tests": "killed", "build": "not viable"}[status]
+        results[verdict].append(m)
+        print(f"{verdict:10s} {m.name:38s} ({time.monotonic() - t0:4.1f} s) {m.why}", flush=True)
+
+    killed, survived = len(results["killed"]), len(results["survived"])
+    viable = killed + survived
+    print()
+    print(f"C core mutation score: {killed}/{viable} killed"
+          + (f" ({100.0 * killed / viable:.0f} %)" if viable else "")
+          + f"; {len(results['not viable'])} not viable (did not compile)")
+    for m in results["survived"]:
+        print(f"  survived: {m.name} (core/src/{m.file}): {m.why}")
+    for m in results["not viable"]:
+        print(f"  not viable: {m.name} (core/src/{m.file})")
+    # Leave the scratch copy as the source is, built.
+    build_and_test(work, args.jobs)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
