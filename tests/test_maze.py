@@ -406,9 +406,12 @@ def test_distance_to_polyline_against_dense_sampling():
     # A polyline away from the origin with oblique segments, against an independent
     # second method: the distance to 20001 points along each segment (spacing below
     # 0.2 mm, so the sampled minimum is within 0.1 mm of the true one).
-    poly = np.array([[2.0, 1.0], [4.0, 1.5], [3.5, 3.0], [1.0, 2.5]])
+    # segments of 2.06, 1.58, 0.25 (shorter than 1 m: its squared length is below 1) and 2.5 m
+    poly = np.array([[2.0, 1.0], [4.0, 1.5], [3.5, 3.0], [3.3, 2.85], [1.0, 2.5]])
     rng = np.random.default_rng(9)
     pts = rng.uniform([0.0, 0.0], [5.0, 4.0], (40, 2))
+    # and points beside the short segment, whose nearest point lies inside it
+    pts = np.vstack([pts, [[3.45, 2.86], [3.36, 2.97], [3.5, 2.8]]])
     s = np.linspace(0.0, 1.0, 20001)[:, None]
     dense = np.concatenate([a + s * (b - a) for a, b in zip(poly[:-1], poly[1:])])
     brute = np.min(np.hypot(*(pts[:, None, :] - dense[None, :, :]).transpose(2, 0, 1)), axis=1)
@@ -429,3 +432,26 @@ def test_a_file_that_is_not_utf8_is_refused_at_the_bad_byte(tmp_path):
     with pytest.raises(MazeError) as err:
         load_maze(bad)
     assert (err.value.line, err.value.column) == (1, 2)
+
+
+def test_the_bad_byte_is_found_past_several_lines_and_a_leading_blank_line(tmp_path):
+    # a blank first line, then the bad byte on line 4, column 2: the line counts every
+    # newline before it from the very first byte, the column starts after the last one
+    bad = tmp_path / "bad.txt"
+    bad.write_bytes(b"\n#####\n#S G#\n#\x80###\n")
+    with pytest.raises(MazeError) as err:
+        load_maze(bad)
+    assert (err.value.line, err.value.column) == (4, 2)
+    # the only newline is the very first byte: the bad byte opens line 2
+    bad.write_bytes(b"\n\x80#\n")
+    with pytest.raises(MazeError) as err:
+        load_maze(bad)
+    assert (err.value.line, err.value.column) == (2, 1)
+
+
+def test_the_largest_cell_is_10_m_inclusive():
+    # MAX_CELL_M = 10 m is accepted; above it the header's value is refused where it stands
+    assert parse_maze(ARCH_EXAMPLE.replace("0.5", "10"), "big").cell_m == 10.0
+    with pytest.raises(MazeError, match=r"cell_m must be <= 10 m") as err:
+        parse_maze(ARCH_EXAMPLE.replace("0.5", "10.5"), "huge")
+    assert (err.value.name, err.value.line, err.value.column) == ("huge", 1, 11)
