@@ -385,6 +385,9 @@ def test_random_grids_plan_a_shortest_path(rows, data):
     s, g = data.draw(st.lists(st.sampled_from(cells), min_size=2, max_size=2, unique=True))
     grid[s[0]][s[1]] = "S"
     grid[g[0]][g[1]] = "G"
+    # a last row of spaces only is, by the format, a trailing blank line and not a
+    # row: its free cells are written '.', as a maze file must write them
+    grid[-1] = ["." if ch == " " else ch for ch in grid[-1]]
     text = "\n".join("".join(r) for r in grid)
     reachable = grid_reachable(grid, s, g)
     try:
@@ -455,3 +458,127 @@ def test_the_largest_cell_is_10_m_inclusive():
     with pytest.raises(MazeError, match=r"cell_m must be <= 10 m") as err:
         parse_maze(ARCH_EXAMPLE.replace("0.5", "10.5"), "huge")
     assert (err.value.name, err.value.line, err.value.column) == ("huge", 1, 11)
+
+
+# ---- the planner's turn rule, against the module doc (mutation run, issue 9) -------------
+# The rule: shortest path; among the shortest, fewest turns, a quarter turn 1 and a
+# reversal 2, the first move counted from the start heading +x; then the moves, read
+# from S, first in the order +x, +y, -x, -y.  Cells are (row, column), row 0 at the top,
+# so +y is row - 1.  Waypoints: x = (c + 0.5) * 0.5, y = (n_rows - 1 - r + 0.5) * 0.5.
+
+# (d_row, d_col) of +x, +y, -x, -y, the documented tie order
+_RULE_ORDER = ((0, 1), (-1, 0), (0, -1), (1, 0))
+
+
+def _rule_turns(a: tuple[int, int], b: tuple[int, int]) -> int:
+    """Quarter turns from move a to move b, from the vectors: same 0, opposite 2, else 1."""
+    dot = a[0] * b[0] + a[1] * b[1]
+    return 0 if dot == 1 else (2 if dot == -1 else 1)
+
+
+def brute_force_path(maze: Maze) -> list[tuple[int, int]]:
+    """Every shortest path S -> G enumerated, the documented rule applied to the lot."""
+    free = {(r, c) for r, row in enumerate(maze.grid) for c, ch in enumerate(row) if ch != "#"}
+    dist = {maze.goal_cell: 0}
+    queue = deque([maze.goal_cell])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in _RULE_ORDER:
+            cell = (r + dr, c + dc)
+            if cell in free and cell not in dist:
+                dist[cell] = dist[(r, c)] + 1
+                queue.append(cell)
+    paths: list[list[tuple[int, int]]] = []
+
+    def extend(path: list[tuple[int, int]]) -> None:
+        r, c = path[-1]
+        if (r, c) == maze.goal_cell:
+            paths.append(list(path))
+            return
+        for dr, dc in _RULE_ORDER:
+            cell = (r + dr, c + dc)
+            if dist.get(cell, -1) == dist[(r, c)] - 1:
+                extend(path + [cell])
+
+    extend([maze.start_cell])
+
+    def key(path):
+        moves = [(b[0] - a[0], b[1] - a[1]) for a, b in zip(path, path[1:])]
+        turns = sum(_rule_turns(a, b) for a, b in zip([(0, 1)] + moves, moves))
+        return turns, [_RULE_ORDER.index(m) for m in moves]
+
+    return min(paths, key=key)
+
+
+def test_a_turn_from_south_to_east_is_a_quarter_turn():
+    # S (3,1), G (2,4); every shortest path has 6 moves:
+    #   E S E E N N  (below the wall (3,3)): 0 + 1 + 1 (S->E) + 0 + 1 + 0 = 3
+    #   S E E E N N:                         1 + 1 (S->E) + 0 + 0 + 1 + 0 = 3
+    #   N N E E E S  (over the top):         1 + 0 + 1 + 0 + 0 + 1 = 3
+    #   N N E E S E:                         1 + 0 + 1 + 0 + 1 + 1 (S->E) = 4
+    # Three paths tie at 3 turns; +x first takes E S E E N N.  (-y -> +x is
+    # d_to - d_from = -3: one quarter turn, costed 2 if the difference were taken % 5,
+    # which would leave N N E E E S the only 3.)
+    m = parse_maze("######\n#    #\n# # G#\n#S # #\n#    #\n######", "south-east")
+    assert path_cells(m) == [(3, 1), (3, 2), (4, 2), (4, 3), (4, 4), (3, 4), (2, 4)]
+    # turn cells (3,2) (4,2) (4,4), then G (2,4); n_rows = 6: y = (5.5 - r) * 0.5
+    assert plan_path(m) == [(1.25, 1.25), (1.25, 0.75), (2.25, 0.75), (2.25, 1.75)]
+    assert path_cells(m) == brute_force_path(m)
+
+
+def test_a_first_move_reversal_costs_two_and_ties_with_three_quarter_turns():
+    # S (1,2), G (3,1), 3 moves:
+    #   W S S: reversal of the +x heading (2) + W->S (1) + 0 = 3
+    #   S W S: 1 + 1 + 1 = 3
+    # A tie, and -x comes before -y: W S S.  (Were a reversal 3, S W S would win.)
+    m = parse_maze("####\n# S#\n#  #\n#G##\n####", "reversal-tie")
+    assert path_cells(m) == [(1, 2), (1, 1), (2, 1), (3, 1)]
+    # turn cell (1,1), then G (3,1); n_rows = 5: y = (4.5 - r) * 0.5
+    assert plan_path(m) == [(0.75, 1.75), (0.75, 0.75)]
+    assert path_cells(m) == brute_force_path(m)
+
+
+def test_the_move_with_the_fewest_remaining_turns_is_taken():
+    # S (3,1), G (1,3); the only first move is N (1 turn).  From (2,1), heading N:
+    #   N then E E: 0 + 1 = 1 more turn (N N E E: 2 in all)
+    #   E then N E: 1 + 1 + 1 = 3 more      (N E N E: 4 in all)
+    # So N N E E.  The two moves' own turns (0, 1) and remaining turns (1, 2) differ,
+    # so taking the move with the most remaining turns would pick E.
+    m = parse_maze("#####\n#  G#\n#  ##\n#S###\n#####", "fewest-remaining")
+    assert path_cells(m) == [(3, 1), (2, 1), (1, 1), (1, 2), (1, 3)]
+    # turn cell (1,1), then G (1,3); S is not a waypoint although its move turns
+    assert plan_path(m) == [(0.75, 1.75), (1.75, 1.75)]
+    assert path_cells(m) == brute_force_path(m)
+
+
+def test_the_planner_agrees_with_a_brute_force_of_the_rule_on_small_grids():
+    # 300 seeded random grids of 2x2 to 5x5 free-or-wall cells inside a wall border;
+    # those with a path are compared with the enumeration of all shortest paths.
+    rng = np.random.default_rng(26)
+    compared = 0
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(2, 6, size=2))
+        grid = [["#" if rng.random() < 0.25 else " " for _ in range(w)] for _ in range(h)]
+        cells = [(r, c) for r in range(h) for c in range(w)]
+        i, j = rng.choice(len(cells), size=2, replace=False)
+        (sr, sc), (gr, gc) = cells[i], cells[j]
+        grid[sr][sc], grid[gr][gc] = "S", "G"
+        text = "\n".join(["#" * (w + 2)] + ["#" + "".join(row) + "#" for row in grid] + ["#" * (w + 2)])
+        try:
+            m = parse_maze(text, "random")
+        except MazeError:
+            continue
+        assert path_cells(m) == brute_force_path(m), text
+        compared += 1
+    assert compared > 150
+
+
+def test_the_description_is_kept_across_header_lines():
+    # the description, then cell_m, and the reverse; no description at all leaves ""
+    grid = "####\n#SG#\n####"
+    first = parse_maze("# description: a test maze\n# cell_m: 0.4\n" + grid, "d-first")
+    assert (first.description, first.cell_m) == ("a test maze", 0.4)
+    last = parse_maze("# cell_m: 0.4\n# description: a test maze\n" + grid, "d-last")
+    assert (last.description, last.cell_m) == ("a test maze", 0.4)
+    assert parse_maze("# cell_m: 0.4\n" + grid, "no-d").description == ""
+    assert parse_maze(grid, "no-header").description == ""

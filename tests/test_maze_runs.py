@@ -101,9 +101,9 @@ def test_every_run_completes_without_collision_and_ends_on_the_goal(name, world,
     assert 0.0 < r.rms_cross_track_m <= r.max_cross_track_m
     # Near the figures docs/maze.md reports (the bounds and their margins are those of
     # tests/test_strength_maze.py, which holds seeds 2 and 3 to them): final error
-    # <= 3.0 cm (2.69 cm worst documented, 1.12x); cross-track 5.0 cm for turn-then-drive
+    # <= 3.0 cm (2.80 cm worst documented, 1.07x); cross-track 5.0 cm for turn-then-drive
     # (4.4 cm, 1.14x), 6.5 cm for slow pursuit (6 cm, 1.08x), 10 cm for fast pursuit
-    # (9.3 cm, 1.08x); odometry against truth 0.15 cm on mbot-105, 1.0 cm on mbot-26.
+    # (9.14 cm, 1.09x); odometry against truth 0.15 cm on mbot-105, 1.0 cm on mbot-26.
     from test_strength_maze import CROSS_TRACK_M, FINAL_ERROR_M, FINAL_ODOMETRY_M
     assert r.final_position_error_m <= FINAL_ERROR_M
     assert r.max_cross_track_m <= CROSS_TRACK_M[(controller, speed)]

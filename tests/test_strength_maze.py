@@ -5,8 +5,8 @@ calibration sweep and a UMBmark calibration of the same seed, as the lab does.
 About 20 s on the 2-core machine, most of it the four UMBmark calibrations.
 
 docs/maze.md, seed 1 and seeds 2-8 run outside the tests: every run completed
-with 0 collisions; final error at most 2.69 cm; turn-then-drive's max
-cross-track 4.1-4.4 cm; slow pursuit's 5-6 cm; fast pursuit's 8.2-9.3 cm.
+with 0 collisions; final error at most 2.80 cm (seed 5); turn-then-drive's max
+cross-track 4.0-4.4 cm; slow pursuit's 5-6 cm; fast pursuit's 8.0-9.1 cm.
 Measured over seeds 1-5 when this test was written (the working tree of
 issue 9): final error <= 2.80 cm; cross-track <= 4.58 (turn-then-drive),
 5.95 (slow pursuit), 9.14 cm (fast pursuit).
@@ -28,17 +28,16 @@ SEEDS = (2, 3)
 WORLDS = tuple(shipped_worlds())
 
 # Bounds and their margins (documented worst -> bound):
-FINAL_ERROR_M = 0.030               # 2.69 cm over seeds 1-8 -> 3.0 cm (1.12x); the goal radius is 2.5 cm
+FINAL_ERROR_M = 0.030               # 2.80 cm over seeds 1-8 -> 3.0 cm (1.07x); the goal radius is 2.5 cm
 CROSS_TRACK_M = {                   # (controller, speed) -> bound
     ("turn-drive", "slow"): 0.050,  # 4.4 cm -> 5.0 cm (1.14x)
     ("turn-drive", "fast"): 0.050,
     ("pursuit", "slow"): 0.065,     # 6 cm (5.95 measured) -> 6.5 cm (1.08x)
-    ("pursuit", "fast"): 0.100,     # 9.3 cm -> 10 cm (1.08x), the issue's target
+    ("pursuit", "fast"): 0.100,     # 9.14 cm -> 10 cm (1.09x), the issue's target
 }
-# Odometry against truth at the end.  docs/maze.md says 0.02-0.13 cm at seed 1; with the
-# current build mbot-105 stays within 0.08 cm (bound 0.15 cm, 1.9x) but mbot-26 ends
-# 0.2-0.33 cm off at seed 1 and up to 0.77 cm at seeds 4-5 (reported: the table of
-# docs/maze.md does not reproduce for mbot-26); bound 1.0 cm (1.3x of 0.77).
+# Odometry against truth at the end (docs/maze.md): mbot-105 within 0.08 cm (bound
+# 0.15 cm, 1.9x); mbot-26 0.21-0.33 cm at seed 1 and up to 0.77 cm at seeds 4-5
+# (bound 1.0 cm, 1.3x of 0.77).
 FINAL_ODOMETRY_M = {"mbot-105": 0.0015, "mbot-26": 0.010}
 
 

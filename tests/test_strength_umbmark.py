@@ -88,6 +88,29 @@ def test_the_model_fit_that_cannot_converge_is_refused():
         umbmark._fit_model(target, 4.0, B, (1.0, 1.0), max_iterations=1)
 
 
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_a_non_finite_gauss_newton_step_is_refused_as_no_convergence(monkeypatch, bad):
+    # A target coordinate that is not finite makes the residual, and so the first
+    # Gauss-Newton step, non-finite: the fit stops there and, not having converged,
+    # refuses like any fit that does not converge (docs/umbmark.md) instead of
+    # returning a result.  (analyse() refuses non-finite errors earlier, by row.)
+    target = np.concatenate([umbmark.model_return_error(d, 4.0, B, 1.01, 1.03) for d in ("cw", "ccw")])
+    target[0] = bad
+    steps = []
+    lstsq = np.linalg.lstsq
+
+    def recording_lstsq(*args, **kwargs):
+        out = lstsq(*args, **kwargs)
+        steps.append(out[0])
+        return out
+
+    monkeypatch.setattr(np.linalg, "lstsq", recording_lstsq)
+    with pytest.raises(ValueError, match="did not converge"):
+        umbmark._fit_model(target, 4.0, B, (1.0, 1.0))
+    # the one step taken was the non-finite one: the stop was not the iteration limit
+    assert len(steps) == 1 and not np.all(np.isfinite(steps[0]))
+
+
 def test_analyse_uses_the_plausible_range_it_is_given():
     cw, ccw = fine_errors("cw", 4.0, e_d=1.005, e_b=1.02), fine_errors("ccw", 4.0, e_d=1.005, e_b=1.02)
     assert analyse(cw, ccw, 4.0, B).e_b == pytest.approx(1.02, rel=1e-6)

@@ -8,13 +8,15 @@ and the planner that turns a maze into the path the follower drives.
     # #   #G#
     #########
 
-One character per square cell of side ``cell_m`` metres: ``#`` wall, space or
-``.`` free, ``S`` start, ``G`` goal (one of each).  Optional header lines come
-first, each ``# key: value``; the keys are ``cell_m`` (metres, > 0 and
-<= 10, default 0.5; a run refuses cells narrower than its robot) and ``description`` (free text).  A header line is told from a grid row
-by its first non-blank character after the ``#`` being a lower-case letter,
-which no grid row can hold, so a typo in a grid row is never silently taken
-for a header: it fails as a bad header line.
+One character per square cell of side ``cell_m`` metres: ``#`` wall, space
+or ``.`` free, ``S`` start, ``G`` goal (one of each). Blank lines after the
+grid are ignored, so a last row of free cells only is written with ``.``.
+Optional header lines come first, each ``# key: value``; the keys are
+``cell_m`` (metres, > 0 and <= 10, default 0.5; a run refuses cells narrower
+than its robot) and ``description`` (free text). A header line is told from
+a grid row by its first non-blank character after the ``#`` being a
+lower-case letter, which no grid row can hold, so a typo in a grid row is
+never silently taken for a header: it fails as a bad header line.
 
 Coordinates: the cell in row r (0 = the first grid line) and column c has its
 centre at x = (c + 0.5) cell_m, y = (n_rows - 1 - r + 0.5) cell_m: x grows to
