@@ -158,3 +158,45 @@ def test_a_file_in_the_way_is_refused_and_left_alone(tmp_path):
             pytest.fail("the block must not run")
     assert final.read_text() == "not a directory"
     assert listing(tmp_path) == ["report"]
+
+
+# ---- issue 9: what is at the target's name is never destroyed ---------------------------
+
+
+def test_a_fifo_is_written_through_and_stays_a_fifo(tmp_path):
+    # `--log /dev/stdout` or a named pipe: a rename would have put a regular file
+    # in the pipe's place (as root, `--log /dev/full` replaced the device node;
+    # a FIFO in a temporary directory is the safe stand-in for a device here)
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    received = []
+    def read() -> None:
+        with open(fifo, "rb") as stream:
+            received.append(stream.read())
+
+    reader = threading.Thread(target=read, daemon=True)  # a regression must not hang the suite
+    reader.start()
+    atomic_write_bytes(fifo, [b"first ", b"second"])
+    reader.join(timeout=10)
+    assert received == [b"first second"]
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]
+
+
+def test_a_symlink_is_kept_and_its_file_replaced(tmp_path):
+    real = tmp_path / "real.toml"
+    real.write_text("old")
+    link = tmp_path / "link.toml"
+    link.symlink_to(real)
+    atomic_write_text(link, "new")
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert real.read_text() == "new"
+
+
+def test_a_directory_is_not_replaced(tmp_path):
+    (tmp_path / "d").mkdir()
+    with pytest.raises(IsADirectoryError, match="cannot write"):
+        atomic_write_text(tmp_path / "d", "x")
+    assert (tmp_path / "d").is_dir()

@@ -42,6 +42,8 @@ def test_the_longest_run_fills_the_bound_and_no_more():
     ["calibrate", "--step-time", "1e6", "--out", "never-written.toml"],
     ["square", "--side", "1e6"],
     ["maze", "--timeout", "1e9"],
+    ["umbmark", "--side", "1e9", "--out", "never-written.toml"],
+    ["step", "--controller", "frame-advanced", "--vx", "0.5", "--duration", "1e9"],
 ])
 def test_a_run_too_long_to_hold_is_refused_before_it_starts(argv, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -132,3 +134,9 @@ def test_umbmark_on_a_15_m_square_measures_the_true_e_d(tmp_path, capsys):
     # truth from the plant's radii; with 60 s legs the 15 m legs were cut to ~15 m * 60 / 68 and E_d went wrong
     assert result["e_d"] == pytest.approx(result["true_e_d"], abs=2e-5)
     assert result["e_b"] == pytest.approx(result["true_e_b"], abs=2e-3)
+
+
+@pytest.mark.parametrize("set_point", ["--vx=1e30", "--wz=-1e3"])
+def test_an_absurd_step_set_point_is_refused(set_point, capsys):
+    assert main(["step", "--controller", "wheel-pid", set_point]) == 2
+    assert "a step set-point must be within 10 m/s and 100 rad/s" in capsys.readouterr().err

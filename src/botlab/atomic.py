@@ -9,9 +9,11 @@ the temporary is removed and the previous file or directory is left as it was.
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -47,21 +49,30 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[byte
     large file; if it raises, the half-written temporary is removed).  The new
     file keeps the old file's permissions, or gets the usual 0666 & ~umask for
     a new file (mkstemp alone would make it 0600).
+
+    A symbolic link is kept: the file it points to is replaced.  A target
+    that is not a regular file (a device such as /dev/stdout, a FIFO) has
+    nothing to swap: it is written to directly, never replaced by a file.
     """
-    target = Path(path)
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
     directory = target.parent
     try:
-        mode = target.stat().st_mode & 0o7777
+        st = target.stat()
     except FileNotFoundError:
-        mode = 0o666 & ~_umask()
+        st = None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise _named(IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR)), target)
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        return _write_through(target, data)
+    mode = st.st_mode & 0o7777 if st is not None else 0o666 & ~_umask()
     try:
         fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     except OSError as error:
         # the error would name the hidden temporary: name the user's file
-        raise OSError(error.errno, f"cannot write {target}: {error.strerror}") from None
+        raise _named(error, target) from None
     try:
         with os.fdopen(fd, "wb") as tmp:
-            for chunk in ((data,) if isinstance(data, (bytes, bytearray, memoryview)) else data):
+            for chunk in _chunks(data):
                 tmp.write(chunk)
             tmp.flush()
             os.fsync(tmp.fileno())
@@ -74,9 +85,28 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[byte
             pass
         if isinstance(error, OSError) and error.errno is not None:
             # the OS names the hidden temporary, or nothing: name the user's file
-            raise OSError(error.errno, f"cannot write {target}: {error.strerror}") from error
+            raise _named(error, target) from error
         raise
     _fsync_directory(directory)
+    return target
+
+
+def _chunks(data: bytes | Iterable[bytes]) -> Iterable[bytes]:
+    return (data,) if isinstance(data, (bytes, bytearray, memoryview)) else data
+
+
+def _named(error: OSError, target: Path) -> OSError:
+    """The same error, its message naming the user's file (not a temporary)."""
+    return type(error)(error.errno, f"cannot write {target}: {error.strerror}")
+
+
+def _write_through(target: Path, data: bytes | Iterable[bytes]) -> Path:
+    try:
+        with open(target, "wb") as stream:
+            for chunk in _chunks(data):
+                stream.write(chunk)
+    except OSError as error:
+        raise _named(error, target) from None
     return target
 
 
@@ -106,7 +136,7 @@ def atomic_directory(final_dir: str | os.PathLike[str]) -> Iterator[Path]:
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=parent))
     except OSError as error:
-        raise OSError(error.errno, f"cannot write {final}: {error.strerror}") from None
+        raise _named(error, final) from None
     try:
         try:
             mode = final.stat().st_mode & 0o7777

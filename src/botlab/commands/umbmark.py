@@ -27,7 +27,8 @@ from botlab.calibration.store import write_calibration
 from botlab.commands._common import add_calibration_argument, add_terrain_argument, check_output_file, factory_for, \
     progress, robot_and_calibration
 from botlab.experiments.calibrate import run_calibration
-from botlab.experiments.umbmark_run import DEFAULT_RUNS, DEFAULT_SIDE_M, run_umbmark, true_corrections
+from botlab.experiments.maneuvers import check_leg_fits
+from botlab.experiments.umbmark_run import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S, run_umbmark, true_corrections
 from botlab.umbmark import read_measured_positions
 
 NAME = "umbmark"
@@ -63,6 +64,8 @@ def run(args: argparse.Namespace) -> dict:
     # Read the measurements first: a malformed file is refused before the robot moves.
     measured = read_measured_positions(args.measured, runs=args.runs) if args.measured else None
     profile, calibration = robot_and_calibration(args)
+    # before the calibration sweep: a leg too long to hold is refused at once
+    check_leg_fits(profile.control_rate_hz, max(args.side, args.straight or 0.0), SPEED_M_S, "--side")
     factory = factory_for(profile)
     if calibration is None:
         print("no --calibration: calibrating the motors first", file=sys.stderr)

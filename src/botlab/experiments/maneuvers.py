@@ -46,6 +46,17 @@ def leg_time_limit_s(amount: float, top: float, gain_per_s: float, floor: float)
     return TIME_LIMIT_FACTOR * (cruise_s + closing_s) + TIME_ALLOWANCE_S
 
 
+def drive_time_limit_s(distance_m: float, speed_m_s: float, gain_per_s: float = 2.0) -> float:
+    """leg_time_limit_s of a drive_distance leg."""
+    return leg_time_limit_s(distance_m, speed_m_s, gain_per_s, min(MIN_SPEED_M_S, speed_m_s))
+
+
+def check_leg_fits(control_rate_hz: float, distance_m: float, speed_m_s: float, what: str,
+                   gain_per_s: float = 2.0, settle_s: float = 0.5) -> None:
+    """Refuses, before anything is driven, a leg whose log would not fit in memory."""
+    check_run_fits(drive_time_limit_s(distance_m, speed_m_s, gain_per_s) + settle_s, control_rate_hz, what)
+
+
 def _unfinished(robot: Robot, what: str, done: float, total: float, unit: str, limit_s: float) -> RuntimeError:
     robot.command(DriveCommand.body(DRIVE_MODE, 0.0, 0.0))
     robot.advance(robot.profile.dt_s)
@@ -61,8 +72,9 @@ def drive_distance(robot: Robot, distance_m: float, speed_m_s: float = 0.25, gai
     if not (math.isfinite(distance_m) and distance_m > 0.0 and math.isfinite(speed_m_s) and speed_m_s > 0.0):
         raise ValueError(f"distance and speed must be finite and > 0, got {distance_m} m at {speed_m_s} m/s")
     dt = robot.profile.dt_s
-    limit_s = leg_time_limit_s(distance_m, speed_m_s, gain_per_s, min(MIN_SPEED_M_S, speed_m_s))
-    check_run_fits(limit_s + settle_s, robot.profile.control_rate_hz, f"a drive leg of {distance_m:g} m")
+    limit_s = drive_time_limit_s(distance_m, speed_m_s, gain_per_s)
+    check_leg_fits(robot.profile.control_rate_hz, distance_m, speed_m_s, f"a drive leg of {distance_m:g} m",
+                   gain_per_s, settle_s)
     parts = [robot.advance(2 * dt)]
     x0, y0, heading0 = _pose(parts)
     deadline = robot.time_s + limit_s

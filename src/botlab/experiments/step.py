@@ -29,6 +29,10 @@ CONTROLLERS: dict[str, tuple[str, str]] = {
     "frame-simple": ("frame-simple", "frame-simple"),
     "frame-advanced": ("frame-advanced", "frame-advanced"),
 }
+# Set-points beyond these are no step a small robot can answer (a typo such
+# as --vx 1e30): refused rather than reported as a response that never rose.
+MAX_STEP_V_M_S = 10.0
+MAX_STEP_W_RAD_S = 100.0
 # The report's set-points and durations.
 REPORT_LINEAR_STEPS = ((0.25, 2.0), (0.5, 2.0), (1.0, 1.0))
 REPORT_ANGULAR_STEPS = ((math.pi / 8, 2.0), (math.pi / 2, 2.0), (math.pi, 2.0))
@@ -89,6 +93,9 @@ def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, v
         raise ValueError("give exactly one non-zero set-point: --vx or --wz")
     if not all(math.isfinite(x) for x in (vx_m_s, wz_rad_s)) or not duration_s > 0.0:
         raise ValueError("set-points must be finite and the duration > 0")
+    if abs(vx_m_s) > MAX_STEP_V_M_S or abs(wz_rad_s) > MAX_STEP_W_RAD_S:
+        raise ValueError(f"a step set-point must be within {MAX_STEP_V_M_S:g} m/s and {MAX_STEP_W_RAD_S:g} rad/s, "
+                         f"got vx {vx_m_s:g} m/s, wz {wz_rad_s:g} rad/s")
     robot = factory(firmware_config(profile, calibration, gains=preset), terrain=terrain, seed=seed)
     parts = [robot.advance(lead_s)]
     t0 = robot.time_s
