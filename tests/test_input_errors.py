@@ -206,3 +206,11 @@ def test_run_json_with_nan_is_refused_naming_line_and_column(tmp_path):
     with pytest.raises(RunDataError, match=re.escape(f"{out / 'run.json'}: not strict JSON (line 2, column 11): "
                                                      "NaN is not a JSON number")):
         load_run(out)
+
+
+def test_a_profile_and_a_calibration_given_for_each_other_are_named(calibration_of_26, capsys):
+    profile = load_profile("mbot-105").path
+    assert main(["step", "--controller", "wheel-pid", "--vx", "0.3", "--calibration", profile]) == 2
+    assert "is a robot profile, not a calibration file (a profile goes to --robot)" in capsys.readouterr().err
+    assert main(["step", "--controller", "wheel-pid", "--vx", "0.3", "--robot", str(calibration_of_26)]) == 2
+    assert "is a calibration file, not a robot profile" in capsys.readouterr().err

@@ -74,3 +74,13 @@ def test_a_profile_whose_values_overflow_is_refused_before_the_lab(old_report, t
     assert {p.name: p.read_text() for p in out.iterdir()} == files
 
 
+
+
+def test_a_directory_that_is_not_a_report_is_refused_before_the_lab_runs(tmp_path, monkeypatch, capsys):
+    # think `--out ~`: a non-empty directory without run.json is never swapped away
+    (tmp_path / "notes.txt").write_text("mine")
+    ran = []
+    monkeypatch.setattr(lab_module, "STAGES", (("square", "Dead-reckoning square", ran.append),))
+    assert main(["lab", "--out", str(tmp_path)]) == 2
+    assert "not a botlab report directory; refusing to replace it" in capsys.readouterr().err
+    assert ran == [] and (tmp_path / "notes.txt").read_text() == "mine"

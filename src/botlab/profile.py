@@ -226,6 +226,9 @@ def load_profile(name_or_path: str | os.PathLike[str]) -> RobotProfile:
     the firmware refuses, or a key or table no reader knows (a typo)."""
     path = resolve_profile_path(name_or_path)
     root = Table(path, load_toml(path))
+    if "left" in root.data and "geometry" not in root.data:
+        raise ConfigFileError(path, None, "is a calibration file, not a robot profile (a calibration goes to "
+                                          "--calibration)")
     profile = _parse(root)
     check_buildable(profile)  # reads [plant] through the same tables
     # every reader has now asked for its keys: whatever is left is a typo

@@ -118,6 +118,8 @@ def load_calibration(path: str | os.PathLike[str]) -> Calibration:
     """Reads and validates a calibration file; errors name the file, line and
     key, and an unknown table or key (a typo) is refused."""
     root = Table(path, load_toml(path))
+    if "geometry" in root.data and "left" not in root.data:
+        raise ConfigFileError(path, None, "is a robot profile, not a calibration file (a profile goes to --robot)")
     lines = {side: {d: _line_fit(root.table(side).table(d), d) for d in DIRECTIONS} for side in WHEELS}
     pol = root.table("polarity", required=False)
     polarity = Polarity(*(pol.int(k, 1, choices=(1, -1)) for k in ("left_encoder", "right_encoder",

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from botlab.commands._common import add_calibration_argument, check_output_directory, factory_for, progress, \
     robot_and_calibration
 from botlab.errors import ExperimentFailed
 from botlab.experiments.lab import LabContext, run_lab
 from botlab.report import metrics_document, write_report
+from botlab.report.write import check_replaceable
 
 NAME = "lab"
 HELP = "run every experiment and write the report (index.html, metrics.json)"
@@ -50,6 +52,7 @@ def print_summary(run_data) -> None:
 
 def run(args: argparse.Namespace) -> dict:
     check_output_directory(args.out, "--out")
+    check_replaceable(Path(args.out))  # before a 35 s run, not after it
     profile, calibration = robot_and_calibration(args)
     ctx = LabContext(profile=profile, factory=factory_for, seed=args.seed, calibration=calibration)
     with progress(f"lab on {profile.name}") as update:

@@ -42,7 +42,7 @@ def _metrics_text(run: RunData) -> str:
     return json.dumps(metrics_document(run), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
-def _check_replaceable(out_dir: Path) -> None:
+def check_replaceable(out_dir: Path) -> None:
     """Never swap away a directory that is not a report (think `--out ~`)."""
     if out_dir.is_dir() and any(out_dir.iterdir()) and not (out_dir / RUN_JSON).is_file():
         raise ValueError(f"{out_dir}: not empty and holds no {RUN_JSON}, so it is not a botlab report "
@@ -58,7 +58,7 @@ def write_report(run: RunData, out_dir: str | os.PathLike[str],
     only if it is empty or a previous report; on any error it is left as it was.
     """
     final = Path(out_dir)
-    _check_replaceable(final)
+    check_replaceable(final)
     extra = dict(extra_files or {})
     for name in extra:
         if name in _OWN_FILES or Path(name).name != name or name.startswith("."):
