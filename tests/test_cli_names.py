@@ -15,7 +15,6 @@ import sys
 import pytest
 
 from botlab.cli import main
-from botlab.commands import COMMAND_MODULES
 from botlab.drive import DRIVE_MODES, GAINS_PRESETS
 from botlab.path_follower import CONTROLLER_NAMES
 from botlab.profile import ODOMETRY_INTEGRATORS, load_profile

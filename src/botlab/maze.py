@@ -54,6 +54,8 @@ from pathlib import Path
 
 import numpy as np
 
+from botlab.tomlkeys import byte_position
+
 DEFAULT_CELL_M = 0.5
 WALL = "#"
 FREE = " ."
@@ -334,8 +336,7 @@ def load_maze(name_or_path: str | os.PathLike[str]) -> Maze:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as error:
-        line = raw.count(b"\n", 0, error.start) + 1
-        column = error.start - (raw.rfind(b"\n", 0, error.start) + 1) + 1
+        line, column = byte_position(raw, error.start)
         raise MazeError(name, line, column, f"not UTF-8 text (byte 0x{raw[error.start]:02x}); "
                                             "is this a binary file?") from None
     return parse_maze(text, name)

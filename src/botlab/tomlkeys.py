@@ -89,12 +89,17 @@ def load_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise ConfigFileError(path, None, f"not valid TOML ({error})") from None
 
 
+def byte_position(raw: bytes, offset: int) -> tuple[int, int]:
+    """The 1-based (line, column) of byte `offset` of a file's bytes."""
+    return raw.count(b"\n", 0, offset) + 1, offset - (raw.rfind(b"\n", 0, offset) + 1) + 1
+
+
 def decode_utf8(path: str | os.PathLike[str], raw: bytes) -> str:
     """UTF-8 text of a file, or an error naming the file, line and byte offset."""
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as error:
-        line = raw.count(b"\n", 0, error.start) + 1
+        line, _ = byte_position(raw, error.start)
         raise ConfigFileError(path, None, f"not UTF-8 text (byte 0x{raw[error.start]:02x} at offset {error.start}); "
                                           "is this a binary file?", line=line) from None
 
@@ -114,7 +119,6 @@ class Table:
         self.prefix = prefix
         self.known: set[str] = set()            # every key the reader asked for
         self.children: dict[str, Table] = {}
-        self.free_form = False                   # its keys are not checked (none so far)
 
     def key(self, name: str) -> str:
         return f"{self.prefix}.{name}" if self.prefix else name
@@ -154,8 +158,7 @@ class Table:
         """Refuses the first key or table, here or below, that no reader asked for."""
         self._refuse_here()
         for child in self.children.values():
-            if not child.free_form:
-                child.refuse_unknown()
+            child.refuse_unknown()
 
     def _refuse_here(self) -> None:
         for name, value in self.data.items():

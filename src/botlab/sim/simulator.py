@@ -3,7 +3,7 @@ configured (botlab.robot_config) around the plant of the profile's [plant]."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar, Iterable, Sequence
 
 import numpy as np
