@@ -4,6 +4,7 @@ half-written report when interrupted."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -21,8 +22,8 @@ def test_stages_follow_the_reports_order():
 @pytest.fixture(scope="module")
 def lab_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("lab") / "report"
-    done = subprocess.run([sys.executable, "-m", "botlab.cli", "lab", "--robot", "mbot-105", "--out", str(out),
-                           "--json"], capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-m", "botlab.cli", "lab", "--robot", "mbot-105", "--seed", "1",
+                           "--out", str(out), "--json"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     return out, json.loads(done.stdout)
 
@@ -36,6 +37,33 @@ def test_lab_writes_every_section(lab_run):
     positions = [html.index(f'id="sec-{key}"') for key in SECTION_ORDER]
     assert positions == sorted(positions)
     assert "calibration.toml" in {p.name for p in out.iterdir()}
+
+
+GOLDEN = Path(__file__).parent / "data" / "golden-lab-mbot-105-seed-1.json"
+# what legitimately differs between two runs of the same lab: wall time and paths
+UNSTABLE_META = ("profile_path", "date_utc", "command_line", "durations_s")
+
+
+def differences(expected, got, path=""):
+    """Every leaf path where two JSON values differ (floats compared exactly)."""
+    if isinstance(expected, dict) and isinstance(got, dict):
+        found = [f"{path}.{k}: missing" for k in expected.keys() - got.keys()]
+        found += [f"{path}.{k}: unexpected" for k in got.keys() - expected.keys()]
+        for key in expected.keys() & got.keys():
+            found += differences(expected[key], got[key], f"{path}.{key}")
+        return found
+    if isinstance(expected, list) and isinstance(got, list) and len(expected) == len(got):
+        return [d for i, (e, g) in enumerate(zip(expected, got)) for d in differences(e, g, f"{path}[{i}]")]
+    return [] if expected == got and type(expected) is type(got) else [f"{path}: {expected!r} -> {got!r}"]
+
+
+def test_lab_reproduces_the_golden_metrics(lab_run):
+    """The guard of the redesign (docs/architecture.md): the lab's metrics for
+    mbot-105, seed 1, recorded before it, reproduced to the last bit."""
+    metrics = json.loads(json.dumps(lab_run[1]))  # a copy: the fixture is shared
+    for key in UNSTABLE_META:
+        metrics["meta"].pop(key)
+    assert differences(json.loads(GOLDEN.read_text()), metrics) == []
 
 
 def test_lab_meets_the_issue_targets(lab_run):
