@@ -35,7 +35,7 @@ DURATION_S = 60.0
 
 
 def arena(cells: int = 16):
-    from botlab.maze import parse_maze
+    from botlab.experiments.maze.world import parse_maze
 
     rows = ["#" * cells]
     for r in range(1, cells - 1):
@@ -51,8 +51,8 @@ def arena(cells: int = 16):
 
 
 def full_plant(runs: int) -> dict:
-    from botlab.drive import DriveCommand
-    from botlab.profile import load_profile
+    from botlab.core.drive import DriveCommand
+    from botlab.robot.profile import load_profile
     from botlab.sim import Schedule, Simulator, read_plant
 
     profile = load_profile("mbot-105")
@@ -82,8 +82,8 @@ def full_plant(runs: int) -> dict:
 
 def wheel_loop_botlab(runs: int) -> dict:
     """The same wheel loop in botlab: one wheel-speed set-point, wheel_pid."""
-    from botlab.drive import DriveCommand
-    from botlab.profile import load_profile
+    from botlab.core.drive import DriveCommand
+    from botlab.robot.profile import load_profile
     from botlab.sim import Schedule, Simulator
 
     sim = Simulator(load_profile("mbot-105"), seed=1)

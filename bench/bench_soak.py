@@ -5,7 +5,7 @@ Each robot is calibrated as `botlab maze --calibrate` would (the duty sweep,
 then UMBmark for the odometry factors), then drives the botlab maze S -> G,
 G -> S, S -> G ... for SOAK_S of sim time: the core's path follower (pursuit,
 fast limits) steering on the firmware's odometry every control tick, one
-command per tick, as run_maze does (experiments/maze.py).  At each end of the
+command per tick, as run_maze does (experiments/maze/run.py).  At each end of the
 corridor the host re-localises (ODOMETRY_RESET to the true pose, as the
 course's SLAM would), so every lap tests the loops and not an hour of
 accumulated drift.  Checked, every tick:
@@ -57,10 +57,10 @@ def rss_kib() -> int:
 
 
 def calibrated_firmware(profile):
-    from botlab.experiments.calibrate import run_calibration
-    from botlab.experiments.maze import DRIVE_MODE, umbmark_calibration
-    from botlab.robot_config import firmware_config
-    from botlab.sim_robot import sim_robot_factory
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.experiments.maze.run import DRIVE_MODE, umbmark_calibration
+    from botlab.robot.config import firmware_config
+    from botlab.sim.robot import sim_robot_factory
 
     factory = sim_robot_factory(profile)
     lines = run_calibration(factory, profile, seed=1).calibration
@@ -69,11 +69,11 @@ def calibrated_firmware(profile):
 
 
 def soak(robot: str, duration_s: float) -> dict:
-    from botlab.drive import DriveCommand
-    from botlab.experiments.maze import DRIVE_MODE, follower_config
-    from botlab.maze import load_maze, plan_path
-    from botlab.path_follower import PathFollower
-    from botlab.profile import load_profile
+    from botlab.core.drive import DriveCommand
+    from botlab.experiments.maze.run import DRIVE_MODE, follower_config
+    from botlab.experiments.maze.world import load_maze, plan_path
+    from botlab.core.path_follower import PathFollower
+    from botlab.robot.profile import load_profile
     from botlab.sim import Simulator
 
     profile = load_profile(robot)
@@ -88,7 +88,7 @@ def soak(robot: str, duration_s: float) -> dict:
 
     state = sim.core_state()
     v_max = state["left_guard_speed_m_s"] / 4.0  # the calibration's full-duty speed (firmware.h)
-    base_m = firmware.drive.wheel_base_m
+    base_m = firmware.wheel_base_m
     filter_bound = {"left": 2 * v_max / dt, "right": 2 * v_max / dt, "forward": 2 * v_max / dt,
                     "turn": 2 * (2 * v_max / base_m) / dt}
     worst_integral = dict.fromkeys(LOOPS, 0.0)   # max |I| / limit
@@ -212,7 +212,7 @@ def failures(r: dict) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from botlab.profile import shipped_profiles
+    from botlab.robot.profile import shipped_profiles
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=SOAK_S, help="sim seconds per robot (default 3600)")

@@ -96,7 +96,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     const botlab_gains_preset_t preset = (botlab_gains_preset_t)(fuzz_u8(&in) % 4u);
     botlab_drive_config_t cfg = working_config(preset, fuzz_u8(&in));
     const unsigned n_overrides = fuzz_u8(&in) % 16u;
-    const char *field = NULL;
+    botlab_field_path_t where = {{0}};
     botlab_status_t validated, status;
     bool has_command = false;
 
@@ -104,11 +104,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         float *target = float_field(&cfg, fuzz_u8(&in));
         *target = fuzz_float(&in);
     }
-    validated = botlab_drive_validate(&cfg, &field);
+    validated = botlab_drive_validate(&cfg, &where);
     status = botlab_drive_init(&drive, &cfg);
     FUZZ_CHECK(status == validated);
     if (status != BOTLAB_OK) {
-        FUZZ_CHECK(field != NULL && field[0] != '\0');
+        FUZZ_CHECK(where.path[0] != '\0');
         return 0;
     }
     for (unsigned op = 0; op < MAX_OPS && fuzz_more(&in); ++op) {

@@ -45,7 +45,7 @@ static botlab_firmware_config_t working_config(void) {
     cfg.right_motor_polarity = -1;
     cfg.heading_source = BOTLAB_HEADING_GYRODOMETRY;
     cfg.imu_health = botlab_imu_health_default_config();
-    cfg.gyro_bias = botlab_gyro_bias_default_config(dt_s);
+    cfg.gyro_bias = botlab_gyro_bias_default_config();
     cfg.gyrodometry = botlab_gyrodometry_report_config(dt_s);
     return cfg;
 }
@@ -101,14 +101,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     botlab_firmware_config_t cfg = working_config();
     const unsigned n_overrides = fuzz_u8(&in) % 8u;
     botlab_firmware_input_t tick = {0, 0, 0.02f, false, 0.0f};
-    const char *field = NULL;
+    botlab_field_path_t where = {{0}};
     botlab_status_t status;
 
     for (unsigned i = 0; i < n_overrides; ++i) override_field(&cfg, &in);
     status = botlab_firmware_init(&fw, &cfg);
-    FUZZ_CHECK(status == botlab_firmware_validate(&cfg, &field));
+    FUZZ_CHECK(status == botlab_firmware_validate(&cfg, &where));
     if (status != BOTLAB_OK) {
-        FUZZ_CHECK(field != NULL);
+        FUZZ_CHECK(where.path[0] != '\0');
         return 0;
     }
     for (unsigned op = 0; op < MAX_OPS && fuzz_more(&in); ++op) {

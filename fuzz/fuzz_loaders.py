@@ -21,8 +21,8 @@ import traceback
 import atheris  # noqa: I001
 
 from botlab.calibration.store import load_calibration  # noqa: E402
-from botlab.maze import load_maze  # noqa: E402
-from botlab.profile import load_profile  # noqa: E402
+from botlab.experiments.maze.world import load_maze  # noqa: E402
+from botlab.robot.profile import load_profile  # noqa: E402
 
 INSTRUMENTED = ("botlab", "tomllib")
 

@@ -98,20 +98,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
                      .integrator = BOTLAB_ODOMETRY_MIDPOINT}};
     const unsigned n_overrides = fuzz_u8(&in) % 8u;
     uint32_t count_left = 0, count_right = 0;
-    const char *field = NULL;
+    botlab_field_path_t where = {{0}};
     botlab_status_t status;
 
     for (unsigned i = 0; i < n_overrides; ++i) override_field(&cfg, &in);
     status = botlab_encoder_init(&left, &cfg.left);
-    FUZZ_CHECK(status == botlab_encoder_validate(&cfg.left, &field));
+    FUZZ_CHECK(status == botlab_encoder_validate(&cfg.left, &where));
     if (status != BOTLAB_OK) return 0;
     status = botlab_encoder_init(&right, &cfg.right);
-    FUZZ_CHECK(status == botlab_encoder_validate(&cfg.right, &field));
+    FUZZ_CHECK(status == botlab_encoder_validate(&cfg.right, &where));
     if (status != BOTLAB_OK) return 0;
     status = botlab_odometry_init(&odo, &cfg.odometry);
-    FUZZ_CHECK(status == botlab_odometry_validate(&cfg.odometry, &field));
+    FUZZ_CHECK(status == botlab_odometry_validate(&cfg.odometry, &where));
     if (status != BOTLAB_OK) {
-        FUZZ_CHECK(field != NULL);
+        FUZZ_CHECK(where.path[0] != '\0');
         return 0;
     }
     check_pose(botlab_odometry_pose(&odo));

@@ -57,8 +57,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         (botlab_path_controller_t)(preset % 3u), (botlab_path_speed_t)((preset >> 2) % 2u));
     const unsigned n_overrides = fuzz_u8(&in) % 8u;
     const uint32_t n = fuzz_u8(&in) % (MAX_WAYPOINTS + 1u);
-    const char *field = NULL;
-    uint32_t bad_index = 0;
+    botlab_field_path_t where = {{0}};
     botlab_status_t cfg_status, path_status, status;
     botlab_pose_t pose = {0.0f, 0.0f, 0.0f, 0.0f};
     bool aborted = false;
@@ -79,8 +78,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         }
         path[i].heading_rad = small_step(&in, 0.03f);
     }
-    cfg_status = botlab_path_follower_validate(&cfg, &field);
-    path_status = botlab_path_follower_validate_path(path, n, &bad_index);
+    cfg_status = botlab_path_follower_validate(&cfg, &where);
+    path_status = botlab_path_follower_validate_path(path, n, &where);
     status = botlab_path_follower_init(&pf, &cfg, path, n);
     FUZZ_CHECK((status == BOTLAB_OK) == (cfg_status == BOTLAB_OK && path_status == BOTLAB_OK));
     if (status != BOTLAB_OK) return 0;

@@ -3,9 +3,9 @@
 import pytest
 
 from botlab.calibration.fit import LineFit
-from botlab.calibration.store import (Calibration, OdometryFactors, Polarity, load_calibration,
+from botlab.calibration.store import (Calibration, OdometryCalibration, Polarity, load_calibration,
                                       write_calibration)
-from botlab.drive import preset_gains
+from botlab.core.drive import preset_gains
 from botlab.tomlkeys import ConfigFileError
 
 
@@ -14,7 +14,7 @@ def sample() -> Calibration:
                     "reverse": LineFit(1.51 + i * 0.1, -0.09, 0.9998, 18, -0.1, 0)}
              for i, side in enumerate(("left", "right"))}
     return Calibration(lines=lines, polarity=Polarity(1, -1, 1, -1),
-                       odometry=OdometryFactors(1.002, 0.998, 1.02, 1.001),
+                       odometry=OdometryCalibration(1.002, 0.998, 1.02, 1.001),
                        gains=preset_gains("frame_advanced"), meta={"robot": "mbot-105", "seed": 3})
 
 
@@ -44,7 +44,7 @@ def test_missing_file_is_refused(tmp_path):
 def test_implausible_factor_is_refused_and_the_old_file_kept(tmp_path):
     path = write_calibration(tmp_path / "c.toml", sample())
     before = path.read_bytes()
-    bad = sample().with_odometry(OdometryFactors(wheel_base_factor=1.2))
+    bad = sample().with_odometry(OdometryCalibration(wheel_base_factor=1.2))
     with pytest.raises(ConfigFileError, match="odometry.wheel_base_factor.*plausible range 0.9-1.1"):
         write_calibration(path, bad)
     assert path.read_bytes() == before

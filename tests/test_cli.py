@@ -7,15 +7,15 @@ import sys
 
 import pytest
 
-from botlab.cli import build_parser, main
-from botlab.commands import COMMAND_MODULES
+from botlab.cli.app import build_parser, main
+from botlab.cli.commands import COMMAND_MODULES
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "botlab.cli", *args], capture_output=True, text=True)
 
 
-COMMAND_NAMES = [importlib.import_module(f"botlab.commands.{m}").NAME for m in COMMAND_MODULES]
+COMMAND_NAMES = [importlib.import_module(f"botlab.cli.commands.{m}").NAME for m in COMMAND_MODULES]
 
 
 @pytest.mark.parametrize("command", COMMAND_NAMES)

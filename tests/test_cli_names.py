@@ -15,9 +15,9 @@ import sys
 import pytest
 
 from botlab.cli import main
-from botlab.drive import DRIVE_MODES, GAINS_PRESETS
-from botlab.path_follower import CONTROLLER_NAMES
-from botlab.profile import ODOMETRY_INTEGRATORS, load_profile
+from botlab.core.drive import DRIVE_MODES, GAINS_PRESETS
+from botlab.core.path_follower import CONTROLLER_NAMES
+from botlab.robot.profile import ODOMETRY_INTEGRATORS, load_profile
 from botlab.sim import IMU_FAULTS, TERRAINS
 
 

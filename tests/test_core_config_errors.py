@@ -4,11 +4,11 @@ import math
 
 import pytest
 
-from botlab.control import Lowpass, LowpassConfig, Pid, PidConfig
-from botlab.drive import Drive, DriveCommand, DriveConfig, DriveGains, LoopGains, preset_gains
-from botlab.firmware import Firmware, FirmwareConfig
-from botlab.odometry import Encoder, EncoderConfig, Odometry, OdometryConfig
-from botlab.wheel_calibration import CalibrationLine, WheelCalibration, WheelCalibrationConfig
+from botlab.core.control import Lowpass, LowpassConfig, Pid, PidConfig
+from botlab.core.drive import Drive, DriveCommand, DriveConfig, DriveGains, LoopGains, preset_gains
+from botlab.core.firmware import Firmware, FirmwareConfig
+from botlab.core.odometry import Encoder, EncoderConfig, Odometry, OdometryConfig
+from botlab.core.wheel_calibration import CalibrationLine, WheelCalibration, WheelCalibrationConfig
 
 
 @pytest.mark.parametrize("make, message", [
@@ -34,7 +34,8 @@ from botlab.wheel_calibration import CalibrationLine, WheelCalibration, WheelCal
     (lambda: Drive(DriveConfig(gains=DriveGains(turn=LoopGains(d_cutoff_hz=30.0)))), r"DriveConfig\.gains\.turn\.d_cutoff_hz: cutoff"),
     (lambda: Drive(DriveConfig(command_timeout_s=-1.0)), r"DriveConfig\.command_timeout_s: value out of range"),
     (lambda: Firmware(FirmwareConfig(left_motor_polarity=2)), r"FirmwareConfig\.left_motor_polarity: polarity"),
-    (lambda: Firmware(FirmwareConfig(odometry=OdometryConfig(wheel_base_m=0.0))), r"FirmwareConfig\.odometry\.wheel_base_m"),
+    # the wheel base is the firmware's, handed down to odometry and drive (firmware.h)
+    (lambda: Firmware(FirmwareConfig(wheel_base_m=0.0)), r"FirmwareConfig\.wheel_base_m: wheel base"),
 ])
 def test_invalid_config_names_the_field(make, message):
     with pytest.raises(ValueError, match=message):
@@ -70,8 +71,8 @@ def test_presets_are_the_reports_tables():
 
 
 def test_robot_config_builds_a_valid_firmware_for_every_profile():
-    from botlab.profile import load_profile, shipped_profiles
-    from botlab.robot_config import firmware_config
+    from botlab.robot.profile import load_profile, shipped_profiles
+    from botlab.robot.config import firmware_config
 
     for name in shipped_profiles():
         profile = load_profile(name)
@@ -83,10 +84,11 @@ def test_robot_config_builds_a_valid_firmware_for_every_profile():
 
 
 def test_gyrodometry_config_errors_name_the_field():
-    from botlab.gyro import GyrodometryConfig
+    from botlab.core.gyro import GyrodometryConfig
 
-    bad = FirmwareConfig(heading_source="gyrodometry", gyrodometry=GyrodometryConfig(dt_s=0.0))
-    with pytest.raises(ValueError, match=r"FirmwareConfig\.gyrodometry\.dt_s"):
+    # dt_s is handed down from the firmware (firmware.h): the gyro's own fields are named by their full path
+    bad = FirmwareConfig(heading_source="gyrodometry", gyrodometry=GyrodometryConfig(threshold_per_step_rad=-1.0))
+    with pytest.raises(ValueError, match=r"FirmwareConfig\.gyrodometry\.threshold_per_step_rad"):
         Firmware(bad)
     with pytest.raises(ValueError, match=r"FirmwareConfig\.heading_source: unknown value 'compass'"):
         Firmware(FirmwareConfig(heading_source="compass"))

@@ -5,9 +5,9 @@ import math
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from botlab.control import Pid, PidConfig
-from botlab.odometry import Encoder, EncoderConfig, Odometry, OdometryConfig
-from botlab.wheel_calibration import CalibrationLine, WheelCalibration, WheelCalibrationConfig
+from botlab.core.control import Pid, PidConfig
+from botlab.core.odometry import Encoder, EncoderConfig, Odometry, OdometryConfig
+from botlab.core.wheel_calibration import CalibrationLine, WheelCalibration, WheelCalibrationConfig
 
 def f32(lo, hi):
     """Floats exactly representable in single precision, as the core stores them."""

@@ -9,12 +9,12 @@ import sys
 
 import pytest
 
-from botlab.experiments.calibrate import run_calibration
-from botlab.experiments.odometry_check import run_odometry_check
-from botlab.experiments.square import run_square
-from botlab.experiments.step import run_step
-from botlab.profile import DIRECTIONS, WHEELS, load_profile
-from botlab.sim_robot import sim_robot_factory
+from botlab.experiments.calibrate.run import run_calibration
+from botlab.experiments.odometry_check.run import run_odometry_check
+from botlab.experiments.square.run import run_square
+from botlab.experiments.step.run import run_step
+from botlab.robot.profile import DIRECTIONS, WHEELS, load_profile
+from botlab.sim.robot import sim_robot_factory
 
 
 @pytest.fixture(scope="module")
@@ -148,7 +148,7 @@ def test_failed_calibration_keeps_the_previous_file(tmp_path):
 
 
 def test_uncalibrated_open_loop_veers_as_the_lines_imply(mbot105):
-    from botlab.experiments.sections import veer_rad_s
+    from botlab.experiments.step.section import veer_rad_s
 
     result = run_step(sim_robot_factory(mbot105), mbot105, "open-loop", vx_m_s=0.5, duration_s=2.0)
     # The generic line (1.5, 0.1) asks duty 1.5 * 0.5 + 0.1 = 0.85 of both wheels.  The true lines give

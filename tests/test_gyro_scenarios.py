@@ -11,13 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from botlab.experiments.gyro_scenarios import (FAULT_SCENARIOS, LIFT_ANGLE_RAD, SCENARIO_KEYS, run_scenario,
+from botlab.core.firmware import Firmware
+from botlab.experiments.gyro.run import (FAULT_SCENARIOS, LIFT_ANGLE_RAD, SCENARIO_KEYS, run_scenario,
                                                run_scenarios)
-from botlab.experiments.gyro_section import gyrodometry_section
-from botlab.firmware import Firmware
-from botlab.profile import load_profile
-from botlab.robot_config import firmware_config
-from botlab.sim_robot import sim_robot_factory
+from botlab.experiments.gyro.section import gyrodometry_section
+from botlab.experiments.registry import GYRODOMETRY
+from botlab.robot.config import firmware_config
+from botlab.robot.profile import load_profile
+from botlab.sim.robot import sim_robot_factory
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +119,8 @@ def test_the_monitor_names_the_fault(results):
 
 
 def test_section_has_a_figure_per_scenario_and_every_target_met(results, mbot105):
-    section = gyrodometry_section(results, mbot105.name, mbot105.control.gyro_threshold_rate_rad_s, mbot105.dt_s)
+    section = gyrodometry_section(GYRODOMETRY, results, mbot105.name, mbot105.control.gyro_threshold_rate_rad_s,
+                                  mbot105.dt_s)
     assert [f.name for f in section.figures] == [f"gyro-{key}" for key in SCENARIO_KEYS]
     targets = section.tables[1]
     assert len(targets.rows) == len(SCENARIO_KEYS)

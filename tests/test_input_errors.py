@@ -16,13 +16,13 @@ import re
 
 import pytest
 
-from botlab.calibration.store import Calibration, load_calibration, write_calibration
 from botlab.calibration.fit import LineFit
+from botlab.calibration.store import Calibration, load_calibration, write_calibration
 from botlab.cli import main
-from botlab.maze import MazeError, load_maze
-from botlab.profile import ConfigFileError, load_profile
+from botlab.experiments.maze.world import MazeError, load_maze
+from botlab.experiments.umbmark.analysis import read_measured_positions
 from botlab.report.store import RunDataError, load_run
-from botlab.umbmark import read_measured_positions
+from botlab.robot.profile import ConfigFileError, load_profile
 
 MBOT105 = pathlib.Path(load_profile("mbot-105").path).read_text()
 

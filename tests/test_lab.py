@@ -4,19 +4,22 @@ half-written report when interrupted."""
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from botlab.experiments import lab as lab_module
-from botlab.experiments.lab import STAGES
+from botlab.experiments.registry import CALIBRATE, EXPERIMENTS
 
-SECTION_ORDER = ["calibrate", "open_closed", "frame", "odometry", "gyrodometry", "square", "comparison", "maze",
-                 "umbmark"]
+SECTION_ORDER = [e.key for e in EXPERIMENTS]
 
 
-def test_stages_follow_the_reports_order():
-    assert [key for key, _, _ in STAGES] == SECTION_ORDER
+def test_the_registry_follows_the_reports_order():
+    # the one place the order is spelled out besides the registry: the report's contract
+    assert SECTION_ORDER == ["calibrate", "open_closed", "frame", "odometry", "gyrodometry", "square", "comparison",
+                             "maze", "umbmark"]
+    assert len({e.title for e in EXPERIMENTS}) == len(EXPERIMENTS)
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +87,7 @@ def test_interrupted_lab_leaves_the_old_report(tmp_path, monkeypatch):
     def interrupted(ctx):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(lab_module, "STAGES", (("calibrate", "Calibration", interrupted),))
+    monkeypatch.setattr(lab_module, "EXPERIMENTS", (replace(CALIBRATE, run=interrupted),))
     from botlab.cli import main
     assert main(["lab", "--out", str(out)]) == 130
     assert (out / "index.html").read_text() == "previous"

@@ -5,13 +5,15 @@ section failed writes nothing and leaves the old report as it was."""
 
 import json
 import pathlib
+from dataclasses import replace
 
 import pytest
 
 from botlab.cli import main
 from botlab.experiments import lab as lab_module
-from botlab.profile import load_profile
+from botlab.experiments.registry import MAZE, SQUARE
 from botlab.report import Section
+from botlab.robot.profile import load_profile
 
 
 @pytest.fixture
@@ -31,7 +33,7 @@ def failing(ctx):
 
 def test_every_section_failed_writes_nothing_and_exits_non_zero(old_report, monkeypatch, capsys):
     out, files = old_report
-    monkeypatch.setattr(lab_module, "STAGES", tuple((key, title, failing) for key, title, _ in lab_module.STAGES))
+    monkeypatch.setattr(lab_module, "EXPERIMENTS", tuple(replace(e, run=failing) for e in lab_module.EXPERIMENTS))
     assert main(["lab", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "every section failed" in err and "cannot be driven" in err
@@ -42,11 +44,11 @@ def test_every_section_failed_writes_nothing_and_exits_non_zero(old_report, monk
 def test_one_failed_section_writes_the_page_and_exits_one(old_report, monkeypatch, capsys):
     out, _ = old_report
 
-    def square_done(ctx):
-        return [Section("square", "Dead-reckoning square", metrics={"time_s": 1.0})]
+    def square_done(experiment, ctx, results):
+        return Section(experiment.key, experiment.title, metrics={"time_s": 1.0})
 
-    monkeypatch.setattr(lab_module, "STAGES", (("square", "Dead-reckoning square", square_done),
-                                               ("maze", "Maze drive", failing)))
+    monkeypatch.setattr(lab_module, "EXPERIMENTS", (replace(SQUARE, run=lambda ctx: None, section=square_done),
+                                                    replace(MAZE, run=failing)))
     assert main(["lab", "--out", str(out), "--json"]) == 1
     captured = capsys.readouterr()
     metrics = json.loads(captured.out)  # the JSON is printed although the run failed
@@ -80,7 +82,7 @@ def test_a_directory_that_is_not_a_report_is_refused_before_the_lab_runs(tmp_pat
     # think `--out ~`: a non-empty directory without run.json is never swapped away
     (tmp_path / "notes.txt").write_text("mine")
     ran = []
-    monkeypatch.setattr(lab_module, "STAGES", (("square", "Dead-reckoning square", ran.append),))
+    monkeypatch.setattr(lab_module, "EXPERIMENTS", (replace(SQUARE, run=ran.append),))
     assert main(["lab", "--out", str(tmp_path)]) == 2
     assert "not a botlab report directory; refusing to replace it" in capsys.readouterr().err
     assert ran == [] and (tmp_path / "notes.txt").read_text() == "mine"

@@ -1,4 +1,4 @@
-"""Maze format (ARCHITECTURE.md "Maze file"), parser errors, planner, shipped worlds.
+"""Maze format (docs/architecture.md "Maze file"), parser errors, planner, shipped worlds.
 
 Coordinates by hand: cell (r, c) of an n_rows grid has its centre at
 x = (c + 0.5) cell_m, y = (n_rows - 1 - r + 0.5) cell_m.
@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from botlab.maze import (
+from botlab.experiments.maze.world import (
     DEFAULT_CELL_M,
     Maze,
     MazeError,
@@ -63,7 +63,7 @@ def check_path_is_valid(maze: Maze) -> list[tuple[int, int]]:
     return cells
 
 
-# ---- the example of ARCHITECTURE.md, by hand ------------------------------
+# ---- the example of docs/architecture.md, by hand ------------------------------
 
 def test_architecture_example_path_by_hand():
     m = parse_maze(ARCH_EXAMPLE, "arch")

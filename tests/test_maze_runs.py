@@ -15,16 +15,17 @@ import numpy as np
 import pytest
 
 from botlab.cli import main
-from botlab.experiments.calibrate import run_calibration
-from botlab.experiments.maze import (CONTRACT_KEYS, follower_config, has_odometry_factors, run_maze,
-                                     umbmark_calibration)
-from botlab.experiments.maze_section import maze_section
-from botlab.maze import load_maze, shipped_worlds
-from botlab.path_follower import PathFollower, preset
-from botlab.profile import load_profile
-from botlab.robot import Telemetry
+from botlab.core.path_follower import PathFollower, preset
+from botlab.experiments.calibrate.run import run_calibration
+from botlab.experiments.maze.run import CONTRACT_KEYS, follower_config, run_maze
+from botlab.experiments.maze.section import maze_section
+from botlab.experiments.maze.world import load_maze, shipped_worlds
+from botlab.experiments.registry import MAZE
+from botlab.experiments.umbmark.run import has_odometry_factors, umbmark_calibration
+from botlab.robot.profile import load_profile
+from botlab.robot.protocol import Telemetry
 from botlab.sim.plant import read_plant
-from botlab.sim_robot import sim_robot_factory
+from botlab.sim.robot import sim_robot_factory
 
 ROBOTS = ("mbot-105", "mbot-26")
 WORLDS = tuple(shipped_worlds())
@@ -131,7 +132,7 @@ def test_slow_runs_take_at_least_the_path_length_over_the_speed_limit(runs):
     # The botlab maze's planned path is E4 S2 W4 S2 E4 S2 E4 cells of 0.5 m = 11 m;
     # at 0.2 m/s it cannot take less than 55 s.
     maze = load_maze("botlab")
-    from botlab.maze import planned_polyline
+    from botlab.experiments.maze.world import planned_polyline
     length = float(np.sum(np.hypot(*np.diff(planned_polyline(maze), axis=0).T)))
     assert length == pytest.approx(11.0)
     for name in ROBOTS:
@@ -153,7 +154,7 @@ def test_without_odometry_factors_the_odometry_drift_shows(profiles, line_calibr
 
 
 def test_the_section_has_every_run_its_targets_and_the_figures(runs):
-    section = maze_section(runs.values(), figure_robot="mbot-105")
+    section = maze_section(MAZE, runs.values(), figure_robot="mbot-105")
     assert len(section.tables[0].rows) == 24
     assert [row[-1] for row in section.tables[1].rows] == ["yes"] * 4
     # Fig. 19-20: #105 in the botlab maze, both controllers, slow and fast

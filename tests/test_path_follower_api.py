@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from botlab.path_follower import PathFollower, preset
+from botlab.core.path_follower import PathFollower, preset
 
 
 @pytest.mark.parametrize("controller", ["turn-drive", "pursuit"])

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from botlab.profile import ConfigFileError, load_profile, shipped_profiles
+from botlab.robot.profile import ConfigFileError, load_profile, shipped_profiles
 
 REPORT_LINES = {
     # the report's equations 1-8: (slope, intercept) per wheel and direction

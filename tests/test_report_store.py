@@ -9,7 +9,7 @@ import pytest
 
 from botlab.report import Figure, RunData, RunDataError, Section, Table, load_run, new_meta, save_run
 from botlab.report.sample import SAMPLE_DATE, sample_run
-from botlab.profile import resolve_profile_path
+from botlab.robot.profile import resolve_profile_path
 
 
 def arrays_run() -> RunData:

@@ -12,15 +12,15 @@ import math
 import pytest
 
 from botlab.cli import main
-from botlab.drive import DriveCommand
+from botlab.core.drive import DriveCommand
 from botlab.experiments.maneuvers import drive_distance, leg_time_limit_s, turn_angle
-from botlab.maze import parse_maze
-from botlab.profile import load_profile
-from botlab.robot import MAX_LOG_BYTES, ROW_BYTES, check_run_fits, longest_run_s
-from botlab.robot_config import firmware_config
+from botlab.experiments.maze.world import parse_maze
+from botlab.robot.config import firmware_config
+from botlab.robot.profile import load_profile
+from botlab.robot.protocol import MAX_LOG_BYTES, ROW_BYTES, check_run_fits, longest_run_s
 from botlab.sim import Simulator
 from botlab.sim.log import LOG_COLUMNS
-from botlab.sim_robot import SimRobot
+from botlab.sim.robot import SimRobot
 
 
 def test_the_longest_run_fills_the_bound_and_no_more():

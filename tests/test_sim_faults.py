@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from botlab.drive import DriveCommand
+from botlab.core.drive import DriveCommand
 from botlab.sim import Schedule, Simulator
 
 MODE = "frame-advanced"
@@ -106,5 +106,5 @@ def test_the_schedule_refuses_bad_fault_arguments(build, match):
     (lambda s: s.stall(0.0, "left", math.inf), "duration_s"),
 ])
 def test_the_c_sim_refuses_bad_fault_values_naming_the_field(sim, build, field):
-    with pytest.raises(ValueError, match=rf"Schedule\[0\]\.{field}"):
+    with pytest.raises(ValueError, match=rf"Schedule\.events\[0\]\.{field}"):
         sim.run(0.1, build(Schedule()))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from botlab.profile import load_profile, resolve_profile_path
+from botlab.robot.profile import load_profile, resolve_profile_path
 from botlab.sim import DEFAULT_TERRAINS, BatteryConfig, ImuConfig, Simulator, read_plant
 from botlab.tomlkeys import ConfigFileError
 
@@ -120,5 +120,5 @@ def test_c_validation_names_the_field_for_values_python_lets_through():
     profile = load_profile("mbot-105")
     plant = read_plant(profile)
     bad = replace(plant, rim_mass_kg=0.0)  # bypasses the TOML reader
-    with pytest.raises(ValueError, match=r"SimConfig\.plant\.rim_mass_kg: "):
+    with pytest.raises(ValueError, match=r"SimConfig\.rim_mass_kg: "):
         Simulator(profile, plant=bad)

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from botlab.cli import main
-from botlab.drive import DriveCommand
-from botlab.maze import parse_maze
-from botlab.profile import load_profile
+from botlab.core.drive import DriveCommand
+from botlab.experiments.maze.world import parse_maze
+from botlab.robot.profile import load_profile
 from botlab.sim import LOG_COLUMNS, Region, Schedule, SimLog, Simulator, read_plant
 from botlab.sim.plant import MotorLine
 
@@ -145,7 +145,7 @@ def test_on_sand_open_loop_error_grows_while_the_closed_loop_converges():
 
     def run(mode: str, terrain: str) -> SimLog:
         # the firmware knows the plant's own lines, as after `botlab calibrate` on the mat
-        from botlab.robot_config import firmware_config
+        from botlab.robot.config import firmware_config
         fw = firmware_config(profile, **firmware_lines)
         fw = replace(fw, drive=replace(fw.drive, left_calibration=_lines(plant.left_motor),
                                        right_calibration=_lines(plant.right_motor)))
@@ -171,7 +171,7 @@ def test_on_sand_open_loop_error_grows_while_the_closed_loop_converges():
 
 
 def _lines(motor):
-    from botlab.wheel_calibration import CalibrationLine, WheelCalibrationConfig
+    from botlab.core.wheel_calibration import CalibrationLine, WheelCalibrationConfig
     return WheelCalibrationConfig(CalibrationLine(motor.forward.slope, motor.forward.intercept),
                                   CalibrationLine(motor.reverse.slope, motor.reverse.intercept))
 

@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 
 from botlab.calibration.fit import fit_line
-from botlab.experiments.calibrate import SweepPoints, fastest_of, run_calibration
-from botlab.profile import DIRECTIONS, WHEELS, load_profile
-from botlab.sim_robot import sim_robot_factory
+from botlab.experiments.calibrate.run import SweepPoints, fastest_of, run_calibration
+from botlab.robot.profile import DIRECTIONS, WHEELS, load_profile
+from botlab.sim.robot import sim_robot_factory
 
 SEEDS = range(1, 11)
 
@@ -214,7 +214,7 @@ def rewired_profile(tmp_path, motor, encoder):
 def test_the_polarity_check_finds_how_the_plant_is_wired(tmp_path, motor, encoder):
     # Known answers: the plant's wiring, whatever the profile believes; found from the
     # raw firmware (every polarity +1) by the fastest counter-clockwise turn.
-    from botlab.experiments.calibrate import _raw_polarity_config, detect_polarity
+    from botlab.experiments.calibrate.run import _raw_polarity_config, detect_polarity
 
     profile = rewired_profile(tmp_path, motor, encoder)
     robot = sim_robot_factory(profile)(_raw_polarity_config(profile), terrain="mat", seed=4)
@@ -250,7 +250,7 @@ class RecordingRobot:
         self._robot.command(command)
 
     def advance(self, duration_s):
-        from botlab.robot import Telemetry
+        from botlab.robot.protocol import Telemetry
 
         log = self._robot.advance(duration_s)
         if not self.frozen or not len(log):
@@ -266,7 +266,7 @@ class RecordingRobot:
 def test_the_polarity_check_rests_the_wheels_between_trials():
     # A real robot must not drive off between the trials: after each trial's
     # command comes a zero-duty one (the rest), four times.
-    from botlab.experiments.calibrate import _raw_polarity_config, detect_polarity
+    from botlab.experiments.calibrate.run import _raw_polarity_config, detect_polarity
 
     profile = load_profile("mbot-105")
     robot = RecordingRobot(sim_robot_factory(profile)(_raw_polarity_config(profile), terrain="mat", seed=1))
@@ -277,7 +277,7 @@ def test_the_polarity_check_rests_the_wheels_between_trials():
 
 
 def test_a_robot_that_does_not_turn_fails_the_polarity_check_with_its_readings():
-    from botlab.experiments.calibrate import _raw_polarity_config, detect_polarity
+    from botlab.experiments.calibrate.run import _raw_polarity_config, detect_polarity
 
     profile = load_profile("mbot-105")
     robot = RecordingRobot(sim_robot_factory(profile)(_raw_polarity_config(profile), terrain="mat", seed=1),
@@ -304,7 +304,7 @@ def test_the_sweep_is_the_documented_procedure(runs):
     # 4 x (0.4 s + 0.3 s rest) = 2.8 s.
     t = run.telemetry.time_s
     assert t[-1] - t[0] == pytest.approx(46.0, abs=0.05)
-    from botlab.experiments.calibrate import calibration_duration_s
+    from botlab.experiments.calibrate.run import calibration_duration_s
 
     assert calibration_duration_s(0.05, 0.5, 2) == pytest.approx(48.8)
     assert calibration_duration_s(0.1, 0.25, 1) == pytest.approx(2.8 + 2 * (11 * 0.25 + 1.0))
@@ -424,7 +424,7 @@ def test_a_rewired_robot_is_swept_with_the_polarity_found(tmp_path):
 @pytest.mark.parametrize("dead", [("left",), ("right",), ("gyro",)])
 def test_one_dead_sensor_fails_the_polarity_check(dead):
     # The check needs a turn seen by the gyro and counts on both encoders (docs/lab.md).
-    from botlab.experiments.calibrate import _raw_polarity_config, detect_polarity
+    from botlab.experiments.calibrate.run import _raw_polarity_config, detect_polarity
 
     profile = load_profile("mbot-105")
     robot = RecordingRobot(sim_robot_factory(profile)(_raw_polarity_config(profile), terrain="mat", seed=1),
@@ -436,7 +436,7 @@ def test_one_dead_sensor_fails_the_polarity_check(dead):
 def test_a_weak_gyro_still_finds_the_polarity():
     # Only the sign of the turn rate matters: a gyro reading 5 % of the rate (well
     # under 1 rad/s here) gives the same answer.
-    from botlab.experiments.calibrate import _raw_polarity_config, detect_polarity
+    from botlab.experiments.calibrate.run import _raw_polarity_config, detect_polarity
 
     profile = load_profile("mbot-105")
     robot = RecordingRobot(sim_robot_factory(profile)(_raw_polarity_config(profile), terrain="mat", seed=1),

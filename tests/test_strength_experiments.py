@@ -18,12 +18,12 @@ import os
 
 import pytest
 
-from botlab.experiments.calibrate import run_calibration
-from botlab.experiments.odometry_check import run_odometry_check
-from botlab.experiments.step import run_step
-from botlab.profile import load_profile
+from botlab.experiments.calibrate.run import run_calibration
+from botlab.experiments.odometry_check.run import run_odometry_check
+from botlab.experiments.step.run import run_step
+from botlab.robot.profile import load_profile
 from botlab.sim.plant import read_plant
-from botlab.sim_robot import sim_robot_factory
+from botlab.sim.robot import sim_robot_factory
 
 SEEDS = range(1, 11)
 

@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import pytest
 
-from botlab.experiments.calibrate import run_calibration
-from botlab.experiments.maze import run_maze, umbmark_calibration
-from botlab.maze import load_maze, shipped_worlds
-from botlab.profile import load_profile
+from botlab.experiments.calibrate.run import run_calibration
+from botlab.experiments.maze.run import run_maze
+from botlab.experiments.maze.world import load_maze, shipped_worlds
+from botlab.experiments.umbmark.run import umbmark_calibration
+from botlab.robot.profile import load_profile
 from botlab.sim.plant import read_plant
-from botlab.sim_robot import sim_robot_factory
+from botlab.sim.robot import sim_robot_factory
 
 ROBOTS = ("mbot-105", "mbot-26")
 SEEDS = (2, 3)

@@ -1,4 +1,4 @@
-"""What botlab.umbmark's results carry, against the robot they were measured on
+"""What botlab.experiments.umbmark.analysis's results carry, against the robot they were measured on
 (issue 9, from the mutation run: the result's geometry fields and the input
 checks were not pinned down).  The robot is tests/test_umbmark.py's fine
 integration, independent of the module's own model.
@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from botlab import umbmark
-from botlab.umbmark import analyse, return_errors
+from botlab.experiments.umbmark import analysis as umbmark
+from botlab.experiments.umbmark.analysis import analyse, return_errors
 from test_umbmark import B, fine_errors
 
 

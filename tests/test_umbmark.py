@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from botlab import umbmark
-from botlab.umbmark import (
-    OdometryFactors,
+from botlab.experiments.umbmark import analysis as umbmark
+from botlab.experiments.umbmark.analysis import (
+    RadiusAndBaseFactors,
     analyse,
     centroids,
     distance_scale,
@@ -34,7 +34,7 @@ B = 0.15  # MBot wheel base, m
 
 
 def fine_square(direction: str, side_m: float, base_m: float, *, e_d: float = 1.0, e_b: float = 1.0,
-                scale: float = 1.0, factors: OdometryFactors = OdometryFactors(),
+                scale: float = 1.0, factors: RadiusAndBaseFactors = RadiusAndBaseFactors(),
                 substeps: int = 2000) -> tuple[np.ndarray, np.ndarray]:
     """(true end xy, odometry end xy) of one square, by fine midpoint integration.
 
@@ -118,7 +118,7 @@ def test_wheel_corrections_are_the_true_wheels_and_close_the_square(r_left, r_ri
     e_d = r_right / r_left
     c_left, c_right = umbmark.wheel_corrections(e_d)
     assert (c_left, c_right) == (pytest.approx(r_left, rel=1e-12), pytest.approx(r_right, rel=1e-12))
-    factors = OdometryFactors(c_left, c_right, e_b)
+    factors = RadiusAndBaseFactors(c_left, c_right, e_b)
     for direction in ("cw", "ccw"):
         np.testing.assert_allclose(fine_errors(direction, 4.0, runs=1, e_d=e_d, e_b=e_b, factors=factors),
                                    [[0.0, 0.0]], atol=1e-9)
@@ -167,7 +167,7 @@ def test_borenstein_without_type_b_has_infinite_radius_and_unit_ratio():
         dict(e_d=1.005, e_b=1.02),
         dict(e_d=0.992, e_b=0.985),
         dict(e_d=1.01, e_b=1.03, scale=1.004),
-        dict(e_d=1.003, e_b=1.01, factors=OdometryFactors(0.998, 1.001, 1.015)),
+        dict(e_d=1.003, e_b=1.01, factors=RadiusAndBaseFactors(0.998, 1.001, 1.015)),
     ],
 )
 def test_closed_form_model_matches_fine_integration(direction, robot):
@@ -346,7 +346,7 @@ def test_a_second_pass_composes_with_the_first():
     # right / left factor = E_d, base factor = E_b.
     # The mean of the believed radii must be the true mean (the distance
     # scale is calibrated first), so the first factors average 1.
-    first = OdometryFactors(0.999, 1.001, 1.01)
+    first = RadiusAndBaseFactors(0.999, 1.001, 1.01)
     errors_cw = fine_errors("cw", 4.0, e_d=1.005, e_b=1.02, factors=first)
     errors_ccw = fine_errors("ccw", 4.0, e_d=1.005, e_b=1.02, factors=first)
     believed_base = first.wheel_base_factor * B
@@ -370,7 +370,7 @@ def test_uniform_scale_error_looks_like_a_base_error():
     # Straight runs of 1, 2, 3 m by odometry are 1.01, 2.02, 3.03 m true.
     scale = distance_scale([1.01, 2.02, 3.03], [1.0, 2.0, 3.0])
     assert scale == pytest.approx(1.01)
-    calibrated = OdometryFactors(scale, scale, 1.0)
+    calibrated = RadiusAndBaseFactors(scale, scale, 1.0)
     errors_cw = fine_errors("cw", 4.0, scale=1.01, factors=calibrated)
     errors_ccw = fine_errors("ccw", 4.0, scale=1.01, factors=calibrated)
     result = analyse(errors_cw, errors_ccw, 4.0, B)
@@ -388,7 +388,7 @@ def test_the_procedure_ends_with_the_true_wheels_relative_to_nominal(scale, e_d,
     r_left, r_right = scale * 2.0 / (1.0 + e_d), scale * 2.0 * e_d / (1.0 + e_d)
     measured_scale = distance_scale([scale * d for d in (1.0, 2.0, 3.0)], [1.0, 2.0, 3.0])
     assert measured_scale == pytest.approx(scale, rel=1e-12)
-    during = OdometryFactors(measured_scale, measured_scale, 1.0)
+    during = RadiusAndBaseFactors(measured_scale, measured_scale, 1.0)
     robot = dict(e_d=e_d, e_b=e_b, scale=scale, factors=during)
     result = analyse(fine_errors("cw", 4.0, **robot), fine_errors("ccw", 4.0, **robot), 4.0, B)
     factors = updated_factors(result, previous=during)
@@ -397,7 +397,7 @@ def test_the_procedure_ends_with_the_true_wheels_relative_to_nominal(scale, e_d,
     assert factors.wheel_base_factor == pytest.approx(e_b, rel=1e-7)
     # The scale given to updated_factors instead of in the test's factors: both wheels
     # by it, the base untouched (E_b measured with the scale in place above).
-    moved = updated_factors(result, previous=OdometryFactors(1.0, 1.0, 1.0), distance_scale=measured_scale)
+    moved = updated_factors(result, previous=RadiusAndBaseFactors(1.0, 1.0, 1.0), distance_scale=measured_scale)
     assert (moved.left_radius_factor, moved.right_radius_factor, moved.wheel_base_factor) == (
         pytest.approx(r_left, rel=1e-7), pytest.approx(r_right, rel=1e-7), pytest.approx(e_b, rel=1e-7))
     with pytest.raises(ValueError, match="distance_scale"):
@@ -468,7 +468,7 @@ def test_square_run_refuses_bad_arguments():
     with pytest.raises(ValueError, match="e_d"):
         square_run("cw", 4.0, B, e_d=-1.0)
     with pytest.raises(ValueError, match="wheel_base_factor"):
-        square_run("cw", 4.0, B, factors=OdometryFactors(1.0, 1.0, math.nan))
+        square_run("cw", 4.0, B, factors=RadiusAndBaseFactors(1.0, 1.0, math.nan))
 
 
 def test_distance_scale_least_squares_and_refusals():

@@ -15,15 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from botlab import umbmark
 from botlab.calibration.store import load_calibration, write_calibration
 from botlab.cli import main
-from botlab.experiments.calibrate import run_calibration
-from botlab.experiments.umbmark_run import run_umbmark
-from botlab.experiments.umbmark_section import umbmark_section
-from botlab.profile import load_profile
+from botlab.experiments.calibrate.run import run_calibration
+from botlab.experiments.registry import UMBMARK
+from botlab.experiments.umbmark import analysis as umbmark
+from botlab.experiments.umbmark.run import run_umbmark
+from botlab.experiments.umbmark.section import umbmark_section
+from botlab.robot.profile import load_profile
 from botlab.sim import read_plant
-from botlab.sim_robot import sim_robot_factory
+from botlab.sim.robot import sim_robot_factory
 
 # a test-only robot: mbot-105 with the right wheel 0.8 % larger and the base
 # 1.2 % smaller than believed (the signs opposite to mbot-26's)
@@ -98,7 +99,7 @@ def test_the_corrections_compose_into_the_calibration(mbot26_run):
     assert f.distance_scale == pytest.approx(0.0421 / 0.042, rel=2e-4)
     assert run.calibration.meta["umbmark_e_d"] == run.e_d
     # the classic figures: the before/after scatter and the after zoom
-    section = umbmark_section([run], {})
+    section = umbmark_section(UMBMARK, [run], {})
     kinds = {f.name: f.kind for f in section.figures}
     assert kinds == {"umbmark-mbot-26-scatter": "scatter", "umbmark-mbot-26-after": "scatter"}
     assert "E_max,syst before (m)" in section.tables[0].columns
@@ -137,7 +138,7 @@ def test_json_keys_and_the_file_written(capsys, tmp_path):
     out = tmp_path / "new.toml"
     code, report, err = cli(capsys, "--robot", "mbot-26", "--side", "1", "--runs", "2", "--out", str(out), "--json")
     assert code == 0, err
-    assert {"e_d", "e_b", "emax_syst_before_m", "emax_syst_after_m"} <= set(report)  # ARCHITECTURE.md
+    assert {"e_d", "e_b", "emax_syst_before_m", "emax_syst_after_m"} <= set(report)  # docs/architecture.md
     written = load_calibration(out).odometry
     assert written.wheel_base_factor == pytest.approx(report["e_b"], rel=1e-12)
     assert written.left_radius_factor == pytest.approx(2.0 / (report["e_d"] + 1.0), rel=1e-12)
@@ -180,7 +181,7 @@ def test_measured_end_positions_replace_the_truth_end_to_end(capsys, tmp_path, m
 
 def test_implausible_corrections_are_refused_and_nothing_is_written(capsys, tmp_path, calibration_file):
     # End positions a robot with D_R / D_L = 1.12 would reach on a 0.5 m square
-    # (the model of botlab.umbmark), while the simulated one closes it: E_d =
+    # (the model of botlab.experiments.umbmark.analysis), while the simulated one closes it: E_d =
     # 1.12 is outside 0.9-1.1 and must never reach the file.
     ends = {d: [umbmark.square_run(d, 0.5, 0.15, e_d=1.12).true_xy_m] * 2 for d in ("cw", "ccw")}
     measured = tmp_path / "measured.csv"

@@ -1,5 +1,8 @@
+/* The drive controller (see drive.h): validation from the field tables,
+ * and one control step driven by the table of modes. */
 #include "botlab/drive.h"
-#include "validate.h"
+#include "botlab/lowpass.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -66,138 +69,40 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset)
 
 /* ------------------------------------------------------------- validation */
 
-static void set_field(const char **field, const char *name)
+BOTLAB_DEFINE_DEFAULT(botlab_drive_loop_gains_t, drive_loop_gains, BOTLAB_DRIVE_LOOP_GAINS_FIELDS)
+BOTLAB_DEFINE_DEFAULT(botlab_drive_gains_t, drive_gains, BOTLAB_DRIVE_GAINS_FIELDS)
+BOTLAB_DEFINE_DEFAULT(botlab_drive_config_t, drive, BOTLAB_DRIVE_CONFIG_FIELDS)
+
+botlab_status_t botlab_drive_loop_gains_validate(const botlab_drive_loop_gains_t *cfg, botlab_field_path_t *where)
 {
-    if (field != NULL) {
-        *field = name;
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
+    BOTLAB_CHECK_FIELDS(BOTLAB_DRIVE_LOOP_GAINS_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
-/* Field names are literals (no string building on the robot); one row per
- * calibration and per loop, in the order of the checks. */
-typedef struct {
-    const char *slope_fwd, *intercept_fwd, *slope_rev, *intercept_rev, *whole;
-} calibration_names_t;
-
-static const calibration_names_t k_left_cal_names = {
-    "left_calibration.forward.slope", "left_calibration.forward.intercept",
-    "left_calibration.reverse.slope", "left_calibration.reverse.intercept",
-    "left_calibration"};
-static const calibration_names_t k_right_cal_names = {
-    "right_calibration.forward.slope", "right_calibration.forward.intercept",
-    "right_calibration.reverse.slope", "right_calibration.reverse.intercept",
-    "right_calibration"};
-
-typedef struct {
-    const char *kp, *ki, *kd, *d_cutoff_hz, *integral_limit, *integral_band, *whole;
-} loop_names_t;
-
-static const loop_names_t k_loop_names[4] = {
-    {"gains.left_wheel.kp", "gains.left_wheel.ki", "gains.left_wheel.kd",
-     "gains.left_wheel.d_cutoff_hz", "gains.left_wheel.integral_limit", "gains.left_wheel.integral_band", "gains.left_wheel"},
-    {"gains.right_wheel.kp", "gains.right_wheel.ki", "gains.right_wheel.kd",
-     "gains.right_wheel.d_cutoff_hz", "gains.right_wheel.integral_limit", "gains.right_wheel.integral_band", "gains.right_wheel"},
-    {"gains.forward.kp", "gains.forward.ki", "gains.forward.kd", "gains.forward.d_cutoff_hz",
-     "gains.forward.integral_limit", "gains.forward.integral_band", "gains.forward"},
-    {"gains.turn.kp", "gains.turn.ki", "gains.turn.kd", "gains.turn.d_cutoff_hz",
-     "gains.turn.integral_limit", "gains.turn.integral_band", "gains.turn"},
-};
-
-/* The sub-validators name fields inside their own struct; rather than
- * depending on their spelling, find the field of ours that explains the
- * status they returned (the status itself stays theirs). */
-static const char *calibration_field(const botlab_wheel_calibration_config_t *c,
-                                     botlab_status_t st, const calibration_names_t *n)
+botlab_status_t botlab_drive_gains_validate(const botlab_drive_gains_t *cfg, botlab_field_path_t *where)
 {
-    if (st == BOTLAB_ERR_NONFINITE) {
-        if (!isfinite(c->forward.slope)) return n->slope_fwd;
-        if (!isfinite(c->forward.intercept)) return n->intercept_fwd;
-        if (!isfinite(c->reverse.slope)) return n->slope_rev;
-        if (!isfinite(c->reverse.intercept)) return n->intercept_rev;
-    } else if (st == BOTLAB_ERR_CALIBRATION) {
-        if (!(c->forward.slope > 0.0f)) return n->slope_fwd;
-        if (!(c->forward.intercept >= 0.0f)) return n->intercept_fwd;
-        if (!(c->reverse.slope > 0.0f)) return n->slope_rev;
-        if (!(c->reverse.intercept <= 0.0f)) return n->intercept_rev;
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    return n->whole;
+    BOTLAB_CHECK_FIELDS(BOTLAB_DRIVE_GAINS_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
-static const char *loop_field(const botlab_drive_loop_gains_t *g, botlab_status_t st,
-                              const loop_names_t *n)
+/* The rule of a loop that needs the drive's period: its derivative filter's
+ * cutoff below Nyquist, the lowpass rule (as pid.c applies it), so init's
+ * PIDs never refuse what validate accepted.  Path inside the loop. */
+static botlab_status_t validate_loop(const botlab_drive_loop_gains_t *gains, float dt_s,
+                                     botlab_field_path_t *where)
 {
-    switch (st) {
-    case BOTLAB_ERR_NONFINITE:
-        if (!isfinite(g->kp)) return n->kp;
-        if (!isfinite(g->ki)) return n->ki;
-        if (!isfinite(g->kd)) return n->kd;
-        if (!isfinite(g->d_cutoff_hz)) return n->d_cutoff_hz;
-        if (!isfinite(g->integral_limit)) return n->integral_limit;
-        if (!isfinite(g->integral_band)) return n->integral_band;
-        break;
-    case BOTLAB_ERR_GAIN:
-        if (g->kp < 0.0f) return n->kp;
-        if (g->ki < 0.0f) return n->ki;
-        if (g->kd < 0.0f) return n->kd;
-        if (g->integral_band < 0.0f) return n->integral_band;
-        break;
-    case BOTLAB_ERR_NYQUIST:
-        return n->d_cutoff_hz;
-    case BOTLAB_ERR_LIMITS:
-        return n->integral_limit;
-    default:
-        break;
+    const botlab_lowpass_config_t filter = {.cutoff_hz = gains->d_cutoff_hz, .dt_s = dt_s};
+    const botlab_status_t status = botlab_lowpass_validate(&filter, NULL);
+    if (status != BOTLAB_OK) {
+        return botlab_field_path_set(where, status, "d_cutoff_hz");
     }
-    return n->whole;
-}
-
-/* The PID of one loop: output limits per the header (duty +-1 for the
- * wheels, +-out_limit for the frame loops), integral +-integral_limit,
- * CLAMP anti-windup, derivative on measurement. */
-static botlab_pid_config_t loop_pid_config(const botlab_drive_loop_gains_t *g, float dt_s,
-                                           float out_limit)
-{
-    botlab_pid_config_t pc = botlab_pid_default_config(dt_s);
-    pc.kp = g->kp;
-    pc.ki = g->ki;
-    pc.kd = g->kd;
-    pc.dt_s = dt_s;
-    pc.d_cutoff_hz = g->d_cutoff_hz;
-    pc.out_min = -out_limit;
-    pc.out_max = out_limit;
-    pc.integral_min = -g->integral_limit;
-    pc.integral_max = g->integral_limit;
-    pc.integral_band = g->integral_band;
-    pc.tracking_time_s = 0.0f;
-    pc.antiwindup = BOTLAB_PID_ANTIWINDUP_CLAMP;
-    pc.derivative = BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT;
-    return pc;
-}
-
-static botlab_status_t validate_loop(const botlab_drive_loop_gains_t *g, float dt_s,
-                                     const loop_names_t *n, const char **field)
-{
-    /* The output limits are derived (ordered by construction); 1 keeps this
-     * check independent of the calibration. */
-    botlab_pid_config_t pc;
-    botlab_status_t st;
-    /* Checked here, whatever the PID's order of checks: NaN would slip
-     * through a min <= max comparison, and a negative limit reaches the PID
-     * as min > max, which it reports as LIMITS too. */
-    if (isnan(g->integral_limit)) {
-        set_field(field, n->integral_limit);
-        return BOTLAB_ERR_NONFINITE;
-    }
-    if (g->integral_limit < 0.0f) {
-        set_field(field, n->integral_limit);
-        return BOTLAB_ERR_LIMITS;
-    }
-    pc = loop_pid_config(g, dt_s, 1.0f);
-    st = botlab_pid_validate(&pc, NULL);
-    if (st != BOTLAB_OK) {
-        set_field(field, loop_field(g, st, n));
-    }
-    return st;
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 static float min_f(float a, float b)
@@ -221,68 +126,66 @@ static float resolved_max_wheel_speed(const botlab_drive_config_t *cfg)
     return m > 0.0f ? m : 0.0f; /* duty 1 stays in the deadband: no velocity is reachable */
 }
 
-botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, const char **field)
+/* validate_loop over the S rows of the gains table, so the loops' names
+ * come from the table: "gains.<loop>.d_cutoff_hz". */
+#define DRIVE_CHECK_LOOP_F(type, name, dflt, lo, hi, bounds, status, unit, doc)
+#define DRIVE_CHECK_LOOP_E(type, name, dflt, count, doc)
+#define DRIVE_CHECK_LOOP_S(type, name, prefix, doc)                                               \
+    if ((status = validate_loop(&cfg->gains.name, cfg->dt_s, where)) != BOTLAB_OK) {              \
+        return botlab_field_path_prefix(where, botlab_field_path_prefix(where, status, #name), "gains"); \
+    }
+
+botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, botlab_field_path_t *where)
 {
-    float m;
-    botlab_status_t st;
+    botlab_status_t status;
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->dt_s)) {
-        set_field(field, "dt_s");
-        return BOTLAB_ERR_NONFINITE;
-    }
-    if (cfg->dt_s <= 0.0f) {
-        set_field(field, "dt_s");
-        return BOTLAB_ERR_PERIOD;
-    }
-    if (!isfinite(cfg->wheel_base_m)) {
-        set_field(field, "wheel_base_m");
-        return BOTLAB_ERR_NONFINITE;
-    }
-    if (cfg->wheel_base_m <= 0.0f) {
-        set_field(field, "wheel_base_m");
-        return BOTLAB_ERR_BASE;
-    }
-    st = botlab_wheel_calibration_validate(&cfg->left_calibration, NULL);
-    if (st != BOTLAB_OK) {
-        set_field(field, calibration_field(&cfg->left_calibration, st, &k_left_cal_names));
-        return st;
-    }
-    st = botlab_wheel_calibration_validate(&cfg->right_calibration, NULL);
-    if (st != BOTLAB_OK) {
-        set_field(field, calibration_field(&cfg->right_calibration, st, &k_right_cal_names));
-        return st;
-    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_DRIVE_CONFIG_FIELDS);
     /* init's frame-loop limits, 2 m and 4 m / b, must be finite floats: a
      * denormal base or slope would otherwise pass here and fail in init. */
-    m = resolved_max_wheel_speed(cfg);
+    const float m = resolved_max_wheel_speed(cfg);
     if (!isfinite(2.0f * m)) {
-        set_field(field, "max_wheel_speed_m_s");
-        return BOTLAB_ERR_RANGE;
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "max_wheel_speed_m_s");
     }
     if (!isfinite(4.0f * m / cfg->wheel_base_m)) {
-        set_field(field, "wheel_base_m");
-        return BOTLAB_ERR_RANGE;
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "wheel_base_m");
     }
-    st = validate_loop(&cfg->gains.left_wheel, cfg->dt_s, &k_loop_names[0], field);
-    if (st != BOTLAB_OK) return st;
-    st = validate_loop(&cfg->gains.right_wheel, cfg->dt_s, &k_loop_names[1], field);
-    if (st != BOTLAB_OK) return st;
-    st = validate_loop(&cfg->gains.forward, cfg->dt_s, &k_loop_names[2], field);
-    if (st != BOTLAB_OK) return st;
-    st = validate_loop(&cfg->gains.turn, cfg->dt_s, &k_loop_names[3], field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_nonnegative(cfg->max_accel_m_s2, "max_accel_m_s2", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_nonnegative(cfg->max_angular_accel_rad_s2, "max_angular_accel_rad_s2", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_nonnegative(cfg->max_wheel_speed_m_s, "max_wheel_speed_m_s", field);
-    if (st != BOTLAB_OK) return st;
-    return botlab_check_nonnegative(cfg->command_timeout_s, "command_timeout_s", field);
+    BOTLAB_DRIVE_GAINS_FIELDS(DRIVE_CHECK_LOOP_F, DRIVE_CHECK_LOOP_E, DRIVE_CHECK_LOOP_S)
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 /* ------------------------------------------------------------------ state */
+
+/* The PID of one loop: output limits per the header (duty +-1 for the
+ * wheels, +-out_limit for the frame loops), integral +-integral_limit,
+ * CLAMP anti-windup, derivative on measurement. */
+static botlab_pid_config_t loop_pid_config(const botlab_drive_loop_gains_t *g, float dt_s,
+                                           float out_limit)
+{
+    botlab_pid_config_t pc = botlab_pid_default_config();
+    pc.kp = g->kp;
+    pc.ki = g->ki;
+    pc.kd = g->kd;
+    pc.dt_s = dt_s;
+    pc.d_cutoff_hz = g->d_cutoff_hz;
+    pc.out_min = -out_limit;
+    pc.out_max = out_limit;
+    pc.integral_min = -g->integral_limit;
+    pc.integral_max = g->integral_limit;
+    pc.integral_band = g->integral_band;
+    pc.tracking_time_s = 0.0f;
+    pc.antiwindup = BOTLAB_PID_ANTIWINDUP_CLAMP;
+    pc.derivative = BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT;
+    return pc;
+}
+
+static botlab_status_t init_loop(botlab_pid_t *pid, const botlab_drive_loop_gains_t *g, float dt_s,
+                                 float out_limit)
+{
+    const botlab_pid_config_t pc = loop_pid_config(g, dt_s, out_limit);
+    return botlab_pid_init(pid, &pc);
+}
 
 static void reset_pids(botlab_drive_t *drive)
 {
@@ -295,9 +198,6 @@ static void reset_pids(botlab_drive_t *drive)
 botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_config_t *cfg)
 {
     botlab_status_t st;
-    botlab_pid_config_t pc;
-    float m;
-    float forward_limit, turn_limit;
     if (drive == NULL || cfg == NULL) {
         return BOTLAB_ERR_NULL;
     }
@@ -309,22 +209,18 @@ botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_conf
     (void)botlab_wheel_calibration_init(&drive->left_cal, &cfg->left_calibration);
     (void)botlab_wheel_calibration_init(&drive->right_cal, &cfg->right_calibration);
 
-    m = resolved_max_wheel_speed(cfg);
+    const float m = resolved_max_wheel_speed(cfg);
     drive->max_wheel_speed_m_s = m;
-
-    forward_limit = 2.0f * m;
-    turn_limit = 4.0f * m / cfg->wheel_base_m;
-    pc = loop_pid_config(&cfg->gains.left_wheel, cfg->dt_s, 1.0f);
-    st = botlab_pid_init(&drive->left_pid, &pc);
+    /* Frame limits: twice the reachable range (drive.h). */
+    const float forward_limit = 2.0f * m;
+    const float turn_limit = 4.0f * m / cfg->wheel_base_m;
+    st = init_loop(&drive->left_pid, &cfg->gains.left_wheel, cfg->dt_s, 1.0f);
     if (st != BOTLAB_OK) return st;
-    pc = loop_pid_config(&cfg->gains.right_wheel, cfg->dt_s, 1.0f);
-    st = botlab_pid_init(&drive->right_pid, &pc);
+    st = init_loop(&drive->right_pid, &cfg->gains.right_wheel, cfg->dt_s, 1.0f);
     if (st != BOTLAB_OK) return st;
-    pc = loop_pid_config(&cfg->gains.forward, cfg->dt_s, forward_limit);
-    st = botlab_pid_init(&drive->forward_pid, &pc);
+    st = init_loop(&drive->forward_pid, &cfg->gains.forward, cfg->dt_s, forward_limit);
     if (st != BOTLAB_OK) return st;
-    pc = loop_pid_config(&cfg->gains.turn, cfg->dt_s, turn_limit);
-    st = botlab_pid_init(&drive->turn_pid, &pc);
+    st = init_loop(&drive->turn_pid, &cfg->gains.turn, cfg->dt_s, turn_limit);
     if (st != BOTLAB_OK) return st;
 
     botlab_drive_reset(drive);
@@ -371,6 +267,31 @@ void botlab_drive_reset(botlab_drive_t *drive)
     clear_output(&drive->last);
 }
 
+/* ------------------------------------------------------------- kinematics */
+
+/* Body velocity of two rim speeds (drive.h).  The one form of every call
+ * site (measured speeds, wheel set-points, the command's overflow check):
+ * 0.5f * (right + left), not (right + left) / 2, so results stay bit-exact
+ * with the code this replaced. */
+static void forward_kinematics(float left_m_s, float right_m_s, float wheel_base_m, float *v_m_s,
+                               float *w_rad_s)
+{
+    *v_m_s = 0.5f * (right_m_s + left_m_s);
+    *w_rad_s = (right_m_s - left_m_s) / wheel_base_m;
+}
+
+/* Rim speeds of a body velocity (drive.h), with the half base computed as
+ * 0.5f * b at every call site (saturation and the set-points alike). */
+static void inverse_kinematics(float v_m_s, float w_rad_s, float wheel_base_m, float *left_m_s,
+                               float *right_m_s)
+{
+    const float half_base_m = 0.5f * wheel_base_m;
+    *left_m_s = v_m_s - w_rad_s * half_base_m;
+    *right_m_s = v_m_s + w_rad_s * half_base_m;
+}
+
+/* ---------------------------------------------------------------- command */
+
 /* A refused command stops the robot, as a lost link would. */
 static void stop(botlab_drive_t *drive)
 {
@@ -393,18 +314,19 @@ botlab_status_t botlab_drive_command(botlab_drive_t *drive, const botlab_drive_c
      * are short and unsigned, an "(int)mode < 0" test is always false
      * (-Wtype-limits, an error there). */
     if ((unsigned)cmd->mode >= (unsigned)BOTLAB_DRIVE_MODE_COUNT ||
-        ((int)cmd->kind != (int)BOTLAB_SETPOINT_BODY &&
-         (int)cmd->kind != (int)BOTLAB_SETPOINT_WHEELS)) {
+        (unsigned)cmd->kind >= (unsigned)BOTLAB_SETPOINT_KIND_COUNT) {
         stop(drive);
         return BOTLAB_ERR_MODE;
     }
     /* Finite wheel speeds can still overflow forward kinematics (w of
      * +-3e38 m/s wheels); shaping must never start from an infinity. */
-    if (cmd->kind == BOTLAB_SETPOINT_WHEELS &&
-        (!isfinite(0.5f * (cmd->right_m_s + cmd->left_m_s)) ||
-         !isfinite((cmd->right_m_s - cmd->left_m_s) / drive->cfg.wheel_base_m))) {
-        stop(drive);
-        return BOTLAB_ERR_NONFINITE;
+    if (cmd->kind == BOTLAB_SETPOINT_WHEELS) {
+        float v, w;
+        forward_kinematics(cmd->left_m_s, cmd->right_m_s, drive->cfg.wheel_base_m, &v, &w);
+        if (!isfinite(v) || !isfinite(w)) {
+            stop(drive);
+            return BOTLAB_ERR_NONFINITE;
+        }
     }
     if (!drive->has_command || cmd->mode != drive->command.mode) {
         /* No integral or derivative history leaks from another mode. */
@@ -416,16 +338,42 @@ botlab_status_t botlab_drive_command(botlab_drive_t *drive, const botlab_drive_c
     return BOTLAB_OK;
 }
 
+/* ------------------------------------------------------------ mode table */
+
+/* Where a mode's wheel feed-forward (the calibration duty) comes from. */
+typedef enum {
+    WHEEL_FF_NONE = 0,
+    WHEEL_FF_ALWAYS,
+    WHEEL_FF_FROM_CONFIG /* cfg.wheel_feedforward */
+} wheel_feedforward_t;
+
+/* What one mode does each tick; drive.h's mode table is this one. */
+typedef struct {
+    bool takes_duties;      /* the command's duties, no velocity loop (PWM) */
+    bool frame_loops;       /* forward and turn PIDs make the body command */
+    bool frame_feedforward; /* the shaped body set-point is their feed-forward */
+    bool wheel_loops;       /* wheel PIDs make the duties (else the feed-forward alone) */
+    wheel_feedforward_t wheel_feedforward;
+} drive_mode_row_t;
+
+static const drive_mode_row_t k_modes[] = {
+    [BOTLAB_DRIVE_PWM] = {.takes_duties = true},
+    [BOTLAB_DRIVE_OPEN_LOOP] = {.wheel_feedforward = WHEEL_FF_ALWAYS},
+    [BOTLAB_DRIVE_WHEEL_PID] = {.wheel_loops = true, .wheel_feedforward = WHEEL_FF_FROM_CONFIG},
+    [BOTLAB_DRIVE_FRAME_SIMPLE] = {.frame_loops = true, .wheel_loops = true},
+    [BOTLAB_DRIVE_FRAME_ADVANCED] = {.frame_loops = true, .frame_feedforward = true, .wheel_loops = true,
+                                     .wheel_feedforward = WHEEL_FF_ALWAYS},
+};
+/* One row per mode: a new enum value without its row fails here. */
+_Static_assert(sizeof k_modes / sizeof k_modes[0] == BOTLAB_DRIVE_MODE_COUNT,
+               "k_modes needs one row per botlab_drive_mode_t value");
+
 /* ------------------------------------------------------------------- step */
 
+/* Non-finite never reaches the motors; the range is [-1, 1]. */
 static float clamp_duty(float duty)
 {
-    if (!isfinite(duty)) {
-        return 0.0f; /* never reaches the motors */
-    }
-    if (duty > 1.0f) return 1.0f;
-    if (duty < -1.0f) return -1.0f;
-    return duty;
+    return isfinite(duty) ? botlab_clampf(duty, -1.0f, 1.0f) : 0.0f;
 }
 
 static float approach(float current, float target, float max_step)
@@ -439,10 +387,10 @@ static float approach(float current, float target, float max_step)
 }
 
 /* Scales (v, w) by one factor so neither wheel exceeds the max speed. */
-static void saturate_body(float half_base_m, float max_speed_m_s, float *v, float *w)
+static void saturate_body(float wheel_base_m, float max_speed_m_s, float *v, float *w)
 {
-    const float left = *v - *w * half_base_m;
-    const float right = *v + *w * half_base_m;
+    float left, right;
+    inverse_kinematics(*v, *w, wheel_base_m, &left, &right);
     const float peak = fabsf(left) > fabsf(right) ? fabsf(left) : fabsf(right);
     if (peak > max_speed_m_s) {
         const float k = max_speed_m_s / peak;
@@ -459,121 +407,147 @@ static void saturate_body(float half_base_m, float max_speed_m_s, float *v, floa
  * the saturated value, so the ramp never winds up beyond what the wheels do. */
 static void shape(botlab_drive_t *drive, float v_sp, float w_sp)
 {
-    const float half_base = 0.5f * drive->cfg.wheel_base_m;
+    const float base = drive->cfg.wheel_base_m;
     const float m = drive->max_wheel_speed_m_s;
     float v = v_sp;
     float w = w_sp;
-    saturate_body(half_base, m, &v, &w);
+    saturate_body(base, m, &v, &w);
     v = approach(drive->v_shaped_m_s, v, drive->cfg.max_accel_m_s2 * drive->cfg.dt_s);
     w = approach(drive->w_shaped_rad_s, w, drive->cfg.max_angular_accel_rad_s2 * drive->cfg.dt_s);
-    saturate_body(half_base, m, &v, &w);
+    saturate_body(base, m, &v, &w);
     drive->v_shaped_m_s = v;
     drive->w_shaped_rad_s = w;
+}
+
+/* Ages the command by one tick; true once it is older than the timeout. */
+static bool command_timed_out(botlab_drive_t *drive)
+{
+    const botlab_drive_config_t *cfg = &drive->cfg;
+    if (!drive->has_command || !(cfg->command_timeout_s > 0.0f)) {
+        return false; /* 0 = never */
+    }
+    if (!(drive->command_age_s > cfg->command_timeout_s)) {
+        /* Stops ageing once timed out: no float creep, no overflow. */
+        drive->command_age_s += cfg->dt_s;
+    }
+    return drive->command_age_s > cfg->command_timeout_s;
+}
+
+/* The stop rule: an exactly zero shaped set-point releases the motors,
+ * since the loops would only chatter on the encoders' counts (any tiny
+ * set-point gets the whole deadband as feed-forward); the robot rolls to rest. */
+static bool is_stop(const botlab_drive_output_t *o)
+{
+    return o->v_target_m_s == 0.0f && o->w_target_rad_s == 0.0f;
+}
+
+/* The wheel set-points from the shaped body set-point, through the frame
+ * loops when the mode has them. */
+static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode, float v_meas,
+                            float w_meas, botlab_drive_output_t *o)
+{
+    float v_cmd = o->v_target_m_s;
+    float w_cmd = o->w_target_rad_s;
+    if (mode->frame_loops) {
+        const bool ff = mode->frame_feedforward;
+        v_cmd = botlab_pid_step(&drive->forward_pid, o->v_target_m_s, v_meas, ff ? o->v_target_m_s : 0.0f);
+        w_cmd = botlab_pid_step(&drive->turn_pid, o->w_target_rad_s, w_meas, ff ? o->w_target_rad_s : 0.0f);
+    }
+    inverse_kinematics(v_cmd, w_cmd, drive->cfg.wheel_base_m, &o->setpoint_left_m_s, &o->setpoint_right_m_s);
+}
+
+/* The duties from the wheel set-points: feed-forward per the mode, plus the
+ * wheel PIDs when the mode has them; clamped. */
+static void wheel_duties(botlab_drive_t *drive, const drive_mode_row_t *mode, float speed_left_m_s,
+                         float speed_right_m_s, botlab_drive_output_t *o)
+{
+    const bool ff = mode->wheel_feedforward == WHEEL_FF_ALWAYS ||
+                    (mode->wheel_feedforward == WHEEL_FF_FROM_CONFIG && drive->cfg.wheel_feedforward);
+    const float sp_left = o->setpoint_left_m_s;
+    const float sp_right = o->setpoint_right_m_s;
+    const float ff_left = ff ? botlab_wheel_calibration_duty(&drive->left_cal, sp_left) : 0.0f;
+    const float ff_right = ff ? botlab_wheel_calibration_duty(&drive->right_cal, sp_right) : 0.0f;
+    if (mode->wheel_loops) {
+        o->duty_left = botlab_pid_step(&drive->left_pid, sp_left, speed_left_m_s, ff_left);
+        o->duty_right = botlab_pid_step(&drive->right_pid, sp_right, speed_right_m_s, ff_right);
+    } else {
+        o->duty_left = ff_left;
+        o->duty_right = ff_right;
+    }
+    o->duty_left = clamp_duty(o->duty_left);
+    o->duty_right = clamp_duty(o->duty_right);
+}
+
+/* One tick of a velocity mode: set-point, shaping, stop rule, loops. */
+static void velocity_step(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
+                          float v_meas, float w_meas, botlab_drive_output_t *o)
+{
+    const botlab_drive_command_t *c = &drive->command;
+    const drive_mode_row_t *mode = &k_modes[c->mode];
+    float v_sp = c->vx_m_s;
+    float w_sp = c->wz_rad_s;
+    if (c->kind == BOTLAB_SETPOINT_WHEELS) {
+        /* Through the body velocity, so shaping applies to every command. */
+        forward_kinematics(c->left_m_s, c->right_m_s, drive->cfg.wheel_base_m, &v_sp, &w_sp);
+    }
+    shape(drive, v_sp, w_sp);
+    o->v_target_m_s = drive->v_shaped_m_s;
+    o->w_target_rad_s = drive->w_shaped_rad_s;
+    if (is_stop(o)) {
+        reset_pids(drive);
+        return;
+    }
+    wheel_setpoints(drive, mode, v_meas, w_meas, o);
+    wheel_duties(drive, mode, speed_left_m_s, speed_right_m_s, o);
+}
+
+/* The measured body velocity, false (and 0) when a speed or the result is
+ * not finite: finite but absurd speeds can overflow, the same fault. */
+static bool measure(const botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
+                    float *v_meas, float *w_meas)
+{
+    if (isfinite(speed_left_m_s) && isfinite(speed_right_m_s)) {
+        forward_kinematics(speed_left_m_s, speed_right_m_s, drive->cfg.wheel_base_m, v_meas, w_meas);
+        if (isfinite(*v_meas) && isfinite(*w_meas)) {
+            return true;
+        }
+    }
+    *v_meas = 0.0f;
+    *w_meas = 0.0f;
+    return false;
 }
 
 botlab_status_t botlab_drive_step(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
                                   botlab_drive_output_t *out)
 {
-    const botlab_drive_command_t *c;
     botlab_drive_output_t o;
     botlab_status_t st = BOTLAB_OK;
-    float half_base, v_meas, w_meas;
-    bool measured_ok;
-
+    float v_meas, w_meas;
     if (drive == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    c = &drive->command;
-    half_base = 0.5f * drive->cfg.wheel_base_m;
     clear_output(&o);
-
-    measured_ok = isfinite(speed_left_m_s) && isfinite(speed_right_m_s);
-    v_meas = 0.0f;
-    w_meas = 0.0f;
-    if (measured_ok) {
-        v_meas = 0.5f * (speed_right_m_s + speed_left_m_s);
-        w_meas = (speed_right_m_s - speed_left_m_s) / drive->cfg.wheel_base_m;
-        /* Finite but absurd speeds can overflow here: same fault. */
-        measured_ok = isfinite(v_meas) && isfinite(w_meas);
-    }
-    if (measured_ok) {
-        o.v_m_s = v_meas;
-        o.w_rad_s = w_meas;
-    } else {
-        v_meas = 0.0f;
-        w_meas = 0.0f;
-    }
-
-    if (drive->has_command && drive->cfg.command_timeout_s > 0.0f) {
-        if (!(drive->command_age_s > drive->cfg.command_timeout_s)) {
-            /* Stops ageing once timed out: no float creep, no overflow. */
-            drive->command_age_s += drive->cfg.dt_s;
-        }
-        o.timed_out = drive->command_age_s > drive->cfg.command_timeout_s;
-    }
+    const bool measured_ok = measure(drive, speed_left_m_s, speed_right_m_s, &v_meas, &w_meas);
+    o.v_m_s = v_meas;
+    o.w_rad_s = w_meas;
+    o.timed_out = command_timed_out(drive);
+    const bool commanded = drive->has_command && !o.timed_out;
 
     if (!measured_ok) {
         reset_pids(drive);
         st = BOTLAB_ERR_NONFINITE;
-    } else if (!drive->has_command || o.timed_out || c->mode == BOTLAB_DRIVE_PWM) {
+    } else if (commanded && !k_modes[drive->command.mode].takes_duties) {
+        velocity_step(drive, speed_left_m_s, speed_right_m_s, v_meas, w_meas, &o);
+    } else {
         /* No velocity loop runs: the ramp follows the robot, so the next
          * velocity command starts from the measured velocity, not a jump. */
         drive->v_shaped_m_s = v_meas;
         drive->w_shaped_rad_s = w_meas;
-        if (!drive->has_command || o.timed_out) {
+        if (commanded) {
+            o.duty_left = clamp_duty(drive->command.duty_left);
+            o.duty_right = clamp_duty(drive->command.duty_right);
+        } else {
             reset_pids(drive);
-        } else {
-            o.duty_left = clamp_duty(c->duty_left);
-            o.duty_right = clamp_duty(c->duty_right);
-        }
-    } else {
-        float v_sp, w_sp, sp_left, sp_right;
-        if (c->kind == BOTLAB_SETPOINT_WHEELS) {
-            v_sp = 0.5f * (c->right_m_s + c->left_m_s);
-            w_sp = (c->right_m_s - c->left_m_s) / drive->cfg.wheel_base_m;
-        } else {
-            v_sp = c->vx_m_s;
-            w_sp = c->wz_rad_s;
-        }
-        shape(drive, v_sp, w_sp);
-        o.v_target_m_s = drive->v_shaped_m_s;
-        o.w_target_rad_s = drive->w_shaped_rad_s;
-
-        if (o.v_target_m_s == 0.0f && o.w_target_rad_s == 0.0f) {
-            /* Stopped: the loops would only chatter on the encoders' counts
-             * (any tiny set-point gets the whole deadband as feed-forward),
-             * so the motors are released and the robot rolls to rest. */
-            reset_pids(drive);
-        } else {
-            if (c->mode == BOTLAB_DRIVE_FRAME_SIMPLE || c->mode == BOTLAB_DRIVE_FRAME_ADVANCED) {
-                const bool ff = c->mode == BOTLAB_DRIVE_FRAME_ADVANCED;
-                const float v_cmd = botlab_pid_step(&drive->forward_pid, o.v_target_m_s, v_meas,
-                                                    ff ? o.v_target_m_s : 0.0f);
-                const float w_cmd = botlab_pid_step(&drive->turn_pid, o.w_target_rad_s, w_meas,
-                                                    ff ? o.w_target_rad_s : 0.0f);
-                sp_left = v_cmd - w_cmd * half_base;
-                sp_right = v_cmd + w_cmd * half_base;
-            } else {
-                sp_left = o.v_target_m_s - o.w_target_rad_s * half_base;
-                sp_right = o.v_target_m_s + o.w_target_rad_s * half_base;
-            }
-            o.setpoint_left_m_s = sp_left;
-            o.setpoint_right_m_s = sp_right;
-
-            if (c->mode == BOTLAB_DRIVE_OPEN_LOOP) {
-                o.duty_left = botlab_wheel_calibration_duty(&drive->left_cal, sp_left);
-                o.duty_right = botlab_wheel_calibration_duty(&drive->right_cal, sp_right);
-            } else {
-                const bool ff = c->mode == BOTLAB_DRIVE_FRAME_ADVANCED ||
-                                (c->mode == BOTLAB_DRIVE_WHEEL_PID && drive->cfg.wheel_feedforward);
-                const float ff_left = ff ? botlab_wheel_calibration_duty(&drive->left_cal, sp_left) : 0.0f;
-                const float ff_right =
-                    ff ? botlab_wheel_calibration_duty(&drive->right_cal, sp_right) : 0.0f;
-                o.duty_left = botlab_pid_step(&drive->left_pid, sp_left, speed_left_m_s, ff_left);
-                o.duty_right = botlab_pid_step(&drive->right_pid, sp_right, speed_right_m_s, ff_right);
-            }
-            o.duty_left = clamp_duty(o.duty_left);
-            o.duty_right = clamp_duty(o.duty_right);
         }
     }
 

@@ -1,57 +1,49 @@
+/* Quadrature encoder counts to angle, arc and speed (see encoder.h). */
 #include "botlab/encoder.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
 
-#define BOTLAB_TWO_PI_F 6.28318530718f
+BOTLAB_DEFINE_DEFAULT(botlab_encoder_config_t, encoder, BOTLAB_ENCODER_CONFIG_FIELDS)
 
-botlab_status_t botlab_encoder_validate(const botlab_encoder_config_t *cfg, const char **field)
+/* The rules between fields, once each field is valid: the counts per
+ * revolution, the angle and the arc of the largest step the counter can
+ * show (2^31 counts) must all stay finite. */
+static botlab_status_t check_products(const botlab_encoder_config_t *cfg, botlab_field_path_t *where)
 {
-    if (field != NULL) *field = NULL;
-    if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
-    }
-    if (cfg->encoder_resolution <= 0) {
-        return botlab_fail(BOTLAB_ERR_RESOLUTION, "encoder_resolution", field);
-    }
-    if (!isfinite(cfg->gear_ratio)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "gear_ratio", field);
-    }
-    if (cfg->gear_ratio <= 0.0f) {
-        return botlab_fail(BOTLAB_ERR_RESOLUTION, "gear_ratio", field);
-    }
     /* Each factor valid, resolution * gear ratio can still overflow float
      * (2 pi / inf = 0 would silently freeze the wheel): blame the float one. */
     if (!isfinite((float)cfg->encoder_resolution * cfg->gear_ratio)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "gear_ratio", field);
+        return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "gear_ratio");
     }
-    /* ... or be so small that the angle of the largest step the counter can
-     * show (2^31 counts) overflows: a denormal gear ratio gives inf rad. */
+    /* ... or be so small that the angle of 2^31 counts overflows: a
+     * denormal gear ratio gives inf rad. */
     if (!isfinite(BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio) * 2147483648.0f)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "gear_ratio", field);
-    }
-    if (!isfinite(cfg->wheel_radius_m)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "wheel_radius_m", field);
-    }
-    if (cfg->wheel_radius_m <= 0.0f) {
-        return botlab_fail(BOTLAB_ERR_RADIUS, "wheel_radius_m", field);
+        return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "gear_ratio");
     }
     /* Likewise that step's arc, or odometry would be handed an infinite arc. */
     if (!isfinite(cfg->wheel_radius_m * (BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio)) *
                   2147483648.0f)) {
-        return botlab_fail(BOTLAB_ERR_RANGE, "wheel_radius_m", field);
-    }
-    if (cfg->polarity != 1 && cfg->polarity != -1) {
-        return botlab_fail(BOTLAB_ERR_POLARITY, "polarity", field);
-    }
-    if (!isfinite(cfg->max_speed_m_s)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "max_speed_m_s", field);
-    }
-    if (cfg->max_speed_m_s < 0.0f) {
-        return botlab_fail(BOTLAB_ERR_RANGE, "max_speed_m_s", field);
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "wheel_radius_m");
     }
     return BOTLAB_OK;
+}
+
+botlab_status_t botlab_encoder_validate(const botlab_encoder_config_t *cfg, botlab_field_path_t *where)
+{
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
+    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_ENCODER_CONFIG_FIELDS);
+    if (cfg->polarity == 0) { /* the table allows -1 .. 1 */
+        return botlab_field_path_set(where, BOTLAB_ERR_POLARITY, "polarity");
+    }
+    const botlab_status_t st = check_products(cfg, where);
+    if (st != BOTLAB_OK) {
+        return st;
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_encoder_init(botlab_encoder_t *enc, const botlab_encoder_config_t *cfg)

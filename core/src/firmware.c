@@ -1,44 +1,76 @@
+/* The firmware's control loop (see firmware.h). */
 #include "botlab/firmware.h"
 
 #include <math.h>
 #include <stddef.h>
 
-botlab_status_t botlab_firmware_validate(const botlab_firmware_config_t *cfg, const char **field)
+BOTLAB_DEFINE_DEFAULT(botlab_firmware_config_t, firmware, BOTLAB_FIRMWARE_CONFIG_FIELDS)
+
+#define BOTLAB_FIRMWARE_HAND_DOWN(sub, field, source) used.sub.field = used.source;
+
+botlab_firmware_config_t botlab_firmware_used_config(const botlab_firmware_config_t *cfg)
 {
-    botlab_status_t st;
+    botlab_firmware_config_t used = (cfg != NULL) ? *cfg : botlab_firmware_default_config();
+    BOTLAB_FIRMWARE_HANDED_DOWN(BOTLAB_FIRMWARE_HAND_DOWN)
+    return used;
+}
+
+/* The table's checks on the used config: the shared fields first, so a bad
+ * one is named at the firmware level before any sub-config sees it. */
+static botlab_status_t check_used(const botlab_firmware_config_t *cfg, botlab_field_path_t *where)
+{
+    BOTLAB_CHECK_FIELDS(BOTLAB_FIRMWARE_SHARED_FIELDS);
+    BOTLAB_CHECK_FIELDS(BOTLAB_FIRMWARE_WHEEL_FIELDS);
+    /* The table allows -1 .. 1 (checked after the sub-configs, as before). */
+    if (cfg->left_motor_polarity == 0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_POLARITY, "left_motor_polarity");
+    }
+    if (cfg->right_motor_polarity == 0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_POLARITY, "right_motor_polarity");
+    }
+    /* Without fusion the gyro configs are neither used nor checked. */
+    if (cfg->heading_source == BOTLAB_HEADING_GYRODOMETRY) {
+        BOTLAB_CHECK_FIELDS(BOTLAB_FIRMWARE_GYRO_FIELDS);
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
+}
+
+static bool path_equals(const char *path, const char *name)
+{
+    size_t i = 0;
+    while (path[i] != '\0' && path[i] == name[i]) {
+        i++;
+    }
+    return path[i] == name[i];
+}
+
+/* A sub-config's rule between fields (an encoder's counts per revolution
+ * overflowing, say) may refuse a handed-down value: name the firmware field
+ * the caller set, not the ignored copy. */
+#define BOTLAB_FIRMWARE_BLAME(sub, field, source)                  \
+    if (path_equals(where->path, #sub "." #field)) {               \
+        (void)botlab_field_path_set(where, BOTLAB_OK, #source);    \
+        return;                                                    \
+    }
+
+static void blame_shared_field(botlab_field_path_t *where)
+{
+    BOTLAB_FIRMWARE_HANDED_DOWN(BOTLAB_FIRMWARE_BLAME)
+}
+
+botlab_status_t botlab_firmware_validate(const botlab_firmware_config_t *cfg, botlab_field_path_t *where)
+{
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    /* Sub-validators name the field inside their own struct; the binding
-     * prefixes the struct name, so only the first failure is reported. */
-    st = botlab_encoder_validate(&cfg->left_encoder, field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_encoder_validate(&cfg->right_encoder, field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_odometry_validate(&cfg->odometry, field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_drive_validate(&cfg->drive, field);
-    if (st != BOTLAB_OK) return st;
-    if (cfg->left_motor_polarity != 1 && cfg->left_motor_polarity != -1) {
-        if (field != NULL) *field = "left_motor_polarity";
-        return BOTLAB_ERR_POLARITY;
+    botlab_field_path_t local;
+    botlab_field_path_t *path = (where != NULL) ? where : &local;
+    const botlab_firmware_config_t used = botlab_firmware_used_config(cfg);
+    const botlab_status_t st = check_used(&used, path);
+    if (st != BOTLAB_OK) {
+        blame_shared_field(path);
     }
-    if (cfg->right_motor_polarity != 1 && cfg->right_motor_polarity != -1) {
-        if (field != NULL) *field = "right_motor_polarity";
-        return BOTLAB_ERR_POLARITY;
-    }
-    if ((unsigned)cfg->heading_source > (unsigned)BOTLAB_HEADING_GYRODOMETRY) {
-        if (field != NULL) *field = "heading_source";
-        return BOTLAB_ERR_MODE;
-    }
-    if (cfg->heading_source != BOTLAB_HEADING_GYRODOMETRY) {
-        return BOTLAB_OK;
-    }
-    st = botlab_imu_health_validate(&cfg->imu_health, field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_gyro_bias_validate(&cfg->gyro_bias, field);
-    if (st != BOTLAB_OK) return st;
-    return botlab_gyrodometry_validate(&cfg->gyrodometry, field);
+    return st;
 }
 
 static bool gyro_fusion(const botlab_firmware_t *fw)
@@ -70,23 +102,25 @@ botlab_status_t botlab_firmware_init(botlab_firmware_t *fw, const botlab_firmwar
     if (st != BOTLAB_OK) {
         return st;
     }
-    fw->cfg = *cfg;
-    (void)botlab_drive_init(&fw->drive, &cfg->drive);
-    left = cfg->left_encoder;
-    right = cfg->right_encoder;
+    /* Every module from the used config, never from the ignored copies. */
+    fw->cfg = botlab_firmware_used_config(cfg);
+    const botlab_firmware_config_t *used = &fw->cfg;
+    (void)botlab_drive_init(&fw->drive, &used->drive);
+    left = used->left_encoder;
+    right = used->right_encoder;
     if (!(left.max_speed_m_s > 0.0f)) {
-        left.max_speed_m_s = guard_speed(&fw->drive.left_cal, cfg->drive.max_wheel_speed_m_s);
+        left.max_speed_m_s = guard_speed(&fw->drive.left_cal, used->drive.max_wheel_speed_m_s);
     }
     if (!(right.max_speed_m_s > 0.0f)) {
-        right.max_speed_m_s = guard_speed(&fw->drive.right_cal, cfg->drive.max_wheel_speed_m_s);
+        right.max_speed_m_s = guard_speed(&fw->drive.right_cal, used->drive.max_wheel_speed_m_s);
     }
     (void)botlab_encoder_init(&fw->left_encoder, &left);
     (void)botlab_encoder_init(&fw->right_encoder, &right);
-    (void)botlab_odometry_init(&fw->odometry, &cfg->odometry);
+    (void)botlab_odometry_init(&fw->odometry, &used->odometry);
     if (gyro_fusion(fw)) {
-        (void)botlab_imu_health_init(&fw->imu_health, &cfg->imu_health);
-        (void)botlab_gyro_bias_init(&fw->gyro_bias, &cfg->gyro_bias);
-        (void)botlab_gyrodometry_init(&fw->gyrodometry, &cfg->gyrodometry);
+        (void)botlab_imu_health_init(&fw->imu_health, &used->imu_health);
+        (void)botlab_gyro_bias_init(&fw->gyro_bias, &used->gyro_bias);
+        (void)botlab_gyrodometry_init(&fw->gyrodometry, &used->gyrodometry);
     }
     return BOTLAB_OK;
 }

@@ -1,6 +1,6 @@
 /* Gyro bias while the wheels are still (see gyro_bias.h). */
 #include "botlab/gyro_bias.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -15,32 +15,19 @@ static float settle_ticks_f(const botlab_gyro_bias_config_t *cfg)
     return ceilf(cfg->settle_time_s / cfg->dt_s * (1.0f - BOTLAB_GYRO_BIAS_TICK_TOL));
 }
 
-botlab_gyro_bias_config_t botlab_gyro_bias_default_config(float dt_s)
-{
-    botlab_gyro_bias_config_t cfg;
-    cfg.dt_s = dt_s;
-    cfg.time_constant_s = 10.0f;
-    cfg.settle_time_s = 0.2f;
-    cfg.max_abs_rate_rad_s = 0.1f;
-    return cfg;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_gyro_bias_config_t, gyro_bias, BOTLAB_GYRO_BIAS_CONFIG_FIELDS)
 
-botlab_status_t botlab_gyro_bias_validate(const botlab_gyro_bias_config_t *cfg, const char **field)
+botlab_status_t botlab_gyro_bias_validate(const botlab_gyro_bias_config_t *cfg, botlab_field_path_t *where)
 {
-    botlab_status_t st;
-    if (field != NULL) *field = NULL;
-    if (cfg == NULL) return botlab_fail(BOTLAB_ERR_NULL, "cfg", field);
-    st = botlab_check_positive(cfg->dt_s, BOTLAB_ERR_PERIOD, "dt_s", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_positive(cfg->time_constant_s, BOTLAB_ERR_GAIN, "time_constant_s", field);
-    if (st != BOTLAB_OK) return st;
-    if (!isfinite(cfg->settle_time_s)) return botlab_fail(BOTLAB_ERR_NONFINITE, "settle_time_s", field);
-    if (cfg->settle_time_s < 0.0f || !(settle_ticks_f(cfg) < BOTLAB_GYRO_BIAS_MAX_SETTLE_TICKS)) {
-        return botlab_fail(BOTLAB_ERR_RANGE, "settle_time_s", field);
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    st = botlab_check_positive(cfg->max_abs_rate_rad_s, BOTLAB_ERR_LIMITS, "max_abs_rate_rad_s", field);
-    if (st != BOTLAB_OK) return st;
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_GYRO_BIAS_CONFIG_FIELDS);
+    /* settle_ticks is a uint32_t: the tick count must fit (NaN fails too). */
+    if (!(settle_ticks_f(cfg) < BOTLAB_GYRO_BIAS_MAX_SETTLE_TICKS)) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "settle_time_s");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_gyro_bias_init(botlab_gyro_bias_t *b, const botlab_gyro_bias_config_t *cfg)

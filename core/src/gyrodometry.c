@@ -1,44 +1,39 @@
 /* Gyrodometry, Algorithm 1 on per-step increments (see gyrodometry.h). */
 #include "botlab/gyrodometry.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
 
+BOTLAB_DEFINE_DEFAULT(botlab_gyrodometry_config_t, gyrodometry, BOTLAB_GYRODOMETRY_CONFIG_FIELDS)
+
 botlab_gyrodometry_config_t botlab_gyrodometry_report_config(float dt_s)
 {
-    botlab_gyrodometry_config_t cfg;
-    cfg.threshold_per_step_rad = BOTLAB_GYRODOMETRY_REPORT_THRESHOLD_RAD;
-    cfg.threshold_rate_rad_s = 0.0f;
+    botlab_gyrodometry_config_t cfg = botlab_gyrodometry_default_config();
     cfg.dt_s = dt_s;
-    cfg.use_health = true;
     return cfg;
 }
 
-botlab_status_t botlab_gyrodometry_validate(const botlab_gyrodometry_config_t *cfg, const char **field)
+botlab_status_t botlab_gyrodometry_validate(const botlab_gyrodometry_config_t *cfg, botlab_field_path_t *where)
 {
-    botlab_status_t st;
-    bool per_step, per_rate;
-    if (field != NULL) *field = NULL;
-    if (cfg == NULL) return botlab_fail(BOTLAB_ERR_NULL, "cfg", field);
-    if (!isfinite(cfg->dt_s)) return botlab_fail(BOTLAB_ERR_NONFINITE, "dt_s", field);
-    if (cfg->dt_s <= 0.0f) return botlab_fail(BOTLAB_ERR_PERIOD, "dt_s", field);
-    st = botlab_check_nonnegative(cfg->threshold_per_step_rad, "threshold_per_step_rad", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_nonnegative(cfg->threshold_rate_rad_s, "threshold_rate_rad_s", field);
-    if (st != BOTLAB_OK) return st;
-    per_step = cfg->threshold_per_step_rad > 0.0f;
-    per_rate = cfg->threshold_rate_rad_s > 0.0f;
-    if (per_step == per_rate) return botlab_fail(BOTLAB_ERR_RANGE, "threshold", field);
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
+    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_GYRODOMETRY_CONFIG_FIELDS);
+    const bool per_step = cfg->threshold_per_step_rad > 0.0f;
+    const bool per_rate = cfg->threshold_rate_rad_s > 0.0f;
+    if (per_step == per_rate) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "threshold");
+    }
     if (per_rate) {
         /* The product can overflow, or underflow to 0 (a threshold of 0
          * would make every gyro increment win). */
         const float threshold_rad = cfg->threshold_rate_rad_s * cfg->dt_s;
         if (!isfinite(threshold_rad) || threshold_rad <= 0.0f) {
-            return botlab_fail(BOTLAB_ERR_RANGE, "threshold", field);
+            return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "threshold");
         }
     }
-    return BOTLAB_OK;
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_gyrodometry_init(botlab_gyrodometry_t *g, const botlab_gyrodometry_config_t *cfg)

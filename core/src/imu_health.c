@@ -1,6 +1,6 @@
 /* IMU health monitor (rules in imu_health.h). */
 #include "botlab/imu_health.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -10,31 +10,15 @@
  * margin of it: k additions round by up to about k * 6e-8. */
 #define BOTLAB_IMU_HEALTH_TIME_TOL 1e-4f
 
-botlab_imu_health_config_t botlab_imu_health_default_config(void)
-{
-    botlab_imu_health_config_t cfg;
-    cfg.startup_timeout_s = 1.0f;
-    cfg.sample_timeout_s = 0.1f;
-    cfg.frozen_count = 10u;
-    cfg.max_abs_rate_rad_s = 34.906585f; /* 2000 deg/s */
-    cfg.recover_count = 10u;
-    return cfg;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_imu_health_config_t, imu_health, BOTLAB_IMU_HEALTH_CONFIG_FIELDS)
 
-botlab_status_t botlab_imu_health_validate(const botlab_imu_health_config_t *cfg, const char **field)
+botlab_status_t botlab_imu_health_validate(const botlab_imu_health_config_t *cfg, botlab_field_path_t *where)
 {
-    botlab_status_t st;
-    if (field != NULL) *field = NULL;
-    if (cfg == NULL) return botlab_fail(BOTLAB_ERR_NULL, "cfg", field);
-    st = botlab_check_positive(cfg->startup_timeout_s, BOTLAB_ERR_RANGE, "startup_timeout_s", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_positive(cfg->sample_timeout_s, BOTLAB_ERR_RANGE, "sample_timeout_s", field);
-    if (st != BOTLAB_OK) return st;
-    if (cfg->frozen_count < 2u) return botlab_fail(BOTLAB_ERR_RANGE, "frozen_count", field);
-    st = botlab_check_positive(cfg->max_abs_rate_rad_s, BOTLAB_ERR_LIMITS, "max_abs_rate_rad_s", field);
-    if (st != BOTLAB_OK) return st;
-    if (cfg->recover_count < 1u) return botlab_fail(BOTLAB_ERR_RANGE, "recover_count", field);
-    return BOTLAB_OK;
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
+    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_IMU_HEALTH_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_imu_health_init(botlab_imu_health_t *mon, const botlab_imu_health_config_t *cfg)

@@ -1,31 +1,24 @@
 /* First-order low-pass, exact zero-order-hold discretisation (see lowpass.h). */
 #include "botlab/lowpass.h"
-#include "validate.h"
 
 #include <math.h>
 #include <stddef.h>
 
 static const float k_two_pi = 6.28318530718f;
 
-botlab_status_t botlab_lowpass_validate(const botlab_lowpass_config_t *cfg, const char **field)
+BOTLAB_DEFINE_DEFAULT(botlab_lowpass_config_t, lowpass, BOTLAB_LOWPASS_CONFIG_FIELDS)
+
+botlab_status_t botlab_lowpass_validate(const botlab_lowpass_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return botlab_fail(BOTLAB_ERR_NULL, "cfg", field);
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    /* dt first: the Nyquist test of the cutoff needs a valid period. */
-    if (!isfinite(cfg->dt_s)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "dt_s", field);
-    }
-    if (cfg->dt_s <= 0.0f) {
-        return botlab_fail(BOTLAB_ERR_PERIOD, "dt_s", field);
-    }
-    if (!isfinite(cfg->cutoff_hz)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "cutoff_hz", field);
-    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_LOWPASS_CONFIG_FIELDS);
+    /* The Nyquist test needs the valid period the table has checked. */
     if (cfg->cutoff_hz < 0.0f || cfg->cutoff_hz >= 0.5f / cfg->dt_s) {
-        return botlab_fail(BOTLAB_ERR_NYQUIST, "cutoff_hz", field);
+        return botlab_field_path_set(where, BOTLAB_ERR_NYQUIST, "cutoff_hz");
     }
-    return botlab_fail(BOTLAB_OK, NULL, field);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_lowpass_init(botlab_lowpass_t *lp, const botlab_lowpass_config_t *cfg)

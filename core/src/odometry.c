@@ -1,50 +1,30 @@
+/* Differential-drive odometry from wheel arcs (see odometry.h). */
 #include "botlab/odometry.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
 
-/* pi rounded to float (3.14159274f, just above pi); 2 * it is exact in
- * float, so wrapping is exact modulo BOTLAB_TWO_PI_F. */
-#define BOTLAB_PI_F 3.14159265358979f
-#define BOTLAB_TWO_PI_F (2.0f * BOTLAB_PI_F)
 /* Below this |dtheta| the exact arc is replaced by its limit (header). */
 #define BOTLAB_ODOMETRY_STRAIGHT_RAD 1e-6f
 
-botlab_status_t botlab_odometry_validate(const botlab_odometry_config_t *cfg, const char **field)
+BOTLAB_DEFINE_DEFAULT(botlab_odometry_config_t, odometry, BOTLAB_ODOMETRY_CONFIG_FIELDS)
+
+botlab_status_t botlab_odometry_validate(const botlab_odometry_config_t *cfg, botlab_field_path_t *where)
 {
-    botlab_status_t st;
-    if (field != NULL) *field = NULL;
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    st = botlab_check_positive(cfg->wheel_base_m, BOTLAB_ERR_BASE, "wheel_base_m", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_positive(cfg->left_radius_factor, BOTLAB_ERR_FACTOR, "left_radius_factor", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_positive(cfg->right_radius_factor, BOTLAB_ERR_FACTOR, "right_radius_factor", field);
-    if (st != BOTLAB_OK) return st;
-    st = botlab_check_positive(cfg->wheel_base_factor, BOTLAB_ERR_FACTOR, "wheel_base_factor", field);
-    if (st != BOTLAB_OK) return st;
+    BOTLAB_CHECK_FIELDS(BOTLAB_ODOMETRY_CONFIG_FIELDS);
     /* Each positive, the product can still overflow or underflow to 0. */
-    {
-        const float effective_base_m = cfg->wheel_base_factor * cfg->wheel_base_m;
-        if (!isfinite(effective_base_m)) {
-            return botlab_fail(BOTLAB_ERR_NONFINITE, "wheel_base_factor", field);
-        }
-        if (effective_base_m <= 0.0f) {
-            return botlab_fail(BOTLAB_ERR_BASE, "wheel_base_factor", field);
-        }
+    const float effective_base_m = cfg->wheel_base_factor * cfg->wheel_base_m;
+    if (!isfinite(effective_base_m)) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "wheel_base_factor");
     }
-    switch (cfg->integrator) {
-    case BOTLAB_ODOMETRY_EULER:
-    case BOTLAB_ODOMETRY_MIDPOINT:
-    case BOTLAB_ODOMETRY_EXACT_ARC:
-        break;
-    default:
-        return botlab_fail(BOTLAB_ERR_MODE, "integrator", field);
+    if (effective_base_m <= 0.0f) {
+        return botlab_field_path_set(where, BOTLAB_ERR_BASE, "wheel_base_factor");
     }
-    return BOTLAB_OK;
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_odometry_init(botlab_odometry_t *odo, const botlab_odometry_config_t *cfg)

@@ -1,10 +1,9 @@
+/* Path follower: turn-then-drive and regulated pure pursuit (see path_follower.h). */
 #include "botlab/path_follower.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
-
-#define PF_PI_F 3.14159265358979f
 /* Below this carrot distance the curvature 2 yr / l^2 is meaningless. */
 #define PF_MIN_CARROT_M 1e-4f
 
@@ -23,7 +22,6 @@ typedef struct {
 
 /* ---- small helpers --------------------------------------------------- */
 
-static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
 static float minf(float a, float b) { return a < b ? a : b; }
 static float maxf(float a, float b) { return a > b ? a : b; }
 static float dist2(float ax, float ay, float bx, float by)
@@ -36,7 +34,7 @@ static float dist2(float ax, float ay, float bx, float by)
 static float ramp(float prev, float target, float rate, float dt_s)
 {
     if (rate <= 0.0f) return target;
-    return prev + clampf(target - prev, -rate * dt_s, rate * dt_s);
+    return prev + botlab_clampf(target - prev, -rate * dt_s, rate * dt_s);
 }
 
 /* The largest speed from which steps that each slow down by rate * dt stop
@@ -90,7 +88,7 @@ static projection_t project(const segment_t *s, float px, float py)
         p.cross_m = 0.0f;
     } else {
         p.t_raw = (fx * s->dx + fy * s->dy) / s->len2;
-        p.t = clampf(p.t_raw, 0.0f, 1.0f);
+        p.t = botlab_clampf(p.t_raw, 0.0f, 1.0f);
         p.cross_m = (s->dx * fy - s->dy * fx) / sqrtf(s->len2);
     }
     {
@@ -106,7 +104,7 @@ static projection_t project(const segment_t *s, float px, float py)
 static float turn_at(const botlab_path_follower_t *pf, uint32_t k)
 {
     const segment_t in = segment(pf, k), out = segment(pf, k + 1u);
-    if (in.len2 < BOTLAB_PATH_MIN_SPACING_M * BOTLAB_PATH_MIN_SPACING_M) return PF_PI_F;
+    if (in.len2 < BOTLAB_PATH_MIN_SPACING_M * BOTLAB_PATH_MIN_SPACING_M) return BOTLAB_PI_F;
     return fabsf(atan2f(in.dx * out.dy - in.dy * out.dx, in.dx * out.dx + in.dy * out.dy));
 }
 
@@ -143,100 +141,93 @@ static void advance(botlab_path_follower_t *pf)
 
 /* ---- validation ------------------------------------------------------ */
 
-/* lo < value (or lo <= value when closed) and value <= hi. */
-static botlab_status_t check(float value, float lo, bool lo_closed, float hi, botlab_status_t st,
-                             const char *name, const char **field)
-{
-    if (!isfinite(value)) return botlab_fail(BOTLAB_ERR_NONFINITE, name, field);
-    if (lo_closed ? value < lo : value <= lo) return botlab_fail(st, name, field);
-    if (value > hi) return botlab_fail(st, name, field);
-    return BOTLAB_OK;
-}
-
-#define CHECK(expr)                           \
-    do {                                      \
-        const botlab_status_t st_ = (expr);   \
-        if (st_ != BOTLAB_OK) return st_;     \
-    } while (0)
+BOTLAB_DEFINE_DEFAULT(botlab_path_follower_config_t, path_follower, BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS)
 
 botlab_status_t botlab_path_follower_validate(const botlab_path_follower_config_t *cfg,
-                                              const char **field)
+                                              botlab_field_path_t *where)
 {
-    const float big = 3.4e38f;
-    if (field != NULL) *field = NULL;
-    if (cfg == NULL) return BOTLAB_ERR_NULL;
-    switch (cfg->controller) {
-    case BOTLAB_PATH_TURN_THEN_DRIVE:
-    case BOTLAB_PATH_PURE_PURSUIT:
-        break;
-    default:
-        return botlab_fail(BOTLAB_ERR_MODE, "controller", field);
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    CHECK(check(cfg->max_speed_m_s, 0.0f, false, big, BOTLAB_ERR_LIMITS, "max_speed_m_s", field));
-    CHECK(check(cfg->max_turn_rate_rad_s, 0.0f, false, big, BOTLAB_ERR_LIMITS, "max_turn_rate_rad_s", field));
-    CHECK(check(cfg->max_accel_m_s2, 0.0f, true, big, BOTLAB_ERR_LIMITS, "max_accel_m_s2", field));
-    CHECK(check(cfg->max_angular_accel_rad_s2, 0.0f, true, big, BOTLAB_ERR_LIMITS,
-                "max_angular_accel_rad_s2", field));
-    CHECK(check(cfg->waypoint_tolerance_m, 0.0f, false, big, BOTLAB_ERR_RANGE, "waypoint_tolerance_m", field));
-    CHECK(check(cfg->goal_tolerance_m, 0.0f, false, big, BOTLAB_ERR_RANGE, "goal_tolerance_m", field));
-    CHECK(check(cfg->goal_heading_tolerance_rad, 0.0f, false, PF_PI_F, BOTLAB_ERR_RANGE,
-                "goal_heading_tolerance_rad", field));
-    CHECK(check(cfg->max_pose_jump_m, 0.0f, false, big, BOTLAB_ERR_RANGE, "max_pose_jump_m", field));
-    CHECK(check(cfg->forward_kp, 0.0f, false, big, BOTLAB_ERR_GAIN, "forward_kp", field));
-    CHECK(check(cfg->turn_kp, 0.0f, false, big, BOTLAB_ERR_GAIN, "turn_kp", field));
-    CHECK(check(cfg->rotate_to_heading_threshold_rad, 0.0f, false, PF_PI_F, BOTLAB_ERR_RANGE,
-                "rotate_to_heading_threshold_rad", field));
+    BOTLAB_CHECK_FIELDS(BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS);
     /* align <= threshold: otherwise turn-then-drive could leave the rotation
      * and re-enter it on the same error, back and forth. */
-    CHECK(check(cfg->align_tolerance_rad, 0.0f, false, cfg->rotate_to_heading_threshold_rad,
-                BOTLAB_ERR_RANGE, "align_tolerance_rad", field));
-    CHECK(check(cfg->track_lookahead_m, 0.0f, false, big, BOTLAB_ERR_RANGE, "track_lookahead_m", field));
-    CHECK(check(cfg->lookahead_time_s, 0.0f, true, big, BOTLAB_ERR_RANGE, "lookahead_time_s", field));
-    CHECK(check(cfg->min_lookahead_m, 0.0f, false, big, BOTLAB_ERR_RANGE, "min_lookahead_m", field));
-    if (!isfinite(cfg->max_lookahead_m)) return botlab_fail(BOTLAB_ERR_NONFINITE, "max_lookahead_m", field);
-    if (cfg->max_lookahead_m < cfg->min_lookahead_m) return botlab_fail(BOTLAB_ERR_LIMITS, "max_lookahead_m", field);
-    CHECK(check(cfg->regulated_min_radius_m, 0.0f, true, big, BOTLAB_ERR_RANGE, "regulated_min_radius_m", field));
-    CHECK(check(cfg->approach_distance_m, 0.0f, true, big, BOTLAB_ERR_RANGE, "approach_distance_m", field));
-    CHECK(check(cfg->min_approach_speed_m_s, 0.0f, false, cfg->max_speed_m_s, BOTLAB_ERR_RANGE,
-                "min_approach_speed_m_s", field));
-    return BOTLAB_OK;
+    if (cfg->align_tolerance_rad > cfg->rotate_to_heading_threshold_rad) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "align_tolerance_rad");
+    }
+    if (cfg->max_lookahead_m < cfg->min_lookahead_m) {
+        return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "max_lookahead_m");
+    }
+    if (cfg->min_approach_speed_m_s > cfg->max_speed_m_s) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "min_approach_speed_m_s");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
+}
+
+/* Writes "path[k]" + member (e.g. ".x_m") as the refused path: the index is
+ * the information a caller needs to find the waypoint. */
+static botlab_status_t refuse_waypoint(botlab_field_path_t *where, uint32_t k, const char *member)
+{
+    char name[BOTLAB_FIELD_PATH_CAPACITY] = "path[";
+    char digits[10];
+    size_t len = 5u, n_digits = 0u;
+    do {
+        digits[n_digits++] = (char)('0' + (char)(k % 10u));
+        k /= 10u;
+    } while (k > 0u);
+    while (n_digits > 0u) {
+        name[len++] = digits[--n_digits];
+    }
+    name[len++] = ']';
+    while (*member != '\0' && len + 1u < sizeof name) {
+        name[len++] = *member++;
+    }
+    name[len] = '\0';
+    return botlab_field_path_set(where, BOTLAB_ERR_PATH, name);
+}
+
+/* The first non-finite member of w, or NULL. */
+static const char *nonfinite_member(const botlab_waypoint_t *w)
+{
+    if (!isfinite(w->x_m)) return ".x_m";
+    if (!isfinite(w->y_m)) return ".y_m";
+    if (!isfinite(w->heading_rad)) return ".heading_rad";
+    return NULL;
+}
+
+/* Closer than BOTLAB_PATH_MIN_SPACING_M to the previous waypoint. */
+static bool repeats_previous(const botlab_waypoint_t *w)
+{
+    /* Per axis first: the distance of two huge finite points can overflow. */
+    const float dx = fabsf(w->x_m - w[-1].x_m), dy = fabsf(w->y_m - w[-1].y_m);
+    return dx < BOTLAB_PATH_MIN_SPACING_M && dy < BOTLAB_PATH_MIN_SPACING_M &&
+           dx * dx + dy * dy < BOTLAB_PATH_MIN_SPACING_M * BOTLAB_PATH_MIN_SPACING_M;
 }
 
 botlab_status_t botlab_path_follower_validate_path(const botlab_waypoint_t *path, uint32_t n,
-                                                   uint32_t *bad_index)
+                                                   botlab_field_path_t *where)
 {
     uint32_t k;
-    if (bad_index != NULL) *bad_index = 0u;
-    if (n < 1u) return BOTLAB_ERR_PATH;
-    if (path == NULL) return BOTLAB_ERR_NULL;
+    if (n < 1u) return botlab_field_path_set(where, BOTLAB_ERR_PATH, "path");
+    if (path == NULL) return botlab_field_path_set(where, BOTLAB_ERR_NULL, "path");
     for (k = 0u; k < n; ++k) {
-        const botlab_waypoint_t *w = &path[k];
-        bool repeated = false;
-        if (!isfinite(w->x_m) || !isfinite(w->y_m) || !isfinite(w->heading_rad)) {
-            if (bad_index != NULL) *bad_index = k;
-            return BOTLAB_ERR_PATH;
-        }
-        if (k > 0u) {
-            /* Per axis first: the distance of two huge finite points can overflow. */
-            const float dx = fabsf(w->x_m - path[k - 1u].x_m), dy = fabsf(w->y_m - path[k - 1u].y_m);
-            repeated = dx < BOTLAB_PATH_MIN_SPACING_M && dy < BOTLAB_PATH_MIN_SPACING_M &&
-                       dx * dx + dy * dy < BOTLAB_PATH_MIN_SPACING_M * BOTLAB_PATH_MIN_SPACING_M;
-        }
-        if (repeated) {
-            if (bad_index != NULL) *bad_index = k;
-            return BOTLAB_ERR_PATH;
-        }
+        const char *member = nonfinite_member(&path[k]);
+        if (member != NULL) return refuse_waypoint(where, k, member);
+        if (k > 0u && repeats_previous(&path[k])) return refuse_waypoint(where, k, "");
     }
-    return BOTLAB_OK;
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_path_follower_init(botlab_path_follower_t *pf,
                                           const botlab_path_follower_config_t *cfg,
                                           const botlab_waypoint_t *path, uint32_t n)
 {
+    botlab_status_t st;
     if (pf == NULL || cfg == NULL) return BOTLAB_ERR_NULL;
-    CHECK(botlab_path_follower_validate(cfg, NULL));
-    CHECK(botlab_path_follower_validate_path(path, n, NULL));
+    st = botlab_path_follower_validate(cfg, NULL);
+    if (st != BOTLAB_OK) return st;
+    st = botlab_path_follower_validate_path(path, n, NULL);
+    if (st != BOTLAB_OK) return st;
     pf->cfg = *cfg;
     pf->path = path;
     pf->n_waypoints = n;
@@ -415,7 +406,7 @@ static command_t turn_then_drive(botlab_path_follower_t *pf, const robot_t *r, c
         c.v = minf(cfg->max_speed_m_s, cfg->forward_kp * d_stop);
         if (cfg->max_accel_m_s2 > 0.0f) c.v = minf(c.v, brake_speed(cfg->max_accel_m_s2, d_stop, dt_s));
         c.v *= maxf(0.0f, cosf(a_carrot));
-        c.w = clampf(cfg->turn_kp * a_carrot, -cfg->max_turn_rate_rad_s, cfg->max_turn_rate_rad_s);
+        c.w = botlab_clampf(cfg->turn_kp * a_carrot, -cfg->max_turn_rate_rad_s, cfg->max_turn_rate_rad_s);
     }
     return c;
 }
@@ -452,7 +443,7 @@ static command_t pure_pursuit(const botlab_path_follower_t *pf, const robot_t *r
      * turn-rate limit or the angular ramp holds w back, v slows down to stay
      * on the arc (the final ramp bounds how fast). */
     c.v = ramp(pf->v_m_s, c.v, cfg->max_accel_m_s2, dt_s);
-    c.w = ramp(pf->w_rad_s, clampf(c.v * kappa, -cfg->max_turn_rate_rad_s, cfg->max_turn_rate_rad_s),
+    c.w = ramp(pf->w_rad_s, botlab_clampf(c.v * kappa, -cfg->max_turn_rate_rad_s, cfg->max_turn_rate_rad_s),
                cfg->max_angular_accel_rad_s2, dt_s);
     if (fabsf(c.w) < fabsf(c.v * kappa)) c.v = fabsf(c.w) / abs_kappa;
     return c;
@@ -483,6 +474,81 @@ static void start(botlab_path_follower_t *pf, const robot_t *r)
     }
 }
 
+/* The accepted estimate as the step sees it; the first one is the start P_s. */
+static robot_t accept_estimate(botlab_path_follower_t *pf, const botlab_pose_t *estimate)
+{
+    robot_t r;
+    r.x = pf->last_x_m = estimate->x_m;
+    r.y = pf->last_y_m = estimate->y_m;
+    r.th = estimate->heading_rad;
+    r.cos_th = cosf(r.th);
+    r.sin_th = sinf(r.th);
+    if (!pf->started) start(pf, &r);
+    return r;
+}
+
+/* L of pure pursuit (from the previous speed), or the track lookahead. */
+static float lookahead_of(const botlab_path_follower_t *pf)
+{
+    const botlab_path_follower_config_t *cfg = &pf->cfg;
+    return cfg->controller == BOTLAB_PATH_PURE_PURSUIT
+               ? botlab_clampf(cfg->lookahead_time_s * fabsf(pf->v_m_s), cfg->min_lookahead_m, cfg->max_lookahead_m)
+               : cfg->track_lookahead_m;
+}
+
+/* While following, the target moves on and the goal is checked; the
+ * projection on the current segment either way. */
+static projection_t locate(botlab_path_follower_t *pf, const robot_t *r, float lookahead_m, segment_t *seg)
+{
+    projection_t proj;
+    if (pf->status == BOTLAB_PATH_FOLLOWING) {
+        proj = pass_waypoints(pf, r, lookahead_m, seg);
+        check_goal(pf, r);
+        return proj;
+    }
+    *seg = segment(pf, pf->index);
+    return project(seg, r->x, r->y);
+}
+
+/* The law of this step: the stop after REACHED, the turn to the goal's
+ * heading, or the controller's. */
+static command_t choose_command(botlab_path_follower_t *pf, const robot_t *r, const segment_t *seg,
+                                const projection_t *proj, float lookahead_m, float dt_s)
+{
+    command_t c = {0.0f, 0.0f, 0.0f, 0.0f, false, false};
+    if (pf->status == BOTLAB_PATH_REACHED) {
+        /* targets 0: the stop, ramped */
+        c.cx = seg->bx;
+        c.cy = seg->by;
+    } else if (pf->phase == BOTLAB_PATH_PHASE_GOAL_HEADING) {
+        const botlab_waypoint_t *goal = &pf->path[pf->n_waypoints - 1u];
+        c.rotating = true;
+        c.w = rotate_rate(&pf->cfg, botlab_wrap_angle(goal->heading_rad - r->th), dt_s);
+        c.cx = goal->x_m;
+        c.cy = goal->y_m;
+    } else if (pf->cfg.controller == BOTLAB_PATH_TURN_THEN_DRIVE) {
+        c = turn_then_drive(pf, r, seg, proj, dt_s);
+    } else {
+        c = pure_pursuit(pf, r, proj, lookahead_m, dt_s);
+    }
+    return c;
+}
+
+static void write_output(const botlab_path_follower_t *pf, const projection_t *proj, float lookahead_m,
+                         const command_t *c, botlab_path_follower_output_t *out)
+{
+    out->v_m_s = pf->v_m_s;
+    out->w_rad_s = pf->w_rad_s;
+    out->status = pf->status;
+    out->target_index = pf->index;
+    out->cross_track_m = proj->cross_m;
+    out->remaining_m = proj->to_end_m + pf->tail_m;
+    out->lookahead_m = lookahead_m;
+    out->carrot_x_m = c->cx;
+    out->carrot_y_m = c->cy;
+    out->rotating = c->rotating;
+}
+
 botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botlab_pose_t *estimate,
                                           float dt_s, botlab_path_follower_output_t *out)
 {
@@ -492,7 +558,7 @@ botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botl
     float lookahead_m;
     segment_t seg;
     projection_t proj;
-    command_t c = {0.0f, 0.0f, 0.0f, 0.0f, false, false};
+    command_t c;
 
     if (pf == NULL || estimate == NULL || out == NULL || pf->path == NULL) return BOTLAB_ERR_NULL;
     cfg = &pf->cfg;
@@ -506,39 +572,10 @@ botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botl
     }
     st = check_estimate(pf, estimate);
     if (st != BOTLAB_OK) return abort_run(pf, st, out);
-    r.x = pf->last_x_m = estimate->x_m;
-    r.y = pf->last_y_m = estimate->y_m;
-    r.th = estimate->heading_rad;
-    r.cos_th = cosf(r.th);
-    r.sin_th = sinf(r.th);
-    if (!pf->started) start(pf, &r);
-
-    lookahead_m = cfg->controller == BOTLAB_PATH_PURE_PURSUIT
-                      ? clampf(cfg->lookahead_time_s * fabsf(pf->v_m_s), cfg->min_lookahead_m, cfg->max_lookahead_m)
-                      : cfg->track_lookahead_m;
-    if (pf->status == BOTLAB_PATH_FOLLOWING) {
-        proj = pass_waypoints(pf, &r, lookahead_m, &seg);
-        check_goal(pf, &r);
-    } else {
-        seg = segment(pf, pf->index);
-        proj = project(&seg, r.x, r.y);
-    }
-
-    if (pf->status == BOTLAB_PATH_REACHED) {
-        /* targets 0: the stop, ramped */
-        c.cx = seg.bx;
-        c.cy = seg.by;
-    } else if (pf->phase == BOTLAB_PATH_PHASE_GOAL_HEADING) {
-        const botlab_waypoint_t *goal = &pf->path[pf->n_waypoints - 1u];
-        c.rotating = true;
-        c.w = rotate_rate(cfg, botlab_wrap_angle(goal->heading_rad - r.th), dt_s);
-        c.cx = goal->x_m;
-        c.cy = goal->y_m;
-    } else if (cfg->controller == BOTLAB_PATH_TURN_THEN_DRIVE) {
-        c = turn_then_drive(pf, &r, &seg, &proj, dt_s);
-    } else {
-        c = pure_pursuit(pf, &r, &proj, lookahead_m, dt_s);
-    }
+    r = accept_estimate(pf, estimate);
+    lookahead_m = lookahead_of(pf);
+    proj = locate(pf, &r, lookahead_m, &seg);
+    c = choose_command(pf, &r, &seg, &proj, lookahead_m, dt_s);
 
     /* Finite but huge coordinates (a waypoint near FLT_MAX) overflow a
      * segment's vector to inf and its projection to 0 * inf = NaN: as
@@ -547,62 +584,40 @@ botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botl
 
     pf->v_m_s = maxf(0.0f, ramp(pf->v_m_s, c.v, cfg->max_accel_m_s2, dt_s));
     pf->w_rad_s = c.w_ramped ? c.w : ramp(pf->w_rad_s, c.w, cfg->max_angular_accel_rad_s2, dt_s);
-
-    out->v_m_s = pf->v_m_s;
-    out->w_rad_s = pf->w_rad_s;
-    out->status = pf->status;
-    out->target_index = pf->index;
-    out->cross_track_m = proj.cross_m;
-    out->remaining_m = proj.to_end_m + pf->tail_m;
-    out->lookahead_m = lookahead_m;
-    out->carrot_x_m = c.cx;
-    out->carrot_y_m = c.cy;
-    out->rotating = c.rotating;
+    write_output(pf, &proj, lookahead_m, &c, out);
     return BOTLAB_OK;
 }
 
 /* ---- presets (values and reasons: docs/path_follower.md) -------------- */
 
+/* The report's fast limits and what goes with them; the slow ones are the
+ * table's defaults. */
+#define PF_FAST_MAX_SPEED_M_S 0.8f
+#define PF_FAST_MAX_TURN_RATE_RAD_S BOTLAB_PI_F
+#define PF_FAST_MAX_ACCEL_M_S2 1.0f
+#define PF_FAST_MAX_ANGULAR_ACCEL_RAD_S2 12.0f
+#define PF_FAST_MAX_LOOKAHEAD_M 0.3f
+#define PF_FAST_REGULATED_MIN_RADIUS_M 0.5f
+#define PF_FAST_APPROACH_DISTANCE_M 0.5f
+
 botlab_path_follower_config_t botlab_path_follower_preset(botlab_path_controller_t controller,
                                                           botlab_path_speed_t speed)
 {
-    botlab_path_follower_config_t c = {0};
-    if ((controller != BOTLAB_PATH_TURN_THEN_DRIVE && controller != BOTLAB_PATH_PURE_PURSUIT) ||
-        (speed != BOTLAB_PATH_SPEED_SLOW && speed != BOTLAB_PATH_SPEED_FAST)) {
-        c.controller = BOTLAB_PATH_CONTROLLER_COUNT;
-        return c;
+    botlab_path_follower_config_t c = botlab_path_follower_default_config();
+    if ((unsigned)controller >= (unsigned)BOTLAB_PATH_CONTROLLER_COUNT ||
+        (unsigned)speed >= (unsigned)BOTLAB_PATH_SPEED_COUNT) {
+        const botlab_path_follower_config_t refused = {.controller = BOTLAB_PATH_CONTROLLER_COUNT};
+        return refused;
     }
     c.controller = controller;
-    /* common: the report's gains, MBot-like tolerances (radii, not boxes) */
-    c.waypoint_tolerance_m = 0.05f;
-    c.goal_tolerance_m = 0.025f;
-    c.use_goal_heading = false;
-    c.goal_heading_tolerance_rad = 0.05f;
-    c.max_pose_jump_m = 0.1f;
-    c.forward_kp = 1.2f;
-    c.turn_kp = 3.0f;
-    c.align_tolerance_rad = 0.05f;
-    c.rotate_to_heading_threshold_rad = 0.785f;
-    c.track_lookahead_m = 0.25f;
-    c.lookahead_time_s = 1.5f;
-    c.min_lookahead_m = 0.15f;
-    c.min_approach_speed_m_s = 0.05f;
-    if (speed == BOTLAB_PATH_SPEED_SLOW) {
-        c.max_speed_m_s = 0.2f;
-        c.max_turn_rate_rad_s = 0.25f * PF_PI_F;
-        c.max_accel_m_s2 = 0.5f;
-        c.max_angular_accel_rad_s2 = 4.0f;
-        c.max_lookahead_m = 0.2f;
-        c.regulated_min_radius_m = 0.25f;
-        c.approach_distance_m = 0.2f;
-    } else {
-        c.max_speed_m_s = 0.8f;
-        c.max_turn_rate_rad_s = PF_PI_F;
-        c.max_accel_m_s2 = 1.0f;
-        c.max_angular_accel_rad_s2 = 12.0f;
-        c.max_lookahead_m = 0.3f;
-        c.regulated_min_radius_m = 0.5f;
-        c.approach_distance_m = 0.5f;
+    if (speed == BOTLAB_PATH_SPEED_FAST) {
+        c.max_speed_m_s = PF_FAST_MAX_SPEED_M_S;
+        c.max_turn_rate_rad_s = PF_FAST_MAX_TURN_RATE_RAD_S;
+        c.max_accel_m_s2 = PF_FAST_MAX_ACCEL_M_S2;
+        c.max_angular_accel_rad_s2 = PF_FAST_MAX_ANGULAR_ACCEL_RAD_S2;
+        c.max_lookahead_m = PF_FAST_MAX_LOOKAHEAD_M;
+        c.regulated_min_radius_m = PF_FAST_REGULATED_MIN_RADIUS_M;
+        c.approach_distance_m = PF_FAST_APPROACH_DISTANCE_M;
     }
     return c;
 }

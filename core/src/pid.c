@@ -1,112 +1,31 @@
 /* PID with feed-forward, filtered derivative and anti-windup (see pid.h). */
 #include "botlab/pid.h"
-#include "validate.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stddef.h>
 
-/* NaN passes through unchanged, so callers can still catch it with isfinite. */
-static float clampf(float x, float lo, float hi)
-{
-    return (x < lo) ? lo : ((x > hi) ? hi : x);
-}
+BOTLAB_DEFINE_DEFAULT(botlab_pid_config_t, pid, BOTLAB_PID_CONFIG_FIELDS)
 
-static botlab_status_t check_gain(float gain)
-{
-    if (!isfinite(gain)) {
-        return BOTLAB_ERR_NONFINITE;
-    }
-    return (gain < 0.0f) ? BOTLAB_ERR_GAIN : BOTLAB_OK;
-}
-
-static botlab_status_t check_range(const char **field, float lo, const char *lo_name, float hi,
-                                   const char *hi_name)
-{
-    if (!isfinite(lo)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, lo_name, field);
-    }
-    if (!isfinite(hi)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, hi_name, field);
-    }
-    if (lo > hi) {
-        return botlab_fail(BOTLAB_ERR_LIMITS, lo_name, field);
-    }
-    return BOTLAB_OK;
-}
-
-botlab_pid_config_t botlab_pid_default_config(float dt_s)
-{
-    const botlab_pid_config_t cfg = {
-        .kp = 0.0f, .ki = 0.0f, .kd = 0.0f,
-        .dt_s = dt_s,
-        .d_cutoff_hz = 0.0f,
-        .out_min = -1.0f, .out_max = 1.0f,
-        .integral_min = -1.0f, .integral_max = 1.0f,
-        .tracking_time_s = 0.0f,
-        .integral_band = 0.0f,
-        .antiwindup = BOTLAB_PID_ANTIWINDUP_CLAMP,
-        .derivative = BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT,
-    };
-    return cfg;
-}
-
-botlab_status_t botlab_pid_validate(const botlab_pid_config_t *cfg, const char **field)
+botlab_status_t botlab_pid_validate(const botlab_pid_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return botlab_fail(BOTLAB_ERR_NULL, "cfg", field);
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    botlab_status_t status;
-    if ((status = check_gain(cfg->kp)) != BOTLAB_OK) {
-        return botlab_fail(status, "kp", field);
-    }
-    if ((status = check_gain(cfg->ki)) != BOTLAB_OK) {
-        return botlab_fail(status, "ki", field);
-    }
-    if ((status = check_gain(cfg->kd)) != BOTLAB_OK) {
-        return botlab_fail(status, "kd", field);
-    }
-    if (!isfinite(cfg->dt_s)) {
-        return botlab_fail(BOTLAB_ERR_NONFINITE, "dt_s", field);
-    }
-    if (cfg->dt_s <= 0.0f) {
-        return botlab_fail(BOTLAB_ERR_PERIOD, "dt_s", field);
-    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_PID_CONFIG_FIELDS);
     /* With dt valid, the derivative filter's rules can only fail on its cutoff. */
     const botlab_lowpass_config_t filter = {.cutoff_hz = cfg->d_cutoff_hz, .dt_s = cfg->dt_s};
-    if ((status = botlab_lowpass_validate(&filter, NULL)) != BOTLAB_OK) {
-        return botlab_fail(status, "d_cutoff_hz", field);
+    botlab_status_t status = botlab_lowpass_validate(&filter, NULL);
+    if (status != BOTLAB_OK) {
+        return botlab_field_path_set(where, status, "d_cutoff_hz");
     }
-    if ((status = check_range(field, cfg->out_min, "out_min", cfg->out_max, "out_max")) !=
-        BOTLAB_OK) {
-        return status;
+    if (cfg->out_min > cfg->out_max) {
+        return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "out_min");
     }
-    if ((status = check_range(field, cfg->integral_min, "integral_min", cfg->integral_max,
-                              "integral_max")) != BOTLAB_OK) {
-        return status;
+    if (cfg->integral_min > cfg->integral_max) {
+        return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "integral_min");
     }
-    if ((status = check_gain(cfg->tracking_time_s)) != BOTLAB_OK) {
-        return botlab_fail(status, "tracking_time_s", field);
-    }
-    if ((status = check_gain(cfg->integral_band)) != BOTLAB_OK) {
-        return botlab_fail(status, "integral_band", field);
-    }
-    switch (cfg->antiwindup) {
-    case BOTLAB_PID_ANTIWINDUP_NONE:
-    case BOTLAB_PID_ANTIWINDUP_CLAMP:
-    case BOTLAB_PID_ANTIWINDUP_CONDITIONAL:
-    case BOTLAB_PID_ANTIWINDUP_BACK_CALCULATION:
-        break;
-    default:
-        return botlab_fail(BOTLAB_ERR_MODE, "antiwindup", field);
-    }
-    switch (cfg->derivative) {
-    case BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT:
-    case BOTLAB_PID_DERIVATIVE_ON_ERROR:
-        break;
-    default:
-        return botlab_fail(BOTLAB_ERR_MODE, "derivative", field);
-    }
-    return botlab_fail(BOTLAB_OK, NULL, field);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 /* Tt and the per-step back-calculation gain from the current gains. */
@@ -160,11 +79,11 @@ void botlab_pid_reset(botlab_pid_t *pid)
         return;
     }
     const botlab_pid_config_t *c = &pid->cfg;
-    pid->integral = clampf(0.0f, c->integral_min, c->integral_max);
+    pid->integral = botlab_clampf(0.0f, c->integral_min, c->integral_max);
     pid->prev_signal = 0.0f;
     pid->has_prev = false;
     botlab_lowpass_reset(&pid->d_filter);
-    pid->output = clampf(0.0f, c->out_min, c->out_max);
+    pid->output = botlab_clampf(0.0f, c->out_min, c->out_max);
     pid->p_term = 0.0f;
     pid->d_term = 0.0f;
 }
@@ -175,8 +94,8 @@ void botlab_pid_reset_to(botlab_pid_t *pid, float output, float feedforward)
         return;
     }
     const botlab_pid_config_t *c = &pid->cfg;
-    const float out = clampf(output, c->out_min, c->out_max);
-    const float integral = clampf(out - feedforward, c->integral_min, c->integral_max);
+    const float out = botlab_clampf(output, c->out_min, c->out_max);
+    const float integral = botlab_clampf(out - feedforward, c->integral_min, c->integral_max);
     if (!isfinite(integral)) {
         return; /* out - feedforward overflowed */
     }
@@ -192,7 +111,7 @@ botlab_status_t botlab_pid_set_gains(botlab_pid_t *pid, float kp, float ki, floa
     }
     const float gains[3] = {kp, ki, kd};
     for (int i = 0; i < 3; ++i) {
-        const botlab_status_t status = check_gain(gains[i]);
+        const botlab_status_t status = botlab_check_nonnegative_as(gains[i], BOTLAB_ERR_GAIN);
         if (status != BOTLAB_OK) {
             return status;
         }
@@ -247,28 +166,28 @@ botlab_status_t botlab_pid_step_checked(botlab_pid_t *pid, float setpoint, float
     switch (c->antiwindup) {
     case BOTLAB_PID_ANTIWINDUP_NONE:
         integral = pid->integral + increment;
-        term = clampf(integral, c->integral_min, c->integral_max);
+        term = botlab_clampf(integral, c->integral_min, c->integral_max);
         break;
     case BOTLAB_PID_ANTIWINDUP_CONDITIONAL: {
         const float u0 = rest + pid->integral;
         const bool pushes_out = (u0 >= c->out_max && increment > 0.0f) ||
                                 (u0 <= c->out_min && increment < 0.0f);
         integral = pushes_out ? pid->integral
-                              : clampf(pid->integral + increment, c->integral_min, c->integral_max);
+                              : botlab_clampf(pid->integral + increment, c->integral_min, c->integral_max);
         term = integral;
         break;
     }
     case BOTLAB_PID_ANTIWINDUP_CLAMP:
     case BOTLAB_PID_ANTIWINDUP_BACK_CALCULATION:
     default:
-        integral = clampf(pid->integral + increment, c->integral_min, c->integral_max);
+        integral = botlab_clampf(pid->integral + increment, c->integral_min, c->integral_max);
         term = integral;
         break;
     }
     const float u = rest + term;
-    const float o = clampf(u, c->out_min, c->out_max);
+    const float o = botlab_clampf(u, c->out_min, c->out_max);
     if (c->antiwindup == BOTLAB_PID_ANTIWINDUP_BACK_CALCULATION) {
-        integral = clampf(integral + pid->tracking_gain * (o - u), c->integral_min,
+        integral = botlab_clampf(integral + pid->tracking_gain * (o - u), c->integral_min,
                           c->integral_max);
     }
     if (!isfinite(p) || !isfinite(d) || !isfinite(u) || !isfinite(integral)) {

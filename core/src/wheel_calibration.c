@@ -1,39 +1,39 @@
+/* Per-wheel motor calibration lines (see wheel_calibration.h). */
 #include "botlab/wheel_calibration.h"
 
 #include <math.h>
 #include <stddef.h>
 
-/* One field of the boot check: finite first, so a NaN slope is reported as
- * non-finite rather than as "slope <= 0" (NaN fails every comparison). */
-static botlab_status_t check(float value, int sign_ok, const char *name, const char **field)
+BOTLAB_DEFINE_DEFAULT(botlab_calibration_line_t, calibration_line, BOTLAB_CALIBRATION_LINE_CONFIG_FIELDS)
+BOTLAB_DEFINE_DEFAULT(botlab_wheel_calibration_config_t, wheel_calibration, BOTLAB_WHEEL_CALIBRATION_CONFIG_FIELDS)
+
+botlab_status_t botlab_calibration_line_validate(const botlab_calibration_line_t *cfg,
+                                                 botlab_field_path_t *where)
 {
-    if (!isfinite(value)) {
-        if (field != NULL) *field = name;
-        return BOTLAB_ERR_NONFINITE;
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!sign_ok) {
-        if (field != NULL) *field = name;
-        return BOTLAB_ERR_CALIBRATION;
-    }
-    return BOTLAB_OK;
+    /* finite first (the table's order), so a NaN slope is reported as
+     * non-finite rather than as "slope <= 0" */
+    BOTLAB_CHECK_FIELDS(BOTLAB_CALIBRATION_LINE_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_wheel_calibration_validate(const botlab_wheel_calibration_config_t *cfg,
-                                                  const char **field)
+                                                  botlab_field_path_t *where)
 {
-    botlab_status_t st;
-    if (field != NULL) *field = NULL;
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    st = check(cfg->forward.slope, cfg->forward.slope > 0.0f, "forward.slope", field);
-    if (st != BOTLAB_OK) return st;
-    st = check(cfg->forward.intercept, cfg->forward.intercept >= 0.0f, "forward.intercept", field);
-    if (st != BOTLAB_OK) return st;
-    st = check(cfg->reverse.slope, cfg->reverse.slope > 0.0f, "reverse.slope", field);
-    if (st != BOTLAB_OK) return st;
-    return check(cfg->reverse.intercept, cfg->reverse.intercept <= 0.0f, "reverse.intercept",
-                 field);
+    BOTLAB_CHECK_FIELDS(BOTLAB_WHEEL_CALIBRATION_CONFIG_FIELDS);
+    /* The deadband is crossed away from zero in each direction. */
+    if (!(cfg->forward.intercept >= 0.0f)) {
+        return botlab_field_path_set(where, BOTLAB_ERR_CALIBRATION, "forward.intercept");
+    }
+    if (!(cfg->reverse.intercept <= 0.0f)) {
+        return botlab_field_path_set(where, BOTLAB_ERR_CALIBRATION, "reverse.intercept");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_wheel_calibration_init(botlab_wheel_calibration_t *cal,

@@ -1,7 +1,7 @@
 // Tests of the drive controller (core/include/botlab/drive.h).
 //
 // Every expected value is worked out by hand from the header's equations and
-// the MBot #105 calibration lines of the report:
+// the MBot #105 calibration lines of the report (botlab_test.hpp):
 //   left  forward duty = 1.449  v + 0.0922,  reverse duty = 1.5149 v - 0.0924
 //   right forward duty = 1.5339 v + 0.1102,  reverse duty = 1.5583 v - 0.0975
 // with wheel base b = 0.15 m and dt = 0.02 s (50 Hz).
@@ -12,36 +12,69 @@
 #include <string>
 
 #include "botlab/drive.h"
+#include "botlab_test.hpp"
 
 namespace {
+
+using botlab_test::kInf;
+using botlab_test::kNaN;
+using botlab_test::kMbot105LeftForwardIntercept;
+using botlab_test::kMbot105LeftForwardSlope;
+using botlab_test::kMbot105LeftReverseIntercept;
+using botlab_test::kMbot105LeftReverseSlope;
+using botlab_test::kMbot105RightForwardIntercept;
+using botlab_test::kMbot105RightForwardSlope;
+using botlab_test::kMbot105RightReverseIntercept;
+using botlab_test::kMbot105RightReverseSlope;
 
 constexpr float kDt = 0.02f;
 constexpr float kBase = 0.15f;
 constexpr float kHalfBase = 0.075f;
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
 
 // The calibration lines, as plain functions (independent of wheel_calibration.c).
-float left_line(float v) { return v > 0 ? 1.449f * v + 0.0922f : (v < 0 ? 1.5149f * v - 0.0924f : 0.0f); }
-float right_line(float v) { return v > 0 ? 1.5339f * v + 0.1102f : (v < 0 ? 1.5583f * v - 0.0975f : 0.0f); }
+float line(float v, float fwd_slope, float fwd_intercept, float rev_slope, float rev_intercept)
+{
+    return v > 0 ? fwd_slope * v + fwd_intercept : (v < 0 ? rev_slope * v + rev_intercept : 0.0f);
+}
+float left_line(float v)
+{
+    return line(v, kMbot105LeftForwardSlope, kMbot105LeftForwardIntercept, kMbot105LeftReverseSlope,
+                kMbot105LeftReverseIntercept);
+}
+float right_line(float v)
+{
+    return line(v, kMbot105RightForwardSlope, kMbot105RightForwardIntercept, kMbot105RightReverseSlope,
+                kMbot105RightReverseIntercept);
+}
 // Inverse of the lines: the steady-state speed a duty gives (0 in the deadband).
-float left_inverse(float d) { return d > 0.0922f ? (d - 0.0922f) / 1.449f : (d < -0.0924f ? (d + 0.0924f) / 1.5149f : 0.0f); }
-float right_inverse(float d) { return d > 0.1102f ? (d - 0.1102f) / 1.5339f : (d < -0.0975f ? (d + 0.0975f) / 1.5583f : 0.0f); }
+float inverse(float d, float fwd_slope, float fwd_intercept, float rev_slope, float rev_intercept)
+{
+    return d > fwd_intercept ? (d - fwd_intercept) / fwd_slope
+                             : (d < rev_intercept ? (d - rev_intercept) / rev_slope : 0.0f);
+}
+float left_inverse(float d)
+{
+    return inverse(d, kMbot105LeftForwardSlope, kMbot105LeftForwardIntercept, kMbot105LeftReverseSlope,
+                   kMbot105LeftReverseIntercept);
+}
+float right_inverse(float d)
+{
+    return inverse(d, kMbot105RightForwardSlope, kMbot105RightForwardIntercept, kMbot105RightReverseSlope,
+                   kMbot105RightReverseIntercept);
+}
 
 // Max speed at |duty| = 1, smallest of the four: right reverse,
 // (1 - 0.0975) / 1.5583 = 0.579157 m/s (left fwd 0.62650, left rev 0.59911,
 // right fwd 0.58009).
-const float kMaxSpeed = (1.0f - 0.0975f) / 1.5583f;
+const float kMaxSpeed = (1.0f + kMbot105RightReverseIntercept) / kMbot105RightReverseSlope;
 
 botlab_drive_config_t make_config(botlab_gains_preset_t preset = BOTLAB_GAINS_WHEEL_PID)
 {
     botlab_drive_config_t c{};
     c.dt_s = kDt;
     c.wheel_base_m = kBase;
-    c.left_calibration.forward = {1.449f, 0.0922f};
-    c.left_calibration.reverse = {1.5149f, -0.0924f};
-    c.right_calibration.forward = {1.5339f, 0.1102f};
-    c.right_calibration.reverse = {1.5583f, -0.0975f};
+    c.left_calibration = botlab_test::mbot105_left_lines();
+    c.right_calibration = botlab_test::mbot105_right_lines();
     c.gains = botlab_drive_preset_gains(preset);
     c.wheel_feedforward = false;
     c.max_accel_m_s2 = 0.0f;
@@ -856,7 +889,7 @@ struct InvalidCase {
     const char *name;
     void (*spoil)(botlab_drive_config_t &);
     botlab_status_t status;
-    const char *field;
+    const char *path;
 };
 
 const InvalidCase kInvalid[] = {
@@ -910,10 +943,9 @@ TEST(DriveValidate, EachInvalidFieldHasItsStatusAndName)
     for (const InvalidCase &ic : kInvalid) {
         botlab_drive_config_t cfg = make_config(BOTLAB_GAINS_FRAME_ADVANCED);
         ic.spoil(cfg);
-        const char *field = nullptr;
-        EXPECT_EQ(botlab_drive_validate(&cfg, &field), ic.status) << ic.name;
-        ASSERT_NE(field, nullptr) << ic.name;
-        EXPECT_EQ(std::string(field), ic.field) << ic.name;
+        const botlab_test::Refusal refused = botlab_test::refusal(botlab_drive_validate, cfg);
+        EXPECT_EQ(refused.status, ic.status) << ic.name;
+        EXPECT_EQ(refused.path, ic.path) << ic.name;
         botlab_drive_t drive{};
         EXPECT_EQ(botlab_drive_init(&drive, &cfg), ic.status) << ic.name;
     }
@@ -929,8 +961,9 @@ TEST(DriveValidate, CutoffJustBelowNyquistIsAccepted)
 TEST(DriveValidate, ZeroLimitsMeanUnlimitedAndAreValid)
 {
     const botlab_drive_config_t cfg = make_config();  // accel, max speed, timeout all 0
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_drive_validate(&cfg, &field), BOTLAB_OK);
+    const botlab_test::Refusal refused = botlab_test::refusal(botlab_drive_validate, cfg);
+    EXPECT_EQ(refused.status, BOTLAB_OK);
+    EXPECT_EQ(refused.path, "");
 }
 
 // init sets the frame loops' output limits to 2 m (forward) and 4 m / b
@@ -949,7 +982,7 @@ TEST(DriveValidate, FrameLoopLimitsThatOverflowFloatAreRefused)
         const char *name;
         float wheel_base_m, max_wheel_speed_m_s;
         botlab_status_t status;
-        const char *field;  // nullptr when accepted
+        const char *path;  // "" when accepted
     };
     constexpr double kFltMax = std::numeric_limits<float>::max();
     ASSERT_GT(4.0 * kMaxSpeed / 1e-39, kFltMax);
@@ -958,23 +991,56 @@ TEST(DriveValidate, FrameLoopLimitsThatOverflowFloatAreRefused)
     ASSERT_LT(4.0 * 1e37 / kBase, kFltMax);
     const Case cases[] = {
         {"denormal base", 1e-39f, 0.0f, BOTLAB_ERR_RANGE, "wheel_base_m"},
-        {"tiny normal base", 1e-37f, 0.0f, BOTLAB_OK, nullptr},
+        {"tiny normal base", 1e-37f, 0.0f, BOTLAB_OK, ""},
         {"huge max speed", kBase, 3e38f, BOTLAB_ERR_RANGE, "max_wheel_speed_m_s"},
-        {"large max speed", kBase, 1e37f, BOTLAB_OK, nullptr},
+        {"large max speed", kBase, 1e37f, BOTLAB_OK, ""},
     };
     for (const Case &k : cases) {
         botlab_drive_config_t cfg = make_config(BOTLAB_GAINS_FRAME_ADVANCED);
         cfg.wheel_base_m = k.wheel_base_m;
         cfg.max_wheel_speed_m_s = k.max_wheel_speed_m_s;
-        const char *field = nullptr;
-        EXPECT_EQ(botlab_drive_validate(&cfg, &field), k.status) << k.name;
-        if (k.field != nullptr) {
-            EXPECT_STREQ(field, k.field) << k.name;
-        }
+        const botlab_test::Refusal refused = botlab_test::refusal(botlab_drive_validate, cfg);
+        EXPECT_EQ(refused.status, k.status) << k.name;
+        EXPECT_EQ(refused.path, k.path) << k.name;
         // validate and init agree.
         botlab_drive_t drive{};
         EXPECT_EQ(botlab_drive_init(&drive, &cfg), k.status) << k.name;
     }
+}
+
+// The tables' defaults (dt 0.02 s, base 0.15 m, feed-forward on, all gains
+// 0, the wheel_calibration defaults) are a valid, if idle, drive.
+TEST(DriveValidate, DefaultConfigIsValid)
+{
+    const botlab_drive_config_t cfg = botlab_drive_default_config();
+    EXPECT_FLOAT_EQ(cfg.dt_s, 0.02f);
+    EXPECT_FLOAT_EQ(cfg.wheel_base_m, 0.15f);
+    EXPECT_TRUE(cfg.wheel_feedforward);
+    EXPECT_EQ(cfg.gains.turn.kp, 0.0f);
+    EXPECT_EQ(botlab_test::refusal(botlab_drive_validate, cfg).path, "");
+    botlab_drive_t drive{};
+    EXPECT_EQ(botlab_drive_init(&drive, &cfg), BOTLAB_OK);
+}
+
+// A nested validate on its own names the field inside its struct; the
+// period-dependent rule (Nyquist) is the drive's, so a loop alone accepts it.
+TEST(DriveValidate, NestedGainsNameTheirOwnFields)
+{
+    botlab_drive_gains_t g = botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED);
+    g.turn.integral_band = -1.0f;
+    const botlab_test::Refusal refused = botlab_test::refusal(botlab_drive_gains_validate, g);
+    EXPECT_EQ(refused.status, BOTLAB_ERR_GAIN);
+    EXPECT_EQ(refused.path, "turn.integral_band");
+    botlab_drive_loop_gains_t loop = botlab_drive_loop_gains_default_config();
+    loop.d_cutoff_hz = 1000.0f;
+    EXPECT_EQ(botlab_test::refusal(botlab_drive_loop_gains_validate, loop).status, BOTLAB_OK);
+}
+
+TEST(DriveValidate, NullConfigIsNamedCfg)
+{
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_drive_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    EXPECT_STREQ(where.path, "cfg");
 }
 
 }  // namespace

@@ -9,12 +9,13 @@
 #include <limits>
 
 #include "botlab/encoder.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-constexpr float kInf = std::numeric_limits<float>::infinity();
-constexpr double kPi = 3.14159265358979323846;
+using botlab_test::kInf;
+using botlab_test::kPi;
+const float kNan = botlab_test::kNaN;
 constexpr double kCountsPerRev = 20.0 * 78.0;  // 1560
 constexpr double kRadius = 0.042;
 
@@ -40,10 +41,9 @@ double arc_of(double counts) { return kRadius * 2.0 * kPi * counts / kCountsPerR
 
 void expect_invalid(const botlab_encoder_config_t &cfg, botlab_status_t status, const char *name)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_encoder_validate(&cfg, &field), status);
-    ASSERT_NE(field, nullptr);
-    EXPECT_STREQ(field, name);
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_encoder_validate, cfg);
+    EXPECT_EQ(r.status, status);
+    EXPECT_EQ(r.path, name);
     botlab_encoder_t enc{};
     EXPECT_EQ(botlab_encoder_init(&enc, &cfg), status);
 }
@@ -366,9 +366,21 @@ TEST(Encoder, NullPointers)
 TEST(Encoder, ValidConfigHasNoField)
 {
     const botlab_encoder_config_t cfg = mbot_cfg(-1);
-    const char *field = "untouched";
-    EXPECT_EQ(botlab_encoder_validate(&cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_encoder_validate, cfg);
+    EXPECT_EQ(r.status, BOTLAB_OK);
+    EXPECT_EQ(r.path, "");
+}
+
+TEST(Encoder, DefaultIsTheMbotAndValid)
+{
+    const botlab_encoder_config_t d = botlab_encoder_default_config();
+    const botlab_encoder_config_t mbot = mbot_cfg();
+    EXPECT_EQ(d.encoder_resolution, mbot.encoder_resolution);
+    EXPECT_EQ(d.gear_ratio, mbot.gear_ratio);
+    EXPECT_EQ(d.wheel_radius_m, mbot.wheel_radius_m);
+    EXPECT_EQ(d.polarity, 1);
+    EXPECT_EQ(d.max_speed_m_s, 0.0f);  // no guard
+    EXPECT_EQ(botlab_encoder_validate(&d, nullptr), BOTLAB_OK);
 }
 
 TEST(Encoder, InvalidResolution)
@@ -433,9 +445,8 @@ TEST(Encoder, LargestStepAngleAndArcMustBeFinite)
     constexpr double kTwoPow31 = 2147483648.0;
     // MBot: 2^31 * 2 pi / 1560 = 8.6495e6 rad, 0.042 * that = 3.6328e5 m.
     botlab_encoder_config_t cfg = mbot_cfg();
-    const char *field = "untouched";
-    EXPECT_EQ(botlab_encoder_validate(&cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+    EXPECT_EQ(botlab_test::refusal(botlab_encoder_validate, cfg).path, "");
+    EXPECT_EQ(botlab_encoder_validate(&cfg, nullptr), BOTLAB_OK);
     // Gear ratio: the angle overflows below 6.7465e8 / FLT_MAX = 1.98e-30.
     // 1e-30 gives 6.7e38 rad, a denormal 1e-39 6.7e47: NONFINITE; 1e-29
     // gives 6.7e37 rad (arc 2.8e36 m) and passes.

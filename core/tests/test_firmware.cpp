@@ -13,30 +13,37 @@
 #include <initializer_list>
 
 #include "botlab/firmware.h"
+#include "botlab_test.hpp"
+
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using botlab_test::kPi;
 constexpr float kDt = 0.02f;
 const double kArcPerCount = 0.042 * 2.0 * kPi / 1560.0;  // 1.691648e-4 m
 
+// The shared physical parameters are set at the firmware level only: the
+// sub-configs' copies stay 0, which the firmware must ignore (firmware.h).
 botlab_firmware_config_t make_config()
 {
     botlab_firmware_config_t c{};
-    c.left_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
-    c.right_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
-    c.odometry.wheel_base_m = 0.15f;
+    c.dt_s = kDt;
+    c.wheel_base_m = 0.15f;
+    c.wheel_radius_m = 0.042f;
+    c.gear_ratio = 78.0f;
+    c.encoder_resolution = 20;
+    c.left_encoder.polarity = 1;
+    c.right_encoder.polarity = 1;
     c.odometry.left_radius_factor = 1.0f;
     c.odometry.right_radius_factor = 1.0f;
     c.odometry.wheel_base_factor = 1.0f;
     c.odometry.integrator = BOTLAB_ODOMETRY_MIDPOINT;
     botlab_drive_config_t &d = c.drive;
-    d.dt_s = kDt;
-    d.wheel_base_m = 0.15f;
-    d.left_calibration.forward = {1.449f, 0.0922f};
-    d.left_calibration.reverse = {1.5149f, -0.0924f};
-    d.right_calibration.forward = {1.5339f, 0.1102f};
-    d.right_calibration.reverse = {1.5583f, -0.0975f};
+    d.left_calibration = botlab_test::mbot105_left_lines();
+    d.right_calibration = botlab_test::mbot105_right_lines();
     d.gains = botlab_drive_preset_gains(BOTLAB_GAINS_WHEEL_PID);
     d.wheel_feedforward = true;
     c.left_motor_polarity = 1;
@@ -365,33 +372,127 @@ TEST(FirmwareTimeout, JitterAgesByTheMeasuredTime)
     EXPECT_NEAR(fw.drive.command_age_s, total, 1e-6);
 }
 
-TEST(FirmwareValidate, SubConfigErrorsComeThrough)
+botlab_test::Refusal refused(const botlab_firmware_config_t &cfg)
+{
+    return botlab_test::refusal(botlab_firmware_validate, cfg);
+}
+
+TEST(FirmwareValidate, SubConfigErrorsNameTheFullPath)
 {
     botlab_firmware_config_t cfg = make_config();
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_firmware_validate(&cfg, &field), BOTLAB_OK);
+    EXPECT_EQ(refused(cfg).status, BOTLAB_OK);
+    EXPECT_EQ(refused(cfg).path, "");
     cfg.right_encoder.polarity = 0;
-    EXPECT_EQ(botlab_firmware_validate(&cfg, &field), BOTLAB_ERR_POLARITY);
+    EXPECT_EQ(refused(cfg).status, BOTLAB_ERR_POLARITY);
+    EXPECT_EQ(refused(cfg).path, "right_encoder.polarity");
     cfg = make_config();
-    cfg.odometry.wheel_base_m = 0.0f;
-    EXPECT_EQ(botlab_firmware_validate(&cfg, &field), BOTLAB_ERR_BASE);
+    cfg.odometry.wheel_base_factor = 0.0f;
+    EXPECT_EQ(refused(cfg).status, BOTLAB_ERR_FACTOR);
+    EXPECT_EQ(refused(cfg).path, "odometry.wheel_base_factor");
     cfg = make_config();
-    cfg.drive.dt_s = 0.0f;
-    EXPECT_EQ(botlab_firmware_validate(&cfg, &field), BOTLAB_ERR_PERIOD);
-    ASSERT_NE(field, nullptr);
-    EXPECT_STREQ(field, "dt_s");
-    botlab_firmware_t fw{};
-    EXPECT_EQ(botlab_firmware_init(&fw, &cfg), BOTLAB_ERR_PERIOD);
+    cfg.drive.gains.left_wheel.kp = -1.0f;
+    EXPECT_EQ(refused(cfg).status, BOTLAB_ERR_GAIN);
+    EXPECT_EQ(refused(cfg).path, "drive.gains.left_wheel.kp");
+    cfg = make_config();
+    cfg.drive.right_calibration.reverse.intercept = 0.1f;
+    EXPECT_EQ(refused(cfg).status, BOTLAB_ERR_CALIBRATION);
+    EXPECT_EQ(refused(cfg).path, "drive.right_calibration.reverse.intercept");
     for (int8_t bad : {int8_t{0}, int8_t{2}, int8_t{-2}}) {
         cfg = make_config();
         cfg.left_motor_polarity = bad;
-        EXPECT_EQ(botlab_firmware_validate(&cfg, &field), BOTLAB_ERR_POLARITY);
-        EXPECT_STREQ(field, "left_motor_polarity");
+        EXPECT_EQ(refused(cfg).status, BOTLAB_ERR_POLARITY);
+        EXPECT_EQ(refused(cfg).path, "left_motor_polarity");
         cfg = make_config();
         cfg.right_motor_polarity = bad;
-        EXPECT_EQ(botlab_firmware_validate(&cfg, &field), BOTLAB_ERR_POLARITY);
-        EXPECT_STREQ(field, "right_motor_polarity");
+        EXPECT_EQ(refused(cfg).status, BOTLAB_ERR_POLARITY);
+        EXPECT_EQ(refused(cfg).path, "right_motor_polarity");
     }
+}
+
+TEST(FirmwareValidate, SharedFieldsAreRefusedAtTheFirmwareLevel)
+{
+    const std::vector<std::pair<void (*)(botlab_firmware_config_t &), botlab_test::Refusal>> cases = {
+        {[](botlab_firmware_config_t &c) { c.dt_s = 0.0f; }, {BOTLAB_ERR_PERIOD, "dt_s"}},
+        {[](botlab_firmware_config_t &c) { c.dt_s = botlab_test::kNaN; }, {BOTLAB_ERR_NONFINITE, "dt_s"}},
+        {[](botlab_firmware_config_t &c) { c.wheel_base_m = 0.0f; }, {BOTLAB_ERR_BASE, "wheel_base_m"}},
+        {[](botlab_firmware_config_t &c) { c.wheel_radius_m = -0.042f; }, {BOTLAB_ERR_RADIUS, "wheel_radius_m"}},
+        {[](botlab_firmware_config_t &c) { c.gear_ratio = 0.0f; }, {BOTLAB_ERR_RESOLUTION, "gear_ratio"}},
+        {[](botlab_firmware_config_t &c) { c.encoder_resolution = 0; }, {BOTLAB_ERR_RESOLUTION, "encoder_resolution"}},
+        // Valid alone, refused by the encoders' rule between fields (20 * 3e38
+        // overflows): still named where the caller set it, not "left_encoder.gear_ratio".
+        {[](botlab_firmware_config_t &c) { c.gear_ratio = 3e38f; }, {BOTLAB_ERR_NONFINITE, "gear_ratio"}},
+        {[](botlab_firmware_config_t &c) { c.wheel_radius_m = 1e32f; }, {BOTLAB_ERR_RANGE, "wheel_radius_m"}},
+    };
+    for (const auto &test : cases) {
+        botlab_firmware_config_t cfg = make_config();
+        test.first(cfg);
+        const botlab_test::Refusal r = refused(cfg);
+        EXPECT_EQ(r.status, test.second.status) << test.second.path;
+        EXPECT_EQ(r.path, test.second.path);
+        botlab_firmware_t fw{};
+        EXPECT_EQ(botlab_firmware_init(&fw, &cfg), test.second.status);
+    }
+}
+
+TEST(FirmwareValidate, SubConfigCopiesOfSharedFieldsAreIgnored)
+{
+    // make_config leaves them 0; garbage there changes nothing either.
+    botlab_firmware_config_t cfg = make_config();
+    cfg.drive.dt_s = botlab_test::kNaN;
+    cfg.odometry.wheel_base_m = -1.0f;
+    cfg.left_encoder.gear_ratio = botlab_test::kInf;
+    EXPECT_EQ(refused(cfg).status, BOTLAB_OK);
+    botlab_firmware_t fw{};
+    ASSERT_EQ(botlab_firmware_init(&fw, &cfg), BOTLAB_OK);
+    // Each module got the firmware-level value, bit for bit.
+    EXPECT_EQ(fw.cfg.drive.dt_s, kDt);
+    EXPECT_EQ(fw.drive.cfg.dt_s, kDt);
+    EXPECT_EQ(fw.cfg.gyro_bias.dt_s, kDt);
+    EXPECT_EQ(fw.cfg.gyrodometry.dt_s, kDt);
+    EXPECT_EQ(fw.odometry.cfg.wheel_base_m, 0.15f);
+    EXPECT_EQ(fw.drive.cfg.wheel_base_m, 0.15f);
+    for (const botlab_encoder_t *enc : {&fw.left_encoder, &fw.right_encoder}) {
+        EXPECT_EQ(enc->cfg.wheel_radius_m, 0.042f);
+        EXPECT_EQ(enc->cfg.gear_ratio, 78.0f);
+        EXPECT_EQ(enc->cfg.encoder_resolution, 20);
+    }
+}
+
+TEST(FirmwareValidate, UsedConfigHandsDownEveryListedField)
+{
+    const botlab_firmware_config_t cfg = make_config();
+    const botlab_firmware_config_t used = botlab_firmware_used_config(&cfg);
+    int n = 0;
+#define CHECK_HANDED_DOWN(sub, field, source) \
+    EXPECT_EQ(used.sub.field, cfg.source) << #sub "." #field; \
+    ++n;
+    BOTLAB_FIRMWARE_HANDED_DOWN(CHECK_HANDED_DOWN)
+#undef CHECK_HANDED_DOWN
+    EXPECT_EQ(n, 11);
+    // Everything else is the caller's.
+    EXPECT_EQ(used.drive.gains.left_wheel.kp, cfg.drive.gains.left_wheel.kp);
+    EXPECT_EQ(used.left_encoder.polarity, cfg.left_encoder.polarity);
+}
+
+TEST(FirmwareValidate, DefaultIsValidAndHandsDownItsOwnValues)
+{
+    const botlab_firmware_config_t d = botlab_firmware_default_config();
+    EXPECT_EQ(d.dt_s, 0.02f);
+    EXPECT_EQ(d.heading_source, BOTLAB_HEADING_ODOMETRY);
+    EXPECT_EQ(d.left_motor_polarity, 1);
+    EXPECT_EQ(refused(d).status, BOTLAB_OK);
+    // The sub-tables' own defaults agree with the firmware's shared ones.
+    const botlab_firmware_config_t used = botlab_firmware_used_config(&d);
+    EXPECT_EQ(used.drive.dt_s, d.drive.dt_s);
+    EXPECT_EQ(used.odometry.wheel_base_m, d.odometry.wheel_base_m);
+    EXPECT_EQ(used.left_encoder.wheel_radius_m, d.left_encoder.wheel_radius_m);
+}
+
+TEST(FirmwareValidate, NullCfgIsNamed)
+{
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_firmware_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    EXPECT_STREQ(where.path, "cfg");
 }
 
 TEST(FirmwareNull, NullPointersAreRefused)

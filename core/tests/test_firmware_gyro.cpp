@@ -12,21 +12,27 @@
 #include <limits>
 
 #include "botlab/firmware.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using botlab_test::kPi;
 constexpr float kDt = 0.02f;
 const double kArc = 0.042 * 2.0 * kPi / 1560.0;
 
 botlab_firmware_config_t gyro_config()
 {
+    // The shared parameters at the firmware level (firmware.h hands them down).
     botlab_firmware_config_t c{};
-    c.left_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
-    c.right_encoder = {20, 78.0f, 0.042f, 1, 0.0f};
-    c.odometry = {0.15f, 1.0f, 1.0f, 1.0f, BOTLAB_ODOMETRY_MIDPOINT};
-    c.drive.dt_s = kDt;
-    c.drive.wheel_base_m = 0.15f;
+    c.dt_s = kDt;
+    c.wheel_base_m = 0.15f;
+    c.wheel_radius_m = 0.042f;
+    c.gear_ratio = 78.0f;
+    c.encoder_resolution = 20;
+    c.left_encoder.polarity = 1;
+    c.right_encoder.polarity = 1;
+    c.odometry = botlab_odometry_default_config();
+    c.odometry.integrator = BOTLAB_ODOMETRY_MIDPOINT;
     c.drive.left_calibration.forward = {1.5f, 0.1f};
     c.drive.left_calibration.reverse = {1.5f, -0.1f};
     c.drive.right_calibration = c.drive.left_calibration;
@@ -35,7 +41,7 @@ botlab_firmware_config_t gyro_config()
     c.right_motor_polarity = 1;
     c.heading_source = BOTLAB_HEADING_GYRODOMETRY;
     c.imu_health = botlab_imu_health_default_config();
-    c.gyro_bias = botlab_gyro_bias_default_config(kDt);
+    c.gyro_bias = botlab_gyro_bias_default_config();
     c.gyrodometry = botlab_gyrodometry_report_config(kDt);
     return c;
 }
@@ -144,15 +150,30 @@ TEST_F(FirmwareGyro, BiasLearntAtRestIsSubtracted)
 TEST(FirmwareGyroConfig, FusionConfigsValidatedOnlyWhenUsed)
 {
     botlab_firmware_config_t c = gyro_config();
-    const char *field = nullptr;
-    c.gyrodometry.dt_s = 0.0f;
-    EXPECT_EQ(botlab_firmware_validate(&c, &field), BOTLAB_ERR_PERIOD);
-    EXPECT_STREQ(field, "dt_s");
+    c.gyro_bias.time_constant_s = 0.0f;
+    botlab_test::Refusal r = botlab_test::refusal(botlab_firmware_validate, c);
+    EXPECT_EQ(r.status, BOTLAB_ERR_GAIN);
+    EXPECT_EQ(r.path, "gyro_bias.time_constant_s");
     c.heading_source = BOTLAB_HEADING_ODOMETRY;  // the gyro is then ignored whole
-    EXPECT_EQ(botlab_firmware_validate(&c, &field), BOTLAB_OK);
+    EXPECT_EQ(botlab_test::refusal(botlab_firmware_validate, c).status, BOTLAB_OK);
     c.heading_source = (botlab_heading_source_t)7;
-    EXPECT_EQ(botlab_firmware_validate(&c, &field), BOTLAB_ERR_MODE);
-    EXPECT_STREQ(field, "heading_source");
+    r = botlab_test::refusal(botlab_firmware_validate, c);
+    EXPECT_EQ(r.status, BOTLAB_ERR_MODE);
+    EXPECT_EQ(r.path, "heading_source");
+}
+
+TEST(FirmwareGyroConfig, GyroPeriodIsTheFirmwaresHandedDown)
+{
+    // The gyro modules' own dt_s are ignored: 0 there is no error, and a
+    // bad firmware dt_s is named at the firmware level.
+    botlab_firmware_config_t c = gyro_config();
+    c.gyrodometry.dt_s = 0.0f;
+    c.gyro_bias.dt_s = 0.0f;
+    EXPECT_EQ(botlab_test::refusal(botlab_firmware_validate, c).status, BOTLAB_OK);
+    c.dt_s = 0.0f;
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_firmware_validate, c);
+    EXPECT_EQ(r.status, BOTLAB_ERR_PERIOD);
+    EXPECT_EQ(r.path, "dt_s");
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // in double precision.
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -11,8 +13,8 @@
 
 namespace {
 
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
+using botlab_test::kNaN;
+using botlab_test::kInf;
 constexpr float kDt = 0.02f;
 
 // tau 10 s at 50 Hz: alpha = 1 - exp(-0.002) = 1.998e-3, running mean for
@@ -41,9 +43,9 @@ float noise(int k)
     return pattern[k % 4];
 }
 
-botlab_status_t validate(const botlab_gyro_bias_config_t &cfg, const char **field)
+botlab_test::Refusal refuse(const botlab_gyro_bias_config_t &cfg)
 {
-    return botlab_gyro_bias_validate(&cfg, field);
+    return botlab_test::refusal(botlab_gyro_bias_validate, cfg);
 }
 
 } // namespace
@@ -207,10 +209,9 @@ TEST(GyroBias, ResetForgetsEverything)
 
 TEST(GyroBias, DefaultConfig)
 {
-    const botlab_gyro_bias_config_t cfg = botlab_gyro_bias_default_config(0.02f);
-    const char *field = "x";
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+    const botlab_gyro_bias_config_t cfg = botlab_gyro_bias_default_config();
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_OK);
+    EXPECT_EQ(refuse(cfg).path, "");
     EXPECT_FLOAT_EQ(cfg.dt_s, 0.02f);
     EXPECT_FLOAT_EQ(cfg.time_constant_s, 10.0f);
     EXPECT_FLOAT_EQ(cfg.settle_time_s, 0.2f);
@@ -221,9 +222,9 @@ TEST(GyroBias, NullPointers)
 {
     const botlab_gyro_bias_config_t cfg = test_config();
     botlab_gyro_bias_t b{};
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_gyro_bias_validate(nullptr, &field), BOTLAB_ERR_NULL);
-    EXPECT_STREQ(field, "cfg");
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_gyro_bias_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    EXPECT_STREQ(where.path, "cfg");
     EXPECT_EQ(botlab_gyro_bias_init(nullptr, &cfg), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_gyro_bias_init(&b, nullptr), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_gyro_bias_step(nullptr, 0.01f, true, true), 0.0f);
@@ -234,53 +235,49 @@ TEST(GyroBias, NullPointers)
 
 TEST(GyroBiasConfig, Period)
 {
-    const char *field = nullptr;
     botlab_gyro_bias_config_t cfg = test_config();
     cfg.dt_s = 0.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_PERIOD);
-    EXPECT_STREQ(field, "dt_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_PERIOD);
+    EXPECT_EQ(refuse(cfg).path, "dt_s");
     cfg.dt_s = kNaN;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "dt_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "dt_s");
 }
 
 TEST(GyroBiasConfig, TimeConstant)
 {
-    const char *field = nullptr;
     botlab_gyro_bias_config_t cfg = test_config();
     cfg.time_constant_s = 0.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_GAIN);
-    EXPECT_STREQ(field, "time_constant_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_GAIN);
+    EXPECT_EQ(refuse(cfg).path, "time_constant_s");
     cfg.time_constant_s = kInf;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "time_constant_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "time_constant_s");
 }
 
 TEST(GyroBiasConfig, SettleTime)
 {
-    const char *field = nullptr;
     botlab_gyro_bias_config_t cfg = test_config();
     cfg.settle_time_s = -0.1f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "settle_time_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(cfg).path, "settle_time_s");
     cfg.settle_time_s = kNaN;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "settle_time_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "settle_time_s");
     cfg.settle_time_s = 1e30f; // 5e31 ticks do not fit the counter
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "settle_time_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(cfg).path, "settle_time_s");
 }
 
 TEST(GyroBiasConfig, Gate)
 {
-    const char *field = nullptr;
     botlab_gyro_bias_config_t cfg = test_config();
     cfg.max_abs_rate_rad_s = 0.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_LIMITS);
-    EXPECT_STREQ(field, "max_abs_rate_rad_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_LIMITS);
+    EXPECT_EQ(refuse(cfg).path, "max_abs_rate_rad_s");
     cfg.max_abs_rate_rad_s = kNaN;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "max_abs_rate_rad_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "max_abs_rate_rad_s");
 }
 
 TEST(GyroBiasConfig, InitLeavesStateUntouchedOnError)

@@ -3,6 +3,8 @@
 // hand-chosen increments, written out next to each assertion.
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cfloat>
 #include <cmath>
 #include <cstring>
@@ -13,9 +15,9 @@
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
+using botlab_test::kPi;
+using botlab_test::kNaN;
+using botlab_test::kInf;
 
 botlab_gyrodometry_t make(const botlab_gyrodometry_config_t &cfg)
 {
@@ -44,9 +46,9 @@ botlab_gyrodometry_config_t per_rate(float threshold_rad_s, float dt_s, bool use
     return cfg;
 }
 
-botlab_status_t validate(const botlab_gyrodometry_config_t &cfg, const char **field)
+botlab_test::Refusal refuse(const botlab_gyrodometry_config_t &cfg)
 {
-    return botlab_gyrodometry_validate(&cfg, field);
+    return botlab_test::refusal(botlab_gyrodometry_validate, cfg);
 }
 
 } // namespace
@@ -62,6 +64,20 @@ TEST(Gyrodometry, ReportPreset)
     EXPECT_TRUE(cfg.use_health);
     const botlab_gyrodometry_t g = make(cfg);
     EXPECT_FLOAT_EQ(botlab_gyrodometry_threshold(&g), 0.005f);
+}
+
+// The table's defaults are the report's preset at 50 Hz; the preset keeps
+// them but for the period.
+TEST(Gyrodometry, DefaultIsTheReportPresetAt50Hz)
+{
+    const botlab_gyrodometry_config_t d = botlab_gyrodometry_default_config();
+    const botlab_gyrodometry_config_t r = botlab_gyrodometry_report_config(0.02f);
+    EXPECT_EQ(refuse(d).status, BOTLAB_OK);
+    EXPECT_EQ(d.threshold_per_step_rad, r.threshold_per_step_rad);
+    EXPECT_EQ(d.threshold_rate_rad_s, r.threshold_rate_rad_s);
+    EXPECT_EQ(d.dt_s, r.dt_s);
+    EXPECT_EQ(d.use_health, r.use_health);
+    EXPECT_EQ(botlab_gyrodometry_report_config(0.01f).dt_s, 0.01f);
 }
 
 TEST(Gyrodometry, SmallDisagreementUsesOdometry)
@@ -358,9 +374,9 @@ TEST(Gyrodometry, NullPointers)
 {
     const botlab_gyrodometry_config_t cfg = per_step(0.005f);
     botlab_gyrodometry_t g{};
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_gyrodometry_validate(nullptr, &field), BOTLAB_ERR_NULL);
-    EXPECT_STREQ(field, "cfg");
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_gyrodometry_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    EXPECT_STREQ(where.path, "cfg");
     EXPECT_EQ(botlab_gyrodometry_init(nullptr, &cfg), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_gyrodometry_init(&g, nullptr), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_gyrodometry_step(nullptr, 0.25f, 1.0f, true), 0.25f);
@@ -383,54 +399,49 @@ TEST(Gyrodometry, SourceNames)
 
 TEST(GyrodometryConfig, ValidHasNoField)
 {
-    const char *field = "x";
-    EXPECT_EQ(validate(per_step(0.005f), &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
-    EXPECT_EQ(validate(per_rate(0.25f, 0.02f), &field), BOTLAB_OK);
+    EXPECT_EQ(refuse(per_step(0.005f)).status, BOTLAB_OK);
+    EXPECT_EQ(refuse(per_step(0.005f)).path, "");
+    EXPECT_EQ(refuse(per_rate(0.25f, 0.02f)).status, BOTLAB_OK);
 }
 
 TEST(GyrodometryConfig, Period)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(validate(per_step(0.005f, true, 0.0f), &field), BOTLAB_ERR_PERIOD);
-    EXPECT_STREQ(field, "dt_s");
-    EXPECT_EQ(validate(per_step(0.005f, true, -0.02f), &field), BOTLAB_ERR_PERIOD);
-    EXPECT_EQ(validate(per_step(0.005f, true, kNaN), &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "dt_s");
+    EXPECT_EQ(refuse(per_step(0.005f, true, 0.0f)).status, BOTLAB_ERR_PERIOD);
+    EXPECT_EQ(refuse(per_step(0.005f, true, 0.0f)).path, "dt_s");
+    EXPECT_EQ(refuse(per_step(0.005f, true, -0.02f)).status, BOTLAB_ERR_PERIOD);
+    EXPECT_EQ(refuse(per_step(0.005f, true, kNaN)).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(per_step(0.005f, true, kNaN)).path, "dt_s");
 }
 
 TEST(GyrodometryConfig, NegativeOrNonFiniteThresholds)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(validate(per_step(-0.005f), &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "threshold_per_step_rad");
-    EXPECT_EQ(validate(per_step(kInf), &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "threshold_per_step_rad");
-    EXPECT_EQ(validate(per_rate(-0.25f, 0.02f), &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "threshold_rate_rad_s");
-    EXPECT_EQ(validate(per_rate(kNaN, 0.02f), &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "threshold_rate_rad_s");
+    EXPECT_EQ(refuse(per_step(-0.005f)).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(per_step(-0.005f)).path, "threshold_per_step_rad");
+    EXPECT_EQ(refuse(per_step(kInf)).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(per_step(kInf)).path, "threshold_per_step_rad");
+    EXPECT_EQ(refuse(per_rate(-0.25f, 0.02f)).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(per_rate(-0.25f, 0.02f)).path, "threshold_rate_rad_s");
+    EXPECT_EQ(refuse(per_rate(kNaN, 0.02f)).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(per_rate(kNaN, 0.02f)).path, "threshold_rate_rad_s");
 }
 
 TEST(GyrodometryConfig, ExactlyOneThresholdForm)
 {
-    const char *field = nullptr;
     botlab_gyrodometry_config_t both = per_step(0.005f);
     both.threshold_rate_rad_s = 0.25f;
-    EXPECT_EQ(validate(both, &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "threshold");
-    EXPECT_EQ(validate(per_step(0.0f), &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "threshold");
+    EXPECT_EQ(refuse(both).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(both).path, "threshold");
+    EXPECT_EQ(refuse(per_step(0.0f)).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(per_step(0.0f)).path, "threshold");
 }
 
 TEST(GyrodometryConfig, RateTimesPeriodMustBeAPositiveFloat)
 {
-    const char *field = nullptr;
     // 1e-30 * 1e-20 underflows to 0; 1e30 * 1e30 overflows.
-    EXPECT_EQ(validate(per_rate(1e-30f, 1e-20f), &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "threshold");
-    EXPECT_EQ(validate(per_rate(1e30f, 1e30f), &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "threshold");
+    EXPECT_EQ(refuse(per_rate(1e-30f, 1e-20f)).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(per_rate(1e-30f, 1e-20f)).path, "threshold");
+    EXPECT_EQ(refuse(per_rate(1e30f, 1e30f)).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(per_rate(1e30f, 1e30f)).path, "threshold");
 }
 
 TEST(GyrodometryConfig, InitLeavesStateUntouchedOnError)

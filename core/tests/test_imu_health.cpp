@@ -5,6 +5,8 @@
 // sample, OK after recover_count good samples.
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cfloat>
 #include <cmath>
 #include <cstring>
@@ -14,8 +16,8 @@
 
 namespace {
 
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
+using botlab_test::kNaN;
+using botlab_test::kInf;
 constexpr float kDt = 0.02f; // 50 Hz
 
 // startup 0.5 s, stale 0.1 s, frozen at 5 identical, range 10 rad/s, recover 3.
@@ -63,9 +65,9 @@ botlab_imu_health_t healthy_monitor(const botlab_imu_health_config_t &cfg = test
     return mon;
 }
 
-botlab_status_t validate(const botlab_imu_health_config_t &cfg, const char **field)
+botlab_test::Refusal refuse(const botlab_imu_health_config_t &cfg)
 {
-    return botlab_imu_health_validate(&cfg, field);
+    return botlab_test::refusal(botlab_imu_health_validate, cfg);
 }
 
 } // namespace
@@ -459,13 +461,12 @@ TEST(ImuHealth, ResetReturnsToStarting)
 TEST(ImuHealth, DefaultConfigIsValidAndDocumented)
 {
     const botlab_imu_health_config_t cfg = botlab_imu_health_default_config();
-    const char *field = "x";
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_OK);
+    EXPECT_EQ(refuse(cfg).path, "");
     EXPECT_FLOAT_EQ(cfg.startup_timeout_s, 1.0f);
     EXPECT_FLOAT_EQ(cfg.sample_timeout_s, 0.1f);
     EXPECT_EQ(cfg.frozen_count, 10u);
-    EXPECT_NEAR(cfg.max_abs_rate_rad_s, 2000.0 * 3.14159265358979 / 180.0, 1e-5); // 2000 deg/s
+    EXPECT_NEAR(cfg.max_abs_rate_rad_s, 2000.0 * botlab_test::kPi / 180.0, 1e-5); // 2000 deg/s
     EXPECT_EQ(cfg.recover_count, 10u);
 }
 
@@ -473,9 +474,9 @@ TEST(ImuHealth, NullPointers)
 {
     const botlab_imu_health_config_t cfg = test_config();
     botlab_imu_health_t mon{};
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_imu_health_validate(nullptr, &field), BOTLAB_ERR_NULL);
-    EXPECT_STREQ(field, "cfg");
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_imu_health_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    EXPECT_STREQ(where.path, "cfg");
     EXPECT_EQ(botlab_imu_health_init(nullptr, &cfg), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_imu_health_init(&mon, nullptr), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_imu_health_step(nullptr, true, 0.1f, kDt), BOTLAB_IMU_NOT_STARTED);
@@ -509,71 +510,65 @@ TEST(ImuHealth, StateNamesAndFaults)
 
 TEST(ImuHealthConfig, ValidHasNoField)
 {
-    const char *field = "x";
-    EXPECT_EQ(validate(test_config(), &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+    EXPECT_EQ(refuse(test_config()).status, BOTLAB_OK);
+    EXPECT_EQ(refuse(test_config()).path, "");
 }
 
 TEST(ImuHealthConfig, StartupTimeout)
 {
-    const char *field = nullptr;
     botlab_imu_health_config_t cfg = test_config();
     cfg.startup_timeout_s = 0.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "startup_timeout_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(cfg).path, "startup_timeout_s");
     cfg.startup_timeout_s = -1.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
     cfg.startup_timeout_s = kNaN;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "startup_timeout_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "startup_timeout_s");
 }
 
 TEST(ImuHealthConfig, SampleTimeout)
 {
-    const char *field = nullptr;
     botlab_imu_health_config_t cfg = test_config();
     cfg.sample_timeout_s = 0.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "sample_timeout_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(cfg).path, "sample_timeout_s");
     cfg.sample_timeout_s = kInf;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "sample_timeout_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "sample_timeout_s");
 }
 
 TEST(ImuHealthConfig, FrozenCount)
 {
-    const char *field = nullptr;
     botlab_imu_health_config_t cfg = test_config();
     for (const uint32_t n : {0u, 1u}) {
         cfg.frozen_count = n; // one sample is not a run
-        EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
-        EXPECT_STREQ(field, "frozen_count");
+        EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
+        EXPECT_EQ(refuse(cfg).path, "frozen_count");
     }
     cfg.frozen_count = 2u;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_OK);
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_OK);
 }
 
 TEST(ImuHealthConfig, MaxAbsRate)
 {
-    const char *field = nullptr;
     botlab_imu_health_config_t cfg = test_config();
     cfg.max_abs_rate_rad_s = 0.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_LIMITS);
-    EXPECT_STREQ(field, "max_abs_rate_rad_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_LIMITS);
+    EXPECT_EQ(refuse(cfg).path, "max_abs_rate_rad_s");
     cfg.max_abs_rate_rad_s = -3.0f;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_LIMITS);
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_LIMITS);
     cfg.max_abs_rate_rad_s = kInf;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "max_abs_rate_rad_s");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(refuse(cfg).path, "max_abs_rate_rad_s");
 }
 
 TEST(ImuHealthConfig, RecoverCount)
 {
-    const char *field = nullptr;
     botlab_imu_health_config_t cfg = test_config();
     cfg.recover_count = 0u;
-    EXPECT_EQ(validate(cfg, &field), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(field, "recover_count");
+    EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(refuse(cfg).path, "recover_count");
 }
 
 TEST(ImuHealthConfig, InitLeavesMonitorUntouchedOnError)

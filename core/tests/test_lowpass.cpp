@@ -8,12 +8,13 @@
 #include <limits>
 
 #include "botlab/lowpass.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
+using botlab_test::kInf;
+using botlab_test::kNaN;
+using botlab_test::kPi;
 
 // alpha = 1 - exp(-2 pi fc dt): exact ZOH discretisation of tau dy/dt = x - y.
 double exact_alpha(double cutoff_hz, double dt_s)
@@ -29,10 +30,11 @@ botlab_lowpass_t make_filter(float cutoff_hz, float dt_s)
     return lp;
 }
 
-botlab_status_t validate(float cutoff_hz, float dt_s, const char **field)
+// The status and path of validating (cutoff_hz, dt_s).
+botlab_test::Refusal validate(float cutoff_hz, float dt_s)
 {
     const botlab_lowpass_config_t cfg{cutoff_hz, dt_s};
-    return botlab_lowpass_validate(&cfg, field);
+    return botlab_test::refusal(botlab_lowpass_validate, cfg);
 }
 
 } // namespace
@@ -96,9 +98,8 @@ TEST(Lowpass, CutoffAtNyquistRefused)
     // dt = 10 ms: Nyquist = 1 / (2 dt) = 50 Hz, refused exactly at 50 Hz.
     const float dt = 0.01f;
     const float nyquist = 1.0f / (2.0f * dt);
-    const char *field = nullptr;
-    EXPECT_EQ(validate(nyquist, dt, &field), BOTLAB_ERR_NYQUIST);
-    EXPECT_STREQ(field, "cutoff_hz");
+    EXPECT_EQ(validate(nyquist, dt).status, BOTLAB_ERR_NYQUIST);
+    EXPECT_EQ(validate(nyquist, dt).path, "cutoff_hz");
 
     const botlab_lowpass_config_t cfg{nyquist, dt};
     botlab_lowpass_t lp{};
@@ -110,29 +111,25 @@ TEST(Lowpass, CutoffJustBelowNyquistAccepted)
     // One float step below 50 Hz is a legal cutoff; alpha = 1 - exp(-pi) there.
     const float dt = 0.01f;
     const float below = std::nextafter(1.0f / (2.0f * dt), 0.0f);
-    const char *field = "untouched";
-    EXPECT_EQ(validate(below, dt, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+    EXPECT_EQ(validate(below, dt).status, BOTLAB_OK);
+    EXPECT_EQ(validate(below, dt).path, "");  // no refused field
     const botlab_lowpass_t lp = make_filter(below, dt);
     EXPECT_NEAR(lp.alpha, 1.0 - std::exp(-kPi), 1e-6);
 }
 
 TEST(Lowpass, CutoffAboveNyquistOrNegativeRefused)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(validate(80.0f, 0.01f, &field), BOTLAB_ERR_NYQUIST);
-    EXPECT_STREQ(field, "cutoff_hz");
-    field = nullptr;
-    EXPECT_EQ(validate(-1.0f, 0.01f, &field), BOTLAB_ERR_NYQUIST);
-    EXPECT_STREQ(field, "cutoff_hz");
+    EXPECT_EQ(validate(80.0f, 0.01f).status, BOTLAB_ERR_NYQUIST);
+    EXPECT_EQ(validate(80.0f, 0.01f).path, "cutoff_hz");
+    EXPECT_EQ(validate(-1.0f, 0.01f).status, BOTLAB_ERR_NYQUIST);
+    EXPECT_EQ(validate(-1.0f, 0.01f).path, "cutoff_hz");
 }
 
 TEST(Lowpass, NonPositivePeriodRefused)
 {
     for (float dt : {0.0f, -0.0f, -0.01f}) {
-        const char *field = nullptr;
-        EXPECT_EQ(validate(5.0f, dt, &field), BOTLAB_ERR_PERIOD) << "dt = " << dt;
-        EXPECT_STREQ(field, "dt_s");
+        EXPECT_EQ(validate(5.0f, dt).status, BOTLAB_ERR_PERIOD) << "dt = " << dt;
+        EXPECT_EQ(validate(5.0f, dt).path, "dt_s");
         const botlab_lowpass_config_t cfg{5.0f, dt};
         botlab_lowpass_t lp{};
         EXPECT_EQ(botlab_lowpass_init(&lp, &cfg), BOTLAB_ERR_PERIOD);
@@ -142,20 +139,27 @@ TEST(Lowpass, NonPositivePeriodRefused)
 TEST(Lowpass, NonFiniteConfigRefused)
 {
     for (float bad : {kNaN, kInf, -kInf}) {
-        const char *field = nullptr;
-        EXPECT_EQ(validate(5.0f, bad, &field), BOTLAB_ERR_NONFINITE);
-        EXPECT_STREQ(field, "dt_s");
-        field = nullptr;
-        EXPECT_EQ(validate(bad, 0.01f, &field), BOTLAB_ERR_NONFINITE);
-        EXPECT_STREQ(field, "cutoff_hz");
+        EXPECT_EQ(validate(5.0f, bad).status, BOTLAB_ERR_NONFINITE);
+        EXPECT_EQ(validate(5.0f, bad).path, "dt_s");
+        EXPECT_EQ(validate(bad, 0.01f).status, BOTLAB_ERR_NONFINITE);
+        EXPECT_EQ(validate(bad, 0.01f).path, "cutoff_hz");
     }
+}
+
+TEST(Lowpass, DefaultIsTheTablesAndValid)
+{
+    const botlab_lowpass_config_t cfg = botlab_lowpass_default_config();
+    EXPECT_EQ(cfg.cutoff_hz, 0.0f);  // no filtering
+    EXPECT_EQ(cfg.dt_s, 0.02f);      // the 50 Hz control period
+    EXPECT_EQ(validate(cfg.cutoff_hz, cfg.dt_s).status, BOTLAB_OK);
 }
 
 TEST(Lowpass, NullRefused)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_lowpass_validate(nullptr, &field), BOTLAB_ERR_NULL);
-    EXPECT_STREQ(field, "cfg");
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_lowpass_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    EXPECT_STREQ(where.path, "cfg");
+    EXPECT_EQ(botlab_lowpass_validate(nullptr, nullptr), BOTLAB_ERR_NULL);
     const botlab_lowpass_config_t cfg{5.0f, 0.01f};
     botlab_lowpass_t lp{};
     EXPECT_EQ(botlab_lowpass_init(nullptr, &cfg), BOTLAB_ERR_NULL);

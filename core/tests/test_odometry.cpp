@@ -9,12 +9,13 @@
 #include <limits>
 
 #include "botlab/odometry.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-constexpr float kInf = std::numeric_limits<float>::infinity();
-constexpr double kPi = 3.14159265358979323846;
+using botlab_test::kInf;
+using botlab_test::kPi;
+const float kNan = botlab_test::kNaN;
 constexpr float kPiF = static_cast<float>(kPi);  // 3.14159274f, the float nearest pi
 
 const botlab_odometry_integrator_t kAll[] = {BOTLAB_ODOMETRY_EULER, BOTLAB_ODOMETRY_MIDPOINT,
@@ -41,10 +42,9 @@ botlab_odometry_t make(const botlab_odometry_config_t &cfg)
 
 void expect_invalid(const botlab_odometry_config_t &cfg, botlab_status_t status, const char *name)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_odometry_validate(&cfg, &field), status);
-    ASSERT_NE(field, nullptr);
-    EXPECT_STREQ(field, name);
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_odometry_validate, cfg);
+    EXPECT_EQ(r.status, status);
+    EXPECT_EQ(r.path, name);
     botlab_odometry_t odo{};
     EXPECT_EQ(botlab_odometry_init(&odo, &cfg), status);
 }
@@ -665,10 +665,22 @@ TEST(Odometry, ValidConfigHasNoField)
 {
     for (botlab_odometry_integrator_t integrator : kAll) {
         const botlab_odometry_config_t cfg = cfg_with(integrator);
-        const char *field = "untouched";
-        EXPECT_EQ(botlab_odometry_validate(&cfg, &field), BOTLAB_OK);
-        EXPECT_EQ(field, nullptr);
+        const botlab_test::Refusal r = botlab_test::refusal(botlab_odometry_validate, cfg);
+        EXPECT_EQ(r.status, BOTLAB_OK);
+        EXPECT_EQ(r.path, "");
     }
+}
+
+TEST(Odometry, DefaultIsTheTablesAndValid)
+{
+    const botlab_odometry_config_t d = botlab_odometry_default_config();
+    const botlab_odometry_config_t nominal = cfg_with(BOTLAB_ODOMETRY_MIDPOINT);
+    EXPECT_EQ(d.wheel_base_m, nominal.wheel_base_m);
+    EXPECT_EQ(d.left_radius_factor, 1.0f);
+    EXPECT_EQ(d.right_radius_factor, 1.0f);
+    EXPECT_EQ(d.wheel_base_factor, 1.0f);
+    EXPECT_EQ(d.integrator, BOTLAB_ODOMETRY_MIDPOINT);
+    EXPECT_EQ(botlab_odometry_validate(&d, nullptr), BOTLAB_OK);
 }
 
 TEST(Odometry, InvalidWheelBase)

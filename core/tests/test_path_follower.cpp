@@ -16,13 +16,29 @@
 #include <vector>
 
 #include "botlab/path_follower.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using botlab_test::kInf;
+using botlab_test::kNaN;
+using botlab_test::kPi;
 constexpr float kDt = 0.02f;
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
+
+botlab_test::Refusal refuse(const botlab_path_follower_config_t &cfg)
+{
+    return botlab_test::refusal(botlab_path_follower_validate, cfg);
+}
+
+// The status and refused path of validate_path.
+botlab_test::Refusal refuse_path(const botlab_waypoint_t *path, uint32_t n)
+{
+    botlab_field_path_t where{};
+    where.path[0] = '?';
+    where.path[1] = '\0';
+    const botlab_status_t status = botlab_path_follower_validate_path(path, n, &where);
+    return {status, where.path};
+}
 
 botlab_path_follower_config_t slow(botlab_path_controller_t c)
 {
@@ -163,22 +179,39 @@ TEST(PathFollowerPreset, ReportLimitsAndGains)
         EXPECT_FLOAT_EQ(f.turn_kp, 3.0f);
         // Nav2's rotate-to-heading threshold.
         EXPECT_FLOAT_EQ(f.rotate_to_heading_threshold_rad, 0.785f);
-        const char *field = "unset";
-        EXPECT_EQ(botlab_path_follower_validate(&s, &field), BOTLAB_OK);
-        EXPECT_EQ(field, nullptr);
-        EXPECT_EQ(botlab_path_follower_validate(&f, &field), BOTLAB_OK);
+        EXPECT_EQ(refuse(s).status, BOTLAB_OK);
+        EXPECT_EQ(refuse(s).path, "");
+        EXPECT_EQ(refuse(f).status, BOTLAB_OK);
     }
+}
+
+// The table's defaults are the turn-then-drive slow preset, bit for bit.
+TEST(PathFollowerPreset, DefaultIsTurnThenDriveSlow)
+{
+    const botlab_path_follower_config_t d = botlab_path_follower_default_config();
+    const botlab_path_follower_config_t s = slow(BOTLAB_PATH_TURN_THEN_DRIVE);
+#define PF_TEST_SAME_F(type, name, dflt, lo, hi, bounds, status, unit, doc) EXPECT_EQ(d.name, s.name) << #name;
+#define PF_TEST_SAME_E(type, name, dflt, count, doc) EXPECT_EQ(d.name, s.name) << #name;
+    BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS(PF_TEST_SAME_F, PF_TEST_SAME_E, )
+#undef PF_TEST_SAME_F
+#undef PF_TEST_SAME_E
+    EXPECT_EQ(refuse(d).status, BOTLAB_OK);
+    // The header's pi is internal.h's (the float nearest pi), and the slow
+    // turn-rate limit is its quarter.
+    EXPECT_EQ(BOTLAB_PI_F, static_cast<float>(kPi));
+    EXPECT_EQ(d.max_turn_rate_rad_s, 0.25f * static_cast<float>(kPi));
+    // The rotate threshold is 0.785, not the float of pi/4 (0.785398).
+    EXPECT_NE(d.rotate_to_heading_threshold_rad, static_cast<float>(kPi / 4));
 }
 
 TEST(PathFollowerPreset, UnknownIsInvalid)
 {
-    const char *field = nullptr;
     botlab_path_follower_config_t c =
         botlab_path_follower_preset(BOTLAB_PATH_CONTROLLER_COUNT, BOTLAB_PATH_SPEED_SLOW);
-    EXPECT_EQ(botlab_path_follower_validate(&c, &field), BOTLAB_ERR_MODE);
-    EXPECT_STREQ(field, "controller");
+    EXPECT_EQ(refuse(c).status, BOTLAB_ERR_MODE);
+    EXPECT_EQ(refuse(c).path, "controller");
     c = botlab_path_follower_preset(BOTLAB_PATH_PURE_PURSUIT, BOTLAB_PATH_SPEED_COUNT);
-    EXPECT_EQ(botlab_path_follower_validate(&c, &field), BOTLAB_ERR_MODE);
+    EXPECT_EQ(refuse(c).status, BOTLAB_ERR_MODE);
 }
 
 // ---- config validation --------------------------------------------------
@@ -224,10 +257,8 @@ TEST(PathFollowerConfig, EachInvalidFieldIsNamed)
     for (const Bad &b : cases) {
         botlab_path_follower_config_t cfg = slow(BOTLAB_PATH_PURE_PURSUIT);
         b.change(cfg);
-        const char *field = nullptr;
-        EXPECT_EQ(botlab_path_follower_validate(&cfg, &field), b.status) << b.field;
-        ASSERT_NE(field, nullptr) << b.field;
-        EXPECT_STREQ(field, b.field);
+        EXPECT_EQ(refuse(cfg).status, b.status) << b.field;
+        EXPECT_EQ(refuse(cfg).path, b.field);
         botlab_path_follower_t pf{};
         EXPECT_EQ(botlab_path_follower_init(&pf, &cfg, path.data(), 1), b.status) << b.field;
     }
@@ -278,10 +309,8 @@ TEST(PathFollowerConfig, NonFiniteFieldsAreNamed)
         for (float bad : {kNaN, kInf}) {
             botlab_path_follower_config_t cfg = slow(BOTLAB_PATH_TURN_THEN_DRIVE);
             cfg.*(f.second) = bad;
-            const char *field = nullptr;
-            EXPECT_EQ(botlab_path_follower_validate(&cfg, &field), BOTLAB_ERR_NONFINITE) << f.first;
-            ASSERT_NE(field, nullptr) << f.first;
-            EXPECT_STREQ(field, f.first);
+            EXPECT_EQ(refuse(cfg).status, BOTLAB_ERR_NONFINITE) << f.first;
+            EXPECT_EQ(refuse(cfg).path, f.first);
         }
     }
     EXPECT_EQ(botlab_path_follower_validate(nullptr, nullptr), BOTLAB_ERR_NULL);
@@ -293,42 +322,49 @@ TEST(PathFollowerPath, RefusesEmptyRepeatedAndNonFinite)
 {
     const botlab_path_follower_config_t cfg = slow(BOTLAB_PATH_TURN_THEN_DRIVE);
     botlab_path_follower_t pf{};
-    uint32_t bad = 99;
     const botlab_waypoint_t one[] = {{1.0f, 0.0f, 0.0f}};
     // Fewer than one waypoint.
-    EXPECT_EQ(botlab_path_follower_validate_path(one, 0, &bad), BOTLAB_ERR_PATH);
-    EXPECT_EQ(bad, 0u);
+    EXPECT_EQ(refuse_path(one, 0).status, BOTLAB_ERR_PATH);
+    EXPECT_EQ(refuse_path(one, 0).path, "path");
     EXPECT_EQ(botlab_path_follower_init(&pf, &cfg, one, 0), BOTLAB_ERR_PATH);
-    EXPECT_EQ(botlab_path_follower_validate_path(nullptr, 0, &bad), BOTLAB_ERR_PATH);  // empty either way
+    EXPECT_EQ(refuse_path(nullptr, 0).status, BOTLAB_ERR_PATH);  // empty either way
     EXPECT_EQ(botlab_path_follower_init(&pf, &cfg, nullptr, 0), BOTLAB_ERR_PATH);
-    EXPECT_EQ(botlab_path_follower_validate_path(nullptr, 1, &bad), BOTLAB_ERR_NULL);
+    EXPECT_EQ(refuse_path(nullptr, 1).status, BOTLAB_ERR_NULL);
+    EXPECT_EQ(refuse_path(nullptr, 1).path, "path");
     EXPECT_EQ(botlab_path_follower_init(&pf, &cfg, nullptr, 1), BOTLAB_ERR_NULL);
     // A repeated waypoint: identical, and closer than BOTLAB_PATH_MIN_SPACING_M (1e-4 m).
     const botlab_waypoint_t same[] = {{1.0f, 0.0f, 0.0f}, {1.0f, 1.0f, 0.0f}, {1.0f, 1.0f, 0.0f}};
-    EXPECT_EQ(botlab_path_follower_validate_path(same, 3, &bad), BOTLAB_ERR_PATH);
-    EXPECT_EQ(bad, 2u);
+    EXPECT_EQ(refuse_path(same, 3).status, BOTLAB_ERR_PATH);
+    EXPECT_EQ(refuse_path(same, 3).path, "path[2]");
     EXPECT_EQ(botlab_path_follower_init(&pf, &cfg, same, 3), BOTLAB_ERR_PATH);
     const botlab_waypoint_t close[] = {{1.0f, 0.0f, 0.0f}, {1.00005f, 0.00005f, 0.0f}};  // 7.1e-5 m apart
-    EXPECT_EQ(botlab_path_follower_validate_path(close, 2, &bad), BOTLAB_ERR_PATH);
-    EXPECT_EQ(bad, 1u);
+    EXPECT_EQ(refuse_path(close, 2).status, BOTLAB_ERR_PATH);
+    EXPECT_EQ(refuse_path(close, 2).path, "path[1]");
     const botlab_waypoint_t apart[] = {{1.0f, 0.0f, 0.0f}, {1.0002f, 0.0f, 0.0f}};  // 2e-4 m apart
-    EXPECT_EQ(botlab_path_follower_validate_path(apart, 2, &bad), BOTLAB_OK);
+    EXPECT_EQ(refuse_path(apart, 2).status, BOTLAB_OK);
+    EXPECT_EQ(refuse_path(apart, 2).path, "");
     // A waypoint visited twice, not consecutively, is a loop, not a repeat.
     const botlab_waypoint_t loop[] = {{1.0f, 0.0f, 0.0f}, {1.0f, 1.0f, 0.0f}, {1.0f, 0.0f, 0.0f}};
-    EXPECT_EQ(botlab_path_follower_validate_path(loop, 3, &bad), BOTLAB_OK);
-    // Non-finite x, y or heading, at the index given.
+    EXPECT_EQ(refuse_path(loop, 3).status, BOTLAB_OK);
+    // Non-finite x, y or heading, named with the index.
+    const char *const names[3] = {"path[1].x_m", "path[1].y_m", "path[1].heading_rad"};
     for (int field = 0; field < 3; ++field) {
         for (float value : {kNaN, kInf, -kInf}) {
             botlab_waypoint_t p[] = {{1.0f, 0.0f, 0.0f}, {1.0f, 1.0f, 0.0f}};
             (field == 0 ? p[1].x_m : field == 1 ? p[1].y_m : p[1].heading_rad) = value;
-            EXPECT_EQ(botlab_path_follower_validate_path(p, 2, &bad), BOTLAB_ERR_PATH);
-            EXPECT_EQ(bad, 1u);
+            EXPECT_EQ(refuse_path(p, 2).status, BOTLAB_ERR_PATH);
+            EXPECT_EQ(refuse_path(p, 2).path, names[field]);
             EXPECT_EQ(botlab_path_follower_init(&pf, &cfg, p, 2), BOTLAB_ERR_PATH);
         }
     }
     // Two huge finite points far apart: their distance overflows, yet they are no repeat.
     const botlab_waypoint_t huge[] = {{-3e38f, 0.0f, 0.0f}, {3e38f, 0.0f, 0.0f}};
-    EXPECT_EQ(botlab_path_follower_validate_path(huge, 2, &bad), BOTLAB_OK);
+    EXPECT_EQ(refuse_path(huge, 2).status, BOTLAB_OK);
+    // An index of several digits.
+    std::vector<botlab_waypoint_t> line;
+    for (int k = 0; k < 12; ++k) line.push_back({static_cast<float>(k), 0.0f, 0.0f});
+    line[11].y_m = kNaN;
+    EXPECT_EQ(refuse_path(line.data(), 12).path, "path[11].y_m");
     EXPECT_EQ(botlab_path_follower_init(nullptr, &cfg, one, 1), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_path_follower_init(&pf, nullptr, one, 1), BOTLAB_ERR_NULL);
 }

@@ -15,17 +15,26 @@
 #include <vector>
 
 #include "botlab/pid.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
-const float kInf = std::numeric_limits<float>::infinity();
+using botlab_test::kInf;
+using botlab_test::kNaN;
+using botlab_test::kPi;
 constexpr float kDt = 1.0f / 64.0f;
+
+// The table's defaults (pid.h) with another period.
+botlab_pid_config_t pid_defaults(float dt_s)
+{
+    botlab_pid_config_t cfg = botlab_pid_default_config();
+    cfg.dt_s = dt_s;
+    return cfg;
+}
 
 botlab_pid_config_t config(float kp, float ki, float kd, float limit = 10.0f)
 {
-    botlab_pid_config_t cfg = botlab_pid_default_config(kDt);
+    botlab_pid_config_t cfg = pid_defaults(kDt);
     cfg.kp = kp;
     cfg.ki = ki;
     cfg.kd = kd;
@@ -95,7 +104,7 @@ int steps_at_limit(const std::vector<float> &recovery)
 
 TEST(Pid, DefaultConfigIsDocumentedAndValid)
 {
-    const botlab_pid_config_t cfg = botlab_pid_default_config(0.02f);
+    const botlab_pid_config_t cfg = pid_defaults(0.02f);
     EXPECT_EQ(cfg.kp, 0.0f);
     EXPECT_EQ(cfg.ki, 0.0f);
     EXPECT_EQ(cfg.kd, 0.0f);
@@ -108,27 +117,26 @@ TEST(Pid, DefaultConfigIsDocumentedAndValid)
     EXPECT_EQ(cfg.tracking_time_s, 0.0f);
     EXPECT_EQ(cfg.antiwindup, BOTLAB_PID_ANTIWINDUP_CLAMP);
     EXPECT_EQ(cfg.derivative, BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT);
-    const char *field = "untouched";
-    EXPECT_EQ(botlab_pid_validate(&cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+        EXPECT_EQ(botlab_test::refusal(botlab_pid_validate, cfg).path, "");
+    EXPECT_EQ(botlab_pid_validate(&cfg, nullptr), BOTLAB_OK);
 }
 
 TEST(Pid, InitRefusesNonPositivePeriod)
 {
     for (float dt : {0.0f, -0.0f, -0.02f}) {
-        const botlab_pid_config_t cfg = botlab_pid_default_config(dt);
+        const botlab_pid_config_t cfg = pid_defaults(dt);
         botlab_pid_t pid{};
         EXPECT_EQ(botlab_pid_init(&pid, &cfg), BOTLAB_ERR_PERIOD) << "dt = " << dt;
-        const char *field = nullptr;
-        EXPECT_EQ(botlab_pid_validate(&cfg, &field), BOTLAB_ERR_PERIOD);
-        EXPECT_STREQ(field, "dt_s");
+        const botlab_test::Refusal refused = botlab_test::refusal(botlab_pid_validate, cfg);
+        EXPECT_EQ(refused.status, BOTLAB_ERR_PERIOD);
+        EXPECT_EQ(refused.path, "dt_s");
     }
 }
 
 TEST(Pid, EveryInvalidFieldHasItsStatusAndName)
 {
     // A valid, non-default base: dt = 10 ms, so Nyquist = 1 / (2 dt) = 50 Hz.
-    botlab_pid_config_t base = botlab_pid_default_config(0.01f);
+    botlab_pid_config_t base = pid_defaults(0.01f);
     base.kp = 1.0f;
     base.ki = 1.0f;
     base.kd = 0.1f;
@@ -197,9 +205,9 @@ TEST(Pid, EveryInvalidFieldHasItsStatusAndName)
         SCOPED_TRACE(tc.what);
         botlab_pid_config_t cfg = base;
         tc.mutate(cfg);
-        const char *field = nullptr;
-        EXPECT_EQ(botlab_pid_validate(&cfg, &field), tc.status);
-        EXPECT_STREQ(field, tc.field);
+        const botlab_test::Refusal refused = botlab_test::refusal(botlab_pid_validate, cfg);
+        EXPECT_EQ(refused.status, tc.status);
+        EXPECT_EQ(refused.path, tc.field);
         botlab_pid_t pid{};
         EXPECT_EQ(botlab_pid_init(&pid, &cfg), tc.status);
         seen.insert(tc.status);
@@ -211,13 +219,12 @@ TEST(Pid, EveryInvalidFieldHasItsStatusAndName)
 TEST(Pid, BoundaryConfigsAccepted)
 {
     // Just below Nyquist, equal limits and zero gains are all legal.
-    botlab_pid_config_t cfg = botlab_pid_default_config(0.01f);
+    botlab_pid_config_t cfg = pid_defaults(0.01f);
     cfg.d_cutoff_hz = std::nextafter(1.0f / (2.0f * 0.01f), 0.0f);
     cfg.out_min = cfg.out_max = 0.25f;
     cfg.integral_min = cfg.integral_max = 0.0f;
-    const char *field = "untouched";
-    EXPECT_EQ(botlab_pid_validate(&cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);
+        EXPECT_EQ(botlab_test::refusal(botlab_pid_validate, cfg).path, "");
+    EXPECT_EQ(botlab_pid_validate(&cfg, nullptr), BOTLAB_OK);
     botlab_pid_t pid = make_pid(cfg);
     // out_min == out_max: the output is that value whatever the error.
     EXPECT_EQ(botlab_pid_step(&pid, 5.0f, 0.0f, 0.0f), 0.25f);
@@ -225,10 +232,12 @@ TEST(Pid, BoundaryConfigsAccepted)
 
 TEST(Pid, NullRefused)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_pid_validate(nullptr, &field), BOTLAB_ERR_NULL);
-    EXPECT_STREQ(field, "cfg");
-    const botlab_pid_config_t cfg = botlab_pid_default_config(0.01f);
+    botlab_field_path_t where{};
+    EXPECT_EQ(botlab_pid_validate(nullptr, &where), BOTLAB_ERR_NULL);
+    const botlab_test::Refusal refused{BOTLAB_ERR_NULL, where.path};
+    EXPECT_EQ(refused.status, BOTLAB_ERR_NULL);
+    EXPECT_EQ(refused.path, "cfg");
+    const botlab_pid_config_t cfg = pid_defaults(0.01f);
     botlab_pid_t pid{};
     EXPECT_EQ(botlab_pid_init(nullptr, &cfg), BOTLAB_ERR_NULL);
     EXPECT_EQ(botlab_pid_init(&pid, nullptr), BOTLAB_ERR_NULL);
@@ -746,7 +755,7 @@ TEST(Pid, CheckedStepReportsOk)
 // adds nothing; e = 0.25 adds 4 * 0.25 / 64 = 0.015625 exactly.
 TEST(PidIntegralBand, IntegratesOnlyInsideTheBand)
 {
-    botlab_pid_config_t c = botlab_pid_default_config(1.0f / 64.0f);
+    botlab_pid_config_t c = pid_defaults(1.0f / 64.0f);
     c.ki = 4.0f;
     c.integral_band = 0.5f;
     botlab_pid_t pid;
@@ -759,13 +768,13 @@ TEST(PidIntegralBand, IntegratesOnlyInsideTheBand)
 
 TEST(PidIntegralBand, ZeroBandAlwaysIntegratesAndNegativeIsRefused)
 {
-    botlab_pid_config_t c = botlab_pid_default_config(1.0f / 64.0f);
+    botlab_pid_config_t c = pid_defaults(1.0f / 64.0f);
     c.ki = 4.0f;
     botlab_pid_t pid;
     ASSERT_EQ(botlab_pid_init(&pid, &c), BOTLAB_OK);
     EXPECT_EQ(botlab_pid_step(&pid, 0.125f, 0.0f, 0.0f), 4.0f * 0.125f / 64.0f);
     c.integral_band = -0.1f;
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_pid_validate(&c, &field), BOTLAB_ERR_GAIN);
-    EXPECT_STREQ(field, "integral_band");
+    const botlab_test::Refusal refused = botlab_test::refusal(botlab_pid_validate, c);
+    EXPECT_EQ(refused.status, BOTLAB_ERR_GAIN);
+    EXPECT_EQ(refused.path, "integral_band");
 }

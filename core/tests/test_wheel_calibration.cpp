@@ -8,21 +8,14 @@
 #include <limits>
 
 #include "botlab/wheel_calibration.h"
+#include "botlab_test.hpp"
 
 namespace {
 
-constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-constexpr float kInf = std::numeric_limits<float>::infinity();
+using botlab_test::kInf;
+const float kNan = botlab_test::kNaN;
 
-botlab_wheel_calibration_config_t mbot105_left()
-{
-    botlab_wheel_calibration_config_t cfg{};
-    cfg.forward.slope = 1.449f;
-    cfg.forward.intercept = 0.0922f;
-    cfg.reverse.slope = 1.5149f;
-    cfg.reverse.intercept = -0.0924f;
-    return cfg;
-}
+botlab_wheel_calibration_config_t mbot105_left() { return botlab_test::mbot105_left_lines(); }
 
 botlab_wheel_calibration_t make(const botlab_wheel_calibration_config_t &cfg)
 {
@@ -35,10 +28,9 @@ botlab_wheel_calibration_t make(const botlab_wheel_calibration_config_t &cfg)
 void expect_invalid(const botlab_wheel_calibration_config_t &cfg, botlab_status_t status,
                     const char *name)
 {
-    const char *field = nullptr;
-    EXPECT_EQ(botlab_wheel_calibration_validate(&cfg, &field), status);
-    ASSERT_NE(field, nullptr);
-    EXPECT_STREQ(field, name);
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_wheel_calibration_validate, cfg);
+    EXPECT_EQ(r.status, status);
+    EXPECT_EQ(r.path, name);
     botlab_wheel_calibration_t cal{};
     EXPECT_EQ(botlab_wheel_calibration_init(&cal, &cfg), status);
 }
@@ -48,10 +40,32 @@ void expect_invalid(const botlab_wheel_calibration_config_t &cfg, botlab_status_
 TEST(WheelCalibration, ValidConfigIsAccepted)
 {
     const botlab_wheel_calibration_config_t cfg = mbot105_left();
-    const char *field = "untouched";
-    EXPECT_EQ(botlab_wheel_calibration_validate(&cfg, &field), BOTLAB_OK);
-    EXPECT_EQ(field, nullptr);  // no offending field
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_wheel_calibration_validate, cfg);
+    EXPECT_EQ(r.status, BOTLAB_OK);
+    EXPECT_EQ(r.path, "");  // no offending field
     EXPECT_EQ(botlab_wheel_calibration_validate(&cfg, nullptr), BOTLAB_OK);
+}
+
+TEST(WheelCalibration, DefaultIsTheTablesAndValid)
+{
+    // Slope 1 duty per m/s, no deadband, in both directions.
+    const botlab_wheel_calibration_config_t cfg = botlab_wheel_calibration_default_config();
+    EXPECT_EQ(cfg.forward.slope, 1.0f);
+    EXPECT_EQ(cfg.forward.intercept, 0.0f);
+    EXPECT_EQ(cfg.reverse.slope, 1.0f);
+    EXPECT_EQ(cfg.reverse.intercept, 0.0f);
+    EXPECT_EQ(botlab_wheel_calibration_validate(&cfg, nullptr), BOTLAB_OK);
+}
+
+TEST(WheelCalibration, OneLineChecksSlopeAndFiniteIntercept)
+{
+    // A line alone has no direction: any finite intercept.
+    botlab_calibration_line_t line = botlab_calibration_line_default_config();
+    line.intercept = -0.5f;
+    EXPECT_EQ(botlab_test::refusal(botlab_calibration_line_validate, line).status, BOTLAB_OK);
+    line.slope = 0.0f;
+    EXPECT_EQ(botlab_test::refusal(botlab_calibration_line_validate, line).path, "slope");
+    EXPECT_EQ(botlab_calibration_line_validate(nullptr, nullptr), BOTLAB_ERR_NULL);
 }
 
 TEST(WheelCalibration, ForwardLine)

@@ -3,35 +3,18 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_battery_config_t, sim_battery, BOTLAB_SIM_BATTERY_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_battery_validate(const botlab_sim_battery_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_battery_validate(const botlab_sim_battery_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->full_voltage_v)) return fail(field, "full_voltage_v", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->empty_voltage_v)) return fail(field, "empty_voltage_v", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->nominal_voltage_v)) return fail(field, "nominal_voltage_v", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->internal_resistance_ohm)) return fail(field, "internal_resistance_ohm", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->capacity_ah)) return fail(field, "capacity_ah", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->initial_charge)) return fail(field, "initial_charge", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->idle_current_a)) return fail(field, "idle_current_a", BOTLAB_ERR_NONFINITE);
-    if (cfg->full_voltage_v <= 0.0) return fail(field, "full_voltage_v", BOTLAB_ERR_RANGE);
-    if (cfg->empty_voltage_v <= 0.0) return fail(field, "empty_voltage_v", BOTLAB_ERR_RANGE);
-    if (cfg->empty_voltage_v > cfg->full_voltage_v) return fail(field, "empty_voltage_v", BOTLAB_ERR_LIMITS);
-    if (cfg->nominal_voltage_v <= 0.0) return fail(field, "nominal_voltage_v", BOTLAB_ERR_RANGE);
-    if (cfg->internal_resistance_ohm < 0.0) return fail(field, "internal_resistance_ohm", BOTLAB_ERR_RANGE);
-    if (cfg->capacity_ah < 0.0) return fail(field, "capacity_ah", BOTLAB_ERR_RANGE);
-    if (cfg->initial_charge < 0.0 || cfg->initial_charge > 1.0) return fail(field, "initial_charge", BOTLAB_ERR_RANGE);
-    if (cfg->idle_current_a < 0.0) return fail(field, "idle_current_a", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_BATTERY_CONFIG_FIELDS);
+    if (cfg->empty_voltage_v > cfg->full_voltage_v) {
+        return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "empty_voltage_v");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_battery_init(botlab_sim_battery_t *bat, const botlab_sim_battery_config_t *cfg)

@@ -5,23 +5,18 @@
 
 #define BOTLAB_SIM_TWO_PI 6.283185307179586476925
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_encoder_config_t, sim_encoder, BOTLAB_SIM_ENCODER_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_encoder_validate(const botlab_sim_encoder_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_encoder_validate(const botlab_sim_encoder_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->counts_per_rev)) return fail(field, "counts_per_rev", BOTLAB_ERR_NONFINITE);
-    if (cfg->counts_per_rev <= 0.0) return fail(field, "counts_per_rev", BOTLAB_ERR_RESOLUTION);
-    if (cfg->polarity != 1 && cfg->polarity != -1) return fail(field, "polarity", BOTLAB_ERR_POLARITY);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_ENCODER_CONFIG_FIELDS);
+    if (cfg->polarity == 0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_POLARITY, "polarity");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_encoder_init(botlab_sim_encoder_t *enc, const botlab_sim_encoder_config_t *cfg,

@@ -3,31 +3,15 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_imu_config_t, sim_imu, BOTLAB_SIM_IMU_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_imu_validate(const botlab_sim_imu_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_imu_validate(const botlab_sim_imu_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->sample_rate_hz)) return fail(field, "sample_rate_hz", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->noise_density_rad_s_sqrt_hz)) return fail(field, "noise_density_rad_s_sqrt_hz", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->bias_rad_s)) return fail(field, "bias_rad_s", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->bias_drift_rad_s_sqrt_s)) return fail(field, "bias_drift_rad_s_sqrt_s", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->resolution_rad_s)) return fail(field, "resolution_rad_s", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->range_rad_s)) return fail(field, "range_rad_s", BOTLAB_ERR_NONFINITE);
-    if (cfg->sample_rate_hz <= 0.0) return fail(field, "sample_rate_hz", BOTLAB_ERR_PERIOD);
-    if (cfg->noise_density_rad_s_sqrt_hz < 0.0) return fail(field, "noise_density_rad_s_sqrt_hz", BOTLAB_ERR_RANGE);
-    if (cfg->bias_drift_rad_s_sqrt_s < 0.0) return fail(field, "bias_drift_rad_s_sqrt_s", BOTLAB_ERR_RANGE);
-    if (cfg->resolution_rad_s < 0.0) return fail(field, "resolution_rad_s", BOTLAB_ERR_RANGE);
-    if (cfg->range_rad_s < 0.0) return fail(field, "range_rad_s", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_IMU_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_imu_init(botlab_sim_imu_t *imu, const botlab_sim_imu_config_t *cfg, uint64_t seed)

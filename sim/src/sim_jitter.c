@@ -3,24 +3,15 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_jitter_config_t, sim_jitter, BOTLAB_SIM_JITTER_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_jitter_validate(const botlab_sim_jitter_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_jitter_validate(const botlab_sim_jitter_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->period_s)) return fail(field, "period_s", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->std_s)) return fail(field, "std_s", BOTLAB_ERR_NONFINITE);
-    if (cfg->period_s <= 0.0) return fail(field, "period_s", BOTLAB_ERR_PERIOD);
-    if (cfg->std_s < 0.0) return fail(field, "std_s", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_JITTER_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_jitter_init(botlab_sim_jitter_t *jit, const botlab_sim_jitter_config_t *cfg,

@@ -3,36 +3,37 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_motor_line_t, sim_motor_line, BOTLAB_SIM_MOTOR_LINE_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_motor_validate(const botlab_sim_motor_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_motor_line_validate(const botlab_sim_motor_line_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->forward.slope)) return fail(field, "forward.slope", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->forward.intercept)) return fail(field, "forward.intercept", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->reverse.slope)) return fail(field, "reverse.slope", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->reverse.intercept)) return fail(field, "reverse.intercept", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->tau_s)) return fail(field, "tau_s", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->stall_current_a)) return fail(field, "stall_current_a", BOTLAB_ERR_NONFINITE);
-    if (cfg->forward.slope <= 0.0) return fail(field, "forward.slope", BOTLAB_ERR_CALIBRATION);
-    if (cfg->forward.intercept < 0.0) return fail(field, "forward.intercept", BOTLAB_ERR_CALIBRATION);
-    if (cfg->reverse.slope <= 0.0) return fail(field, "reverse.slope", BOTLAB_ERR_CALIBRATION);
-    if (cfg->reverse.intercept > 0.0) return fail(field, "reverse.intercept", BOTLAB_ERR_CALIBRATION);
-    /* A motor whose deadband swallows full duty never moves: refuse it. */
-    if (cfg->forward.intercept >= 1.0) return fail(field, "forward.intercept", BOTLAB_ERR_CALIBRATION);
-    if (cfg->reverse.intercept <= -1.0) return fail(field, "reverse.intercept", BOTLAB_ERR_CALIBRATION);
-    if (cfg->tau_s <= 0.0) return fail(field, "tau_s", BOTLAB_ERR_GAIN);
-    if (cfg->stall_current_a < 0.0) return fail(field, "stall_current_a", BOTLAB_ERR_RANGE);
-    if (cfg->polarity != 1 && cfg->polarity != -1) return fail(field, "polarity", BOTLAB_ERR_POLARITY);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_MOTOR_LINE_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
+}
+
+BOTLAB_DEFINE_DEFAULT(botlab_sim_motor_config_t, sim_motor, BOTLAB_SIM_MOTOR_CONFIG_FIELDS)
+
+botlab_status_t botlab_sim_motor_validate(const botlab_sim_motor_config_t *cfg, botlab_field_path_t *where)
+{
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
+    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_MOTOR_CONFIG_FIELDS);
+    /* The deadband sits on its own side of zero, and one that swallows full
+     * duty never moves the wheel: refuse it. */
+    if (cfg->forward.intercept < 0.0 || cfg->forward.intercept >= 1.0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_CALIBRATION, "forward.intercept");
+    }
+    if (cfg->reverse.intercept > 0.0 || cfg->reverse.intercept <= -1.0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_CALIBRATION, "reverse.intercept");
+    }
+    if (cfg->polarity == 0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_POLARITY, "polarity");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_motor_init(botlab_sim_motor_t *motor, const botlab_sim_motor_config_t *cfg,

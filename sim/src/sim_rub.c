@@ -3,28 +3,22 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_rub_config_t, sim_rub, BOTLAB_SIM_RUB_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_rub_validate(const botlab_sim_rub_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_rub_validate(const botlab_sim_rub_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->force_n)) return fail(field, "force_n", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->mean_interval_s)) return fail(field, "mean_interval_s", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->mean_duration_s)) return fail(field, "mean_duration_s", BOTLAB_ERR_NONFINITE);
-    if (cfg->force_n < 0.0) return fail(field, "force_n", BOTLAB_ERR_RANGE);
-    if (cfg->force_n > 0.0 && cfg->mean_interval_s <= 0.0) return fail(field, "mean_interval_s", BOTLAB_ERR_RANGE);
-    if (cfg->force_n > 0.0 && cfg->mean_duration_s <= 0.0) return fail(field, "mean_duration_s", BOTLAB_ERR_RANGE);
-    if (cfg->mean_interval_s < 0.0) return fail(field, "mean_interval_s", BOTLAB_ERR_RANGE);
-    if (cfg->mean_duration_s < 0.0) return fail(field, "mean_duration_s", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_RUB_CONFIG_FIELDS);
+    /* A process that rubs needs both of its exponential means. */
+    if (cfg->force_n > 0.0 && cfg->mean_interval_s <= 0.0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "mean_interval_s");
+    }
+    if (cfg->force_n > 0.0 && cfg->mean_duration_s <= 0.0) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "mean_duration_s");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_rub_init(botlab_sim_rub_t *rub, const botlab_sim_rub_config_t *cfg,

@@ -3,43 +3,32 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
+BOTLAB_DEFINE_DEFAULT(botlab_sim_terrain_t, sim_terrain, BOTLAB_SIM_TERRAIN_CONFIG_FIELDS)
+
+botlab_status_t botlab_sim_terrain_validate(const botlab_sim_terrain_t *cfg, botlab_field_path_t *where)
 {
-    if (field != NULL) {
-        *field = name;
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    return status;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_TERRAIN_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
-botlab_status_t botlab_sim_terrain_validate(const botlab_sim_terrain_t *terrain, const char **field)
-{
-    if (terrain == NULL) {
-        return BOTLAB_ERR_NULL;
-    }
-    if (!isfinite(terrain->rolling_resistance)) return fail(field, "rolling_resistance", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(terrain->traction)) return fail(field, "traction", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(terrain->slip_stiffness)) return fail(field, "slip_stiffness", BOTLAB_ERR_NONFINITE);
-    if (terrain->rolling_resistance < 0.0) return fail(field, "rolling_resistance", BOTLAB_ERR_RANGE);
-    if (terrain->traction <= 0.0) return fail(field, "traction", BOTLAB_ERR_RANGE);
-    if (terrain->slip_stiffness <= 0.0) return fail(field, "slip_stiffness", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_region_t, sim_region, BOTLAB_SIM_REGION_FIELDS)
 
-botlab_status_t botlab_sim_region_validate(const botlab_sim_region_t *region, const char **field)
+botlab_status_t botlab_sim_region_validate(const botlab_sim_region_t *cfg, botlab_field_path_t *where)
 {
-    if (region == NULL) {
-        return BOTLAB_ERR_NULL;
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(region->x_min_m)) return fail(field, "x_min_m", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(region->y_min_m)) return fail(field, "y_min_m", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(region->x_max_m)) return fail(field, "x_max_m", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(region->y_max_m)) return fail(field, "y_max_m", BOTLAB_ERR_NONFINITE);
-    if (region->x_min_m > region->x_max_m) return fail(field, "x_max_m", BOTLAB_ERR_LIMITS);
-    if (region->y_min_m > region->y_max_m) return fail(field, "y_max_m", BOTLAB_ERR_LIMITS);
-    if (region->terrain < 0 || region->terrain >= BOTLAB_SIM_TERRAIN_COUNT) {
-        return fail(field, "terrain", BOTLAB_ERR_MODE);
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_REGION_FIELDS);
+    if (cfg->x_min_m > cfg->x_max_m) {
+        return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "x_max_m");
     }
-    return BOTLAB_OK;
+    if (cfg->y_min_m > cfg->y_max_m) {
+        return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "y_max_m");
+    }
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 int32_t botlab_sim_terrain_at(const botlab_sim_region_t *regions, uint32_t region_count,

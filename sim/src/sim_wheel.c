@@ -4,26 +4,15 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_wheel_config_t, sim_wheel, BOTLAB_SIM_WHEEL_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_wheel_validate(const botlab_sim_wheel_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_wheel_validate(const botlab_sim_wheel_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
-    if (!isfinite(cfg->body_mass_kg)) return fail(field, "body_mass_kg", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->rim_mass_kg)) return fail(field, "rim_mass_kg", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->normal_load_n)) return fail(field, "normal_load_n", BOTLAB_ERR_NONFINITE);
-    if (cfg->body_mass_kg <= 0.0) return fail(field, "body_mass_kg", BOTLAB_ERR_RANGE);
-    if (cfg->rim_mass_kg <= 0.0) return fail(field, "rim_mass_kg", BOTLAB_ERR_RANGE);
-    if (cfg->normal_load_n <= 0.0) return fail(field, "normal_load_n", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_WHEEL_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_wheel_init(botlab_sim_wheel_t *wheel, const botlab_sim_wheel_config_t *cfg,

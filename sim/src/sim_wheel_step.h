@@ -180,6 +180,13 @@ static inline bool botlab_sim_wheel_run_step(const botlab_sim_wheel_run_t *run, 
     return true;
 }
 
+/* The wheel's speeds after a step of the run above (gripping throughout). */
+static inline void botlab_sim_wheel_take(botlab_sim_wheel_t *wheel, const botlab_sim_wheel_step_t *out)
+{
+    wheel->rim_m_s = out->rim_m_s;
+    wheel->ground_m_s = out->ground_m_s;
+}
+
 static inline void slip_step(botlab_sim_wheel_t *wheel, const botlab_sim_motor_t *motor,
                       const botlab_sim_wheel_factors_t *f, double duty, double rub_n,
                       const botlab_sim_contact_t *contact, int traction_dir,

@@ -3,29 +3,18 @@
 #include <math.h>
 #include <stddef.h>
 
-static botlab_status_t fail(const char **field, const char *name, botlab_status_t status)
-{
-    if (field != NULL) {
-        *field = name;
-    }
-    return status;
-}
+BOTLAB_DEFINE_DEFAULT(botlab_sim_world_config_t, sim_world, BOTLAB_SIM_WORLD_CONFIG_FIELDS)
 
-botlab_status_t botlab_sim_world_validate(const botlab_sim_world_config_t *cfg, const char **field)
+botlab_status_t botlab_sim_world_validate(const botlab_sim_world_config_t *cfg, botlab_field_path_t *where)
 {
     if (cfg == NULL) {
-        return BOTLAB_ERR_NULL;
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
     if (cfg->walls == NULL) {
-        return BOTLAB_OK; /* an open floor */
+        return botlab_field_path_set(where, BOTLAB_OK, NULL); /* an open floor */
     }
-    if (cfg->width_cells <= 0) return fail(field, "width_cells", BOTLAB_ERR_RANGE);
-    if (cfg->height_cells <= 0) return fail(field, "height_cells", BOTLAB_ERR_RANGE);
-    if (!isfinite(cfg->cell_m)) return fail(field, "cell_m", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->origin_x_m)) return fail(field, "origin_x_m", BOTLAB_ERR_NONFINITE);
-    if (!isfinite(cfg->origin_y_m)) return fail(field, "origin_y_m", BOTLAB_ERR_NONFINITE);
-    if (cfg->cell_m <= 0.0) return fail(field, "cell_m", BOTLAB_ERR_RANGE);
-    return BOTLAB_OK;
+    BOTLAB_CHECK_FIELDS(BOTLAB_SIM_WORLD_CONFIG_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
 botlab_status_t botlab_sim_world_init(botlab_sim_world_t *world, const botlab_sim_world_config_t *cfg)

@@ -62,6 +62,12 @@ static inline botlab_firmware_config_t fixture_firmware(void)
     f.odometry.right_radius_factor = 1.0f;
     f.odometry.wheel_base_factor = 1.0f;
     f.odometry.integrator = BOTLAB_ODOMETRY_MIDPOINT;
+    /* The firmware-level geometry and period, handed down to the modules. */
+    f.dt_s = 0.02f;
+    f.wheel_base_m = 0.15f;
+    f.wheel_radius_m = 0.042f;
+    f.gear_ratio = 78.0f;
+    f.encoder_resolution = 20;
     f.drive.dt_s = 0.02f;
     f.drive.wheel_base_m = 0.15f;
     f.drive.left_calibration = fixture_core_line(FIX_LF_SLOPE, FIX_LF_INTERCEPT, FIX_LR_SLOPE, FIX_LR_INTERCEPT);

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 
 extern "C" {
@@ -67,26 +69,26 @@ TEST(SimBattery, TerminalVoltageNeverNegative)
 
 TEST(SimBattery, ValidatesEachField)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     auto c = pack();
     EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_OK);
     c = pack(); c.full_voltage_v = 0.0;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "full_voltage_v");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "full_voltage_v");
     c = pack(); c.empty_voltage_v = 13.0;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_LIMITS); EXPECT_STREQ(field, "empty_voltage_v");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_LIMITS); EXPECT_STREQ(field.path, "empty_voltage_v");
     c = pack(); c.empty_voltage_v = 0.0;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "empty_voltage_v");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "empty_voltage_v");
     c = pack(); c.nominal_voltage_v = -12.0;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "nominal_voltage_v");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "nominal_voltage_v");
     c = pack(); c.internal_resistance_ohm = -0.1;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "internal_resistance_ohm");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "internal_resistance_ohm");
     c = pack(); c.capacity_ah = -1.0;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "capacity_ah");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "capacity_ah");
     c = pack(); c.initial_charge = 1.5;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "initial_charge");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "initial_charge");
     c = pack(); c.idle_current_a = -0.5;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "idle_current_a");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "idle_current_a");
     c = pack(); c.internal_resistance_ohm = NAN;
-    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "internal_resistance_ohm");
+    EXPECT_EQ(botlab_sim_battery_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "internal_resistance_ohm");
     EXPECT_EQ(botlab_sim_battery_validate(nullptr, &field), BOTLAB_ERR_NULL);
 }

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 
 extern "C" {
@@ -9,12 +11,12 @@ extern "C" {
 TEST(SimBody, StraightLine)
 {
     botlab_sim_body_t b;
-    ASSERT_EQ(botlab_sim_body_init(&b, 0.15, 1.0, 2.0, M_PI / 2), BOTLAB_OK);
+    ASSERT_EQ(botlab_sim_body_init(&b, 0.15, 1.0, 2.0, botlab_test::kPi / 2), BOTLAB_OK);
     for (int k = 0; k < 1000; ++k) botlab_sim_body_step(&b, 0.001, 0.001);
     // 1000 steps of 1 mm heading +y.
     EXPECT_NEAR(b.x_m, 1.0, 1e-12);
     EXPECT_NEAR(b.y_m, 3.0, 1e-12);
-    EXPECT_DOUBLE_EQ(b.heading_rad, M_PI / 2);
+    EXPECT_DOUBLE_EQ(b.heading_rad, botlab_test::kPi / 2);
 }
 
 TEST(SimBody, ConstantWheelSpeedsTraceTheExactCircle)
@@ -58,11 +60,11 @@ TEST(SimBody, SpinInPlaceKeepsTheCentre)
 
 TEST(SimBody, HeadingWrapsToMinusPiPi)
 {
-    EXPECT_NEAR(botlab_sim_wrap_angle(3 * M_PI / 2), -M_PI / 2, 1e-15);
-    EXPECT_NEAR(botlab_sim_wrap_angle(-3 * M_PI / 2), M_PI / 2, 1e-15);
-    EXPECT_DOUBLE_EQ(botlab_sim_wrap_angle(M_PI), M_PI);
-    EXPECT_DOUBLE_EQ(botlab_sim_wrap_angle(-M_PI), M_PI);
-    EXPECT_NEAR(botlab_sim_wrap_angle(20.0), 20.0 - 6 * M_PI, 1e-14);
+    EXPECT_NEAR(botlab_sim_wrap_angle(3 * botlab_test::kPi / 2), -botlab_test::kPi / 2, 1e-15);
+    EXPECT_NEAR(botlab_sim_wrap_angle(-3 * botlab_test::kPi / 2), botlab_test::kPi / 2, 1e-15);
+    EXPECT_DOUBLE_EQ(botlab_sim_wrap_angle(botlab_test::kPi), botlab_test::kPi);
+    EXPECT_DOUBLE_EQ(botlab_sim_wrap_angle(-botlab_test::kPi), botlab_test::kPi);
+    EXPECT_NEAR(botlab_sim_wrap_angle(20.0), 20.0 - 6 * botlab_test::kPi, 1e-14);
 }
 
 TEST(SimBody, InitRefuses)

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <cstdint>
 
@@ -9,7 +11,7 @@ extern "C" {
 
 namespace {
 constexpr double kRadius = 0.0421;
-constexpr double kRev = 2.0 * M_PI * kRadius;  // rim distance of one revolution
+constexpr double kRev = 2.0 * botlab_test::kPi * kRadius;  // rim distance of one revolution
 }
 
 TEST(SimEncoder, ExactlyCountsPerRevolutionPerRevolution)
@@ -24,7 +26,7 @@ TEST(SimEncoder, ExactlyCountsPerRevolutionPerRevolution)
         botlab_sim_encoder_step(&e, kRev * 1e-6 + 1e-12);
         EXPECT_EQ(botlab_sim_encoder_raw(&e), static_cast<uint32_t>(1560 * rev));
     }
-    EXPECT_NEAR(botlab_sim_encoder_angle_rad(&e), 5 * 2 * M_PI, 1e-9);
+    EXPECT_NEAR(botlab_sim_encoder_angle_rad(&e), 5 * 2 * botlab_test::kPi, 1e-9);
 }
 
 TEST(SimEncoder, CountsAreWholeEdges)
@@ -57,13 +59,13 @@ TEST(SimEncoder, PolarityNegatesAndTheCounterWraps)
 
 TEST(SimEncoder, Validates)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     botlab_sim_encoder_config_t c{0.0, 1, 0};
-    EXPECT_EQ(botlab_sim_encoder_validate(&c, &field), BOTLAB_ERR_RESOLUTION); EXPECT_STREQ(field, "counts_per_rev");
+    EXPECT_EQ(botlab_sim_encoder_validate(&c, &field), BOTLAB_ERR_RESOLUTION); EXPECT_STREQ(field.path, "counts_per_rev");
     c = {NAN, 1, 0};
-    EXPECT_EQ(botlab_sim_encoder_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "counts_per_rev");
+    EXPECT_EQ(botlab_sim_encoder_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "counts_per_rev");
     c = {1560.0, 2, 0};
-    EXPECT_EQ(botlab_sim_encoder_validate(&c, &field), BOTLAB_ERR_POLARITY); EXPECT_STREQ(field, "polarity");
+    EXPECT_EQ(botlab_sim_encoder_validate(&c, &field), BOTLAB_ERR_POLARITY); EXPECT_STREQ(field.path, "polarity");
     botlab_sim_encoder_t e;
     c = {1560.0, 1, 0};
     EXPECT_EQ(botlab_sim_encoder_init(&e, &c, 0.0), BOTLAB_ERR_RADIUS);

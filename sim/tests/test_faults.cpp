@@ -5,6 +5,9 @@
 // them.  Plant: the quiet #105 of sim_fixture.h, core in FRAME_ADVANCED.
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+#include <string>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -15,7 +18,7 @@
 namespace {
 
 constexpr double kT = 0.02;                                  // control period
-constexpr double kCountM = 2.0 * M_PI * 0.042 / (20.0 * 78.0); // rim travel per count, 0.169 mm
+constexpr double kCountM = 2.0 * botlab_test::kPi * 0.042 / (20.0 * 78.0); // rim travel per count, 0.169 mm
 
 botlab_sim_event_t fault_at(double t_s, botlab_sim_event_kind_t kind, int32_t value, double amount = 0.0,
                             double duration_s = 0.0)
@@ -441,11 +444,9 @@ TEST(Faults, FaultEventsAreValidated)
         {fault_at(0, BOTLAB_SIM_EVENT_STALL, 3, 0.0, -1.0), BOTLAB_ERR_RANGE, "duration_s"},
     };
     for (const auto &c : cases) {
-        uint32_t bad = 99;
-        const char *field = nullptr;
-        EXPECT_EQ(botlab_sim_validate_events(&c.e, 1, &bad, &field), c.st) << c.e.kind << " " << c.field;
-        EXPECT_EQ(bad, 0u);
-        EXPECT_STREQ(field, c.field);
+        botlab_field_path_t where{};
+        EXPECT_EQ(botlab_sim_validate_events(&c.e, 1, &where), c.st) << c.e.kind << " " << c.field;
+        EXPECT_EQ(std::string(where.path), std::string("events[0].") + c.field);
     }
     const botlab_sim_event_t good[] = {
         fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 1, -2147483647.0),
@@ -453,7 +454,7 @@ TEST(Faults, FaultEventsAreValidated)
         fault_at(0, BOTLAB_SIM_EVENT_BROWNOUT, 0, 0.0, 1e-3),
         fault_at(0, BOTLAB_SIM_EVENT_STALL, 2, 0.0, 1e-3),
     };
-    EXPECT_EQ(botlab_sim_validate_events(good, 4, nullptr, nullptr), BOTLAB_OK);
+    EXPECT_EQ(botlab_sim_validate_events(good, 4, nullptr), BOTLAB_OK);
 }
 
 // A missed tick is not logged and the jitter stream is not shifted: the

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <vector>
 
@@ -174,21 +176,21 @@ TEST(SimImu, DeltaHeadingSumsTheDeliveredSamples)
 
 TEST(SimImu, Validates)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     auto c = quiet();
     EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_OK);
     c = quiet(0.0);
-    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_PERIOD); EXPECT_STREQ(field, "sample_rate_hz");
+    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_PERIOD); EXPECT_STREQ(field.path, "sample_rate_hz");
     c = quiet(); c.noise_density_rad_s_sqrt_hz = -1;
-    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "noise_density_rad_s_sqrt_hz");
+    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "noise_density_rad_s_sqrt_hz");
     c = quiet(); c.bias_drift_rad_s_sqrt_s = -1;
-    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "bias_drift_rad_s_sqrt_s");
+    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "bias_drift_rad_s_sqrt_s");
     c = quiet(); c.resolution_rad_s = -1;
-    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "resolution_rad_s");
+    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "resolution_rad_s");
     c = quiet(); c.range_rad_s = -1;
-    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "range_rad_s");
+    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "range_rad_s");
     c = quiet(); c.bias_rad_s = NAN;
-    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "bias_rad_s");
+    EXPECT_EQ(botlab_sim_imu_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "bias_rad_s");
     EXPECT_EQ(botlab_sim_imu_validate(nullptr, &field), BOTLAB_ERR_NULL);
     EXPECT_STREQ(botlab_sim_imu_fault_name(BOTLAB_SIM_IMU_FREEZE), "freeze");
     EXPECT_STREQ(botlab_sim_imu_fault_name(99), "unknown");

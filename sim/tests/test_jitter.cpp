@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 
 extern "C" {
@@ -61,11 +63,11 @@ TEST(SimJitter, ResetRepeatsAndValidates)
     const double first = botlab_sim_jitter_next_s(&j);
     botlab_sim_jitter_reset(&j);
     EXPECT_EQ(botlab_sim_jitter_next_s(&j), first);
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     c = {0.0, 0.0};
-    EXPECT_EQ(botlab_sim_jitter_validate(&c, &field), BOTLAB_ERR_PERIOD); EXPECT_STREQ(field, "period_s");
+    EXPECT_EQ(botlab_sim_jitter_validate(&c, &field), BOTLAB_ERR_PERIOD); EXPECT_STREQ(field.path, "period_s");
     c = {0.02, -1.0};
-    EXPECT_EQ(botlab_sim_jitter_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "std_s");
+    EXPECT_EQ(botlab_sim_jitter_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "std_s");
     c = {0.02, NAN};
-    EXPECT_EQ(botlab_sim_jitter_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "std_s");
+    EXPECT_EQ(botlab_sim_jitter_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "std_s");
 }

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <cstring>
 
@@ -21,9 +23,8 @@ botlab_sim_motor_config_t line105_left()
     return c;
 }
 
-botlab_status_t validate(const botlab_sim_motor_config_t &c, const char **field)
+botlab_status_t validate(const botlab_sim_motor_config_t &c, botlab_field_path_t *field)
 {
-    *field = nullptr;
     return botlab_sim_motor_validate(&c, field);
 }
 
@@ -67,32 +68,32 @@ TEST(SimMotor, CurrentIsTheResistiveShare)
 
 TEST(SimMotor, ValidatesEachField)
 {
-    const char *field;
+    botlab_field_path_t field{};
     auto c = line105_left();
     EXPECT_EQ(validate(c, &field), BOTLAB_OK);
 
     c = line105_left(); c.forward.slope = 0.0;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field, "forward.slope");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field.path, "forward.slope");
     c = line105_left(); c.forward.intercept = -0.01;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field, "forward.intercept");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field.path, "forward.intercept");
     c = line105_left(); c.forward.intercept = 1.0;  // deadband swallows full duty
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field, "forward.intercept");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field.path, "forward.intercept");
     c = line105_left(); c.reverse.slope = -1.0;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field, "reverse.slope");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field.path, "reverse.slope");
     c = line105_left(); c.reverse.intercept = 0.01;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field, "reverse.intercept");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field.path, "reverse.intercept");
     c = line105_left(); c.reverse.intercept = -1.0;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field, "reverse.intercept");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_CALIBRATION); EXPECT_STREQ(field.path, "reverse.intercept");
     c = line105_left(); c.tau_s = 0.0;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_GAIN); EXPECT_STREQ(field, "tau_s");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_GAIN); EXPECT_STREQ(field.path, "tau_s");
     c = line105_left(); c.stall_current_a = -1.0;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "stall_current_a");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "stall_current_a");
     c = line105_left(); c.polarity = 0;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_POLARITY); EXPECT_STREQ(field, "polarity");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_POLARITY); EXPECT_STREQ(field.path, "polarity");
     c = line105_left(); c.tau_s = NAN;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "tau_s");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "tau_s");
     c = line105_left(); c.forward.slope = INFINITY;
-    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "forward.slope");
+    EXPECT_EQ(validate(c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "forward.slope");
     EXPECT_EQ(botlab_sim_motor_validate(nullptr, &field), BOTLAB_ERR_NULL);
 }
 

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 
 extern "C" {
@@ -59,18 +61,18 @@ TEST(SimRub, SeededAndIndependentPerStream)
 
 TEST(SimRub, ValidatesEachField)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     botlab_sim_rub_config_t c{0.3, 1.0, 0.2};
     EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_OK);
     c = {-0.3, 1.0, 0.2};
-    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "force_n");
+    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "force_n");
     c = {0.3, 0.0, 0.2};
-    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "mean_interval_s");
+    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "mean_interval_s");
     c = {0.3, 1.0, 0.0};
-    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "mean_duration_s");
+    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "mean_duration_s");
     c = {0.0, -1.0, 0.0};
-    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "mean_interval_s");
+    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "mean_interval_s");
     c = {NAN, 1.0, 0.2};
-    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "force_n");
+    EXPECT_EQ(botlab_sim_rub_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "force_n");
     EXPECT_EQ(botlab_sim_rub_validate(nullptr, &field), BOTLAB_ERR_NULL);
 }

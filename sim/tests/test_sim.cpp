@@ -3,6 +3,8 @@
 // profile's lines and the plant's closed-form equations, never from a run.
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -11,7 +13,7 @@
 
 namespace {
 
-constexpr double kTwoPi = 2.0 * M_PI;
+constexpr double kTwoPi = 2.0 * botlab_test::kPi;
 
 // MBot #26's lines (report eq. 1-4) in the plant and in the core.
 botlab_sim_config_t mbot26()
@@ -491,85 +493,99 @@ TEST(Sim, AdvanceRefusesBadDurationsAndReportsAFullLog)
 
 TEST(Sim, EventsAreValidated)
 {
-    uint32_t bad = 99;
-    const char *field = nullptr;
     std::vector<botlab_sim_event_t> ev{command_at(1.0, fixture_pwm(0.1, 0.1)), command_at(0.5, fixture_pwm(0, 0))};
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 2, &bad, &field), BOTLAB_ERR_LIMITS);
-    EXPECT_EQ(bad, 1u);
-    EXPECT_STREQ(field, "time_s");
+    auto check = [](const botlab_sim_event_t *events, uint32_t count) {
+        botlab_field_path_t where{};
+        const botlab_status_t st = botlab_sim_validate_events(events, count, &where);
+        return std::make_pair(st, std::string(where.path));
+    };
+    EXPECT_EQ(check(ev.data(), 2), std::make_pair(BOTLAB_ERR_LIMITS, std::string("events[1].time_s")));
     ev = {command_at(-1.0, fixture_pwm(0, 0))};
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_RANGE);
+    EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_RANGE, std::string("events[0].time_s")));
     ev = {command_at(NAN, fixture_pwm(0, 0))};
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_NONFINITE, std::string("events[0].time_s")));
     ev = {command_at(0.0, fixture_pwm(NAN, 0))};
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(field, "command");
+    EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_NONFINITE, std::string("events[0].command")));
     auto e = command_at(0.0, fixture_pwm(0, 0));
     e.command.mode = static_cast<botlab_drive_mode_t>(9);
-    EXPECT_EQ(botlab_sim_validate_events(&e, 1, &bad, &field), BOTLAB_ERR_MODE);
-    EXPECT_STREQ(field, "command.mode");
-    ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_IMU_FAULT, 7)};
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_MODE);
-    EXPECT_STREQ(field, "value");
+    EXPECT_EQ(check(&e, 1), std::make_pair(BOTLAB_ERR_MODE, std::string("events[0].command.mode")));
+    ev = {command_at(0.0, fixture_pwm(0, 0)), command_at(0.1, fixture_pwm(0, 0)),
+          value_event_at(0.2, BOTLAB_SIM_EVENT_IMU_FAULT, 7)};
+    EXPECT_EQ(check(ev.data(), 3), std::make_pair(BOTLAB_ERR_MODE, std::string("events[2].value")));
     ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_TERRAIN, -1)};
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_MODE);
+    EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_MODE, std::string("events[0].value")));
     ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_KIND_COUNT, 0)};  // the first unknown kind
-    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &bad, &field), BOTLAB_ERR_MODE);
-    EXPECT_STREQ(field, "kind");
-    EXPECT_EQ(botlab_sim_validate_events(nullptr, 1, &bad, &field), BOTLAB_ERR_NULL);
-    EXPECT_EQ(botlab_sim_validate_events(nullptr, 0, &bad, &field), BOTLAB_OK);
+    EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_MODE, std::string("events[0].kind")));
+    EXPECT_EQ(check(nullptr, 1), std::make_pair(BOTLAB_ERR_NULL, std::string("events")));
+    EXPECT_EQ(check(nullptr, 0), std::make_pair(BOTLAB_OK, std::string("")));
 }
 
-TEST(Sim, ConfigIsValidatedNamingSectionAndField)
+TEST(Sim, ConfigIsValidatedNamingTheFullPath)
 {
     struct Case {
         void (*edit)(botlab_sim_config_t &);
         botlab_status_t status;
-        const char *section, *field;
+        const char *path;
     };
     const Case cases[] = {
-        {[](botlab_sim_config_t &c) { c.physics_rate_hz = 0; }, BOTLAB_ERR_PERIOD, "sim", "physics_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.physics_rate_hz = 20; }, BOTLAB_ERR_PERIOD, "sim", "physics_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.jitter_std_s = -1; }, BOTLAB_ERR_RANGE, "sim", "jitter_std_s"},
-        {[](botlab_sim_config_t &c) { c.control_rate_hz = 0; }, BOTLAB_ERR_PERIOD, "sim", "control_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.control_rate_hz = 25; }, BOTLAB_ERR_PERIOD, "sim", "control_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.control_rate_hz = NAN; }, BOTLAB_ERR_NONFINITE, "sim", "control_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.timer_resolution_s = NAN; }, BOTLAB_ERR_NONFINITE, "sim", "timer_resolution_s"},
-        {[](botlab_sim_config_t &c) { c.left_wheel_radius_m = 0; }, BOTLAB_ERR_RADIUS, "plant", "left_wheel_radius_m"},
-        {[](botlab_sim_config_t &c) { c.right_wheel_radius_m = -1; }, BOTLAB_ERR_RADIUS, "plant", "right_wheel_radius_m"},
-        {[](botlab_sim_config_t &c) { c.wheel_base_m = 0; }, BOTLAB_ERR_BASE, "plant", "wheel_base_m"},
-        {[](botlab_sim_config_t &c) { c.body_radius_m = 0; }, BOTLAB_ERR_RADIUS, "plant", "body_radius_m"},
-        {[](botlab_sim_config_t &c) { c.mass_kg = 0; }, BOTLAB_ERR_RANGE, "plant", "mass_kg"},
-        {[](botlab_sim_config_t &c) { c.drive_load_fraction = 1.5; }, BOTLAB_ERR_RANGE, "plant", "drive_load_fraction"},
-        {[](botlab_sim_config_t &c) { c.rim_mass_kg = 0; }, BOTLAB_ERR_RANGE, "plant", "rim_mass_kg"},
-        {[](botlab_sim_config_t &c) { c.left_motor.tau_s = 0; }, BOTLAB_ERR_GAIN, "left_motor", "tau_s"},
-        {[](botlab_sim_config_t &c) { c.right_motor.forward.slope = 0; }, BOTLAB_ERR_CALIBRATION, "right_motor", "forward.slope"},
-        {[](botlab_sim_config_t &c) { c.left_encoder.polarity = 0; }, BOTLAB_ERR_POLARITY, "left_encoder", "polarity"},
-        {[](botlab_sim_config_t &c) { c.right_encoder.counts_per_rev = 0; }, BOTLAB_ERR_RESOLUTION, "right_encoder", "counts_per_rev"},
-        {[](botlab_sim_config_t &c) { c.left_rub.force_n = -1; }, BOTLAB_ERR_RANGE, "left_rub", "force_n"},
-        {[](botlab_sim_config_t &c) { c.battery.nominal_voltage_v = 0; }, BOTLAB_ERR_RANGE, "battery", "nominal_voltage_v"},
-        {[](botlab_sim_config_t &c) { c.imu.sample_rate_hz = 0; }, BOTLAB_ERR_PERIOD, "imu", "sample_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.imu.sample_rate_hz = 2000; }, BOTLAB_ERR_RANGE, "imu", "sample_rate_hz"},
-        {[](botlab_sim_config_t &c) { c.terrains[BOTLAB_SIM_TERRAIN_SAND].traction = 0; }, BOTLAB_ERR_RANGE, "sand", "traction"},
-        {[](botlab_sim_config_t &c) { c.initial_terrain = 3; }, BOTLAB_ERR_MODE, "sim", "initial_terrain"},
-        {[](botlab_sim_config_t &c) { c.region_count = 1; }, BOTLAB_ERR_NULL, "sim", "regions"},
-        {[](botlab_sim_config_t &c) { c.initial_heading_rad = INFINITY; }, BOTLAB_ERR_NONFINITE, "sim", "initial_heading_rad"},
-        {[](botlab_sim_config_t &c) { c.firmware.drive.dt_s = 0; }, BOTLAB_ERR_PERIOD, "firmware", nullptr},
-        {[](botlab_sim_config_t &c) { c.firmware.left_motor_polarity = 0; }, BOTLAB_ERR_POLARITY, "firmware", nullptr},
+        {[](botlab_sim_config_t &c) { c.physics_rate_hz = 0; }, BOTLAB_ERR_PERIOD, "physics_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.physics_rate_hz = 20; }, BOTLAB_ERR_PERIOD, "physics_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.jitter_std_s = -1; }, BOTLAB_ERR_RANGE, "jitter_std_s"},
+        {[](botlab_sim_config_t &c) { c.control_rate_hz = 0; }, BOTLAB_ERR_PERIOD, "control_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.control_rate_hz = 25; }, BOTLAB_ERR_PERIOD, "control_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.control_rate_hz = NAN; }, BOTLAB_ERR_NONFINITE, "control_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.timer_resolution_s = NAN; }, BOTLAB_ERR_NONFINITE, "timer_resolution_s"},
+        {[](botlab_sim_config_t &c) { c.left_wheel_radius_m = 0; }, BOTLAB_ERR_RADIUS, "left_wheel_radius_m"},
+        {[](botlab_sim_config_t &c) { c.right_wheel_radius_m = -1; }, BOTLAB_ERR_RADIUS, "right_wheel_radius_m"},
+        {[](botlab_sim_config_t &c) { c.wheel_base_m = 0; }, BOTLAB_ERR_BASE, "wheel_base_m"},
+        {[](botlab_sim_config_t &c) { c.body_radius_m = 0; }, BOTLAB_ERR_RADIUS, "body_radius_m"},
+        {[](botlab_sim_config_t &c) { c.mass_kg = 0; }, BOTLAB_ERR_RANGE, "mass_kg"},
+        {[](botlab_sim_config_t &c) { c.drive_load_fraction = 1.5; }, BOTLAB_ERR_RANGE, "drive_load_fraction"},
+        {[](botlab_sim_config_t &c) { c.rim_mass_kg = 0; }, BOTLAB_ERR_RANGE, "rim_mass_kg"},
+        {[](botlab_sim_config_t &c) { c.left_motor.tau_s = 0; }, BOTLAB_ERR_GAIN, "left_motor.tau_s"},
+        {[](botlab_sim_config_t &c) { c.right_motor.forward.slope = 0; }, BOTLAB_ERR_CALIBRATION, "right_motor.forward.slope"},
+        {[](botlab_sim_config_t &c) { c.left_encoder.polarity = 0; }, BOTLAB_ERR_POLARITY, "left_encoder.polarity"},
+        {[](botlab_sim_config_t &c) { c.right_encoder.counts_per_rev = 0; }, BOTLAB_ERR_RESOLUTION, "right_encoder.counts_per_rev"},
+        {[](botlab_sim_config_t &c) { c.left_rub.force_n = -1; }, BOTLAB_ERR_RANGE, "left_rub.force_n"},
+        {[](botlab_sim_config_t &c) { c.battery.nominal_voltage_v = 0; }, BOTLAB_ERR_RANGE, "battery.nominal_voltage_v"},
+        {[](botlab_sim_config_t &c) { c.battery.capacity_ah = -1; }, BOTLAB_ERR_RANGE, "battery.capacity_ah"},
+        {[](botlab_sim_config_t &c) { c.imu.sample_rate_hz = 0; }, BOTLAB_ERR_PERIOD, "imu.sample_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.imu.sample_rate_hz = 2000; }, BOTLAB_ERR_RANGE, "imu.sample_rate_hz"},
+        {[](botlab_sim_config_t &c) { c.terrains[BOTLAB_SIM_TERRAIN_SAND].traction = 0; }, BOTLAB_ERR_RANGE, "sand.traction"},
+        {[](botlab_sim_config_t &c) { c.initial_terrain = 3; }, BOTLAB_ERR_MODE, "initial_terrain"},
+        {[](botlab_sim_config_t &c) { c.region_count = 1; }, BOTLAB_ERR_NULL, "regions"},
+        {[](botlab_sim_config_t &c) { c.initial_heading_rad = INFINITY; }, BOTLAB_ERR_NONFINITE, "initial_heading_rad"},
+        {[](botlab_sim_config_t &c) { c.firmware.dt_s = 0; }, BOTLAB_ERR_PERIOD, "firmware.dt_s"},
+        {[](botlab_sim_config_t &c) { c.firmware.left_motor_polarity = 0; }, BOTLAB_ERR_POLARITY, "firmware.left_motor_polarity"},
+        {[](botlab_sim_config_t &c) { c.firmware.drive.gains.left_wheel.kp = -1; }, BOTLAB_ERR_GAIN,
+         "firmware.drive.gains.left_wheel.kp"},
     };
     for (const auto &c : cases) {
         auto cfg = fixture_config();
         c.edit(cfg);
-        const char *section = nullptr, *field = nullptr;
-        EXPECT_EQ(botlab_sim_validate(&cfg, &section, &field), c.status) << c.section << "." << (c.field ? c.field : "");
-        EXPECT_STREQ(section, c.section);
-        if (c.field != nullptr) EXPECT_STREQ(field, c.field);
+        const auto r = botlab_test::refusal(botlab_sim_validate, cfg);
+        EXPECT_EQ(r.status, c.status) << c.path;
+        EXPECT_EQ(r.path, c.path);
         std::unique_ptr<botlab_sim_t> sim(new botlab_sim_t());
         EXPECT_EQ(botlab_sim_init(sim.get(), &cfg), c.status);
     }
+    static const botlab_sim_region_t bad_regions[] = {{0, 0, 1, 1, 0}, {0, 0, 1, -1, 0}};
     auto cfg = fixture_config();
-    EXPECT_EQ(botlab_sim_validate(&cfg, nullptr, nullptr), BOTLAB_OK);
-    EXPECT_EQ(botlab_sim_validate(nullptr, nullptr, nullptr), BOTLAB_ERR_NULL);
+    cfg.regions = bad_regions;
+    cfg.region_count = 2;
+    EXPECT_EQ(botlab_test::refusal(botlab_sim_validate, cfg).path, "regions[1].y_max_m");
+    cfg = fixture_config();
+    EXPECT_EQ(botlab_test::refusal(botlab_sim_validate, cfg).status, BOTLAB_OK);
+    EXPECT_EQ(botlab_test::refusal(botlab_sim_validate, cfg).path, "");
+    EXPECT_EQ(botlab_sim_validate(nullptr, nullptr), BOTLAB_ERR_NULL);
+}
+
+TEST(Sim, DefaultConfigIsValid)
+{
+    auto cfg = botlab_sim_default_config();
+    EXPECT_EQ(botlab_test::refusal(botlab_sim_validate, cfg).status, BOTLAB_OK);
+    EXPECT_EQ(cfg.terrains[BOTLAB_SIM_TERRAIN_SAND].traction, 0.45);
+    EXPECT_EQ(cfg.seed, 1u);
 }
 
 TEST(Sim, ImmediateActions)
@@ -601,7 +617,8 @@ TEST(Sim, TheGyroReachesTheCoreAndItsFaultsAreSeen)
     cfg.imu.noise_density_rad_s_sqrt_hz = 0.002;  // a live gyro always shows noise
     cfg.firmware.heading_source = BOTLAB_HEADING_GYRODOMETRY;
     cfg.firmware.imu_health = {0.5f, 0.1f, 3u, 34.9f, 5u};
-    cfg.firmware.gyro_bias = botlab_gyro_bias_default_config(0.02f);
+    cfg.firmware.gyro_bias = botlab_gyro_bias_default_config();
+    cfg.firmware.gyro_bias.dt_s = 0.02f;
     cfg.firmware.gyrodometry = botlab_gyrodometry_report_config(0.02f);
     const auto spin = fixture_pwm(-0.4, 0.4);
     struct Case { int32_t fault; botlab_imu_state_t state; };
@@ -673,7 +690,8 @@ TEST(Sim, GyrodometryFollowsAHandTurnThatOdometryCannotSee)
     cfg.imu.noise_density_rad_s_sqrt_hz = 0.002;  // a live gyro shows noise (the monitor wants it)
     cfg.firmware.heading_source = BOTLAB_HEADING_GYRODOMETRY;
     cfg.firmware.imu_health = botlab_imu_health_default_config();
-    cfg.firmware.gyro_bias = botlab_gyro_bias_default_config(0.02f);
+    cfg.firmware.gyro_bias = botlab_gyro_bias_default_config();
+    cfg.firmware.gyro_bias.dt_s = 0.02f;
     cfg.firmware.gyrodometry = botlab_gyrodometry_report_config(0.02f);
     std::unique_ptr<botlab_sim_t> sim(new botlab_sim_t());
     ASSERT_EQ(botlab_sim_init(sim.get(), &cfg), BOTLAB_OK);

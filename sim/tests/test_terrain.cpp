@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 
 extern "C" {
@@ -36,31 +38,31 @@ TEST(SimTerrain, Names)
 
 TEST(SimTerrain, ValidatesTerrains)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     botlab_sim_terrain_t t{0.1, 0.45, 8.0};
     EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_OK);
     t = {-0.1, 0.45, 8.0};
-    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "rolling_resistance");
+    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "rolling_resistance");
     t = {0.1, 0.0, 8.0};
-    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "traction");
+    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "traction");
     t = {0.1, 0.45, 0.0};
-    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "slip_stiffness");
+    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "slip_stiffness");
     t = {0.1, NAN, 8.0};
-    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "traction");
+    EXPECT_EQ(botlab_sim_terrain_validate(&t, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "traction");
     EXPECT_EQ(botlab_sim_terrain_validate(nullptr, &field), BOTLAB_ERR_NULL);
 }
 
 TEST(SimTerrain, ValidatesRegions)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     botlab_sim_region_t r{0.0, 0.0, 1.0, 1.0, BOTLAB_SIM_TERRAIN_SAND};
     EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_OK);
     r = {2.0, 0.0, 1.0, 1.0, BOTLAB_SIM_TERRAIN_SAND};
-    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_LIMITS); EXPECT_STREQ(field, "x_max_m");
+    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_LIMITS); EXPECT_STREQ(field.path, "x_max_m");
     r = {0.0, 2.0, 1.0, 1.0, BOTLAB_SIM_TERRAIN_SAND};
-    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_LIMITS); EXPECT_STREQ(field, "y_max_m");
+    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_LIMITS); EXPECT_STREQ(field.path, "y_max_m");
     r = {0.0, 0.0, 1.0, 1.0, BOTLAB_SIM_TERRAIN_COUNT};
-    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_MODE); EXPECT_STREQ(field, "terrain");
+    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_MODE); EXPECT_STREQ(field.path, "terrain");
     r = {0.0, 0.0, INFINITY, 1.0, BOTLAB_SIM_TERRAIN_SAND};
-    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "x_max_m");
+    EXPECT_EQ(botlab_sim_region_validate(&r, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "x_max_m");
 }

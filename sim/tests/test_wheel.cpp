@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <cstring>
 
@@ -183,16 +185,16 @@ TEST(SimWheel, FactorsAreTheExponentials)
 
 TEST(SimWheel, ValidatesEachField)
 {
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     botlab_sim_wheel_config_t c{kBodyMass, kRimMass, kLoad};
     EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_OK);
     c = {0.0, kRimMass, kLoad};
-    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "body_mass_kg");
+    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "body_mass_kg");
     c = {kBodyMass, -1.0, kLoad};
-    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "rim_mass_kg");
+    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "rim_mass_kg");
     c = {kBodyMass, kRimMass, 0.0};
-    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "normal_load_n");
+    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "normal_load_n");
     c = {NAN, kRimMass, kLoad};
-    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "body_mass_kg");
+    EXPECT_EQ(botlab_sim_wheel_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "body_mass_kg");
     EXPECT_EQ(botlab_sim_wheel_validate(nullptr, &field), BOTLAB_ERR_NULL);
 }

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "botlab_test.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -127,13 +129,13 @@ TEST(SimWorld, NoWallsAndValidation)
     EXPECT_EQ(contacts.count, 0);
     EXPECT_TRUE(std::isinf(contacts.clearance_m));
     uint8_t walls[1] = {1};
-    const char *field = nullptr;
+    botlab_field_path_t field{};
     c = {walls, 0, 1, 0.5, 0.0, 0.0};
-    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "width_cells");
+    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "width_cells");
     c = {walls, 1, 0, 0.5, 0.0, 0.0};
-    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "height_cells");
+    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "height_cells");
     c = {walls, 1, 1, 0.0, 0.0, 0.0};
-    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field, "cell_m");
+    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_RANGE); EXPECT_STREQ(field.path, "cell_m");
     c = {walls, 1, 1, 0.5, NAN, 0.0};
-    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field, "origin_x_m");
+    EXPECT_EQ(botlab_sim_world_validate(&c, &field), BOTLAB_ERR_NONFINITE); EXPECT_STREQ(field.path, "origin_x_m");
 }

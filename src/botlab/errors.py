@@ -13,3 +13,8 @@ class ExperimentFailed(Exception):
     def __init__(self, message: str, result: Any) -> None:
         super().__init__(message)
         self.result = result
+
+
+class RobotCapabilityError(ValueError):
+    """The robot lacks an optional capability the experiment needs (fault
+    injection on a real robot): refused before anything is driven."""

@@ -32,6 +32,15 @@ class ConfigFileError(ValueError):
         super().__init__(f"{where}: {reason}")
 
 
+class WrongFileKind(ConfigFileError):
+    """A file of another kind was given (a calibration for a profile, or the
+    other way round); ``kind`` is what it is: "profile" or "calibration"."""
+
+    def __init__(self, path: str | os.PathLike[str], kind: str, reason: str) -> None:
+        super().__init__(path, None, reason)
+        self.kind = kind
+
+
 _HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
 _ASSIGN = re.compile(r"^\s*([A-Za-z0-9_\-.\"' ]+?)\s*=")
 

@@ -1,17 +1,35 @@
 /* The robot-side drive controller: from a command to two wheel duties.
  *
- * Modes (per command):
+ * Modes (per command): the mode table k_modes of drive.c, one row per mode
+ * (its columns are the row's fields; "-" = false / none):
+ *
+ *   mode            takes_duties  frame_loops  frame_feedforward  wheel_loops  wheel_feedforward
+ *   PWM             yes           -            -                  -            -
+ *   OPEN_LOOP       -             -            -                  -            always
+ *   WHEEL_PID       -             -            -                  yes          cfg.wheel_feedforward
+ *   FRAME_SIMPLE    -             yes          -                  yes          -
+ *   FRAME_ADVANCED  -             yes          yes                yes          always
+ *
  *   PWM             duty_left/right passed through (clamped to [-1, 1]).
  *   OPEN_LOOP       wheel set-points -> calibration feed-forward only:
  *                       duty = cal(speed_sp)
  *   WHEEL_PID       duty = [cal(speed_sp) if wheel_feedforward] + PID_w(speed_sp - speed)
- *   FRAME_SIMPLE    (report Fig. 9) frame PIDs feed the wheel PIDs, no feed-forward:
+ *   FRAME_SIMPLE    ("Botlab: Motion and Odometry", Fig. 9) frame PIDs feed the wheel PIDs, no feed-forward:
  *                       v_cmd = PID_v(v_sp - v),  w_cmd = PID_w(w_sp - w)
  *                       wheel set-points = IK(v_cmd, w_cmd); duty = PID_wheel(...)
  *   FRAME_ADVANCED  (report Fig. 10) the same plus feed-forward at both levels
- *                   and integral saturation:
+ *                   and integral saturation (the latter is in its gains,
+ *                   BOTLAB_GAINS_FRAME_ADVANCED, not in the mode):
  *                       v_cmd = v_sp + PID_v(v_sp - v),  w_cmd = w_sp + PID_w(w_sp - w)
  *                       duty  = cal(speed_sp) + PID_wheel(speed_sp - speed)
+ *   Without frame loops the wheel set-points are IK(v_sp, w_sp); without
+ *   wheel loops the duty is the feed-forward alone.
+ *
+ * Adding a drive mode: one row in BOTLAB_DRIVE_MODE_VALUES below (the next
+ * value, before the count) and one row in k_modes (drive.c, indexed by the
+ * enum; a static assertion there fails when the rows and the enum differ in
+ * number), and a line in the table above.  The mode is then accepted by
+ * botlab_drive_command and bound to Python as DriveMode.<NAME>.
  *
  * Set-points: PWM takes duties; OPEN_LOOP and WHEEL_PID take either wheel
  * speeds or a body velocity (vx, wz) through inverse kinematics; the frame
@@ -76,11 +94,18 @@
  *     on that tick, PIDs reset, BOTLAB_ERR_NONFINITE returned; the output's
  *     v_m_s and w_rad_s are 0 then;
  *   - duties are always finite and within [-1, 1].
+ *
+ * Configuration: the field tables below (params.h) hold every default, range
+ * and doc.  By hand in botlab_drive_validate, after the table: each loop's
+ * d_cutoff_hz below 1 / (2 dt_s) (NYQUIST, "gains.turn.d_cutoff_hz"), and
+ * the frame loops' limits 2 m and 4 m / b finite in float (m the resolved
+ * max wheel speed): RANGE on "max_wheel_speed_m_s", then on "wheel_base_m".
  */
 #ifndef BOTLAB_DRIVE_H
 #define BOTLAB_DRIVE_H
 
 #include <stdbool.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 #include "botlab/pid.h"
 #include "botlab/wheel_calibration.h"
@@ -89,60 +114,113 @@
 extern "C" {
 #endif
 
+#define BOTLAB_DRIVE_MODE_VALUES(V) \
+    V(BOTLAB_DRIVE_, PWM, 0, "duty_left/right passed through, clamped to [-1, 1]") \
+    V(BOTLAB_DRIVE_, OPEN_LOOP, 1, "calibration feed-forward only: duty = cal(speed set-point)") \
+    V(BOTLAB_DRIVE_, WHEEL_PID, 2, "wheel PIDs, plus the calibration feed-forward if wheel_feedforward") \
+    V(BOTLAB_DRIVE_, FRAME_SIMPLE, 3, "frame PIDs feed the wheel PIDs, no feed-forward (report Fig. 9)") \
+    V(BOTLAB_DRIVE_, FRAME_ADVANCED, 4, "frame and wheel PIDs with feed-forward at both levels (report Fig. 10)")
 typedef enum {
-    BOTLAB_DRIVE_PWM = 0,
-    BOTLAB_DRIVE_OPEN_LOOP = 1,
-    BOTLAB_DRIVE_WHEEL_PID = 2,
-    BOTLAB_DRIVE_FRAME_SIMPLE = 3,
-    BOTLAB_DRIVE_FRAME_ADVANCED = 4,
-    BOTLAB_DRIVE_MODE_COUNT = 5
+    BOTLAB_DRIVE_MODE_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_DRIVE_MODE_COUNT
 } botlab_drive_mode_t;
 
+#define BOTLAB_SETPOINT_KIND_VALUES(V) \
+    V(BOTLAB_SETPOINT_, BODY, 0, "a body velocity: vx_m_s, wz_rad_s") \
+    V(BOTLAB_SETPOINT_, WHEELS, 1, "two rim speeds: left_m_s, right_m_s")
 typedef enum {
-    BOTLAB_SETPOINT_BODY = 0,  /* vx_m_s, wz_rad_s */
-    BOTLAB_SETPOINT_WHEELS = 1 /* left_m_s, right_m_s (rim speeds) */
+    BOTLAB_SETPOINT_KIND_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_SETPOINT_KIND_COUNT
 } botlab_setpoint_kind_t;
 
+/* A command is not a config (botlab_drive_command checks it, refusing a
+ * non-finite value before an unknown mode); its table gives the binding. */
+#define BOTLAB_DRIVE_COMMAND_FIELDS(F, E, S) \
+    E(botlab_drive_mode_t, mode, BOTLAB_DRIVE_PWM, BOTLAB_DRIVE_MODE_COUNT, "how the command is followed") \
+    E(botlab_setpoint_kind_t, kind, BOTLAB_SETPOINT_BODY, BOTLAB_SETPOINT_KIND_COUNT, \
+      "velocity modes: which set-point is given") \
+    F(float, vx_m_s, 0.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NONFINITE, "m/s", \
+      "body set-point, forward speed") \
+    F(float, wz_rad_s, 0.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NONFINITE, "rad/s", \
+      "body set-point, yaw rate") \
+    F(float, left_m_s, 0.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NONFINITE, "m/s", \
+      "wheel set-point, left rim speed") \
+    F(float, right_m_s, 0.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NONFINITE, "m/s", \
+      "wheel set-point, right rim speed") \
+    F(float, duty_left, 0.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NONFINITE, "", \
+      "PWM mode: left duty, clamped to [-1, 1]") \
+    F(float, duty_right, 0.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NONFINITE, "", \
+      "PWM mode: right duty, clamped to [-1, 1]")
+
 typedef struct {
-    botlab_drive_mode_t mode;
-    botlab_setpoint_kind_t kind;
-    float vx_m_s, wz_rad_s;       /* body set-point */
-    float left_m_s, right_m_s;    /* wheel set-points */
-    float duty_left, duty_right;  /* PWM mode */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_COMMAND_FIELDS)
 } botlab_drive_command_t;
 
-/* Gains of one loop; the integral limit clamps the integral term to
- * [-integral_limit, +integral_limit] in the loop's output units. */
+/* Gains of one loop, in the loop's units (wheels: duty per m/s; forward:
+ * m/s per m/s; turn: rad/s per rad/s).  By hand in botlab_drive_validate:
+ * d_cutoff_hz below 1 / (2 dt_s), NYQUIST (the period is the drive's). */
+#define BOTLAB_DRIVE_LOOP_GAINS_FIELDS(F, E, S) \
+    F(float, kp, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output/error", \
+      "proportional gain") \
+    F(float, ki, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output/(error s)", \
+      "integral gain") \
+    F(float, kd, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output s/error", \
+      "derivative gain") \
+    F(float, d_cutoff_hz, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NYQUIST, "Hz", \
+      "derivative low-pass cutoff, below 1 / (2 dt_s); 0 = unfiltered") \
+    F(float, integral_limit, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "output", \
+      "the integral term is clamped to [-integral_limit, +integral_limit]") \
+    F(float, integral_band, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "error", \
+      "integrate only while |error| <= band (pid.h); 0 = always")
+
 typedef struct {
-    float kp, ki, kd;
-    float d_cutoff_hz;     /* 0 = unfiltered */
-    float integral_limit;  /* >= 0 */
-    float integral_band;   /* >= 0: integrate only while |error| <= band (pid.h); 0 = always */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_LOOP_GAINS_FIELDS)
 } botlab_drive_loop_gains_t;
 
+#define BOTLAB_DRIVE_GAINS_FIELDS(F, E, S) \
+    S(botlab_drive_loop_gains_t, left_wheel, drive_loop_gains, "left wheel loop: duty per m/s") \
+    S(botlab_drive_loop_gains_t, right_wheel, drive_loop_gains, "right wheel loop: duty per m/s") \
+    S(botlab_drive_loop_gains_t, forward, drive_loop_gains, "forward frame loop: m/s per m/s") \
+    S(botlab_drive_loop_gains_t, turn, drive_loop_gains, "turn frame loop: rad/s per rad/s")
+
 typedef struct {
-    botlab_drive_loop_gains_t left_wheel, right_wheel; /* duty per m/s */
-    botlab_drive_loop_gains_t forward;                 /* m/s per m/s */
-    botlab_drive_loop_gains_t turn;                    /* rad/s per rad/s */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_GAINS_FIELDS)
 } botlab_drive_gains_t;
 
+#define BOTLAB_GAINS_PRESET_VALUES(V) \
+    V(BOTLAB_GAINS_, WHEEL_PID, 0, "report table 1") \
+    V(BOTLAB_GAINS_, FRAME_SIMPLE, 1, "report table 3") \
+    V(BOTLAB_GAINS_, FRAME_ADVANCED, 2, "report table 4, with integral saturation")
 typedef enum {
-    BOTLAB_GAINS_WHEEL_PID = 0,      /* report table 1 */
-    BOTLAB_GAINS_FRAME_SIMPLE = 1,   /* report table 3 */
-    BOTLAB_GAINS_FRAME_ADVANCED = 2, /* report table 4 */
-    BOTLAB_GAINS_PRESET_COUNT = 3
+    BOTLAB_GAINS_PRESET_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_GAINS_PRESET_COUNT
 } botlab_gains_preset_t;
 
+/* The default dt_s is the 50 Hz control period; the default calibrations
+ * are wheel_calibration's. */
+#define BOTLAB_DRIVE_CONFIG_FIELDS(F, E, S) \
+    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "nominal control period") \
+    F(float, wheel_base_m, 0.15f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
+      "nominal wheel base") \
+    S(botlab_wheel_calibration_config_t, left_calibration, wheel_calibration, \
+      "left wheel's duty lines (feed-forward, max speed)") \
+    S(botlab_wheel_calibration_config_t, right_calibration, wheel_calibration, \
+      "right wheel's duty lines (feed-forward, max speed)") \
+    S(botlab_drive_gains_t, gains, drive_gains, "the four loops' gains") \
+    F(bool, wheel_feedforward, true, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
+      "WHEEL_PID: add the calibration feed-forward to the wheel PIDs") \
+    F(float, max_accel_m_s2, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m/s^2", \
+      "forward acceleration limit of the body set-point; 0 = unlimited") \
+    F(float, max_angular_accel_rad_s2, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, \
+      "rad/s^2", "angular acceleration limit of the body set-point; 0 = unlimited") \
+    F(float, max_wheel_speed_m_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m/s", \
+      "saturation of the wheel set-points; 0 = from the calibrations at |duty| = 1") \
+    F(float, command_timeout_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "duty 0 once the command is older; 0 = never")
+
 typedef struct {
-    float dt_s;                    /* nominal control period, > 0 */
-    float wheel_base_m;            /* nominal, > 0 */
-    botlab_wheel_calibration_config_t left_calibration, right_calibration;
-    botlab_drive_gains_t gains;
-    bool wheel_feedforward;        /* WHEEL_PID: add calibration feed-forward */
-    float max_accel_m_s2;          /* >= 0, 0 = unlimited */
-    float max_angular_accel_rad_s2;/* >= 0, 0 = unlimited */
-    float max_wheel_speed_m_s;     /* >= 0, 0 = from calibration */
-    float command_timeout_s;       /* >= 0, 0 = never */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_CONFIG_FIELDS)
 } botlab_drive_config_t;
 
 typedef struct {
@@ -174,16 +252,20 @@ typedef struct {
  * the feed-forward carries the command, the integral only the model error). */
 botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset);
 
-/* Checks cfg; on error *field (if field != NULL) names the field as a path:
- * "dt_s" (PERIOD), "wheel_base_m" (BASE), "left_calibration.forward.slope"
- * (CALIBRATION, the wheel_calibration rules), "gains.left_wheel.kp" (GAIN),
- * "gains.turn.d_cutoff_hz" (NYQUIST: must be below 1 / (2 dt_s)),
- * "gains.forward.integral_limit" (LIMITS when negative), "max_accel_m_s2",
- * "max_angular_accel_rad_s2", "max_wheel_speed_m_s", "command_timeout_s"
- * (RANGE when negative); "max_wheel_speed_m_s" and "wheel_base_m" (RANGE)
- * also when the frame loops' limits 2 m and 4 m / b overflow float (m the
- * resolved max wheel speed); any non-finite value: NONFINITE with its name. */
-botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, const char **field);
+/* The tables' defaults (all gains 0: use a preset to drive). */
+botlab_drive_loop_gains_t botlab_drive_loop_gains_default_config(void);
+botlab_drive_gains_t botlab_drive_gains_default_config(void);
+botlab_drive_config_t botlab_drive_default_config(void);
+
+/* Check the tables' rows in order, then the rules by hand (header comment),
+ * and write the first refused field's path into *where (params.h; NULL
+ * allowed): "dt_s", "left_calibration.forward.slope", "gains.left_wheel.kp",
+ * "gains.turn.d_cutoff_hz", "max_wheel_speed_m_s", ...; a NULL cfg is
+ * "cfg".  The loops' own validate cannot check d_cutoff_hz against a period
+ * it does not hold: botlab_drive_validate does. */
+botlab_status_t botlab_drive_loop_gains_validate(const botlab_drive_loop_gains_t *cfg, botlab_field_path_t *where);
+botlab_status_t botlab_drive_gains_validate(const botlab_drive_gains_t *cfg, botlab_field_path_t *where);
+botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_config_t *cfg);
 /* Clears PIDs, shaping and the command (duty 0 until the next command). */
 void botlab_drive_reset(botlab_drive_t *drive);

@@ -3,7 +3,7 @@
  *     counts_per_rev = encoder_resolution * gear_ratio         (20 * 78 = 1560)
  *     dcounts        = polarity * (int32_t)(raw[k] - raw[k-1])  (mod 2^32: the
  *                      32-bit counter may wrap; any |dcounts| < 2^31 is exact)
- *     dphi_rad       = 2 pi dcounts / counts_per_rev            (report eq. 9)
+ *     dphi_rad       = 2 pi dcounts / counts_per_rev            ("Botlab: Motion and Odometry", eq. 9)
  *     arc_m          = wheel_radius_m * dphi_rad                (report eq. 10)
  *     speed_m_s      = arc_m / measured_dt_s
  *
@@ -48,17 +48,31 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+/* Field table (params.h), the MBot's numbers as defaults.  By hand in
+ * validate, after the table: polarity 0 (POLARITY); the product
+ * encoder_resolution * gear_ratio and the angle of 2^31 counts overflowing
+ * float (NONFINITE "gear_ratio"), the arc of 2^31 counts overflowing
+ * (RANGE "wheel_radius_m"). */
+#define BOTLAB_ENCODER_CONFIG_FIELDS(F, E, S) \
+    F(int32_t, encoder_resolution, 20, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, \
+      "counts/rev", "counts per motor-shaft revolution") \
+    F(float, gear_ratio, 78.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "", \
+      "motor revolutions per wheel revolution") \
+    F(float, wheel_radius_m, 0.042f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
+      "nominal wheel radius") \
+    F(int8_t, polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
+      "+1 or -1: the sign that makes forward positive") \
+    F(float, max_speed_m_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m/s", \
+      "plausibility guard: fastest believable rim speed; 0 = no guard")
+
 typedef struct {
-    int32_t encoder_resolution; /* counts per motor-shaft revolution, > 0 */
-    float gear_ratio;           /* motor revolutions per wheel revolution, > 0 */
-    float wheel_radius_m;       /* nominal, > 0 */
-    int8_t polarity;            /* +1 or -1: sign that makes forward positive */
-    float max_speed_m_s;        /* >= 0: plausibility guard (above); 0 = none */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_ENCODER_CONFIG_FIELDS)
 } botlab_encoder_config_t;
 
 typedef struct {
@@ -81,9 +95,11 @@ typedef struct {
     uint32_t implausible_samples;
 } botlab_encoder_t;
 
-/* Fields: as above; max_speed_m_s negative is RANGE, not finite NONFINITE.
- * 2^31 counts overflowing float: as angle NONFINITE "gear_ratio", as arc RANGE "wheel_radius_m". */
-botlab_status_t botlab_encoder_validate(const botlab_encoder_config_t *cfg, const char **field);
+/* The table's defaults (MBot: 20 counts, 78:1, 42 mm, no guard). */
+botlab_encoder_config_t botlab_encoder_default_config(void);
+/* Checks cfg (rules at the table); the refused field's path goes to *where
+ * (if not NULL), "" on success, "cfg" for a NULL cfg. */
+botlab_status_t botlab_encoder_validate(const botlab_encoder_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_encoder_init(botlab_encoder_t *enc, const botlab_encoder_config_t *cfg);
 void botlab_encoder_reset(botlab_encoder_t *enc);
 botlab_status_t botlab_encoder_step(botlab_encoder_t *enc, uint32_t raw_count, float measured_dt_s,

@@ -53,6 +53,7 @@
 
 #include <stdint.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 #include "botlab/encoder.h"
 #include "botlab/odometry.h"
 #include "botlab/drive.h"
@@ -66,20 +67,81 @@ extern "C" {
 
 #define BOTLAB_FIRMWARE_ENCODER_SPEED_MARGIN 4.0f
 
+#define BOTLAB_HEADING_SOURCE_VALUES(V) \
+    V(BOTLAB_HEADING_, ODOMETRY, 0, "wheels only (the MBot firmware)") \
+    V(BOTLAB_HEADING_, GYRODOMETRY, 1, "wheels and gyro, with the IMU monitor")
 typedef enum {
-    BOTLAB_HEADING_ODOMETRY = 0,    /* wheels only (the MBot firmware) */
-    BOTLAB_HEADING_GYRODOMETRY = 1  /* wheels and gyro, with the IMU monitor */
+    BOTLAB_HEADING_SOURCE_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_HEADING_SOURCE_COUNT
 } botlab_heading_source_t;
 
+/* Field table of the firmware config (params.h), in three parts:
+ *
+ * SHARED: the robot's physical parameters, declared once here and handed
+ *   down into the sub-configs that also hold them (BOTLAB_FIRMWARE_HANDED_DOWN
+ *   below).  In a firmware config the sub-configs' own copies of these
+ *   fields are IGNORED: validate and init work on a copy of the config in
+ *   which each handed-down field has been overwritten with the firmware
+ *   field (botlab_firmware_used_config), and a handed-down value that a
+ *   sub-config refuses is reported at the firmware field ("wheel_base_m",
+ *   not "drive.wheel_base_m").  The standalone configs (drive, odometry,
+ *   encoder) keep their fields for standalone use.
+ * WHEELS: always validated, in row order; nested paths are full
+ *   ("drive.gains.left_wheel.kp", "left_encoder.polarity").
+ * GYRO: validated and used only with heading_source GYRODOMETRY.
+ * By hand in validate: a motor polarity of 0 (POLARITY). */
+#define BOTLAB_FIRMWARE_SHARED_FIELDS(F, E, S) \
+    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "nominal control period (50 Hz), handed down to the drive and the gyro modules") \
+    F(float, wheel_base_m, 0.15f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
+      "nominal wheel base, handed down to the odometry and the drive") \
+    F(float, wheel_radius_m, 0.042f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
+      "nominal wheel radius, handed down to both encoders") \
+    F(float, gear_ratio, 78.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "", \
+      "motor revolutions per wheel revolution, handed down to both encoders") \
+    F(int32_t, encoder_resolution, 20, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, \
+      "counts/rev", "counts per motor-shaft revolution, handed down to both encoders")
+
+#define BOTLAB_FIRMWARE_WHEEL_FIELDS(F, E, S) \
+    S(botlab_encoder_config_t, left_encoder, encoder, "left wheel's encoder (geometry handed down)") \
+    S(botlab_encoder_config_t, right_encoder, encoder, "right wheel's encoder (geometry handed down)") \
+    S(botlab_odometry_config_t, odometry, odometry, "odometry (wheel_base_m handed down)") \
+    S(botlab_drive_config_t, drive, drive, "drive controller (dt_s, wheel_base_m handed down)") \
+    F(int8_t, left_motor_polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
+      "+1 or -1: sign from a 'drives forward' duty to the left H-bridge") \
+    F(int8_t, right_motor_polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
+      "+1 or -1: sign from a 'drives forward' duty to the right H-bridge") \
+    E(botlab_heading_source_t, heading_source, BOTLAB_HEADING_ODOMETRY, BOTLAB_HEADING_SOURCE_COUNT, \
+      "where the heading increment comes from")
+
+#define BOTLAB_FIRMWARE_GYRO_FIELDS(F, E, S) \
+    S(botlab_imu_health_config_t, imu_health, imu_health, "IMU monitor, used with GYRODOMETRY") \
+    S(botlab_gyro_bias_config_t, gyro_bias, gyro_bias, "gyro bias estimator, used with GYRODOMETRY (dt_s handed down)") \
+    S(botlab_gyrodometry_config_t, gyrodometry, gyrodometry, "gyrodometry, used with GYRODOMETRY (dt_s handed down)")
+
+#define BOTLAB_FIRMWARE_CONFIG_FIELDS(F, E, S) \
+    BOTLAB_FIRMWARE_SHARED_FIELDS(F, E, S) \
+    BOTLAB_FIRMWARE_WHEEL_FIELDS(F, E, S) \
+    BOTLAB_FIRMWARE_GYRO_FIELDS(F, E, S)
+
+/* The handed-down fields: H(sub_config, sub_field, firmware_field) sets
+ * cfg.sub_config.sub_field = cfg.firmware_field (the same type, so the same
+ * value reaches the same place as when the caller set each copy). */
+#define BOTLAB_FIRMWARE_HANDED_DOWN(H) \
+    H(drive, dt_s, dt_s) \
+    H(gyro_bias, dt_s, dt_s) \
+    H(gyrodometry, dt_s, dt_s) \
+    H(odometry, wheel_base_m, wheel_base_m) \
+    H(drive, wheel_base_m, wheel_base_m) \
+    H(left_encoder, wheel_radius_m, wheel_radius_m) \
+    H(right_encoder, wheel_radius_m, wheel_radius_m) \
+    H(left_encoder, gear_ratio, gear_ratio) \
+    H(right_encoder, gear_ratio, gear_ratio) \
+    H(left_encoder, encoder_resolution, encoder_resolution) \
+    H(right_encoder, encoder_resolution, encoder_resolution)
+
 typedef struct {
-    botlab_encoder_config_t left_encoder, right_encoder;
-    botlab_odometry_config_t odometry;
-    botlab_drive_config_t drive;
-    int8_t left_motor_polarity, right_motor_polarity; /* +1 or -1 */
-    botlab_heading_source_t heading_source;
-    botlab_imu_health_config_t imu_health;   /* used with GYRODOMETRY */
-    botlab_gyro_bias_config_t gyro_bias;     /* used with GYRODOMETRY */
-    botlab_gyrodometry_config_t gyrodometry; /* used with GYRODOMETRY */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_FIRMWARE_CONFIG_FIELDS)
 } botlab_firmware_config_t;
 
 typedef struct {
@@ -114,7 +176,18 @@ typedef struct {
     botlab_gyrodometry_t gyrodometry;
 } botlab_firmware_t;
 
-botlab_status_t botlab_firmware_validate(const botlab_firmware_config_t *cfg, const char **field);
+/* The table's defaults (the sub-configs' own defaults inside). */
+botlab_firmware_config_t botlab_firmware_default_config(void);
+/* The config as the firmware uses it: *cfg with the handed-down fields
+ * copied into the sub-configs (a NULL cfg gives the defaults, handed down). */
+botlab_firmware_config_t botlab_firmware_used_config(const botlab_firmware_config_t *cfg);
+/* Checks the used config (above); the refused field's full path goes to
+ * *where (if not NULL): "dt_s", "left_encoder.polarity",
+ * "drive.gains.left_wheel.kp", "gyro_bias.time_constant_s"; "" on success,
+ * "cfg" for a NULL cfg. */
+botlab_status_t botlab_firmware_validate(const botlab_firmware_config_t *cfg, botlab_field_path_t *where);
+/* Validates, then initialises every module from the used config (fw->cfg
+ * is the used config). */
 botlab_status_t botlab_firmware_init(botlab_firmware_t *fw, const botlab_firmware_config_t *cfg);
 void botlab_firmware_reset(botlab_firmware_t *fw);
 botlab_status_t botlab_firmware_command(botlab_firmware_t *fw, const botlab_drive_command_t *cmd);

@@ -26,16 +26,26 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+/* Field table (params.h).  By hand in validate, after the table:
+ * ceil(settle_time_s / dt_s) below 2^31 ticks (RANGE, "settle_time_s"). */
+#define BOTLAB_GYRO_BIAS_CONFIG_FIELDS(F, E, S) \
+    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "loop period (the 50 Hz control period; callers set their own)") \
+    F(float, time_constant_s, 10.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_GAIN, "s", \
+      "low-pass time constant after the running-mean phase") \
+    F(float, settle_time_s, 0.2f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "still this long before samples count (the body stops rocking)") \
+    F(float, max_abs_rate_rad_s, 0.1f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_LIMITS, "rad/s", \
+      "readings beyond are motion, not bias (above a MEMS zero-rate offset, below a hand turn)")
+
 typedef struct {
-    float dt_s;               /* loop period, > 0 */
-    float time_constant_s;    /* > 0: low-pass after the running-mean phase */
-    float settle_time_s;      /* >= 0: still this long before samples count */
-    float max_abs_rate_rad_s; /* > 0: readings beyond are motion, not bias */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_GYRO_BIAS_CONFIG_FIELDS)
 } botlab_gyro_bias_config_t;
 
 typedef struct {
@@ -48,14 +58,13 @@ typedef struct {
     float bias_rad_s;
 } botlab_gyro_bias_t;
 
-/* dt_s given; time constant 10 s, settle 0.2 s, gate 0.1 rad/s (5.7 deg/s,
- * above a MEMS gyro's zero-rate offset, below a hand turning the robot). */
-botlab_gyro_bias_config_t botlab_gyro_bias_default_config(float dt_s);
-/* Checks cfg; on error *field names the field (NULL on success): dt_s
- * (NONFINITE / PERIOD), time_constant_s (NONFINITE / GAIN when <= 0),
- * settle_time_s (NONFINITE / RANGE when < 0 or ceil(settle/dt) beyond 2^31),
- * max_abs_rate_rad_s (NONFINITE / LIMITS when <= 0).  NULL: BOTLAB_ERR_NULL. */
-botlab_status_t botlab_gyro_bias_validate(const botlab_gyro_bias_config_t *cfg, const char **field);
+/* The table's defaults (dt_s 0.02 s: callers running at another rate set
+ * dt_s themselves). */
+botlab_gyro_bias_config_t botlab_gyro_bias_default_config(void);
+/* Checks the table's rows in order, then the settle-tick rule, and writes
+ * the refused field's path into *where (params.h; NULL allowed); a NULL
+ * cfg is ERR_NULL, "cfg". */
+botlab_status_t botlab_gyro_bias_validate(const botlab_gyro_bias_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_gyro_bias_init(botlab_gyro_bias_t *b, const botlab_gyro_bias_config_t *cfg);
 /* Estimate back to 0, no samples, not still. */
 void botlab_gyro_bias_reset(botlab_gyro_bias_t *b);

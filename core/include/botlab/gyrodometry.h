@@ -1,4 +1,4 @@
-/* Gyrodometry: the report's Algorithm 1 on per-step heading increments,
+/* Gyrodometry: the report's ("Botlab: Motion and Odometry") Algorithm 1 on per-step heading increments,
  * guarded by the IMU health monitor (imu_health.h).
  *
  * Inputs of one step:
@@ -43,6 +43,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -51,18 +52,33 @@ extern "C" {
 /* The report's threshold: 0.005 rad per step (tuned by hand at its loop rate). */
 #define BOTLAB_GYRODOMETRY_REPORT_THRESHOLD_RAD 0.005f
 
+#define BOTLAB_GYRODOMETRY_SOURCE_VALUES(V) \
+    V(BOTLAB_GYRODOMETRY_SOURCE_, ODOMETRY, 0, "the odometry increment") \
+    V(BOTLAB_GYRODOMETRY_SOURCE_, GYRO, 1, "the gyro increment (they disagreed by more than the threshold)") \
+    V(BOTLAB_GYRODOMETRY_SOURCE_, NONE, 2, "odometry increment non-finite") \
+    V(BOTLAB_GYRODOMETRY_SOURCE_, PENDING, 3, "provisional: the gyro's choice held aside")
 typedef enum {
-    BOTLAB_GYRODOMETRY_SOURCE_ODOMETRY = 0,
-    BOTLAB_GYRODOMETRY_SOURCE_GYRO = 1,
-    BOTLAB_GYRODOMETRY_SOURCE_NONE = 2, /* odometry increment non-finite */
-    BOTLAB_GYRODOMETRY_SOURCE_PENDING = 3 /* provisional: the gyro's choice held aside */
+    BOTLAB_GYRODOMETRY_SOURCE_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_GYRODOMETRY_SOURCE_COUNT
 } botlab_gyrodometry_source_t;
 
+/* Field table (params.h); the defaults are the report's preset at 50 Hz.
+ * By hand in validate, after the table: exactly one of the two thresholds
+ * > 0, and threshold_rate_rad_s * dt_s a positive finite float (RANGE,
+ * "threshold"). */
+#define BOTLAB_GYRODOMETRY_CONFIG_FIELDS(F, E, S) \
+    F(float, threshold_per_step_rad, BOTLAB_GYRODOMETRY_REPORT_THRESHOLD_RAD, 0.0f, BOTLAB_INF_F, \
+      BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad", \
+      "gyro wins when the increments differ by more; 0 = use the rate form") \
+    F(float, threshold_rate_rad_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad/s", \
+      "the threshold as a rate, times dt_s per step; 0 = use the per-step form") \
+    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "loop period (the 50 Hz control period; callers set their own)") \
+    F(bool, use_health, true, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
+      "trust the gyro only when the IMU health monitor does; false: the report's unmonitored algorithm")
+
 typedef struct {
-    float threshold_per_step_rad; /* >= 0 */
-    float threshold_rate_rad_s;   /* >= 0; exactly one of the two is > 0 */
-    float dt_s;                   /* loop period, > 0 */
-    bool use_health;              /* false: the report's unmonitored algorithm */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_GYRODOMETRY_CONFIG_FIELDS)
 } botlab_gyrodometry_config_t;
 
 typedef struct {
@@ -77,14 +93,14 @@ typedef struct {
     float pending_rad;         /* provisional corrections held aside */
 } botlab_gyrodometry_t;
 
-/* The report's preset: 0.005 rad per step, monitored (use_health = true). */
+/* The table's defaults: the report's preset at dt_s = 0.02 s. */
+botlab_gyrodometry_config_t botlab_gyrodometry_default_config(void);
+/* The report's preset at another loop period: the defaults with dt_s. */
 botlab_gyrodometry_config_t botlab_gyrodometry_report_config(float dt_s);
-/* Checks cfg; on error *field names the field (NULL on success):
- * dt_s (NONFINITE / PERIOD), threshold_per_step_rad, threshold_rate_rad_s
- * (NONFINITE, or RANGE when negative), "threshold" (RANGE) when both or
- * neither is > 0, or when the rate form times dt_s is not a positive finite
- * float.  NULL cfg: BOTLAB_ERR_NULL. */
-botlab_status_t botlab_gyrodometry_validate(const botlab_gyrodometry_config_t *cfg, const char **field);
+/* Checks the table's rows in order, then the threshold rule, and writes the
+ * refused field's path into *where (params.h; NULL allowed); a NULL cfg is
+ * ERR_NULL, "cfg". */
+botlab_status_t botlab_gyrodometry_validate(const botlab_gyrodometry_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_gyrodometry_init(botlab_gyrodometry_t *g, const botlab_gyrodometry_config_t *cfg);
 /* Heading sum, difference, source and counters back to 0 / ODOMETRY. */
 void botlab_gyrodometry_reset(botlab_gyrodometry_t *g);

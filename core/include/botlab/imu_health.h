@@ -1,7 +1,7 @@
 /* IMU health monitor: decides, every control tick, whether the gyro may be
  * trusted by gyrodometry (gyrodometry.h) and the bias estimator (gyro_bias.h).
  *
- * The report switched gyrodometry off because its IMU often did not start or
+ * The report ("Botlab: Motion and Odometry") switched gyrodometry off because its IMU often did not start or
  * froze, and a gyro reading zero was then trusted.  This monitor makes those
  * failures visible and keeps them out of the heading.
  *
@@ -63,29 +63,42 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+#define BOTLAB_IMU_STATE_VALUES(V) \
+    V(BOTLAB_IMU_, OK, 0, "trusted: good samples") \
+    V(BOTLAB_IMU_, STARTING, 1, "no sample yet, startup_timeout_s not reached") \
+    V(BOTLAB_IMU_, NOT_STARTED, 2, "fault: no sample for startup_timeout_s since init") \
+    V(BOTLAB_IMU_, STALE, 3, "fault: no new sample for sample_timeout_s") \
+    V(BOTLAB_IMU_, FROZEN, 4, "fault: frozen_count bit-identical samples") \
+    V(BOTLAB_IMU_, OUT_OF_RANGE, 5, "fault: |gyro_z| > max_abs_rate_rad_s") \
+    V(BOTLAB_IMU_, NONFINITE, 6, "fault: NaN or infinite sample") \
+    V(BOTLAB_IMU_, RECOVERING, 7, "good samples, fewer than recover_count yet")
 typedef enum {
-    BOTLAB_IMU_OK = 0,
-    BOTLAB_IMU_STARTING = 1,     /* no sample yet, startup_timeout_s not reached */
-    BOTLAB_IMU_NOT_STARTED = 2,  /* fault: no sample for startup_timeout_s since init */
-    BOTLAB_IMU_STALE = 3,        /* fault: no new sample for sample_timeout_s */
-    BOTLAB_IMU_FROZEN = 4,       /* fault: frozen_count bit-identical samples */
-    BOTLAB_IMU_OUT_OF_RANGE = 5, /* fault: |gyro_z| > max_abs_rate_rad_s */
-    BOTLAB_IMU_NONFINITE = 6,    /* fault: NaN or infinite sample */
-    BOTLAB_IMU_RECOVERING = 7,   /* good samples, fewer than recover_count yet */
-    BOTLAB_IMU_STATE_COUNT = 8
+    BOTLAB_IMU_STATE_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_IMU_STATE_COUNT
 } botlab_imu_state_t;
 
+/* Field table (params.h); no rule between fields.  Defaults for a
+ * BHI160B-class gyro (full scale 2000 deg/s = 34.906585 rad/s). */
+#define BOTLAB_IMU_HEALTH_CONFIG_FIELDS(F, E, S) \
+    F(float, startup_timeout_s, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "s", \
+      "no first sample by then: NOT_STARTED") \
+    F(float, sample_timeout_s, 0.1f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "s", \
+      "no new sample for this long: STALE") \
+    F(uint32_t, frozen_count, 10u, 2u, UINT32_MAX, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "samples", \
+      "this many bit-identical samples: FROZEN") \
+    F(float, max_abs_rate_rad_s, 34.906585f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_LIMITS, \
+      "rad/s", "the gyro's full scale: beyond is OUT_OF_RANGE") \
+    F(uint32_t, recover_count, 10u, 1u, UINT32_MAX, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "samples", \
+      "consecutive good samples to trust again")
+
 typedef struct {
-    float startup_timeout_s;  /* > 0 */
-    float sample_timeout_s;   /* > 0 */
-    uint32_t frozen_count;    /* >= 2 identical samples make a freeze */
-    float max_abs_rate_rad_s; /* > 0: the gyro's full scale */
-    uint32_t recover_count;   /* >= 1 good samples to trust again */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_IMU_HEALTH_CONFIG_FIELDS)
 } botlab_imu_health_config_t;
 
 typedef struct {
@@ -104,15 +117,11 @@ typedef struct {
     uint32_t fault_count;     /* entries into a fault state (saturates) */
 } botlab_imu_health_t;
 
-/* Defaults for a BHI160B-class gyro: startup 1 s, stale after 0.1 s, frozen
- * after 10 identical samples, full scale 2000 deg/s (34.9 rad/s), trusted
- * again after 10 good samples. */
+/* The table's defaults. */
 botlab_imu_health_config_t botlab_imu_health_default_config(void);
-/* Checks cfg; on error *field names the field (NULL on success):
- * NONFINITE for a non-finite float, RANGE for a timeout <= 0,
- * frozen_count < 2 or recover_count < 1, LIMITS for max_abs_rate_rad_s <= 0.
- * NULL cfg: BOTLAB_ERR_NULL. */
-botlab_status_t botlab_imu_health_validate(const botlab_imu_health_config_t *cfg, const char **field);
+/* Checks the table's rows in order and writes the refused field's path into
+ * *where (params.h; NULL allowed); a NULL cfg is ERR_NULL, "cfg". */
+botlab_status_t botlab_imu_health_validate(const botlab_imu_health_config_t *cfg, botlab_field_path_t *where);
 /* Validates and starts in STARTING; *mon is untouched on error. */
 botlab_status_t botlab_imu_health_init(botlab_imu_health_t *mon, const botlab_imu_health_config_t *cfg);
 /* Back to STARTING, as after init (counters cleared). */

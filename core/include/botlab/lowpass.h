@@ -5,9 +5,10 @@
  *     y[k] = y[k-1] + alpha (x[k] - y[k-1]),   alpha = 1 - exp(-2 pi cutoff_hz dt_s)
  *
  * cutoff_hz == 0 means "no filtering" (alpha = 1, y = x).
- * A cutoff at or above Nyquist (cutoff_hz >= 1 / (2 dt_s)) is refused:
- * BOTLAB_ERR_NYQUIST, as is a negative cutoff.  dt_s <= 0: BOTLAB_ERR_PERIOD.
- * Non-finite config: BOTLAB_ERR_NONFINITE.
+ * Validation (field table below): a non-finite field is BOTLAB_ERR_NONFINITE
+ * (cutoff_hz first, in row order), dt_s <= 0 is BOTLAB_ERR_PERIOD; then, by
+ * hand, a cutoff at or above Nyquist (cutoff_hz >= 1 / (2 dt_s)) or below 0
+ * is BOTLAB_ERR_NYQUIST.
  *
  * A non-finite input sample is ignored: the filter state is unchanged and
  * the previous output is returned.  So is a finite sample whose update would
@@ -20,14 +21,22 @@
 
 #include <stdbool.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+/* Field table (params.h).  By hand in validate, after the table (which has
+ * made dt_s valid): 0 <= cutoff_hz < 1 / (2 dt_s) (NYQUIST). */
+#define BOTLAB_LOWPASS_CONFIG_FIELDS(F, E, S) \
+    F(float, cutoff_hz, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NYQUIST, "Hz", \
+      "cutoff frequency, below 1 / (2 dt_s); 0 = no filtering") \
+    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "fixed loop period")
+
 typedef struct {
-    float cutoff_hz; /* >= 0, < 1 / (2 dt_s); 0 disables filtering */
-    float dt_s;      /* fixed loop period, > 0 */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_LOWPASS_CONFIG_FIELDS)
 } botlab_lowpass_config_t;
 
 typedef struct {
@@ -35,11 +44,13 @@ typedef struct {
     float output; /* y[k-1] */
 } botlab_lowpass_t;
 
-/* Checks cfg; on error names the field in *field (if field != NULL): "dt_s"
- * (checked first: PERIOD / NONFINITE), "cutoff_hz" (NYQUIST / NONFINITE), or
- * "cfg" when cfg is NULL (NULL).  On success *field is set to NULL.
+/* The table's defaults: no filtering at the 50 Hz control period. */
+botlab_lowpass_config_t botlab_lowpass_default_config(void);
+/* Checks cfg; on error writes the refused field's path into *where (if not
+ * NULL): "cutoff_hz" (NONFINITE / NYQUIST), "dt_s" (NONFINITE / PERIOD), or
+ * "cfg" when cfg is NULL (NULL); "" on success.
  * init returns the same status and leaves *lp untouched on error. */
-botlab_status_t botlab_lowpass_validate(const botlab_lowpass_config_t *cfg, const char **field);
+botlab_status_t botlab_lowpass_validate(const botlab_lowpass_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_lowpass_init(botlab_lowpass_t *lp, const botlab_lowpass_config_t *cfg);
 /* Clears the state: output = 0. */
 void botlab_lowpass_reset(botlab_lowpass_t *lp);

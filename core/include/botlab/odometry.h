@@ -3,7 +3,7 @@
  * Corrected arcs (UMBmark factors, 1 = none):
  *     sL = left_radius_factor * arc_left_m,  sR = right_radius_factor * arc_right_m
  *     b  = wheel_base_factor * wheel_base_m
- * Increments (report eq. 11-12):
+ * Increments ("Botlab: Motion and Odometry", eq. 11-12):
  *     dtheta = (sR - sL) / b,   dd = (sR + sL) / 2
  * Integration of the pose (x, y, theta), selectable:
  *   EULER:     dx = dd cos(theta),               dy = dd sin(theta)
@@ -26,23 +26,38 @@
 #define BOTLAB_ODOMETRY_H
 
 #include "botlab/status.h"
+#include "botlab/params.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+#define BOTLAB_ODOMETRY_INTEGRATOR_VALUES(V) \
+    V(BOTLAB_ODOMETRY_, EULER, 0, "the heading at the step's start") \
+    V(BOTLAB_ODOMETRY_, MIDPOINT, 1, "the heading half-way through the step (report eq. 13-15)") \
+    V(BOTLAB_ODOMETRY_, EXACT_ARC, 2, "the step as a circular arc")
 typedef enum {
-    BOTLAB_ODOMETRY_EULER = 0,
-    BOTLAB_ODOMETRY_MIDPOINT = 1,
-    BOTLAB_ODOMETRY_EXACT_ARC = 2
+    BOTLAB_ODOMETRY_INTEGRATOR_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_ODOMETRY_INTEGRATOR_COUNT
 } botlab_odometry_integrator_t;
 
+/* Field table (params.h).  By hand in validate, after the table: the
+ * effective base wheel_base_factor * wheel_base_m must neither overflow
+ * (NONFINITE) nor underflow to 0 (BASE), both named "wheel_base_factor". */
+#define BOTLAB_ODOMETRY_CONFIG_FIELDS(F, E, S) \
+    F(float, wheel_base_m, 0.15f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
+      "nominal wheel base (track width)") \
+    F(float, left_radius_factor, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_FACTOR, "", \
+      "UMBmark correction of the left arc; 1 = nominal") \
+    F(float, right_radius_factor, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_FACTOR, "", \
+      "UMBmark correction of the right arc; 1 = nominal") \
+    F(float, wheel_base_factor, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_FACTOR, "", \
+      "UMBmark correction of the wheel base; 1 = nominal") \
+    E(botlab_odometry_integrator_t, integrator, BOTLAB_ODOMETRY_MIDPOINT, BOTLAB_ODOMETRY_INTEGRATOR_COUNT, \
+      "how a step's increments move the pose")
+
 typedef struct {
-    float wheel_base_m;         /* nominal, > 0 */
-    float left_radius_factor;   /* > 0, 1 = nominal */
-    float right_radius_factor;  /* > 0 */
-    float wheel_base_factor;    /* > 0 */
-    botlab_odometry_integrator_t integrator;
+    BOTLAB_DECLARE_FIELDS(BOTLAB_ODOMETRY_CONFIG_FIELDS)
 } botlab_odometry_config_t;
 
 typedef struct {
@@ -58,7 +73,11 @@ typedef struct {
     float last_distance_m, last_dtheta_rad;
 } botlab_odometry_t;
 
-botlab_status_t botlab_odometry_validate(const botlab_odometry_config_t *cfg, const char **field);
+/* The table's defaults (0.15 m base, no correction, midpoint). */
+botlab_odometry_config_t botlab_odometry_default_config(void);
+/* Checks cfg (rules at the table); the refused field's path goes to *where
+ * (if not NULL), "" on success, "cfg" for a NULL cfg. */
+botlab_status_t botlab_odometry_validate(const botlab_odometry_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_odometry_init(botlab_odometry_t *odo, const botlab_odometry_config_t *cfg);
 /* Pose back to the origin, heading 0. */
 void botlab_odometry_reset(botlab_odometry_t *odo);

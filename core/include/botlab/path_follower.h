@@ -14,7 +14,7 @@
  * Angles to a point Q: alpha(Q) = wrap(atan2(Qy - Py, Qx - Px) - theta),
  * counter-clockwise positive (REP 103).  The follower never reverses: v >= 0.
  *
- * TURN_THEN_DRIVE (the report's and the MBot course's motion controller):
+ * TURN_THEN_DRIVE (the report's ("Botlab: Motion and Odometry") and the MBot course's motion controller):
  *   ROTATE: v -> 0, w = rot(alpha(W_i)); leaves when |alpha(W_i)| <= align_tolerance_rad.
  *   DRIVE:  carrot C = A + min(t + track_lookahead_m / |D|, 1) D, a point on the
  *           segment ahead of the projection, so the robot steers back onto the
@@ -95,6 +95,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 #include "botlab/odometry.h"
 
 #ifdef __cplusplus
@@ -104,22 +105,29 @@ extern "C" {
 /* Consecutive waypoints closer than this are a repeated waypoint. */
 #define BOTLAB_PATH_MIN_SPACING_M 1e-4f
 
+#define BOTLAB_PATH_CONTROLLER_VALUES(V) \
+    V(BOTLAB_PATH_, TURN_THEN_DRIVE, 0, "rotate in place to the waypoint, then drive to it") \
+    V(BOTLAB_PATH_, PURE_PURSUIT, 1, "regulated pure pursuit (after Nav2)")
 typedef enum {
-    BOTLAB_PATH_TURN_THEN_DRIVE = 0,
-    BOTLAB_PATH_PURE_PURSUIT = 1,
-    BOTLAB_PATH_CONTROLLER_COUNT = 2
+    BOTLAB_PATH_CONTROLLER_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_PATH_CONTROLLER_COUNT
 } botlab_path_controller_t;
 
+#define BOTLAB_PATH_SPEED_VALUES(V) \
+    V(BOTLAB_PATH_SPEED_, SLOW, 0, "the report's slow limits: 0.2 m/s, pi/4 rad/s") \
+    V(BOTLAB_PATH_SPEED_, FAST, 1, "the report's fast limits: 0.8 m/s, pi rad/s")
 typedef enum {
-    BOTLAB_PATH_SPEED_SLOW = 0, /* the report's slow limits: 0.2 m/s, pi/4 rad/s */
-    BOTLAB_PATH_SPEED_FAST = 1, /* the report's fast limits: 0.8 m/s, pi rad/s */
-    BOTLAB_PATH_SPEED_COUNT = 2
+    BOTLAB_PATH_SPEED_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_PATH_SPEED_COUNT
 } botlab_path_speed_t;
 
+#define BOTLAB_PATH_STATUS_VALUES(V) \
+    V(BOTLAB_PATH_, FOLLOWING, 0, "on the way") \
+    V(BOTLAB_PATH_, REACHED, 1, "at the goal (and its heading): stopping, sticky until reset") \
+    V(BOTLAB_PATH_, ABORTED, 2, "a bad pose estimate: stopped, sticky until reset")
 typedef enum {
-    BOTLAB_PATH_FOLLOWING = 0,
-    BOTLAB_PATH_REACHED = 1,
-    BOTLAB_PATH_ABORTED = 2
+    BOTLAB_PATH_STATUS_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_PATH_STATUS_COUNT
 } botlab_path_status_t;
 
 typedef struct {
@@ -127,33 +135,59 @@ typedef struct {
     float heading_rad; /* used at the goal only, when cfg.use_goal_heading */
 } botlab_waypoint_t;
 
+/* Field table (params.h).  The defaults are the turn-then-drive slow preset
+ * (the report's gains and slow limits; tolerances and lookaheads for 0.5 m
+ * corridors, docs/path_follower.md).  By hand in validate, after the table:
+ * align_tolerance_rad <= rotate_to_heading_threshold_rad (RANGE, align:
+ * otherwise turn-then-drive could leave the rotation and re-enter it on the
+ * same error), max_lookahead_m >= min_lookahead_m (LIMITS, max_lookahead_m),
+ * min_approach_speed_m_s <= max_speed_m_s (RANGE, min_approach_speed_m_s). */
+#define BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS(F, E, S) \
+    E(botlab_path_controller_t, controller, BOTLAB_PATH_TURN_THEN_DRIVE, BOTLAB_PATH_CONTROLLER_COUNT, \
+      "the control law") \
+    F(float, max_speed_m_s, 0.2f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_LIMITS, "m/s", \
+      "forward speed limit (both controllers)") \
+    F(float, max_turn_rate_rad_s, 0.25f * BOTLAB_PI_F, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, \
+      BOTLAB_ERR_LIMITS, "rad/s", "turn rate limit (both controllers)") \
+    F(float, max_accel_m_s2, 0.5f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "m/s^2", \
+      "ramp of v per second; 0 = unlimited") \
+    F(float, max_angular_accel_rad_s2, 4.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, \
+      "rad/s^2", "ramp of w per second; 0 = unlimited") \
+    F(float, waypoint_tolerance_m, 0.05f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m", \
+      "a waypoint is passed within this radius") \
+    F(float, goal_tolerance_m, 0.025f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m", \
+      "the goal is reached within this radius") \
+    F(bool, use_goal_heading, false, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
+      "turn to the goal's heading_rad at the end") \
+    F(float, goal_heading_tolerance_rad, 0.05f, 0.0f, BOTLAB_PI_F, BOTLAB_BOUNDS_ABOVE, \
+      BOTLAB_ERR_RANGE, "rad", "the goal heading is reached within this angle") \
+    F(float, max_pose_jump_m, 0.1f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m", \
+      "a larger step of the estimate between two ticks aborts") \
+    F(float, forward_kp, 1.2f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_GAIN, "1/s", \
+      "turn-then-drive's v law: v = forward_kp * distance to stop") \
+    F(float, turn_kp, 3.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_GAIN, "1/s", \
+      "w = turn_kp * angle error (both controllers)") \
+    F(float, align_tolerance_rad, 0.05f, 0.0f, BOTLAB_PI_F, BOTLAB_BOUNDS_ABOVE, \
+      BOTLAB_ERR_RANGE, "rad", "turn-then-drive's rotation ends here; at most rotate_to_heading_threshold_rad") \
+    F(float, rotate_to_heading_threshold_rad, 0.785f, 0.0f, BOTLAB_PI_F, BOTLAB_BOUNDS_ABOVE, \
+      BOTLAB_ERR_RANGE, "rad", "rotate in place above this angle error (0.785, not the float of pi/4)") \
+    F(float, track_lookahead_m, 0.25f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m", \
+      "turn-then-drive: carrot distance ahead on the segment") \
+    F(float, lookahead_time_s, 1.5f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "pure pursuit: lookahead = this * |v|, clamped") \
+    F(float, min_lookahead_m, 0.15f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m", \
+      "pure pursuit: shortest lookahead") \
+    F(float, max_lookahead_m, 0.2f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_LIMITS, "m", \
+      "pure pursuit: longest lookahead, >= min_lookahead_m") \
+    F(float, regulated_min_radius_m, 0.25f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m", \
+      "pure pursuit: slow down on arcs tighter than this; 0 = never") \
+    F(float, approach_distance_m, 0.2f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m", \
+      "pure pursuit: slow down this close to the goal; 0 = never") \
+    F(float, min_approach_speed_m_s, 0.05f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m/s", \
+      "pure pursuit: the approach slow-down's floor, at most max_speed_m_s")
+
 typedef struct {
-    botlab_path_controller_t controller;
-    /* limits of the output (both controllers) */
-    float max_speed_m_s;            /* > 0 */
-    float max_turn_rate_rad_s;      /* > 0 */
-    float max_accel_m_s2;           /* >= 0, 0 = unlimited */
-    float max_angular_accel_rad_s2; /* >= 0, 0 = unlimited */
-    /* tolerances */
-    float waypoint_tolerance_m;     /* > 0, a radius */
-    float goal_tolerance_m;         /* > 0, a radius */
-    bool use_goal_heading;          /* turn to the goal's heading_rad at the end */
-    float goal_heading_tolerance_rad; /* in (0, pi] */
-    float max_pose_jump_m;          /* > 0: a larger step of the estimate aborts */
-    /* gains and rotation in place (both controllers) */
-    float forward_kp;               /* 1/s, > 0 (turn-then-drive's v law) */
-    float turn_kp;                  /* 1/s, > 0 */
-    float align_tolerance_rad;      /* in (0, pi]: turn-then-drive's rotation ends here */
-    float rotate_to_heading_threshold_rad; /* in (0, pi]: rotate in place above it */
-    /* turn-then-drive */
-    float track_lookahead_m;        /* > 0: carrot distance ahead on the segment */
-    /* pure pursuit */
-    float lookahead_time_s;         /* >= 0 */
-    float min_lookahead_m;          /* > 0 */
-    float max_lookahead_m;          /* >= min_lookahead_m */
-    float regulated_min_radius_m;   /* >= 0, 0 = no curvature slow-down */
-    float approach_distance_m;      /* >= 0, 0 = no approach slow-down */
-    float min_approach_speed_m_s;   /* in (0, max_speed_m_s] */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS)
 } botlab_path_follower_config_t;
 
 typedef struct {
@@ -167,10 +201,13 @@ typedef struct {
     bool rotating;                 /* turning in place this step */
 } botlab_path_follower_output_t;
 
+#define BOTLAB_PATH_PHASE_VALUES(V) \
+    V(BOTLAB_PATH_PHASE_, ROTATE, 0, "turn-then-drive: rotating in place to the waypoint") \
+    V(BOTLAB_PATH_PHASE_, DRIVE, 1, "driving along the segment") \
+    V(BOTLAB_PATH_PHASE_, GOAL_HEADING, 2, "at the goal, turning to its heading")
 typedef enum {
-    BOTLAB_PATH_PHASE_ROTATE = 0,
-    BOTLAB_PATH_PHASE_DRIVE = 1,
-    BOTLAB_PATH_PHASE_GOAL_HEADING = 2
+    BOTLAB_PATH_PHASE_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_PATH_PHASE_COUNT
 } botlab_path_phase_t;
 
 typedef struct {
@@ -189,27 +226,28 @@ typedef struct {
     float v_m_s, w_rad_s;           /* previous output (acceleration limits) */
 } botlab_path_follower_t;
 
-/* The maze presets.  slow: 0.2 m/s, pi/4 rad/s; fast: 0.8 m/s, pi rad/s
- * (the report's limits); forward_kp 1.2, turn_kp 3.0 (the report's gains);
- * tolerances and lookaheads for 0.5 m corridors (docs/path_follower.md).
- * An unknown controller or speed gives an all-zero (invalid) config. */
+/* The table's defaults: the turn-then-drive slow preset. */
+botlab_path_follower_config_t botlab_path_follower_default_config(void);
+/* The maze presets: the defaults with `controller`, and for FAST the
+ * report's fast limits (0.8 m/s, pi rad/s) with the accelerations,
+ * lookahead and slow-downs that go with them (docs/path_follower.md).
+ * An unknown controller or speed gives an all-zero config with controller
+ * BOTLAB_PATH_CONTROLLER_COUNT (refused: MODE). */
 botlab_path_follower_config_t botlab_path_follower_preset(botlab_path_controller_t controller,
                                                           botlab_path_speed_t speed);
 
-/* Checks cfg; on error *field (if field != NULL) names the field:
- * "controller" (MODE); "max_speed_m_s", "max_turn_rate_rad_s" (LIMITS when
- * <= 0); "max_accel_m_s2", "max_angular_accel_rad_s2" (LIMITS when < 0);
- * "forward_kp", "turn_kp" (GAIN when <= 0); "max_lookahead_m" (LIMITS when
- * below min_lookahead_m); every other field RANGE when outside the range
- * given above; any non-finite value: NONFINITE with its name. */
+/* Checks the table's rows in order, then the rules between fields, and
+ * writes the refused field's path into *where (params.h; NULL allowed); a
+ * NULL cfg is ERR_NULL, "cfg". */
 botlab_status_t botlab_path_follower_validate(const botlab_path_follower_config_t *cfg,
-                                              const char **field);
-/* Checks a path: n < 1 (whatever the pointer), a non-finite value or a
- * repeated waypoint -> ERR_PATH with *bad_index (if not NULL) the offending
- * index (0 when n < 1; for a repeat, the second of the two); path == NULL
- * with n >= 1 -> ERR_NULL. */
+                                              botlab_field_path_t *where);
+/* Checks a path and names the refused part in *where (NULL allowed):
+ * n < 1 (whatever the pointer) -> ERR_PATH, "path"; a non-finite value ->
+ * ERR_PATH, "path[k].x_m" / ".y_m" / ".heading_rad"; a repeated waypoint ->
+ * ERR_PATH, "path[k]" (k the second of the two); path == NULL with n >= 1
+ * -> ERR_NULL, "path".  On success the path is "". */
 botlab_status_t botlab_path_follower_validate_path(const botlab_waypoint_t *path, uint32_t n,
-                                                   uint32_t *bad_index);
+                                                   botlab_field_path_t *where);
 /* Validates cfg and the path, keeps the pointer, and resets. */
 botlab_status_t botlab_path_follower_init(botlab_path_follower_t *pf,
                                           const botlab_path_follower_config_t *cfg,

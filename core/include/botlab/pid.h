@@ -62,34 +62,64 @@
 
 #include <stdbool.h>
 #include "botlab/status.h"
+#include "botlab/params.h"
 #include "botlab/lowpass.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+#define BOTLAB_PID_ANTIWINDUP_VALUES(V) \
+    V(BOTLAB_PID_ANTIWINDUP_, NONE, 0, "none: the integral runs free") \
+    V(BOTLAB_PID_ANTIWINDUP_, CLAMP, 1, "the integral term is clamped to its limits") \
+    V(BOTLAB_PID_ANTIWINDUP_, CONDITIONAL, 2, "no integration while the output saturates the same way") \
+    V(BOTLAB_PID_ANTIWINDUP_, BACK_CALCULATION, 3, "the saturation excess bleeds the integral at 1 / Tt")
 typedef enum {
-    BOTLAB_PID_ANTIWINDUP_NONE = 0,
-    BOTLAB_PID_ANTIWINDUP_CLAMP = 1,
-    BOTLAB_PID_ANTIWINDUP_CONDITIONAL = 2,
-    BOTLAB_PID_ANTIWINDUP_BACK_CALCULATION = 3
+    BOTLAB_PID_ANTIWINDUP_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_PID_ANTIWINDUP_COUNT
 } botlab_pid_antiwindup_t;
 
+#define BOTLAB_PID_DERIVATIVE_VALUES(V) \
+    V(BOTLAB_PID_DERIVATIVE_, ON_MEASUREMENT, 0, "D acts on -measurement: no kick on set-point steps") \
+    V(BOTLAB_PID_DERIVATIVE_, ON_ERROR, 1, "D acts on the error")
 typedef enum {
-    BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT = 0,
-    BOTLAB_PID_DERIVATIVE_ON_ERROR = 1
+    BOTLAB_PID_DERIVATIVE_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_PID_DERIVATIVE_COUNT
 } botlab_pid_derivative_t;
 
+/* Field table (params.h).  By hand in validate, after the table:
+ * d_cutoff_hz below Nyquist (the lowpass rule, NYQUIST); out_min <= out_max
+ * and integral_min <= integral_max (LIMITS, naming the *_min field). */
+#define BOTLAB_PID_CONFIG_FIELDS(F, E, S) \
+    F(float, kp, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output/error", \
+      "proportional gain") \
+    F(float, ki, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output/(error s)", \
+      "integral gain") \
+    F(float, kd, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output s/error", \
+      "derivative gain") \
+    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "step period") \
+    F(float, d_cutoff_hz, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NYQUIST, "Hz", \
+      "derivative low-pass cutoff, below 1 / (2 dt_s); 0 = unfiltered") \
+    F(float, out_min, -1.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_LIMITS, "output", \
+      "output saturation, low end") \
+    F(float, out_max, 1.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_LIMITS, "output", \
+      "output saturation, high end") \
+    F(float, integral_min, -1.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_LIMITS, "output", \
+      "clamp of the integral term, low end") \
+    F(float, integral_max, 1.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_LIMITS, "output", \
+      "clamp of the integral term, high end") \
+    F(float, tracking_time_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "s", \
+      "back-calculation tracking time Tt; 0 = sqrt(Ti Td), or Ti without D") \
+    F(float, integral_band, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "error", \
+      "integrate only while |error| <= band; 0 = always") \
+    E(botlab_pid_antiwindup_t, antiwindup, BOTLAB_PID_ANTIWINDUP_CLAMP, BOTLAB_PID_ANTIWINDUP_COUNT, \
+      "how the integral is kept from winding up") \
+    E(botlab_pid_derivative_t, derivative, BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT, BOTLAB_PID_DERIVATIVE_COUNT, \
+      "what the derivative acts on")
+
 typedef struct {
-    float kp, ki, kd;             /* >= 0 */
-    float dt_s;                   /* > 0 */
-    float d_cutoff_hz;            /* derivative low-pass; 0 = unfiltered */
-    float out_min, out_max;       /* output saturation, out_min <= out_max */
-    float integral_min, integral_max; /* clamp of the integral term (output units) */
-    float tracking_time_s;        /* back-calculation Tt; 0 = default */
-    float integral_band;          /* integrate only while |e| <= band; 0 = always */
-    botlab_pid_antiwindup_t antiwindup;
-    botlab_pid_derivative_t derivative;
+    BOTLAB_DECLARE_FIELDS(BOTLAB_PID_CONFIG_FIELDS)
 } botlab_pid_config_t;
 
 typedef struct {
@@ -105,17 +135,15 @@ typedef struct {
     float p_term, d_term;  /* last terms, for logging */
 } botlab_pid_t;
 
-/* A config with every field at a sane default: gains 0, out limits +-1,
- * integral limits +-1, CLAMP, derivative on measurement, no D filter. */
-botlab_pid_config_t botlab_pid_default_config(float dt_s);
+/* The table's defaults: gains 0, out limits +-1, integral limits +-1,
+ * CLAMP, derivative on measurement, no D filter, dt_s 0.02. */
+botlab_pid_config_t botlab_pid_default_config(void);
 
-/* Checks the fields in declaration order (kp, ki, kd, dt_s, d_cutoff_hz,
- * out_min, out_max, integral_min, integral_max, tracking_time_s, antiwindup,
- * derivative) and names the first bad one in *field (if field != NULL);
- * min > max names the *_min field; a NULL cfg is "cfg".  On success *field
- * is set to NULL.  init returns the same status and leaves *pid untouched on
- * error. */
-botlab_status_t botlab_pid_validate(const botlab_pid_config_t *cfg, const char **field);
+/* Checks the table's rows in order, then the rules between fields, and
+ * writes the first refused field's path into *where (params.h; NULL
+ * allowed); a NULL cfg is "cfg".  init returns the same status and leaves
+ * *pid untouched on error. */
+botlab_status_t botlab_pid_validate(const botlab_pid_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_pid_init(botlab_pid_t *pid, const botlab_pid_config_t *cfg);
 /* Clears integral, derivative history and output (output = clamp(0), and
  * integral = clamp(0) to the integral limits). */

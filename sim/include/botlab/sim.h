@@ -2,7 +2,7 @@
  *
  * Time runs in physics steps of h = 1 / physics_rate_hz (1 kHz default).
  * The firmware ticks at the control period T = 1 / control_rate_hz (in
- * double: the board's timer; firmware.drive.dt_s is the same period as the
+ * double: the board's timer; firmware.dt_s is the same period as the
  * firmware's float) plus the loop's jitter (sim_jitter.h); a tick that falls inside a physics step
  * splits it, so the duty changes exactly at the tick.  At every tick the sim
  * does what the board's main loop does, and nothing else:
@@ -93,15 +93,18 @@ extern "C" {
  *                   at or after time_s + duration_s, from rest.
  * A second BROWNOUT or STALL replaces the first (its end time too).
  */
+#define BOTLAB_SIM_EVENT_KIND_VALUES(V) \
+    V(BOTLAB_SIM_EVENT_, COMMAND, 0, "command: handed to botlab_firmware_command()") \
+    V(BOTLAB_SIM_EVENT_, IMU_FAULT, 1, "value: a botlab_sim_imu_fault_t") \
+    V(BOTLAB_SIM_EVENT_, TERRAIN, 2, "value: the base terrain from now on") \
+    V(BOTLAB_SIM_EVENT_, ENCODER_GLITCH, 3, "value: wheel; amount: counts added to its next read") \
+    V(BOTLAB_SIM_EVENT_, LOOP_OVERRUN, 4, "value: control ticks missed") \
+    V(BOTLAB_SIM_EVENT_, BROWNOUT, 5, "amount: supply cap, V, for duration_s") \
+    V(BOTLAB_SIM_EVENT_, STALL, 6, "value: wheels held (1 left, 2 right, 3 both) for duration_s")
+
 typedef enum {
-    BOTLAB_SIM_EVENT_COMMAND = 0,   /* command: handed to botlab_firmware_command() */
-    BOTLAB_SIM_EVENT_IMU_FAULT = 1, /* value: a botlab_sim_imu_fault_t */
-    BOTLAB_SIM_EVENT_TERRAIN = 2,   /* value: the base terrain from now on */
-    BOTLAB_SIM_EVENT_ENCODER_GLITCH = 3,
-    BOTLAB_SIM_EVENT_LOOP_OVERRUN = 4,
-    BOTLAB_SIM_EVENT_BROWNOUT = 5,
-    BOTLAB_SIM_EVENT_STALL = 6,
-    BOTLAB_SIM_EVENT_KIND_COUNT = 7
+    BOTLAB_SIM_EVENT_KIND_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_SIM_EVENT_KIND_COUNT
 } botlab_sim_event_kind_t;
 
 #define BOTLAB_SIM_MAX_OVERRUN_TICKS 1000
@@ -115,38 +118,59 @@ typedef struct {
     double duration_s; /* BROWNOUT, STALL; else unused */
 } botlab_sim_event_t;
 
+/* Rules by hand, after the table (botlab_sim_validate):
+ *   control_rate_hz agrees with firmware.dt_s (a float) to 1e-6  (PERIOD);
+ *   h = 1 / physics_rate_hz <= T = 1 / control_rate_hz          (PERIOD);
+ *   imu.sample_rate_hz <= physics_rate_hz: one sample per step  (RANGE);
+ *   the terrains ("mat.traction"), regions ("regions[2].x_max_m") and the
+ *   world ("world.cell_m"), which are outside the table. */
+#define BOTLAB_SIM_CONFIG_FIELDS(F, E, S) \
+    F(double, physics_rate_hz, 1000.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "Hz", \
+      "physics steps per second; h = 1 / rate <= the control period") \
+    F(double, control_rate_hz, 50.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "Hz", \
+      "the firmware's loop rate, T = 1 / rate; agrees with firmware.dt_s") \
+    F(double, jitter_std_s, 0.0005, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "std of the control tick latency") \
+    F(double, timer_resolution_s, 1e-6, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "resolution of the measured dt; 0 = exact") \
+    S(botlab_firmware_config_t, firmware, firmware, "the core, as the robot's software is configured") \
+    F(double, left_wheel_radius_m, 0.042, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
+      "true radius of the left wheel") \
+    F(double, right_wheel_radius_m, 0.042, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
+      "true radius of the right wheel") \
+    F(double, wheel_base_m, 0.15, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
+      "true wheel base") \
+    F(double, body_radius_m, 0.1, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
+      "the body as a circle, for walls") \
+    F(double, mass_kg, 1.5, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "kg", \
+      "the robot's mass") \
+    F(double, drive_load_fraction, 0.8, 0.0, 1.0, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "", \
+      "share of the weight on the drive wheels, (0, 1]") \
+    F(double, rim_mass_kg, 0.2, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "kg", \
+      "per wheel: rotor, gearbox and wheel reflected to the rim") \
+    S(botlab_sim_motor_config_t, left_motor, sim_motor, "the left gearmotor") \
+    S(botlab_sim_motor_config_t, right_motor, sim_motor, "the right gearmotor") \
+    S(botlab_sim_encoder_config_t, left_encoder, sim_encoder, "the left encoder's truth") \
+    S(botlab_sim_encoder_config_t, right_encoder, sim_encoder, "the right encoder's truth") \
+    S(botlab_sim_rub_config_t, left_rub, sim_rub, "rubbing of the left wheel") \
+    S(botlab_sim_rub_config_t, right_rub, sim_rub, "rubbing of the right wheel") \
+    S(botlab_sim_battery_config_t, battery, sim_battery, "the battery") \
+    S(botlab_sim_imu_config_t, imu, sim_imu, "the z gyro") \
+    F(int32_t, initial_terrain, BOTLAB_SIM_TERRAIN_MAT, 0, BOTLAB_SIM_TERRAIN_COUNT - 1, \
+      BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_MODE, "", "the base terrain at start, a botlab_sim_terrain_id_t") \
+    F(double, initial_x_m, 0.0, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_RANGE, "m", "start x") \
+    F(double, initial_y_m, 0.0, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_RANGE, "m", "start y") \
+    F(double, initial_heading_rad, 0.0, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_RANGE, "rad", \
+      "start heading")
+
 typedef struct {
-    double physics_rate_hz;     /* > 0, and h <= T */
-    double control_rate_hz;     /* the firmware's loop rate, T = 1 / rate; must agree
-                                   with firmware.drive.dt_s (a float) to 1e-6 */
-    double jitter_std_s;        /* control tick latency std, >= 0 */
-    double timer_resolution_s;  /* resolution of the measured dt, >= 0 (0 = exact) */
-    botlab_firmware_config_t firmware; /* the core, as the robot's software is configured */
-
-    /* true geometry */
-    double left_wheel_radius_m, right_wheel_radius_m; /* > 0 */
-    double wheel_base_m;        /* > 0 */
-    double body_radius_m;       /* the body as a circle, for walls, > 0 */
-
-    /* masses and loads */
-    double mass_kg;             /* > 0 */
-    double drive_load_fraction; /* share of the weight on the drive wheels, (0, 1] */
-    double rim_mass_kg;         /* per wheel, > 0 */
-
-    botlab_sim_motor_config_t left_motor, right_motor;
-    botlab_sim_encoder_config_t left_encoder, right_encoder;
-    botlab_sim_rub_config_t left_rub, right_rub;
-    botlab_sim_battery_config_t battery;
-    botlab_sim_imu_config_t imu;
-
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_CONFIG_FIELDS)
+    /* Outside the table (no row kind for them): checked by hand. */
     botlab_sim_terrain_t terrains[BOTLAB_SIM_TERRAIN_COUNT]; /* by botlab_sim_terrain_id_t */
-    int32_t initial_terrain;
     const botlab_sim_region_t *regions; /* caller-owned, may be NULL when region_count is 0 */
     uint32_t region_count;
     botlab_sim_world_config_t world;    /* walls NULL: open floor */
-
-    double initial_x_m, initial_y_m, initial_heading_rad;
-    uint64_t seed;
+    uint64_t seed;                      /* of every noise stream (sim_rng.h) */
 } botlab_sim_config_t;
 
 typedef struct {
@@ -191,21 +215,25 @@ typedef struct {
     double stall_end_s;
 } botlab_sim_t;
 
-/* Names the refused field as section ("left_motor", "firmware", ...) and
- * field ("tau_s", ...); either may be set to NULL by the caller. */
-botlab_status_t botlab_sim_validate(const botlab_sim_config_t *cfg, const char **section,
-                                    const char **field);
+/* The table's defaults, the terrains' own (mat, sand, asphalt), no
+ * regions, no walls, seed 1. */
+botlab_sim_config_t botlab_sim_default_config(void);
+/* The refused field's full path goes to *where (may be NULL):
+ * "left_motor.forward.slope", "firmware.drive.gains.left_wheel.kp",
+ * "sand.traction", "regions[2].x_max_m"; "" on success, "cfg" for NULL. */
+botlab_status_t botlab_sim_validate(const botlab_sim_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_sim_init(botlab_sim_t *sim, const botlab_sim_config_t *cfg);
 /* Back to t = 0 with the same config: plant, sensors, noise streams and the
  * firmware restart; the schedule is dropped. */
 void botlab_sim_reset(botlab_sim_t *sim);
 
 /* Checks a schedule: finite non-negative non-decreasing times, known kinds
- * and values, finite commands, the faults' amounts and durations as above
- * (field "value", "amount" or "duration_s"); *bad_index names the first
- * bad event. */
+ * and values, finite commands, the faults' amounts and durations as above.
+ * The path names the first bad event and its field: "events[3].time_s",
+ * "events[0].command.mode", "events[2].amount"; "events" for a NULL array
+ * with count > 0. */
 botlab_status_t botlab_sim_validate_events(const botlab_sim_event_t *events, uint32_t count,
-                                           uint32_t *bad_index, const char **field);
+                                           botlab_field_path_t *where);
 /* Replaces the schedule (caller-owned, must outlive its use); events
  * earlier than now are applied at the next step. */
 botlab_status_t botlab_sim_set_schedule(botlab_sim_t *sim, const botlab_sim_event_t *events,
@@ -215,7 +243,7 @@ botlab_status_t botlab_sim_set_schedule(botlab_sim_t *sim, const botlab_sim_even
 botlab_status_t botlab_sim_command(botlab_sim_t *sim, const botlab_drive_command_t *cmd);
 botlab_status_t botlab_sim_set_imu_fault(botlab_sim_t *sim, int32_t fault);
 botlab_status_t botlab_sim_set_terrain(botlab_sim_t *sim, int32_t terrain);
-/* The robot lifted and turned by hand (the report's "picked up and spun
+/* The robot lifted and turned by hand (the report's ("Botlab: Motion and Odometry") "picked up and spun
  * around"): from now on the body turns about its centre at rate_rad_s (CCW
  * positive), dtheta = rate_rad_s * h per physics step, until it is set to 0
  * (put back down).  Only the heading changes: the encoders see nothing, the

@@ -17,20 +17,32 @@
 #ifndef BOTLAB_SIM_BATTERY_H
 #define BOTLAB_SIM_BATTERY_H
 
+#include "botlab/params.h"
 #include "botlab/status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+/* Rule by hand: empty_voltage_v <= full_voltage_v (BOTLAB_ERR_LIMITS). */
+#define BOTLAB_SIM_BATTERY_CONFIG_FIELDS(F, E, S) \
+    F(double, full_voltage_v, 12.6, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "V", \
+      "open-circuit voltage at full charge") \
+    F(double, empty_voltage_v, 11.4, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "V", \
+      "open-circuit voltage when empty, <= full_voltage_v") \
+    F(double, nominal_voltage_v, 12.2, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "V", \
+      "the voltage at which the calibration lines hold") \
+    F(double, internal_resistance_ohm, 0.1, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "ohm", \
+      "internal resistance") \
+    F(double, capacity_ah, 6.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "Ah", \
+      "capacity; 0 = never drains") \
+    F(double, initial_charge, 0.75, 0.0, 1.0, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "", \
+      "state of charge at start, 0 (empty) .. 1 (full)") \
+    F(double, idle_current_a, 0.8, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "A", \
+      "current of the electronics, drawn always")
+
 typedef struct {
-    double full_voltage_v;          /* open circuit at full charge, > 0 */
-    double empty_voltage_v;         /* open circuit when empty, 0 < empty <= full */
-    double nominal_voltage_v;       /* where the calibration lines hold, > 0 */
-    double internal_resistance_ohm; /* >= 0 */
-    double capacity_ah;             /* >= 0; 0 = never drains */
-    double initial_charge;          /* state of charge at start, [0, 1] */
-    double idle_current_a;          /* the electronics, >= 0 */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_BATTERY_CONFIG_FIELDS)
 } botlab_sim_battery_config_t;
 
 typedef struct {
@@ -42,7 +54,8 @@ typedef struct {
     double terminal_v;
 } botlab_sim_battery_t;
 
-botlab_status_t botlab_sim_battery_validate(const botlab_sim_battery_config_t *cfg, const char **field);
+botlab_sim_battery_config_t botlab_sim_battery_default_config(void);
+botlab_status_t botlab_sim_battery_validate(const botlab_sim_battery_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_sim_battery_init(botlab_sim_battery_t *bat, const botlab_sim_battery_config_t *cfg);
 void botlab_sim_battery_reset(botlab_sim_battery_t *bat);
 double botlab_sim_battery_open_circuit_v(const botlab_sim_battery_t *bat);

@@ -3,7 +3,7 @@
  *     position = rim distance / (2 pi r_true) * counts_per_rev   (counts, real)
  *     raw      = initial_count + polarity * floor(position)      (mod 2^32)
  * counts_per_rev = encoder resolution * gear ratio (20 * 78 = 1560 for the
- * report's robots).  The count is a whole number of edges (floor), so the
+ * report's ("Botlab: Motion and Odometry") robots).  The count is a whole number of edges (floor), so the
  * counter moves by exactly counts_per_rev per wheel revolution; polarity is
  * the sign of the raw count for forward rotation (the MBot's right wheel
  * counts down when driving forward); initial_count lets a test start the
@@ -13,16 +13,24 @@
 #define BOTLAB_SIM_ENCODER_H
 
 #include <stdint.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+/* Rule by hand: polarity is +1 or -1 (0 is BOTLAB_ERR_POLARITY). */
+#define BOTLAB_SIM_ENCODER_CONFIG_FIELDS(F, E, S) \
+    F(double, counts_per_rev, 1560.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "counts", \
+      "counts per wheel revolution (encoder resolution x gear ratio)") \
+    F(int32_t, polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
+      "sign of the raw count for forward rotation, +1 or -1") \
+    F(uint32_t, initial_count, 0u, 0u, UINT32_MAX, BOTLAB_BOUNDS_ANY, BOTLAB_ERR_RANGE, "counts", \
+      "raw 32-bit counter at start")
+
 typedef struct {
-    double counts_per_rev;  /* per wheel revolution, > 0 */
-    int32_t polarity;       /* +1 or -1 */
-    uint32_t initial_count; /* raw counter at start */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_ENCODER_CONFIG_FIELDS)
 } botlab_sim_encoder_config_t;
 
 typedef struct {
@@ -31,7 +39,8 @@ typedef struct {
     double distance_m;     /* rim distance since reset */
 } botlab_sim_encoder_t;
 
-botlab_status_t botlab_sim_encoder_validate(const botlab_sim_encoder_config_t *cfg, const char **field);
+botlab_sim_encoder_config_t botlab_sim_encoder_default_config(void);
+botlab_status_t botlab_sim_encoder_validate(const botlab_sim_encoder_config_t *cfg, botlab_field_path_t *where);
 /* wheel_radius_m is the true rim radius (> 0). */
 botlab_status_t botlab_sim_encoder_init(botlab_sim_encoder_t *enc, const botlab_sim_encoder_config_t *cfg,
                                         double wheel_radius_m);

@@ -12,7 +12,7 @@
  *     value  = clamp(resolution * round(raw / resolution), -range, range)
  * n_k and m_k are N(0, 1) from two seeded streams of their own.
  *
- * Faults (the report's IMU trouble), set at a time, change only what is
+ * Faults (the report's ("Botlab: Motion and Odometry") IMU trouble), set at a time, change only what is
  * delivered (the sensor model keeps running, so a fault never shifts the
  * noise of later samples):
  *   OK            samples delivered as above;
@@ -27,6 +27,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 #include "botlab/sim_rng.h"
 
@@ -34,22 +35,34 @@
 extern "C" {
 #endif
 
+#define BOTLAB_SIM_IMU_FAULT_VALUES(V) \
+    V(BOTLAB_SIM_IMU_, OK, 0, "samples delivered") \
+    V(BOTLAB_SIM_IMU_, NEVER_STARTS, 1, "no sample, no value: the IMU did not turn on") \
+    V(BOTLAB_SIM_IMU_, FREEZE, 2, "samples arrive but repeat the last delivered value") \
+    V(BOTLAB_SIM_IMU_, STOP, 3, "samples stop arriving; the last value stays readable") \
+    V(BOTLAB_SIM_IMU_, ZERO, 4, "samples arrive and read exactly 0")
+
 typedef enum {
-    BOTLAB_SIM_IMU_OK = 0,
-    BOTLAB_SIM_IMU_NEVER_STARTS = 1,
-    BOTLAB_SIM_IMU_FREEZE = 2,
-    BOTLAB_SIM_IMU_STOP = 3,
-    BOTLAB_SIM_IMU_ZERO = 4,
-    BOTLAB_SIM_IMU_FAULT_COUNT = 5
+    BOTLAB_SIM_IMU_FAULT_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
+    BOTLAB_SIM_IMU_FAULT_COUNT
 } botlab_sim_imu_fault_t;
 
+#define BOTLAB_SIM_IMU_CONFIG_FIELDS(F, E, S) \
+    F(double, sample_rate_hz, 100.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "Hz", \
+      "gyro sample rate") \
+    F(double, noise_density_rad_s_sqrt_hz, 1.2e-4, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, \
+      "rad/s/sqrt(Hz)", "white-noise density of the rate") \
+    F(double, bias_rad_s, 0.002, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_RANGE, "rad/s", \
+      "bias at start") \
+    F(double, bias_drift_rad_s_sqrt_s, 5e-5, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, \
+      "rad/s/sqrt(s)", "bias random walk: its std after t seconds is drift sqrt(t)") \
+    F(double, resolution_rad_s, 1.0653e-3, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad/s", \
+      "quantisation step (LSB); 0 = none") \
+    F(double, range_rad_s, 34.9, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad/s", \
+      "full scale; 0 = unlimited")
+
 typedef struct {
-    double sample_rate_hz;              /* > 0 */
-    double noise_density_rad_s_sqrt_hz; /* >= 0 */
-    double bias_rad_s;                  /* initial bias */
-    double bias_drift_rad_s_sqrt_s;     /* bias random walk, >= 0 */
-    double resolution_rad_s;            /* quantisation step (LSB), >= 0, 0 = none */
-    double range_rad_s;                 /* full scale, >= 0, 0 = unlimited */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_IMU_CONFIG_FIELDS)
 } botlab_sim_imu_config_t;
 
 /* What a control tick reads. */
@@ -72,7 +85,8 @@ typedef struct {
     uint64_t sample_count; /* sensor samples produced (delivered or not) */
 } botlab_sim_imu_t;
 
-botlab_status_t botlab_sim_imu_validate(const botlab_sim_imu_config_t *cfg, const char **field);
+botlab_sim_imu_config_t botlab_sim_imu_default_config(void);
+botlab_status_t botlab_sim_imu_validate(const botlab_sim_imu_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_sim_imu_init(botlab_sim_imu_t *imu, const botlab_sim_imu_config_t *cfg, uint64_t seed);
 /* Restarts the sensor at t_s with the body's heading (noise streams too). */
 void botlab_sim_imu_reset(botlab_sim_imu_t *imu, double t_s, double heading_rad);

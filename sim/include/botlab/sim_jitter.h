@@ -12,6 +12,7 @@
 #define BOTLAB_SIM_JITTER_H
 
 #include <stdint.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 #include "botlab/sim_rng.h"
 
@@ -19,9 +20,14 @@
 extern "C" {
 #endif
 
+#define BOTLAB_SIM_JITTER_CONFIG_FIELDS(F, E, S) \
+    F(double, period_s, 0.02, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
+      "nominal control period T") \
+    F(double, std_s, 0.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "std of the tick latency, sigma")
+
 typedef struct {
-    double period_s; /* nominal control period T, > 0 */
-    double std_s;    /* sigma, >= 0 */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_JITTER_CONFIG_FIELDS)
 } botlab_sim_jitter_config_t;
 
 typedef struct {
@@ -31,7 +37,8 @@ typedef struct {
     uint64_t tick;  /* index of the last tick handed out */
 } botlab_sim_jitter_t;
 
-botlab_status_t botlab_sim_jitter_validate(const botlab_sim_jitter_config_t *cfg, const char **field);
+botlab_sim_jitter_config_t botlab_sim_jitter_default_config(void);
+botlab_status_t botlab_sim_jitter_validate(const botlab_sim_jitter_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_sim_jitter_init(botlab_sim_jitter_t *jit, const botlab_sim_jitter_config_t *cfg,
                                        uint64_t seed);
 /* Back to tick 0 (at t = 0). */

@@ -1,6 +1,6 @@
 /* DC gearmotor of one wheel, identified by its calibration lines.
  *
- * The profile's lines (report eq. 1-8) say where the motor settles:
+ * The profile's lines ("Botlab: Motion and Odometry", eq. 1-8) say where the motor settles:
  *     duty = slope_dir * v + intercept_dir        (v = rim speed, m/s)
  * Read as a DC motor with negligible inductance, the duty (at the nominal
  * battery voltage) splits into a back-EMF part proportional to speed
@@ -29,22 +29,38 @@
 #define BOTLAB_SIM_MOTOR_H
 
 #include <stdint.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-typedef struct {
-    double slope;     /* duty per m/s of rim speed, > 0 */
-    double intercept; /* duty; >= 0 on the forward line, <= 0 on the reverse line */
-} botlab_sim_motor_line_t;
+/* The intercept's side is the motor's rule (forward [0, 1), reverse (-1, 0]). */
+#define BOTLAB_SIM_MOTOR_LINE_CONFIG_FIELDS(F, E, S) \
+    F(double, slope, 1.5, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_CALIBRATION, "duty/(m/s)", \
+      "duty per m/s of rim speed") \
+    F(double, intercept, 0.0, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_CALIBRATION, "duty", \
+      "duty at zero speed; >= 0 on the forward line, <= 0 on the reverse line")
 
 typedef struct {
-    botlab_sim_motor_line_t forward, reverse;
-    double tau_s;           /* time constant with the wheel gripping, s, > 0 */
-    double stall_current_a; /* winding current at rest, duty 1, nominal voltage, A, >= 0 */
-    int32_t polarity;       /* +1 if a positive H-bridge duty drives the wheel forward, else -1 */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_MOTOR_LINE_CONFIG_FIELDS)
+} botlab_sim_motor_line_t;
+
+/* Rules by hand: the intercepts' sides and |intercept| < 1 (a deadband that
+ * swallows full duty never moves), polarity +1 or -1. */
+#define BOTLAB_SIM_MOTOR_CONFIG_FIELDS(F, E, S) \
+    S(botlab_sim_motor_line_t, forward, sim_motor_line, "the forward calibration line") \
+    S(botlab_sim_motor_line_t, reverse, sim_motor_line, "the reverse calibration line") \
+    F(double, tau_s, 0.1, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_GAIN, "s", \
+      "time constant with the wheel gripping") \
+    F(double, stall_current_a, 2.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "A", \
+      "winding current at rest, duty 1, nominal voltage") \
+    F(int32_t, polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
+      "+1 if a positive H-bridge duty drives the wheel forward, else -1")
+
+typedef struct {
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_MOTOR_CONFIG_FIELDS)
 } botlab_sim_motor_config_t;
 
 /* One line, ready for the hot path: index 0 forward, 1 reverse. */
@@ -61,7 +77,10 @@ typedef struct {
     double speed_per_load_m_s_n; /* tau / m_eq */
 } botlab_sim_motor_t;
 
-botlab_status_t botlab_sim_motor_validate(const botlab_sim_motor_config_t *cfg, const char **field);
+botlab_sim_motor_line_t botlab_sim_motor_line_default_config(void);
+botlab_status_t botlab_sim_motor_line_validate(const botlab_sim_motor_line_t *cfg, botlab_field_path_t *where);
+botlab_sim_motor_config_t botlab_sim_motor_default_config(void);
+botlab_status_t botlab_sim_motor_validate(const botlab_sim_motor_config_t *cfg, botlab_field_path_t *where);
 /* equivalent_mass_kg (> 0) is the mass the motor accelerates when the wheel
  * grips: its share of the robot plus the rim's reflected inertia. */
 botlab_status_t botlab_sim_motor_init(botlab_sim_motor_t *motor, const botlab_sim_motor_config_t *cfg,

@@ -13,6 +13,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 #include "botlab/sim_rng.h"
 
@@ -20,10 +21,17 @@
 extern "C" {
 #endif
 
+/* Rule by hand: both means > 0 when force_n > 0 (BOTLAB_ERR_RANGE). */
+#define BOTLAB_SIM_RUB_CONFIG_FIELDS(F, E, S) \
+    F(double, force_n, 0.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "N", \
+      "extra Coulomb force on the rim while rubbing; 0 = never rubs") \
+    F(double, mean_interval_s, 5.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "mean free time between episodes, > 0 when force_n > 0") \
+    F(double, mean_duration_s, 0.3, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
+      "mean length of an episode, > 0 when force_n > 0")
+
 typedef struct {
-    double force_n;         /* extra Coulomb force while rubbing, N, >= 0 (0 = never rubs) */
-    double mean_interval_s; /* mean free time between episodes, s, > 0 when force_n > 0 */
-    double mean_duration_s; /* mean length of an episode, s, > 0 when force_n > 0 */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_RUB_CONFIG_FIELDS)
 } botlab_sim_rub_config_t;
 
 typedef struct {
@@ -35,7 +43,8 @@ typedef struct {
     double episodes;      /* episodes begun since reset */
 } botlab_sim_rub_t;
 
-botlab_status_t botlab_sim_rub_validate(const botlab_sim_rub_config_t *cfg, const char **field);
+botlab_sim_rub_config_t botlab_sim_rub_default_config(void);
+botlab_status_t botlab_sim_rub_validate(const botlab_sim_rub_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_sim_rub_init(botlab_sim_rub_t *rub, const botlab_sim_rub_config_t *cfg,
                                     uint64_t seed, uint64_t stream);
 void botlab_sim_rub_reset(botlab_sim_rub_t *rub);

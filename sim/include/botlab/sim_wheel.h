@@ -34,6 +34,7 @@
 #define BOTLAB_SIM_WHEEL_H
 
 #include <stdbool.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 #include "botlab/sim_motor.h"
 #include "botlab/sim_terrain.h"
@@ -44,10 +45,18 @@ extern "C" {
 
 #define BOTLAB_SIM_SLIP_REFERENCE_SPEED_M_S 0.05
 
+/* Defaults: the MBot of sim.h's defaults (mass 1.5 kg, 0.8 of it on the
+ * drive wheels); the sim derives these from its own config. */
+#define BOTLAB_SIM_WHEEL_CONFIG_FIELDS(F, E, S) \
+    F(double, body_mass_kg, 0.75, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "kg", \
+      "m_b, the share of the robot this wheel pushes") \
+    F(double, rim_mass_kg, 0.2, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "kg", \
+      "m_w, rotor, gearbox and wheel reflected to the rim") \
+    F(double, normal_load_n, 5.88399, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "N", \
+      "N, the wheel's normal load")
+
 typedef struct {
-    double body_mass_kg;  /* m_b, > 0 */
-    double rim_mass_kg;   /* m_w, > 0 */
-    double normal_load_n; /* N, > 0 */
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_WHEEL_CONFIG_FIELDS)
 } botlab_sim_wheel_config_t;
 
 /* Exponential factors of one step length, precomputed. */
@@ -79,7 +88,8 @@ typedef struct {
     bool slipping;
 } botlab_sim_wheel_t;
 
-botlab_status_t botlab_sim_wheel_validate(const botlab_sim_wheel_config_t *cfg, const char **field);
+botlab_sim_wheel_config_t botlab_sim_wheel_default_config(void);
+botlab_status_t botlab_sim_wheel_validate(const botlab_sim_wheel_config_t *cfg, botlab_field_path_t *where);
 /* The motor must have been initialised with m_eq = body_mass_kg + rim_mass_kg. */
 botlab_status_t botlab_sim_wheel_init(botlab_sim_wheel_t *wheel, const botlab_sim_wheel_config_t *cfg,
                                       const botlab_sim_motor_t *motor);

@@ -28,6 +28,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "botlab/params.h"
 #include "botlab/status.h"
 
 #ifdef __cplusplus
@@ -37,11 +38,19 @@ extern "C" {
 #define BOTLAB_SIM_WORLD_MAX_CONTACTS 8
 #define BOTLAB_SIM_WORLD_SKIN_M 1e-6
 
+/* Checked only when walls is set (NULL: an open floor, nothing to check). */
+#define BOTLAB_SIM_WORLD_CONFIG_FIELDS(F, E, S) \
+    F(int32_t, width_cells, 0, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "cells", "grid width") \
+    F(int32_t, height_cells, 0, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "cells", "grid height") \
+    F(double, cell_m, 0.5, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "m", "side of a cell") \
+    F(double, origin_x_m, 0.0, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_RANGE, "m", "x of the grid's corner") \
+    F(double, origin_y_m, 0.0, 0.0, 0.0, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_RANGE, "m", "y of the grid's corner")
+
 typedef struct {
-    const uint8_t *walls;  /* width * height, row-major from the bottom row; NULL = no walls */
-    int32_t width_cells, height_cells;
-    double cell_m;         /* > 0 */
-    double origin_x_m, origin_y_m;
+    /* width * height, row-major from the bottom row; NULL = no walls.  Not a
+     * parameter (the caller's array), so outside the table. */
+    const uint8_t *walls;
+    BOTLAB_DECLARE_FIELDS(BOTLAB_SIM_WORLD_CONFIG_FIELDS)
 } botlab_sim_world_config_t;
 
 typedef struct {
@@ -58,7 +67,8 @@ typedef struct {
     double contact_time_s;
 } botlab_sim_world_t;
 
-botlab_status_t botlab_sim_world_validate(const botlab_sim_world_config_t *cfg, const char **field);
+botlab_sim_world_config_t botlab_sim_world_default_config(void);
+botlab_status_t botlab_sim_world_validate(const botlab_sim_world_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_sim_world_init(botlab_sim_world_t *world, const botlab_sim_world_config_t *cfg);
 void botlab_sim_world_reset(botlab_sim_world_t *world);
 bool botlab_sim_world_is_wall(const botlab_sim_world_t *world, int32_t i, int32_t j);

@@ -1,5 +1,6 @@
 // Bindings of the gyro modules: IMU health, gyro bias, gyrodometry.
 #include "bindings.h"
+#include "params_bind.h"
 
 #include <nanobind/stl/tuple.h>
 
@@ -21,31 +22,17 @@ using Gyrodometry = Handle<botlab_gyrodometry_t>;
 
 void bind_gyro(nb::module_ &m)
 {
-    nb::enum_<botlab_imu_state_t>(m, "ImuState")
-        .value("OK", BOTLAB_IMU_OK)
-        .value("STARTING", BOTLAB_IMU_STARTING)
-        .value("NOT_STARTED", BOTLAB_IMU_NOT_STARTED)
-        .value("STALE", BOTLAB_IMU_STALE)
-        .value("FROZEN", BOTLAB_IMU_FROZEN)
-        .value("OUT_OF_RANGE", BOTLAB_IMU_OUT_OF_RANGE)
-        .value("NONFINITE", BOTLAB_IMU_NONFINITE)
-        .value("RECOVERING", BOTLAB_IMU_RECOVERING);
-    nb::enum_<botlab_gyrodometry_source_t>(m, "GyrodometrySource")
-        .value("ODOMETRY", BOTLAB_GYRODOMETRY_SOURCE_ODOMETRY)
-        .value("GYRO", BOTLAB_GYRODOMETRY_SOURCE_GYRO)
-        .value("NONE", BOTLAB_GYRODOMETRY_SOURCE_NONE)
-        .value("PENDING", BOTLAB_GYRODOMETRY_SOURCE_PENDING);
-    nb::enum_<botlab_heading_source_t>(m, "HeadingSource")
-        .value("ODOMETRY", BOTLAB_HEADING_ODOMETRY)
-        .value("GYRODOMETRY", BOTLAB_HEADING_GYRODOMETRY);
+    BOTLAB_BIND_ENUM(m, botlab_imu_state_t, "ImuState", "state of the IMU health monitor (imu_health.h)",
+                     BOTLAB_IMU_STATE_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_gyrodometry_source_t, "GyrodometrySource",
+                     "where a gyrodometry step's heading increment came from (gyrodometry.h)",
+                     BOTLAB_GYRODOMETRY_SOURCE_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_heading_source_t, "HeadingSource", "where the firmware's heading comes from (firmware.h)",
+                     BOTLAB_HEADING_SOURCE_VALUES);
 
-    nb::class_<botlab_imu_health_config_t>(m, "ImuHealthConfigC")
-        .def(nb::init<>())
-        .RW(botlab_imu_health_config_t, startup_timeout_s)
-        .RW(botlab_imu_health_config_t, sample_timeout_s)
-        .RW(botlab_imu_health_config_t, frozen_count)
-        .RW(botlab_imu_health_config_t, max_abs_rate_rad_s)
-        .RW(botlab_imu_health_config_t, recover_count);
+    auto health_config = params_bind::config_class<botlab_imu_health_config_t>(
+        m, "ImuHealthConfigC", botlab_imu_health_default_config, "IMU health monitor limits (imu_health.h)");
+    BOTLAB_BIND_FIELDS(health_config, botlab_imu_health_config_t, BOTLAB_IMU_HEALTH_CONFIG_FIELDS);
     m.def("imu_health_default_config", &botlab_imu_health_default_config);
     nb::class_<ImuHealth>(m, "ImuHealthC")
         .def("__init__", [](ImuHealth *self, const botlab_imu_health_config_t &cfg) {
@@ -60,12 +47,9 @@ void bind_gyro(nb::module_ &m)
         .def_prop_ro("provisional", [](const ImuHealth &h) { return botlab_imu_health_provisional(&h.state); })
         .def_prop_ro("fault_count", [](const ImuHealth &h) { return h.state.fault_count; });
 
-    nb::class_<botlab_gyro_bias_config_t>(m, "GyroBiasConfigC")
-        .def(nb::init<>())
-        .RW(botlab_gyro_bias_config_t, dt_s)
-        .RW(botlab_gyro_bias_config_t, time_constant_s)
-        .RW(botlab_gyro_bias_config_t, settle_time_s)
-        .RW(botlab_gyro_bias_config_t, max_abs_rate_rad_s);
+    auto bias_config = params_bind::config_class<botlab_gyro_bias_config_t>(
+        m, "GyroBiasConfigC", botlab_gyro_bias_default_config, "gyro bias estimator (gyro_bias.h)");
+    BOTLAB_BIND_FIELDS(bias_config, botlab_gyro_bias_config_t, BOTLAB_GYRO_BIAS_CONFIG_FIELDS);
     m.def("gyro_bias_default_config", &botlab_gyro_bias_default_config);
     nb::class_<GyroBias>(m, "GyroBiasC")
         .def("__init__", [](GyroBias *self, const botlab_gyro_bias_config_t &cfg) {
@@ -78,13 +62,12 @@ void bind_gyro(nb::module_ &m)
         .def_prop_ro("estimate", [](const GyroBias &b) { return botlab_gyro_bias_estimate(&b.state); })
         .def_prop_ro("samples", [](const GyroBias &b) { return botlab_gyro_bias_samples(&b.state); });
 
-    nb::class_<botlab_gyrodometry_config_t>(m, "GyrodometryConfigC")
-        .def(nb::init<>())
-        .RW(botlab_gyrodometry_config_t, threshold_per_step_rad)
-        .RW(botlab_gyrodometry_config_t, threshold_rate_rad_s)
-        .RW(botlab_gyrodometry_config_t, dt_s)
-        .RW(botlab_gyrodometry_config_t, use_health);
-    m.def("gyrodometry_report_config", &botlab_gyrodometry_report_config);
+    auto gyrodometry_config = params_bind::config_class<botlab_gyrodometry_config_t>(
+        m, "GyrodometryConfigC", botlab_gyrodometry_default_config,
+        "gyrodometry threshold and monitor use (gyrodometry.h)");
+    BOTLAB_BIND_FIELDS(gyrodometry_config, botlab_gyrodometry_config_t, BOTLAB_GYRODOMETRY_CONFIG_FIELDS);
+    m.def("gyrodometry_default_config", &botlab_gyrodometry_default_config);
+    m.def("gyrodometry_report_config", &botlab_gyrodometry_report_config, nb::arg("dt_s"));
     nb::class_<Gyrodometry>(m, "GyrodometryC")
         .def("__init__", [](Gyrodometry *self, const botlab_gyrodometry_config_t &cfg) {
             construct_handle(self, cfg, botlab_gyrodometry_validate, botlab_gyrodometry_init, "GyrodometryConfig");

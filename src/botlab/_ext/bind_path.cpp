@@ -3,6 +3,7 @@
 // The C follower keeps a pointer to a caller-owned path: the handle owns a
 // copy of the waypoints, so the Python list may go away after construction.
 #include "bindings.h"
+#include "params_bind.h"
 
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
@@ -28,21 +29,21 @@ struct PathFollower {
 
     PathFollower(const botlab_path_follower_config_t &cfg, const std::vector<WaypointTuple> &waypoints)
     {
-        const char *field = nullptr;
-        const botlab_status_t valid = botlab_path_follower_validate(&cfg, &field);
-        botlab_check(valid, "PathFollowerConfig", field);
+        validate_or_raise(cfg, botlab_path_follower_validate, "PathFollowerConfig");
         path.reserve(waypoints.size());
         for (const WaypointTuple &w : waypoints) {
             path.push_back(botlab_waypoint_t{std::get<0>(w), std::get<1>(w), std::get<2>(w)});
         }
-        uint32_t bad = 0;
+        botlab_field_path_t where{};
         const botlab_status_t st =
-            botlab_path_follower_validate_path(path.data(), static_cast<uint32_t>(path.size()), &bad);
+            botlab_path_follower_validate_path(path.data(), static_cast<uint32_t>(path.size()), &where);
         if (st != BOTLAB_OK) {
-            const std::string where = path.empty() ? std::string("path") : "path[" + std::to_string(bad) + "]";
-            const std::string why = path.empty() ? "needs at least one waypoint"
-                                                 : "repeated waypoint or non-finite value";
-            throw nb::value_error((where + ": " + botlab_status_name(st) + " (" + why + ")").c_str());
+            // where names the waypoint ("path[3]") and, for a non-finite value, its member.
+            const std::string named(where.path);
+            const std::string why = path.empty()            ? "needs at least one waypoint"
+                                    : named.back() == ']' ? "repeated waypoint"
+                                                          : "non-finite value";
+            throw nb::value_error((named + ": " + botlab_status_name(st) + " (" + why + ")").c_str());
         }
         botlab_check(botlab_path_follower_init(&state, &cfg, path.data(), static_cast<uint32_t>(path.size())),
                      "PathFollower", nullptr);
@@ -55,31 +56,18 @@ struct PathFollower {
 
 void bind_path(nb::module_ &m)
 {
-    nb::enum_<botlab_path_controller_t>(m, "PathController")
-        .value("TURN_THEN_DRIVE", BOTLAB_PATH_TURN_THEN_DRIVE)
-        .value("PURE_PURSUIT", BOTLAB_PATH_PURE_PURSUIT);
-    nb::enum_<botlab_path_speed_t>(m, "PathSpeed")
-        .value("SLOW", BOTLAB_PATH_SPEED_SLOW)
-        .value("FAST", BOTLAB_PATH_SPEED_FAST);
-    nb::enum_<botlab_path_status_t>(m, "PathStatus")
-        .value("FOLLOWING", BOTLAB_PATH_FOLLOWING)
-        .value("REACHED", BOTLAB_PATH_REACHED)
-        .value("ABORTED", BOTLAB_PATH_ABORTED);
+    BOTLAB_BIND_ENUM(m, botlab_path_controller_t, "PathController", "the path follower's control law",
+                     BOTLAB_PATH_CONTROLLER_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_path_speed_t, "PathSpeed", "the path follower's speed presets",
+                     BOTLAB_PATH_SPEED_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_path_status_t, "PathStatus", "where the path follower is on its path",
+                     BOTLAB_PATH_STATUS_VALUES);
 
     using C = botlab_path_follower_config_t;
-    nb::class_<C>(m, "PathFollowerConfigC")
-        .def(nb::init<>())
-        .RW(C, controller)
-        .RW(C, max_speed_m_s).RW(C, max_turn_rate_rad_s)
-        .RW(C, max_accel_m_s2).RW(C, max_angular_accel_rad_s2)
-        .RW(C, waypoint_tolerance_m).RW(C, goal_tolerance_m)
-        .RW(C, use_goal_heading).RW(C, goal_heading_tolerance_rad)
-        .RW(C, max_pose_jump_m)
-        .RW(C, forward_kp).RW(C, turn_kp)
-        .RW(C, align_tolerance_rad).RW(C, rotate_to_heading_threshold_rad)
-        .RW(C, track_lookahead_m)
-        .RW(C, lookahead_time_s).RW(C, min_lookahead_m).RW(C, max_lookahead_m)
-        .RW(C, regulated_min_radius_m).RW(C, approach_distance_m).RW(C, min_approach_speed_m_s);
+    auto config = params_bind::config_class<C>(m, "PathFollowerConfigC", botlab_path_follower_default_config,
+                                               "limits, tolerances and gains of the path follower (path_follower.h)");
+    BOTLAB_BIND_FIELDS(config, botlab_path_follower_config_t, BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS);
+    m.def("path_follower_default_config", &botlab_path_follower_default_config);
     m.def("path_follower_preset", &botlab_path_follower_preset, nb::arg("controller"), nb::arg("speed"));
 
     using O = botlab_path_follower_output_t;

@@ -4,7 +4,9 @@
 // regions and schedule, runs whole durations in one C call and returns the
 // log as a (rows x columns) float64 numpy array.
 #include "bindings.h"
+#include "params_bind.h"
 
+#include <cctype>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -41,19 +43,22 @@ LogArray make_log(const std::vector<botlab_sim_log_row_t> &rows, size_t n)
     return LogArray(data, {n, static_cast<size_t>(BOTLAB_SIM_LOG_COLUMNS)}, owner);
 }
 
+// ValueError("SimConfig.<path>: <reason>"), the path as the C validate
+// names it ("left_motor.forward.slope", "regions[2].x_max_m").
 void check_config(const botlab_sim_config_t &cfg)
 {
-    const char *section = nullptr, *field = nullptr;
-    const botlab_status_t st = botlab_sim_validate(&cfg, &section, &field);
-    if (st == BOTLAB_OK) {
-        return;
+    validate_or_raise(cfg, botlab_sim_validate, "SimConfig");
+}
+
+// An enum value table's names in lower case ("MAT" -> "mat"), in value order.
+#define BOTLAB_SIM_NAME_OF_VALUE(prefix_, name_, value_, doc_) lower_name(#name_),
+std::string lower_name(const char *name)
+{
+    std::string s(name);
+    for (auto &c : s) {
+        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     }
-    std::string what = "SimConfig";
-    if (section != nullptr) {
-        what += ".";
-        what += section;
-    }
-    botlab_check(st, what.c_str(), field);
+    return s;
 }
 
 struct Sim {
@@ -106,14 +111,11 @@ struct Sim {
             e.duration_s = std::get<5>(t);
             next.push_back(e);
         }
-        uint32_t bad = 0;
-        const char *field = nullptr;
+        // ValueError("Schedule.events[3].time_s: <reason>")
+        botlab_field_path_t where{};
         const botlab_status_t st =
-            botlab_sim_validate_events(next.data(), static_cast<uint32_t>(next.size()), &bad, &field);
-        if (st != BOTLAB_OK) {
-            const std::string what = "Schedule[" + std::to_string(bad) + "]";
-            botlab_check(st, what.c_str(), field);
-        }
+            botlab_sim_validate_events(next.data(), static_cast<uint32_t>(next.size()), &where);
+        botlab_check(st, "Schedule", where.path[0] != '\0' ? where.path : nullptr);
         events.swap(next);
         botlab_check(botlab_sim_set_schedule(state.get(), events.data(), static_cast<uint32_t>(events.size())),
                      "Schedule", nullptr);
@@ -178,45 +180,48 @@ nb::dict core_state(const Sim &s)
 
 void bind_configs(nb::module_ &m)
 {
-    nb::class_<botlab_sim_motor_line_t>(m, "SimMotorLineC")
-        .def(nb::init<>())
-        .RW(botlab_sim_motor_line_t, slope)
-        .RW(botlab_sim_motor_line_t, intercept);
-    nb::class_<botlab_sim_motor_config_t>(m, "SimMotorConfigC")
-        .def(nb::init<>())
-        .RW(botlab_sim_motor_config_t, forward).RW(botlab_sim_motor_config_t, reverse)
-        .RW(botlab_sim_motor_config_t, tau_s).RW(botlab_sim_motor_config_t, stall_current_a)
-        .RW(botlab_sim_motor_config_t, polarity);
-    nb::class_<botlab_sim_encoder_config_t>(m, "SimEncoderConfigC")
-        .def(nb::init<>())
-        .RW(botlab_sim_encoder_config_t, counts_per_rev)
-        .RW(botlab_sim_encoder_config_t, polarity)
-        .RW(botlab_sim_encoder_config_t, initial_count);
-    nb::class_<botlab_sim_rub_config_t>(m, "SimRubConfigC")
-        .def(nb::init<>())
-        .RW(botlab_sim_rub_config_t, force_n)
-        .RW(botlab_sim_rub_config_t, mean_interval_s)
-        .RW(botlab_sim_rub_config_t, mean_duration_s);
-    nb::class_<botlab_sim_battery_config_t>(m, "SimBatteryConfigC")
-        .def(nb::init<>())
-        .RW(botlab_sim_battery_config_t, full_voltage_v).RW(botlab_sim_battery_config_t, empty_voltage_v)
-        .RW(botlab_sim_battery_config_t, nominal_voltage_v)
-        .RW(botlab_sim_battery_config_t, internal_resistance_ohm)
-        .RW(botlab_sim_battery_config_t, capacity_ah).RW(botlab_sim_battery_config_t, initial_charge)
-        .RW(botlab_sim_battery_config_t, idle_current_a);
-    nb::class_<botlab_sim_imu_config_t>(m, "SimImuConfigC")
-        .def(nb::init<>())
-        .RW(botlab_sim_imu_config_t, sample_rate_hz)
-        .RW(botlab_sim_imu_config_t, noise_density_rad_s_sqrt_hz)
-        .RW(botlab_sim_imu_config_t, bias_rad_s)
-        .RW(botlab_sim_imu_config_t, bias_drift_rad_s_sqrt_s)
-        .RW(botlab_sim_imu_config_t, resolution_rad_s)
-        .RW(botlab_sim_imu_config_t, range_rad_s);
-    nb::class_<botlab_sim_terrain_t>(m, "SimTerrainC")
-        .def(nb::init<>())
-        .RW(botlab_sim_terrain_t, rolling_resistance)
-        .RW(botlab_sim_terrain_t, traction)
-        .RW(botlab_sim_terrain_t, slip_stiffness);
+    BOTLAB_BIND_ENUM(m, botlab_sim_terrain_id_t, "SimTerrain", "terrains of the sim", BOTLAB_SIM_TERRAIN_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_sim_imu_fault_t, "SimImuFault", "faults of the sim's IMU", BOTLAB_SIM_IMU_FAULT_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_sim_event_kind_t, "SimEventKind", "kinds of scheduled sim events",
+                     BOTLAB_SIM_EVENT_KIND_VALUES);
+
+    auto line = params_bind::config_class<botlab_sim_motor_line_t>(
+        m, "SimMotorLineC", botlab_sim_motor_line_default_config, "a calibration line, duty = slope v + intercept");
+    BOTLAB_BIND_FIELDS(line, botlab_sim_motor_line_t, BOTLAB_SIM_MOTOR_LINE_CONFIG_FIELDS);
+    auto motor = params_bind::config_class<botlab_sim_motor_config_t>(
+        m, "SimMotorConfigC", botlab_sim_motor_default_config, "a wheel's gearmotor (sim_motor.h)");
+    BOTLAB_BIND_FIELDS(motor, botlab_sim_motor_config_t, BOTLAB_SIM_MOTOR_CONFIG_FIELDS);
+    auto encoder = params_bind::config_class<botlab_sim_encoder_config_t>(
+        m, "SimEncoderConfigC", botlab_sim_encoder_default_config, "a wheel's encoder truth (sim_encoder.h)");
+    BOTLAB_BIND_FIELDS(encoder, botlab_sim_encoder_config_t, BOTLAB_SIM_ENCODER_CONFIG_FIELDS);
+    auto rub = params_bind::config_class<botlab_sim_rub_config_t>(
+        m, "SimRubConfigC", botlab_sim_rub_default_config, "intermittent rubbing of a wheel (sim_rub.h)");
+    BOTLAB_BIND_FIELDS(rub, botlab_sim_rub_config_t, BOTLAB_SIM_RUB_CONFIG_FIELDS);
+    auto battery = params_bind::config_class<botlab_sim_battery_config_t>(
+        m, "SimBatteryConfigC", botlab_sim_battery_default_config, "the battery (sim_battery.h)");
+    BOTLAB_BIND_FIELDS(battery, botlab_sim_battery_config_t, BOTLAB_SIM_BATTERY_CONFIG_FIELDS);
+    auto imu = params_bind::config_class<botlab_sim_imu_config_t>(
+        m, "SimImuConfigC", botlab_sim_imu_default_config, "the z gyro (sim_imu.h)");
+    BOTLAB_BIND_FIELDS(imu, botlab_sim_imu_config_t, BOTLAB_SIM_IMU_CONFIG_FIELDS);
+    auto terrain = params_bind::config_class<botlab_sim_terrain_t>(
+        m, "SimTerrainC", botlab_sim_terrain_default_config, "a terrain (sim_terrain.h); defaults: the mat's");
+    BOTLAB_BIND_FIELDS(terrain, botlab_sim_terrain_t, BOTLAB_SIM_TERRAIN_CONFIG_FIELDS);
+
+    // Configs the simulator derives from its own at init (each part's view):
+    // bound for their field tables (docs, metadata), not set from Python.
+    auto jitter = params_bind::config_class<botlab_sim_jitter_config_t>(
+        m, "SimJitterConfigC", botlab_sim_jitter_default_config, "control tick latency (sim_jitter.h)");
+    BOTLAB_BIND_FIELDS(jitter, botlab_sim_jitter_config_t, BOTLAB_SIM_JITTER_CONFIG_FIELDS);
+    auto wheel = params_bind::config_class<botlab_sim_wheel_config_t>(
+        m, "SimWheelConfigC", botlab_sim_wheel_default_config, "one wheel's contact model (sim_wheel.h)");
+    BOTLAB_BIND_FIELDS(wheel, botlab_sim_wheel_config_t, BOTLAB_SIM_WHEEL_CONFIG_FIELDS);
+    auto world = params_bind::config_class<botlab_sim_world_config_t>(
+        m, "SimWorldConfigC", botlab_sim_world_default_config, "the maze's walls (sim_world.h)");
+    BOTLAB_BIND_FIELDS(world, botlab_sim_world_config_t, BOTLAB_SIM_WORLD_CONFIG_FIELDS);
+
+    auto region = params_bind::config_class<botlab_sim_region_t>(
+        m, "SimRegionC", botlab_sim_region_default_config, "a rectangle of another terrain (sim_terrain.h)");
+    BOTLAB_BIND_FIELDS(region, botlab_sim_region_t, BOTLAB_SIM_REGION_FIELDS);
 
     auto terrain_prop = [](int id) {
         return std::make_pair(
@@ -226,28 +231,13 @@ void bind_configs(nb::module_ &m)
     auto mat = terrain_prop(BOTLAB_SIM_TERRAIN_MAT);
     auto sand = terrain_prop(BOTLAB_SIM_TERRAIN_SAND);
     auto asphalt = terrain_prop(BOTLAB_SIM_TERRAIN_ASPHALT);
-    nb::class_<botlab_sim_config_t>(m, "SimConfigC")
-        .def("__init__", [](botlab_sim_config_t *c) {
-            new (c) botlab_sim_config_t();
-            std::memset(c, 0, sizeof(*c));
-        })
-        .RW(botlab_sim_config_t, physics_rate_hz).RW(botlab_sim_config_t, control_rate_hz)
-        .RW(botlab_sim_config_t, jitter_std_s).RW(botlab_sim_config_t, timer_resolution_s)
-        .RW(botlab_sim_config_t, firmware)
-        .RW(botlab_sim_config_t, left_wheel_radius_m).RW(botlab_sim_config_t, right_wheel_radius_m)
-        .RW(botlab_sim_config_t, wheel_base_m).RW(botlab_sim_config_t, body_radius_m)
-        .RW(botlab_sim_config_t, mass_kg).RW(botlab_sim_config_t, drive_load_fraction)
-        .RW(botlab_sim_config_t, rim_mass_kg)
-        .RW(botlab_sim_config_t, left_motor).RW(botlab_sim_config_t, right_motor)
-        .RW(botlab_sim_config_t, left_encoder).RW(botlab_sim_config_t, right_encoder)
-        .RW(botlab_sim_config_t, left_rub).RW(botlab_sim_config_t, right_rub)
-        .RW(botlab_sim_config_t, battery).RW(botlab_sim_config_t, imu)
-        .def_prop_rw("mat", mat.first, mat.second)
+    auto sim = params_bind::config_class<botlab_sim_config_t>(
+        m, "SimConfigC", botlab_sim_default_config, "the simulated MBot (sim.h); walls and regions go to SimC");
+    BOTLAB_BIND_FIELDS(sim, botlab_sim_config_t, BOTLAB_SIM_CONFIG_FIELDS);
+    // Outside the table: the terrains by name, and the seed.
+    sim.def_prop_rw("mat", mat.first, mat.second)
         .def_prop_rw("sand", sand.first, sand.second)
         .def_prop_rw("asphalt", asphalt.first, asphalt.second)
-        .RW(botlab_sim_config_t, initial_terrain)
-        .RW(botlab_sim_config_t, initial_x_m).RW(botlab_sim_config_t, initial_y_m)
-        .RW(botlab_sim_config_t, initial_heading_rad)
         .RW(botlab_sim_config_t, seed);
 }
 
@@ -288,17 +278,14 @@ void bind_handle(nb::module_ &m)
     std::vector<std::string> names(botlab_sim_log_column_names,
                                    botlab_sim_log_column_names + BOTLAB_SIM_LOG_COLUMNS);
     m.attr("SIM_LOG_COLUMNS") = nb::cast(names);
-    m.attr("SIM_EVENT_COMMAND") = static_cast<int>(BOTLAB_SIM_EVENT_COMMAND);
-    m.attr("SIM_EVENT_IMU_FAULT") = static_cast<int>(BOTLAB_SIM_EVENT_IMU_FAULT);
-    m.attr("SIM_EVENT_TERRAIN") = static_cast<int>(BOTLAB_SIM_EVENT_TERRAIN);
-    m.attr("SIM_EVENT_ENCODER_GLITCH") = static_cast<int>(BOTLAB_SIM_EVENT_ENCODER_GLITCH);
-    m.attr("SIM_EVENT_LOOP_OVERRUN") = static_cast<int>(BOTLAB_SIM_EVENT_LOOP_OVERRUN);
-    m.attr("SIM_EVENT_BROWNOUT") = static_cast<int>(BOTLAB_SIM_EVENT_BROWNOUT);
-    m.attr("SIM_EVENT_STALL") = static_cast<int>(BOTLAB_SIM_EVENT_STALL);
+    // SIM_EVENT_COMMAND, SIM_EVENT_IMU_FAULT, ...: from the value table.
+#define BOTLAB_SIM_EVENT_ATTR(prefix_, name_, value_, doc_) m.attr("SIM_EVENT_" #name_) = static_cast<int>(prefix_##name_);
+    BOTLAB_SIM_EVENT_KIND_VALUES(BOTLAB_SIM_EVENT_ATTR)
+#undef BOTLAB_SIM_EVENT_ATTR
     m.attr("SIM_MAX_OVERRUN_TICKS") = static_cast<int>(BOTLAB_SIM_MAX_OVERRUN_TICKS);
-    std::vector<std::string> faults, terrains;
-    for (int i = 0; i < BOTLAB_SIM_IMU_FAULT_COUNT; ++i) faults.emplace_back(botlab_sim_imu_fault_name(i));
-    for (int i = 0; i < BOTLAB_SIM_TERRAIN_COUNT; ++i) terrains.emplace_back(botlab_sim_terrain_name(i));
+    // From the value tables, in value order (the tables are contiguous from 0).
+    const std::vector<std::string> faults = {BOTLAB_SIM_IMU_FAULT_VALUES(BOTLAB_SIM_NAME_OF_VALUE)};
+    const std::vector<std::string> terrains = {BOTLAB_SIM_TERRAIN_VALUES(BOTLAB_SIM_NAME_OF_VALUE)};
     m.attr("SIM_IMU_FAULTS") = nb::cast(faults);
     m.attr("SIM_TERRAINS") = nb::cast(terrains);
 }

@@ -4,8 +4,10 @@
 #include <nanobind/nanobind.h>
 #include <new>
 #include <string>
+#include <type_traits>
 
 extern "C" {
+#include "botlab/params.h"
 #include "botlab/status.h"
 }
 
@@ -15,6 +17,8 @@ namespace nb = nanobind;
 #define RW(type, field) def_rw(#field, &type::field)
 
 void bind_core(nb::module_ &m);
+void bind_drive(nb::module_ &m);
+void bind_firmware(nb::module_ &m);
 void bind_gyro(nb::module_ &m);
 void bind_path(nb::module_ &m);
 void bind_sim(nb::module_ &m);
@@ -40,9 +44,15 @@ inline void botlab_check(botlab_status_t status, const char *what, const char *f
 template <typename Config, typename Validate>
 void validate_or_raise(const Config &cfg, Validate validate, const char *what)
 {
-    const char *field = nullptr;
-    const botlab_status_t status = validate(&cfg, &field); // before reading field
-    botlab_check(status, what, field);
+    if constexpr (std::is_invocable_v<Validate, const Config *, botlab_field_path_t *>) {
+        botlab_field_path_t where{};
+        const botlab_status_t status = validate(&cfg, &where); // before reading the path
+        botlab_check(status, what, where.path[0] != '\0' ? where.path : nullptr);
+    } else {
+        const char *field = nullptr;
+        const botlab_status_t status = validate(&cfg, &field); // before reading field
+        botlab_check(status, what, field);
+    }
 }
 
 // A core module's caller-owned state, as a Python object.

@@ -23,11 +23,11 @@ from typing import Any
 import tomli_w
 
 from botlab.atomic import atomic_write_text
-from botlab.drive import DriveGains, LoopGains
-from botlab.profile import DIRECTIONS, WHEELS, MotorLines, read_line
-from botlab.tomlkeys import ConfigFileError, Table, load_toml
-from botlab.wheel_calibration import WheelCalibrationConfig
 from botlab.calibration.fit import LineFit
+from botlab.core.drive import DriveGains, LoopGains
+from botlab.core.wheel_calibration import WheelCalibrationConfig
+from botlab.robot.profile import DIRECTIONS, WHEELS, MotorLines, read_line
+from botlab.tomlkeys import ConfigFileError, Table, WrongFileKind, load_toml
 
 GAIN_LOOPS = ("left_wheel", "right_wheel", "forward", "turn")
 # [meta]: where the file came from.  The tools write these; any other key is
@@ -42,7 +42,11 @@ PLAUSIBLE_FACTOR = (0.9, 1.1)
 
 
 @dataclass(frozen=True)
-class OdometryFactors:
+class OdometryCalibration:
+    """The [odometry] table of a calibration file: the factors the firmware's
+    odometry is configured with (1 = nominal), UMBmark's radius and base
+    corrections composed with the straight-run distance scale."""
+
     left_radius_factor: float = 1.0
     right_radius_factor: float = 1.0
     wheel_base_factor: float = 1.0
@@ -61,19 +65,19 @@ class Polarity:
 class Calibration:
     lines: dict[str, dict[str, LineFit]]  # wheel -> direction -> fit
     polarity: Polarity = field(default_factory=Polarity)
-    odometry: OdometryFactors = field(default_factory=OdometryFactors)
+    odometry: OdometryCalibration = field(default_factory=OdometryCalibration)
     gains: DriveGains | None = None
     meta: dict[str, Any] = field(default_factory=dict)
 
     def motor_lines(self) -> MotorLines:
-        from botlab.wheel_calibration import CalibrationLine
+        from botlab.core.wheel_calibration import CalibrationLine
 
         def wheel(side: str) -> WheelCalibrationConfig:
             return WheelCalibrationConfig(*(CalibrationLine(self.lines[side][d].slope, self.lines[side][d].intercept)
                                             for d in DIRECTIONS))
         return MotorLines(left=wheel("left"), right=wheel("right"))
 
-    def with_odometry(self, factors: OdometryFactors, **meta: Any) -> "Calibration":
+    def with_odometry(self, factors: OdometryCalibration, **meta: Any) -> "Calibration":
         return replace(self, odometry=factors, meta={**self.meta, **meta})
 
     def with_gains(self, gains: DriveGains, **meta: Any) -> "Calibration":
@@ -99,7 +103,7 @@ def write_calibration(path: str | os.PathLike[str], cal: Calibration) -> Path:
     return atomic_write_text(Path(path), calibration_to_toml(cal))
 
 
-def check_factors(factors: OdometryFactors, path: str | os.PathLike[str] = "<calibration>") -> None:
+def check_factors(factors: OdometryCalibration, path: str | os.PathLike[str] = "<calibration>") -> None:
     low, high = PLAUSIBLE_FACTOR
     for name, value in asdict(factors).items():
         if not low <= value <= high:
@@ -119,14 +123,15 @@ def load_calibration(path: str | os.PathLike[str]) -> Calibration:
     key, and an unknown table or key (a typo) is refused."""
     root = Table(path, load_toml(path))
     if "geometry" in root.data and "left" not in root.data:
-        raise ConfigFileError(path, None, "is a robot profile, not a calibration file (a profile goes to --robot)")
+        raise WrongFileKind(path, "profile", "is a robot profile, not a calibration file")
     lines = {side: {d: _line_fit(root.table(side).table(d), d) for d in DIRECTIONS} for side in WHEELS}
     pol = root.table("polarity", required=False)
     polarity = Polarity(*(pol.int(k, 1, choices=(1, -1)) for k in ("left_encoder", "right_encoder",
                                                                     "left_motor", "right_motor")))
     odo = root.table("odometry", required=False)
-    factors = OdometryFactors(*(odo.float(k, 1.0, positive=True) for k in ("left_radius_factor", "right_radius_factor",
-                                                                         "wheel_base_factor", "distance_scale")))
+    factors = OdometryCalibration(*(odo.float(k, 1.0, positive=True)
+                                    for k in ("left_radius_factor", "right_radius_factor", "wheel_base_factor",
+                                              "distance_scale")))
     check_factors(factors, path)
     gains = None
     if root.has("gains"):

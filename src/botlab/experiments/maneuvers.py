@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from botlab.drive import DriveCommand
-from botlab.robot import Robot, Telemetry, check_run_fits
+from botlab.core.drive import DriveCommand
+from botlab.robot.protocol import Robot, Telemetry, check_run_fits
 
 DRIVE_MODE = "frame-advanced"
 

@@ -12,7 +12,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
-__all__ = ["format_cell", "is_number", "MISSING"]
+__all__ = ["finite_or_none", "format_cell", "is_number", "MISSING"]
 
 MISSING = "\u2014"  # em dash: undefined, not measured, or non-finite
 SIGNIFICANT = 4
@@ -46,3 +46,8 @@ def format_cell(value: object) -> str:
         mantissa, exponent = f"{x:.{SIGNIFICANT - 1}e}".split("e")
         return f"{_strip(mantissa)}e{exponent}"
     return str(value)
+
+
+def finite_or_none(value: float | None) -> float | None:
+    """A table cell or metric: the float, or None when undefined or not finite."""
+    return None if value is None or not math.isfinite(value) else float(value)

@@ -10,7 +10,7 @@ from datetime import datetime, timezone
 import numpy as np
 
 from botlab.report.model import Figure, RunData, Section, Table, new_meta
-from botlab.profile import resolve_profile_path
+from botlab.robot.profile import resolve_profile_path
 
 __all__ = ["sample_run", "SAMPLE_DATE"]
 

@@ -10,9 +10,9 @@ import math
 from dataclasses import dataclass, field
 
 from botlab import _core
-from botlab._convert import to_c
+from botlab.core._convert import to_c
+from botlab.core.drive import DriveCommand
 from botlab.names import parse_choice
-from botlab.drive import DriveCommand
 from botlab.sim.plant import IMU_FAULTS, TERRAINS
 
 

@@ -1,76 +1,42 @@
 """The simulated MBot from a profile: the firmware as the robot would be
-configured (botlab.robot_config) around the plant of the profile's [plant]."""
+configured (botlab.robot.config) around the plant of the profile's [plant]."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import ClassVar, Iterable, Sequence
 
 import numpy as np
 
 from botlab import _core
-from botlab._convert import to_c
-from botlab.drive import DriveCommand
-from botlab.firmware import FirmwareConfig
-from botlab.profile import RobotProfile, load_profile
-from botlab.robot_config import firmware_config
-from botlab.robot import check_run_fits
+from botlab.core._convert import to_c
+from botlab.core.params import config_dataclass
+from botlab.core.drive import DriveCommand
+from botlab.core.firmware import FirmwareConfig
+from botlab.robot.config import firmware_config
+from botlab.robot.profile import RobotProfile, load_profile
+from botlab.robot.protocol import check_run_fits
 from botlab.sim.log import LOG_COLUMNS, SimLog
 from botlab.sim.plant import (IMU_FAULTS, TERRAINS, BatteryConfig, EncoderTruth, ImuConfig, MotorConfig,
                               PlantConfig, RubConfig, TerrainConfig, read_plant)
 from botlab.sim.schedule import Schedule, _index
 
 
-@dataclass(frozen=True)
-class Region:
-    """An axis-aligned rectangle of another terrain."""
-
-    x_min_m: float
-    y_min_m: float
-    x_max_m: float
-    y_max_m: float
-    terrain: str
-
-    def c_tuple(self) -> tuple[float, float, float, float, int]:
-        return (float(self.x_min_m), float(self.y_min_m), float(self.x_max_m), float(self.y_max_m),
-                _index(self.terrain, TERRAINS, "terrain"))
+# a rectangle of another terrain: the C table of sim_terrain.h; its terrain
+# may be given by name ("sand") or by index
+Region = config_dataclass(_core.SimRegionC, __name__)
 
 
-@dataclass(frozen=True)
-class SimConfig:
-    """The C struct botlab_sim_config_t, field for field (walls and regions
-    are passed to the handle separately)."""
+def _region_tuple(region) -> tuple[float, float, float, float, int]:
+    terrain = region.terrain if isinstance(region.terrain, int) else _index(region.terrain, TERRAINS, "terrain")
+    return (float(region.x_min_m), float(region.y_min_m), float(region.x_max_m), float(region.y_max_m), terrain)
 
-    physics_rate_hz: float
-    control_rate_hz: float
-    jitter_std_s: float
-    timer_resolution_s: float
-    firmware: FirmwareConfig
-    left_wheel_radius_m: float
-    right_wheel_radius_m: float
-    wheel_base_m: float
-    body_radius_m: float
-    mass_kg: float
-    drive_load_fraction: float
-    rim_mass_kg: float
-    left_motor: MotorConfig
-    right_motor: MotorConfig
-    left_encoder: EncoderTruth
-    right_encoder: EncoderTruth
-    left_rub: RubConfig
-    right_rub: RubConfig
-    battery: BatteryConfig
-    imu: ImuConfig
-    mat: TerrainConfig
-    sand: TerrainConfig
-    asphalt: TerrainConfig
-    initial_terrain: int
-    initial_x_m: float
-    initial_y_m: float
-    initial_heading_rad: float
-    seed: int
 
-    _C: ClassVar = _core.SimConfigC
+Region.c_tuple = _region_tuple
+
+
+# the rows of botlab_sim_config_t's field table (sim.h); the members no row
+# kind holds (the terrains, the seed, walls and regions) are set by to_sim_c
+SimConfig = config_dataclass(_core.SimConfigC, __name__)
 
 
 def sim_config(profile: RobotProfile, plant: PlantConfig, firmware: FirmwareConfig, seed: int,
@@ -86,11 +52,18 @@ def sim_config(profile: RobotProfile, plant: PlantConfig, firmware: FirmwareConf
         left_motor=plant.left_motor, right_motor=plant.right_motor,
         left_encoder=plant.left_encoder, right_encoder=plant.right_encoder,
         left_rub=plant.left_rub, right_rub=plant.right_rub, battery=plant.battery, imu=plant.imu,
-        mat=plant.terrains["mat"], sand=plant.terrains["sand"], asphalt=plant.terrains["asphalt"],
         initial_terrain=_index(plant.initial_terrain, TERRAINS, "terrain"),
         initial_x_m=float(start[0]), initial_y_m=float(start[1]), initial_heading_rad=float(start[2]),
-        seed=int(seed),
     )
+
+
+def to_sim_c(config: SimConfig, plant: PlantConfig, seed: int):
+    """The C struct: the table's rows, then the terrains and the seed."""
+    c = to_c(config)
+    for name in TERRAINS:
+        setattr(c, name, to_c(plant.terrains[name]))
+    c.seed = int(seed)
+    return c
 
 
 class Simulator:
@@ -101,9 +74,9 @@ class Simulator:
     step from where it is.  Logs are SimLog (one row per control tick).
 
     profile: a RobotProfile or a profile name/path.  firmware: the core's
-    config (default: botlab.robot_config.firmware_config(profile,
+    config (default: botlab.robot.config.firmware_config(profile,
     calibration, gains, heading_source)).  plant: the truth (default: the
-    profile's [plant]).  maze: a botlab.maze.Maze for walls, and the start
+    profile's [plant]).  maze: a botlab.experiments.maze.world.Maze for walls, and the start
     pose (centre of S, heading +x) unless start is given.  regions: terrain
     rectangles.  odometry_at_start: the core's odometry starts at the start
     pose (as after an ODOMETRY_RESET message), so truth and odometry share a
@@ -128,7 +101,7 @@ class Simulator:
         self.config = sim_config(self.profile, self.plant, self.firmware, self.seed, self.start)
         walls = np.ascontiguousarray(maze.wall_grid(), dtype=np.uint8) if maze is not None else None
         cell_m = float(maze.cell_m) if maze is not None else 0.5
-        self._c = _core.SimC(to_c(self.config), walls, cell_m, 0.0, 0.0, [r.c_tuple() for r in self.regions])
+        self._c = _core.SimC(to_sim_c(self.config, self.plant, self.seed), walls, cell_m, 0.0, 0.0, [r.c_tuple() for r in self.regions])
         self._restart()
 
     def _restart(self) -> None:

@@ -1,0 +1,182 @@
+/* One declaration per parameter: the field tables of the config structs, and
+ * the one shape of a validation error (docs/architecture.md, "Parameters").
+ *
+ * Each config struct of the core and of the sim is written once, as a field
+ * table: an X-macro BOTLAB_<MODULE>_CONFIG_FIELDS(F, E, S) listing its rows
+ * in declaration order.  Three kinds of row:
+ *
+ *   F(type, name, default, lo, hi, bounds, status, unit, doc)
+ *       a number or a flag; type is float, double, int8_t, int32_t, uint32_t
+ *       or bool.
+ *       bounds is what the generic check accepts:
+ *         BOTLAB_BOUNDS_ANY     anything (not checked here: bools, or a rule
+ *                               written by hand in the module's validate);
+ *         BOTLAB_BOUNDS_FINITE  any finite value;
+ *         BOTLAB_BOUNDS_CLOSED  finite and lo <= value <= hi;
+ *         BOTLAB_BOUNDS_ABOVE   finite and lo <  value <= hi.
+ *       A non-finite value is BOTLAB_ERR_NONFINITE, one out of bounds is
+ *       `status`.  unit is the unit's spelling ("m", "rad/s", "" for none).
+ *   E(type, name, default, count, doc)
+ *       an enum whose values are 0 .. count - 1 (else BOTLAB_ERR_MODE).
+ *   S(type, name, prefix, doc)
+ *       a nested config, checked by botlab_<prefix>_validate; its default is
+ *       botlab_<prefix>_default_config().
+ *
+ * From that one table come the struct (BOTLAB_DECLARE_FIELDS), its defaults
+ * (BOTLAB_DEFINE_DEFAULT), the per-field checks (BOTLAB_CHECK_FIELDS), and in
+ * the Python extension the attributes, docstrings and the `__fields__`
+ * metadata from which the Python dataclasses, the profile keys and the docs'
+ * key tables are made.  Rules between fields (min <= max, a cutoff below
+ * Nyquist) stay written by hand in the module's validate, after the table.
+ *
+ * Enums are tables too: BOTLAB_<ENUM>_VALUES(V) with rows
+ * V(prefix, name, value, doc), declared by BOTLAB_DECLARE_ENUM_VALUE.
+ *
+ * Errors: every *_validate takes a caller-owned botlab_field_path_t (or
+ * NULL) and writes the path of the refused field into it, nested to any
+ * depth: "drive.left_calibration.forward.slope".  A nested validate writes
+ * the inner path and the caller prefixes its own field name.  On success
+ * the path is "".
+ */
+#ifndef BOTLAB_PARAMS_H
+#define BOTLAB_PARAMS_H
+
+#include <math.h>
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "botlab/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum {
+    BOTLAB_BOUNDS_ANY = 0,
+    BOTLAB_BOUNDS_FINITE = 1,
+    BOTLAB_BOUNDS_CLOSED = 2,
+    BOTLAB_BOUNDS_ABOVE = 3
+} botlab_bounds_t;
+
+/* Room for the deepest path of any config ("firmware.drive.gains.left_wheel
+ * .integral_limit" is 45 characters); a longer path is cut, never overrun. */
+#define BOTLAB_FIELD_PATH_CAPACITY 96
+
+typedef struct {
+    char path[BOTLAB_FIELD_PATH_CAPACITY];
+} botlab_field_path_t;
+
+/* Writes `name` (NULL: "") as the path and returns st; where may be NULL. */
+botlab_status_t botlab_field_path_set(botlab_field_path_t *where, botlab_status_t st, const char *name);
+/* Puts "name." in front of the path and returns st; where may be NULL.
+ * For st == BOTLAB_OK the path is left as it is (""). */
+botlab_status_t botlab_field_path_prefix(botlab_field_path_t *where, botlab_status_t st, const char *name);
+
+/* pi rounded to float (3.14159274f, just above pi): the one spelling of pi
+ * in the core, for table bounds (angles) and the code alike. */
+#define BOTLAB_PI_F 3.14159265358979f
+
+#define BOTLAB_INF_F INFINITY
+#define BOTLAB_INF_D HUGE_VAL
+
+/* The generic check of one F row, per C type: botlab_param_check_float,
+ * _double (NONFINITE first), _int32_t, _uint32_t, _int8_t (no NaN). */
+#define BOTLAB_PARAM_CHECK_REAL(T)                                                        \
+    static inline botlab_status_t botlab_param_check_##T(T value, T lo, T hi,            \
+                                                         botlab_bounds_t bounds,         \
+                                                         botlab_status_t status)         \
+    {                                                                                    \
+        if (bounds == BOTLAB_BOUNDS_ANY) {                                               \
+            return BOTLAB_OK;                                                            \
+        }                                                                                \
+        if (!isfinite(value)) {                                                          \
+            return BOTLAB_ERR_NONFINITE;                                                 \
+        }                                                                                \
+        if (bounds == BOTLAB_BOUNDS_FINITE) {                                            \
+            return BOTLAB_OK;                                                            \
+        }                                                                                \
+        const bool low_ok = (bounds == BOTLAB_BOUNDS_ABOVE) ? (value > lo) : (value >= lo); \
+        return (low_ok && value <= hi) ? BOTLAB_OK : status;                             \
+    }
+#define BOTLAB_PARAM_CHECK_INTEGER(T)                                                     \
+    static inline botlab_status_t botlab_param_check_##T(T value, T lo, T hi,            \
+                                                         botlab_bounds_t bounds,         \
+                                                         botlab_status_t status)         \
+    {                                                                                    \
+        if (bounds == BOTLAB_BOUNDS_ANY || bounds == BOTLAB_BOUNDS_FINITE) {             \
+            return BOTLAB_OK;                                                            \
+        }                                                                                \
+        const bool low_ok = (bounds == BOTLAB_BOUNDS_ABOVE) ? (value > lo) : (value >= lo); \
+        return (low_ok && value <= hi) ? BOTLAB_OK : status;                             \
+    }
+BOTLAB_PARAM_CHECK_REAL(float)
+BOTLAB_PARAM_CHECK_REAL(double)
+BOTLAB_PARAM_CHECK_INTEGER(int32_t)
+BOTLAB_PARAM_CHECK_INTEGER(uint32_t)
+/* int8_t: the polarities (+1 / -1), whose "not 0" rule is written by hand. */
+BOTLAB_PARAM_CHECK_INTEGER(int8_t)
+
+static inline botlab_status_t botlab_param_check_bool(bool value, bool lo, bool hi,
+                                                      botlab_bounds_t bounds, botlab_status_t status)
+{
+    (void)value; (void)lo; (void)hi; (void)bounds; (void)status;
+    return BOTLAB_OK;
+}
+
+/* --- expansions of a field table ----------------------------------------- */
+
+#define BOTLAB_FIELD_DECLARE_F(type, name, dflt, lo, hi, bounds, status, unit, doc) type name;
+#define BOTLAB_FIELD_DECLARE_E(type, name, dflt, count, doc) type name;
+#define BOTLAB_FIELD_DECLARE_S(type, name, prefix, doc) type name;
+/* The members of a struct: typedef struct { BOTLAB_DECLARE_FIELDS(T) } x_t; */
+#define BOTLAB_DECLARE_FIELDS(TABLE) \
+    TABLE(BOTLAB_FIELD_DECLARE_F, BOTLAB_FIELD_DECLARE_E, BOTLAB_FIELD_DECLARE_S)
+
+/* C's {0} is C++'s {} (which -Wextra does not take for missing members). */
+#ifdef __cplusplus
+#define BOTLAB_ZERO_INIT {}
+#else
+#define BOTLAB_ZERO_INIT {0}
+#endif
+#define BOTLAB_FIELD_DEFAULT_F(type, name, dflt, lo, hi, bounds, status, unit, doc) cfg.name = (dflt);
+#define BOTLAB_FIELD_DEFAULT_E(type, name, dflt, count, doc) cfg.name = (dflt);
+#define BOTLAB_FIELD_DEFAULT_S(type, name, prefix, doc) cfg.name = botlab_##prefix##_default_config();
+/* Defines `config_t botlab_<prefix>_default_config(void)` from the table. */
+#define BOTLAB_DEFINE_DEFAULT(config_t, prefix, TABLE)                                   \
+    config_t botlab_##prefix##_default_config(void)                                      \
+    {                                                                                    \
+        config_t cfg = BOTLAB_ZERO_INIT;                                                 \
+        TABLE(BOTLAB_FIELD_DEFAULT_F, BOTLAB_FIELD_DEFAULT_E, BOTLAB_FIELD_DEFAULT_S)    \
+        return cfg;                                                                      \
+    }
+
+#define BOTLAB_FIELD_CHECK_F(type, name, dflt, lo, hi, bounds, status, unit, doc)        \
+    if ((botlab_param_st_ = botlab_param_check_##type(cfg->name, lo, hi, bounds, status)) \
+        != BOTLAB_OK) {                                                                  \
+        return botlab_field_path_set(where, botlab_param_st_, #name);                    \
+    }
+#define BOTLAB_FIELD_CHECK_E(type, name, dflt, count, doc)                               \
+    if ((int)cfg->name < 0 || (int)cfg->name >= (int)(count)) {                          \
+        return botlab_field_path_set(where, BOTLAB_ERR_MODE, #name);                     \
+    }
+#define BOTLAB_FIELD_CHECK_S(type, name, prefix, doc)                                    \
+    if ((botlab_param_st_ = botlab_##prefix##_validate(&cfg->name, where)) != BOTLAB_OK) { \
+        return botlab_field_path_prefix(where, botlab_param_st_, #name);                 \
+    }
+/* The table's checks, in row order, inside a validate whose arguments are
+ * named `cfg` and `where`; returns from it at the first refused field. */
+#define BOTLAB_CHECK_FIELDS(TABLE)                                                       \
+    do {                                                                                 \
+        botlab_status_t botlab_param_st_ = BOTLAB_OK;                                    \
+        TABLE(BOTLAB_FIELD_CHECK_F, BOTLAB_FIELD_CHECK_E, BOTLAB_FIELD_CHECK_S)          \
+        (void)botlab_param_st_;                                                          \
+    } while (0)
+
+/* An enum's members: typedef enum { T(BOTLAB_DECLARE_ENUM_VALUE) ... } x_t; */
+#define BOTLAB_DECLARE_ENUM_VALUE(prefix, name, value, doc) prefix##name = value,
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* BOTLAB_PARAMS_H */

@@ -1,0 +1,45 @@
+/* Helpers shared by the sim's own files (private to sim/src): the wheel
+ * indices, the time tolerance, the error paths, and the functions by which
+ * the sim's parts (sim_config.c, sim_events.c, sim_kernel.c, sim_tick.c,
+ * sim_log.c) call one another. */
+#ifndef BOTLAB_SIM_INTERNAL_H
+#define BOTLAB_SIM_INTERNAL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "botlab/params.h"
+#include "botlab/sim.h"
+
+/* Times closer than this are the same instant (k * h and k * T rounding). */
+#define BOTLAB_SIM_TIME_EPS_S 1e-9
+
+enum { LEFT = 0, RIGHT = 1 };
+
+/* Puts "name[index]." in front of the path and returns st (params.h's
+ * botlab_field_path_prefix for an element of an array). */
+botlab_status_t botlab_sim_path_prefix_index(botlab_field_path_t *where, botlab_status_t st, const char *name,
+                                             uint32_t index);
+
+/* sim_events.c: applies the events due at t_s (time <= t_s). */
+void botlab_sim_apply_events(botlab_sim_t *sim, double t_s);
+
+/* sim_kernel.c */
+/* The terrain under each wheel from the regions (or the base terrain). */
+void botlab_sim_update_terrain(botlab_sim_t *sim);
+/* One physics (sub)step from t_s, of length f[w].h_s, with the duties held. */
+void botlab_sim_physics_step(botlab_sim_t *sim, double t_s, const botlab_sim_wheel_factors_t *f);
+/* Up to max_steps whole steps while nothing discrete is due; returns the
+ * steps done (0: the general step is needed now). */
+int64_t botlab_sim_run_fast(botlab_sim_t *sim, int64_t max_steps);
+/* Whole steps from t0 that run_fast may take. */
+int64_t botlab_sim_free_steps(const botlab_sim_t *sim, double t0_s);
+/* The factors of a physics step split at h1_s into two pieces. */
+void botlab_sim_split_factors(const botlab_sim_t *sim, double h1_s, botlab_sim_wheel_factors_t first[2],
+                              botlab_sim_wheel_factors_t second[2]);
+
+/* sim_log.c: the row of a control tick, from the sim after the firmware
+ * step and what the firmware was given. */
+void botlab_sim_log_fill(botlab_sim_log_row_t *r, const botlab_sim_t *sim, const botlab_firmware_input_t *in,
+                         const botlab_sim_imu_reading_t *gyro, double t_s);
+
+#endif /* BOTLAB_SIM_INTERNAL_H */

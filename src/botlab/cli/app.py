@@ -1,0 +1,143 @@
+"""The ``botlab`` command line.
+
+Every subcommand has --help; experiment subcommands take --robot, --seed and
+--json (exactly one JSON object on stdout; progress and logs go to stderr).
+
+Exit status: 0 done; 1 the experiment ran but did not reach its goal (a maze
+not completed, a lab section failed; the JSON is still printed); 2 refused
+(bad input, nothing run or written); 130 interrupted (Ctrl-C), 143
+terminated (SIGTERM): nothing half-written is kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import signal
+import sys
+from types import ModuleType
+from typing import Any, Sequence
+
+from botlab.cli.commands import COMMAND_MODULES
+from botlab.errors import ExperimentFailed
+
+# Seeds index every random stream and are offset per run (seed + 1, ...):
+# the upper bound leaves room for the offsets below the C core's 2^64.
+MAX_SEED = 2**63 - 1
+
+
+def _commands() -> list[ModuleType]:
+    return [importlib.import_module(f"botlab.cli.commands.{name}") for name in COMMAND_MODULES]
+
+
+def seed_type(text: str) -> int:
+    try:
+        seed = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= seed <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2^63 - 1], got {seed}")
+    return seed
+
+
+def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robot", default="mbot-105",
+                        help="a shipped profile name (mbot-105, mbot-26) or a path to a profile .toml (default: mbot-105)")
+    parser.add_argument("--seed", type=seed_type, default=1,
+                        help="seed of every random source, 0 to 2^63 - 1 (default: 1)")
+    parser.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+
+
+def _help_text(text: str) -> str:
+    """argparse %-formats help strings: a literal % must be doubled."""
+    return text.replace("%", "%%")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="botlab",
+        description="Motion control and odometry for MBot-class robots, on a simulator that runs the firmware's code.",
+        epilog="`botlab COMMAND --help` shows a command's options.  Start with: botlab lab --out report",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in _commands():
+        command = sub.add_parser(module.NAME, help=_help_text(module.HELP), description=module.__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+        if getattr(module, "EXPERIMENT", True):
+            add_experiment_arguments(command)
+        module.configure(command)
+        command.set_defaults(_module=module)
+    return parser
+
+
+def _jsonable(value: Any) -> Any:
+    """JSON has no NaN: a metric that is undefined becomes null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):  # numpy scalars
+        return _jsonable(value.item())
+    return value
+
+
+class _Stop(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the same clean-up, another exit status."""
+
+
+def _install_stop_handlers() -> None:
+    """The first Ctrl-C or SIGTERM stops the command; any later one is
+    ignored, so that the clean-up it started (temporary files removed, the
+    old report left in place) is never cut short by a traceback."""
+    def stop(signum: int, _frame) -> None:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_IGN)
+        raise (KeyboardInterrupt if signum == signal.SIGINT else _Stop)()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+
+
+def _print_json(result: Any) -> None:
+    json.dump(_jsonable(result if result is not None else {}), sys.stdout, allow_nan=False)
+    sys.stdout.write("\n")
+    sys.stdout.flush()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    if argv is None:  # the real command line, not a test calling main()
+        _install_stop_handlers()
+    try:
+        try:
+            result = args._module.run(args)
+        except ExperimentFailed as failure:
+            if getattr(args, "json", False):
+                _print_json(failure.result)
+            print(f"botlab {args.command}: {failure}", file=sys.stderr)
+            return 1
+        except (ValueError, OSError, RuntimeError) as error:
+            print(f"botlab {args.command}: error: {error}", file=sys.stderr)
+            return 2
+        if getattr(args, "json", False):
+            _print_json(result)
+        return 0
+    except _Stop:
+        print("botlab: terminated; no partial output was kept", file=sys.stderr)
+        return 143
+    except KeyboardInterrupt:
+        print("botlab: interrupted; no partial output was kept", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # stdout closed early (`botlab ... | head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+

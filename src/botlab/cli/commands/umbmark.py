@@ -1,0 +1,99 @@
+"""botlab umbmark: UMBmark (Borenstein & Feng 1996) on the robot.
+
+A straight run for the distance scale, then the bidirectional square test
+(--runs clockwise and --runs counter-clockwise, --side metres, slowly, a full
+stop and a turn in place at every corner), its analysis (centroids,
+E_max,syst, Type A and B errors, E_d and E_b), the corrections written into
+the calibration file as the odometry's factors, and the test driven again
+with them.  Implausible corrections (E_d or E_b outside 0.9-1.1) are refused
+and nothing is written.
+
+    botlab umbmark --robot mbot-26 --out calib.toml              # simulator: truth from the plant
+    botlab umbmark --robot mbot-26 --calibration calib.toml      # extends calib.toml in place
+    botlab umbmark --robot R --calibration calib.toml --measured ends.csv --measured-distance 3.987
+
+--measured FILE: your tape-measure end positions (CSV: direction,run,x_m,y_m;
+docs/umbmark.md) replace the ground truth of the test's end positions;
+--measured-distance: the straight run's measured length replaces its truth.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from botlab.calibration.store import write_calibration
+from botlab.cli.commands._common import (add_calibration_argument, add_terrain_argument, check_output_file,
+                                         factory_for, progress, robot_and_calibration)
+from botlab.experiments.calibrate.run import run_calibration
+from botlab.experiments.maneuvers import check_leg_fits
+from botlab.experiments.umbmark.analysis import read_measured_positions
+from botlab.experiments.umbmark.run import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S, run_umbmark, true_corrections
+
+NAME = "umbmark"
+HELP = "UMBmark: bidirectional square test, E_d and E_b, corrections into the calibration file"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--side", type=float, default=DEFAULT_SIDE_M,
+                        help=f"side of the square in m (default {DEFAULT_SIDE_M:g}, Borenstein's)")
+    parser.add_argument("--runs", type=int, default=DEFAULT_RUNS,
+                        help=f"runs per direction (default {DEFAULT_RUNS})")
+    parser.add_argument("--out", metavar="FILE",
+                        help="calibration file to write (default: the --calibration file, extended in place)")
+    parser.add_argument("--measured", metavar="FILE",
+                        help="measured end positions (CSV direction,run,x_m,y_m; docs/umbmark.md) instead of truth")
+    parser.add_argument("--measured-distance", type=float, metavar="M",
+                        help="measured length of the straight run in m (start to end, straight) instead of truth")
+    parser.add_argument("--straight", type=float, metavar="M",
+                        help="length of the distance-scale run in m (default: the side)")
+    add_calibration_argument(parser)
+    add_terrain_argument(parser)
+
+
+def run(args: argparse.Namespace) -> dict:
+    out = args.out or args.calibration
+    if not out:
+        raise ValueError("give --out FILE (the calibration file to write) or --calibration FILE to extend")
+    check_output_file(out, "--out" if args.out else "--calibration")
+    if not (isinstance(args.runs, int) and args.runs >= 1):
+        raise ValueError(f"--runs must be >= 1, got {args.runs}")
+    if not (math.isfinite(args.side) and args.side > 0.0):
+        raise ValueError(f"--side must be a positive number of metres, got {args.side}")
+    # Read the measurements first: a malformed file is refused before the robot moves.
+    measured = read_measured_positions(args.measured, runs=args.runs) if args.measured else None
+    profile, calibration = robot_and_calibration(args)
+    # before the calibration sweep: a leg too long to hold is refused at once
+    check_leg_fits(profile.control_rate_hz, max(args.side, args.straight or 0.0), SPEED_M_S, "--side")
+    factory = factory_for(profile)
+    if calibration is None:
+        print("no --calibration: calibrating the motors first", file=sys.stderr)
+        calibration = run_calibration(factory, profile, seed=args.seed, terrain=args.terrain).calibration
+    with progress(f"UMBmark on {profile.name}") as update:
+        result = run_umbmark(factory, profile, calibration, side_m=args.side, runs=args.runs, seed=args.seed,
+                             terrain=args.terrain, straight_m=args.straight, measured=measured,
+                             measured_distance_m=args.measured_distance,
+                             measured_source=f"measured: {args.measured}" if args.measured else "",
+                             progress=update)
+    path = write_calibration(out, result.calibration)
+    report = result.as_dict()
+    report["calibration"] = str(path)
+    if result.straight.robot_has_truth:
+        truth = true_corrections(profile, calibration.odometry)
+        report["true_e_d"], report["true_e_b"] = truth["e_d"], truth["e_b"]
+    if not args.json:
+        print_summary(report)
+    print(f"wrote {path}", file=sys.stderr)
+    return report
+
+
+def print_summary(r: dict) -> None:
+    after = r["emax_syst_after_m"]
+    print(f"UMBmark, {r['runs']} runs per direction, {r['side_m']:g} m square ({r['source']} end positions)")
+    print(f"  centroid CW  before ({r['centroid_cw_before_m'][0]:+.4f}, {r['centroid_cw_before_m'][1]:+.4f}) m")
+    print(f"  centroid CCW before ({r['centroid_ccw_before_m'][0]:+.4f}, {r['centroid_ccw_before_m'][1]:+.4f}) m")
+    print(f"  Type A {r['type_a_deg']:+.3f} deg per corner, Type B {r['type_b_deg']:+.3f} deg per leg")
+    print(f"  E_d = {r['e_d']:.6f}   E_b = {r['e_b']:.6f}   distance scale x {r['distance_scale']:.6f}")
+    print(f"  E_max,syst before {r['emax_syst_before_m']:.4f} m, after "
+          + ("(not measured)" if after is None else f"{after:.4f} m ({r['improvement']:.0f} x smaller)"))

@@ -1,0 +1,67 @@
+"""The robot-side drive controller (core/include/botlab/drive.h)."""
+
+from __future__ import annotations
+
+from botlab import _core
+from botlab.core.params import config_dataclass
+from botlab.core._convert import enum_value, from_c, to_c
+from botlab.names import spelled
+
+# in botlab's one spelling (botlab.names); the C enums' names with '-' for '_'
+DRIVE_MODES: tuple[str, ...] = spelled(_core.DriveMode.__members__)
+GAINS_PRESETS: tuple[str, ...] = spelled(_core.GainsPreset.__members__)
+
+
+LoopGains = config_dataclass(_core.DriveLoopGainsC, __name__)  # the C table: drive.h
+DriveGains = config_dataclass(_core.DriveGainsC, __name__)  # the C table: drive.h
+
+
+def preset_gains(name: str) -> DriveGains:
+    """The report's gain tables, as the core defines them."""
+    preset = enum_value(_core.GainsPreset, name, "gains preset")
+    return from_c(DriveGains, _core.drive_preset_gains(preset))
+
+
+DriveConfig = config_dataclass(_core.DriveConfigC, __name__)  # the C table: drive.h
+
+# fields and defaults: the C table in drive.h; built with pwm(), wheels() or body()
+DriveCommand = config_dataclass(_core.DriveCommandC, __name__)
+
+
+def _pwm(cls, duty_left: float, duty_right: float):
+    return cls(mode="pwm", duty_left=duty_left, duty_right=duty_right)
+
+
+def _wheels(cls, mode: str, left_m_s: float, right_m_s: float):
+    return cls(mode=mode, kind="wheels", left_m_s=left_m_s, right_m_s=right_m_s)
+
+
+def _body(cls, mode: str, vx_m_s: float, wz_rad_s: float):
+    return cls(mode=mode, kind="body", vx_m_s=vx_m_s, wz_rad_s=wz_rad_s)
+
+
+DriveCommand.pwm = classmethod(_pwm)        # duties, PWM mode
+DriveCommand.wheels = classmethod(_wheels)  # wheel rim speeds (m/s)
+DriveCommand.body = classmethod(_body)      # body velocity (m/s, rad/s)
+
+
+class Drive:
+    """Command in, measured rim speeds in, two duties out."""
+
+    def __init__(self, config: DriveConfig) -> None:
+        self.config = config
+        self._c = _core.DriveC(to_c(config))
+
+    def command(self, command: DriveCommand) -> _core.Status:
+        return self._c.command(to_c(command))
+
+    def step(self, speed_left_m_s: float, speed_right_m_s: float):
+        """Returns (status, output) with output.duty_left, .duty_right, ..."""
+        return self._c.step(speed_left_m_s, speed_right_m_s)
+
+    def reset(self) -> None:
+        self._c.reset()
+
+    @property
+    def max_wheel_speed_m_s(self) -> float:
+        return self._c.max_wheel_speed_m_s

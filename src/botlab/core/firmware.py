@@ -1,0 +1,38 @@
+"""The firmware's control loop: encoders, odometry and drive in one tick."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from botlab import _core
+from botlab.core.params import config_dataclass
+from botlab.core._convert import to_c
+from botlab.core.drive import DriveCommand, DriveConfig
+from botlab.core.gyro import GyroBiasConfig, GyrodometryConfig, ImuHealthConfig
+from botlab.core.odometry import EncoderConfig, OdometryConfig, Pose
+
+
+FirmwareConfig = config_dataclass(_core.FirmwareConfigC, __name__)  # the C table: firmware.h
+
+class Firmware:
+    def __init__(self, config: FirmwareConfig) -> None:
+        self.config = config
+        self._c = _core.FirmwareC(to_c(config))
+
+    def command(self, command: DriveCommand) -> _core.Status:
+        return self._c.command(to_c(command))
+
+    def step(self, left_count: int, right_count: int, measured_dt_s: float,
+             gyro_new_sample: bool = False, gyro_z_rad_s: float = 0.0):
+        """One tick from raw 32-bit counts (and the latest gyro sample);
+        returns the output (duties, pose, IMU state, ...)."""
+        return self._c.step(left_count & 0xFFFFFFFF, right_count & 0xFFFFFFFF, measured_dt_s,
+                            gyro_new_sample, gyro_z_rad_s)
+
+    @staticmethod
+    def pose_of(output) -> Pose:
+        return Pose(*output.pose)
+
+    def reset(self) -> None:
+        self._c.reset()

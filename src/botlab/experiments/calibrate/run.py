@@ -1,0 +1,168 @@
+"""The MBot's calibration procedure, run on a robot.
+
+1. Polarity (as mbot_calibrate_classic): with every polarity at +1, drive the
+   four duty combinations (+-0.4, +-0.4); the one that turns the robot
+   counter-clockwise fastest (largest mean gyro z) is "left backward, right
+   forward", which fixes both motor polarities; the encoder counts seen in it
+   fix both encoder polarities.
+2. Sweep: with the polarities found, both wheels at the same duty from 0 to 1
+   in steps of `duty_step` (forward), then 0 to -1 (reverse), `step_s` each;
+   the rim speed of a step is its encoder counts over the last
+   `(1 - settle_fraction)` of the step, divided by that time.  The sweep is
+   driven `repeats` times; rubbing (MBot #26) only ever slows a wheel, so at
+   each duty the fastest of the repeats is kept.
+3. Fit duty = slope * speed + intercept per wheel and direction on the points
+   where the wheel moved, dropping the outliers a rubbing wheel makes
+   (calibration.fit.fit_line).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from typing import Any
+
+import numpy as np
+
+from botlab import __version__
+from botlab.calibration.fit import fit_line
+from botlab.calibration.store import Calibration, Polarity
+from botlab.core.drive import DriveCommand
+from botlab.core.firmware import FirmwareConfig
+from botlab.robot.config import firmware_config
+from botlab.robot.profile import DIRECTIONS, WHEELS, RobotProfile
+from botlab.robot.protocol import Robot, RobotFactory, Telemetry, check_run_fits, count_delta
+
+POLARITY_DUTY = 0.4
+POLARITY_STEP_S = 0.4
+POLARITY_REST_S = 0.3
+SWEEP_REST_S = 1.0
+
+
+@dataclass(frozen=True)
+class SweepPoints:
+    duty: np.ndarray      # commanded duty (signed like the direction)
+    speed_m_s: np.ndarray  # measured steady rim speed
+
+
+@dataclass(frozen=True)
+class CalibrationRun:
+    calibration: Calibration
+    points: dict[str, dict[str, SweepPoints]]  # wheel -> direction -> points
+    polarity_trials: list[dict[str, float]]    # per duty combination: duties, gyro, counts
+    telemetry: Telemetry = field(repr=False)
+
+
+def _raw_polarity_config(profile: RobotProfile) -> FirmwareConfig:
+    """The firmware as flashed before calibration: every polarity +1."""
+    return firmware_config(profile, polarity=Polarity(1, 1, 1, 1))
+
+
+def detect_polarity(robot: Robot) -> tuple[Polarity, list[dict[str, float]]]:
+    trials = []
+    for left in (POLARITY_DUTY, -POLARITY_DUTY):
+        for right in (POLARITY_DUTY, -POLARITY_DUTY):
+            robot.command(DriveCommand.pwm(left, right))
+            log = robot.advance(POLARITY_STEP_S)
+            half = log.window(log.time_s[0] + POLARITY_STEP_S / 2, math.inf)
+            trials.append({"duty_left": left, "duty_right": right,
+                           "gyro_z_rad_s": float(np.mean(half.gyro_z_rad_s)),
+                           "counts_left": count_delta(log.count_left[0], log.count_left[-1]),
+                           "counts_right": count_delta(log.count_right[0], log.count_right[-1])})
+            robot.command(DriveCommand.pwm(0.0, 0.0))
+            robot.advance(POLARITY_REST_S)
+    ccw = max(trials, key=lambda t: t["gyro_z_rad_s"])
+    if not ccw["gyro_z_rad_s"] > 0.0 or ccw["counts_left"] == 0 or ccw["counts_right"] == 0:
+        raise RuntimeError("polarity check failed: no duty combination turned the robot "
+                           f"(gyro z {ccw['gyro_z_rad_s']:.3g} rad/s, counts {ccw['counts_left']}, {ccw['counts_right']})")
+    # In the CCW combination the left wheel went backward and the right forward.
+    polarity = Polarity(
+        left_encoder=-int(np.sign(ccw["counts_left"])),
+        right_encoder=int(np.sign(ccw["counts_right"])),
+        left_motor=-int(np.sign(ccw["duty_left"])),
+        right_motor=int(np.sign(ccw["duty_right"])),
+    )
+    return polarity, trials
+
+
+def fastest_of(repeats: list[dict[str, dict[str, SweepPoints]]]) -> dict[str, dict[str, SweepPoints]]:
+    """Per wheel, direction and duty, the repeat with the largest |speed|."""
+    out = {}
+    for side in WHEELS:
+        out[side] = {}
+        for d in DIRECTIONS:
+            speeds = np.stack([r[side][d].speed_m_s for r in repeats])
+            best = np.argmax(np.abs(speeds), axis=0)
+            out[side][d] = SweepPoints(repeats[0][side][d].duty, speeds[best, np.arange(speeds.shape[1])])
+    return out
+
+
+def sweep(robot: Robot, profile: RobotProfile, duty_step: float, step_s: float,
+          settle_fraction: float) -> tuple[dict[str, dict[str, SweepPoints]], Telemetry]:
+    """Both wheels at each duty; speeds from encoder counts (polarity applied by the firmware's config)."""
+    metres_per_count = 2.0 * math.pi * profile.geometry.wheel_radius_m / profile.geometry.counts_per_wheel_rev
+    levels = duty_levels(duty_step)
+    points: dict[str, dict[str, list[tuple[float, float]]]] = {s: {d: [] for d in DIRECTIONS} for s in WHEELS}
+    logs = []
+    for direction, sign in (("forward", 1.0), ("reverse", -1.0)):
+        for level in levels:
+            duty = sign * float(level)
+            robot.command(DriveCommand.pwm(duty, duty))
+            log = robot.advance(step_s)
+            logs.append(log)
+            steady = log.window(log.time_s[0] + settle_fraction * step_s, math.inf)
+            span_s = float(steady.time_s[-1] - steady.time_s[0])
+            for side, polarity in (("left", robot_polarity(robot, "left")), ("right", robot_polarity(robot, "right"))):
+                counts = steady.columns[f"count_{side}"]
+                speed = polarity * count_delta(counts[0], counts[-1]) * metres_per_count / span_s
+                points[side][direction].append((duty, speed))
+        robot.command(DriveCommand.pwm(0.0, 0.0))
+        logs.append(robot.advance(SWEEP_REST_S))
+    return ({s: {d: SweepPoints(np.array([p[0] for p in points[s][d]]), np.array([p[1] for p in points[s][d]]))
+                 for d in DIRECTIONS} for s in WHEELS}, Telemetry.concat(logs))
+
+
+def duty_levels(duty_step: float) -> np.ndarray:
+    return np.round(np.arange(0.0, 1.0 + duty_step / 2, duty_step), 10)
+
+
+def calibration_duration_s(duty_step: float, step_s: float, repeats: int) -> float:
+    """How long the whole procedure drives: the polarity check and the sweeps."""
+    polarity_s = 4 * (POLARITY_STEP_S + POLARITY_REST_S)
+    return polarity_s + repeats * 2 * (len(duty_levels(duty_step)) * step_s + SWEEP_REST_S)
+
+
+def robot_polarity(robot: Robot, side: str) -> int:
+    """The encoder polarity the robot's firmware was flashed with."""
+    config: FirmwareConfig = robot.firmware_config  # type: ignore[attr-defined]
+    return int(getattr(config, f"{side}_encoder").polarity)
+
+
+def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, terrain: str = "mat",
+                    duty_step: float = 0.05, step_s: float = 0.5, settle_fraction: float = 0.5,
+                    repeats: int = 2, meta: dict[str, Any] | None = None) -> CalibrationRun:
+    if not 0.0 < duty_step <= 0.5:
+        raise ValueError(f"duty_step must be in (0, 0.5], got {duty_step}")
+    if not step_s > 0.0 or not 0.0 <= settle_fraction < 1.0:
+        raise ValueError("step_s must be > 0 and settle_fraction in [0, 1)")
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, got {repeats}")
+    # the sweeps' logs are kept until the fit: refuse a procedure they would not fit
+    check_run_fits(calibration_duration_s(duty_step, step_s, repeats), profile.control_rate_hz,
+                   f"the calibration ({repeats} sweeps of {step_s:g} s per duty step of {duty_step:g})")
+    robot = factory(_raw_polarity_config(profile), terrain=terrain, seed=seed)
+    polarity, trials = detect_polarity(robot)
+    robot = factory(firmware_config(profile, polarity=polarity), terrain=terrain, seed=seed + 1)
+    sweeps = [sweep(robot, profile, duty_step, step_s, settle_fraction) for _ in range(repeats)]
+    points = fastest_of([points for points, _ in sweeps])
+    log = Telemetry.concat([log for _, log in sweeps])
+    lines = {s: {d: fit_line(points[s][d].speed_m_s, points[s][d].duty, reject_outliers=True) for d in DIRECTIONS}
+             for s in WHEELS}
+    info = {"robot": profile.name, "terrain": terrain, "seed": seed,
+            "date": datetime.now(timezone.utc).replace(microsecond=0).isoformat(),
+            "botlab_version": __version__, "source": "botlab calibrate",
+            "duty_step": duty_step, "step_s": step_s, "repeats": repeats}
+    info.update(meta or {})
+    calibration = Calibration(lines=lines, polarity=polarity, meta=info)
+    return CalibrationRun(calibration, points, trials, log)

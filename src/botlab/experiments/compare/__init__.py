@@ -1,0 +1,1 @@
+"""Open loop against feedback, on mat and sand, on every shipped robot (run.py), its section."""

@@ -1,0 +1,1 @@
+"""Odometry against the ground truth: straights and rotations (run.py), its section."""

@@ -1,0 +1,1 @@
+"""The dead-reckoning square (run.py), its section."""

@@ -1,0 +1,1 @@
+"""Step responses of the wheel and frame controllers (run.py), the open/closed and frame sections."""

@@ -1,0 +1,75 @@
+"""What the firmware is configured with: the profile's nominal beliefs,
+overridden by a calibration file where one is given.  The one place where a
+profile and a calibration become a FirmwareConfig (and its DriveConfig)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from botlab.calibration.store import Calibration, Polarity
+from botlab.core.drive import DriveConfig, DriveGains, preset_gains
+from botlab.core.firmware import FirmwareConfig
+from botlab.core.gyro import GyrodometryConfig
+from botlab.core.odometry import EncoderConfig, OdometryConfig
+from botlab.robot.profile import RobotProfile
+
+
+def drive_config(profile: RobotProfile, calibration: Calibration | None = None,
+                 gains: DriveGains | str | None = None) -> DriveConfig:
+    """The drive controller's part of the firmware config: the calibration's
+    motor lines (the profile's nominal ones without one) and gains (a
+    DriveGains, a preset name, or None for the calibration's tuned gains if
+    any, else the profile's preset)."""
+    lines = calibration.motor_lines() if calibration is not None else profile.calibration
+    if isinstance(gains, str):
+        gains = preset_gains(gains)
+    elif gains is None:
+        gains = calibration.gains if calibration is not None and calibration.gains is not None \
+            else preset_gains(profile.control.gains_preset)
+    return DriveConfig(dt_s=profile.dt_s, wheel_base_m=profile.geometry.wheel_base_m,
+                       left_calibration=lines.left, right_calibration=lines.right, gains=gains,
+                       wheel_feedforward=True,
+                       max_accel_m_s2=profile.control.max_accel_m_s2,
+                       max_angular_accel_rad_s2=profile.control.max_angular_accel_rad_s2,
+                       command_timeout_s=profile.control.command_timeout_s)
+
+
+def firmware_config(profile: RobotProfile, calibration: Calibration | None = None,
+                    gains: DriveGains | str | None = None, heading_source: str | None = None,
+                    gyro_use_health: bool = True, polarity: Polarity | None = None) -> FirmwareConfig:
+    """gains: a DriveGains, a preset name, or None for the calibration's tuned
+    gains if any, else the profile's preset.  heading_source: "odometry" or
+    "gyrodometry" (None: the profile's); gyro_use_health False is the
+    report's unmonitored Algorithm 1; polarity overrides both the
+    calibration's and the profile's (the calibration procedure uses it)."""
+    g = profile.geometry
+    if polarity is None and calibration is not None:
+        polarity = calibration.polarity
+    factors = calibration.odometry if calibration is not None else None
+
+    # The control period and the geometry are set once, on the firmware, which
+    # hands them down to its modules (firmware.h); the modules' own copies in a
+    # FirmwareConfig are not read, so they are left at their defaults here.
+    def encoder(polarity_value: int) -> EncoderConfig:
+        return EncoderConfig(polarity=polarity_value)
+
+    odometry = OdometryConfig(integrator=profile.control.odometry_integrator)
+    if factors is not None:
+        odometry = replace(odometry,
+                           left_radius_factor=factors.left_radius_factor * factors.distance_scale,
+                           right_radius_factor=factors.right_radius_factor * factors.distance_scale,
+                           wheel_base_factor=factors.wheel_base_factor)
+    return FirmwareConfig(
+        dt_s=profile.dt_s, wheel_base_m=g.wheel_base_m, wheel_radius_m=g.wheel_radius_m,
+        gear_ratio=g.gear_ratio, encoder_resolution=g.encoder_resolution,
+        left_encoder=encoder(polarity.left_encoder if polarity else g.left_encoder_polarity),
+        right_encoder=encoder(polarity.right_encoder if polarity else g.right_encoder_polarity),
+        odometry=odometry,
+        drive=drive_config(profile, calibration, gains),
+        left_motor_polarity=polarity.left_motor if polarity else g.left_motor_polarity,
+        right_motor_polarity=polarity.right_motor if polarity else g.right_motor_polarity,
+        heading_source=heading_source or profile.control.heading_source,
+        gyrodometry=GyrodometryConfig(threshold_per_step_rad=0.0,
+                                      threshold_rate_rad_s=profile.control.gyro_threshold_rate_rad_s,
+                                      use_health=gyro_use_health),
+    )

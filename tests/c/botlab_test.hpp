@@ -1,0 +1,60 @@
+// Helpers shared by the GoogleTest suites of core/ and sim/ (not a test
+// file): constants, the shipped robots' numbers, and the error path of a
+// validate (core/include/botlab/params.h).
+#pragma once
+
+#include <limits>
+#include <string>
+
+extern "C" {
+#include "botlab/params.h"
+#include "botlab/wheel_calibration.h"
+}
+
+namespace botlab_test {
+
+constexpr double kPi = 3.14159265358979323846;
+const float kNaN = std::numeric_limits<float>::quiet_NaN();
+const float kInf = std::numeric_limits<float>::infinity();
+
+// MBot #105's measured motor lines, the truth of src/botlab/robots/mbot-105.toml
+// ([plant.motor.*], equations 5-8 of "Botlab: Motion and Odometry"):
+// duty = slope * rim speed (m/s) + intercept.
+constexpr float kMbot105LeftForwardSlope = 1.449f, kMbot105LeftForwardIntercept = 0.0922f;
+constexpr float kMbot105LeftReverseSlope = 1.5149f, kMbot105LeftReverseIntercept = -0.0924f;
+constexpr float kMbot105RightForwardSlope = 1.5339f, kMbot105RightForwardIntercept = 0.1102f;
+constexpr float kMbot105RightReverseSlope = 1.5583f, kMbot105RightReverseIntercept = -0.0975f;
+
+inline botlab_wheel_calibration_config_t mbot105_left_lines()
+{
+    botlab_wheel_calibration_config_t c{};
+    c.forward = {kMbot105LeftForwardSlope, kMbot105LeftForwardIntercept};
+    c.reverse = {kMbot105LeftReverseSlope, kMbot105LeftReverseIntercept};
+    return c;
+}
+
+inline botlab_wheel_calibration_config_t mbot105_right_lines()
+{
+    botlab_wheel_calibration_config_t c{};
+    c.forward = {kMbot105RightForwardSlope, kMbot105RightForwardIntercept};
+    c.reverse = {kMbot105RightReverseSlope, kMbot105RightReverseIntercept};
+    return c;
+}
+
+// The status and the refused field's path of validate(&cfg, &where).
+struct Refusal {
+    botlab_status_t status;
+    std::string path;
+};
+
+template <typename Config, typename Validate>
+Refusal refusal(Validate validate, const Config &cfg)
+{
+    botlab_field_path_t where{};
+    where.path[0] = '?';  // validate must write it, "" on success
+    where.path[1] = '\0';
+    const botlab_status_t status = validate(&cfg, &where);
+    return {status, where.path};
+}
+
+}  // namespace botlab_test

@@ -1,0 +1,190 @@
+"""One declaration per parameter (docs/architecture.md, "Parameters").
+
+The C headers are read here with a parser of their own, independent of the
+extension, and compared with what the extension binds, what Python declares
+and what the docs show: a config field that misses any of them fails here."""
+
+from __future__ import annotations
+
+import ast
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from botlab import _core
+from botlab.core import params
+
+ROOT = Path(__file__).resolve().parents[1]
+HEADERS = sorted((ROOT / "core" / "include" / "botlab").glob("*.h")) + \
+    sorted((ROOT / "sim" / "include" / "botlab").glob("*.h"))
+
+STRUCT = re.compile(r"typedef struct\s*\{(?P<body>.*?)\}\s*(?P<name>botlab_\w+_t)\s*;", re.S)
+TABLE_USE = re.compile(r"^\s*BOTLAB_DECLARE_FIELDS\((?P<table>BOTLAB_\w+_FIELDS)\)\s*$")
+TABLE_DEF = re.compile(r"#define (?P<table>BOTLAB_\w+_FIELDS)\(F, E, S\)(?P<rows>(?:.*\\\n)*.*)")
+ROW = re.compile(r"\b(?:(?P<kind>[FES])\(\s*(?P<type>\w+)\s*,\s*(?P<name>\w+)\s*,"
+                 r"|(?P<include>BOTLAB_\w+_FIELDS)\(F, E, S\))")
+
+
+def _without_comments(text: str) -> str:
+    return re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+
+
+def c_tables() -> dict[str, list[tuple[str, str, str]]]:
+    """Every field table in the headers: table -> [(kind, type, name)]."""
+    raw = {}
+    for header in HEADERS:
+        text = _without_comments(header.read_text())
+        for match in TABLE_DEF.finditer(text):
+            raw[match.group("table")] = list(ROW.finditer(match.group("rows").replace("\\\n", " ")))
+
+    def expand(table: str) -> list[tuple[str, str, str]]:
+        rows = []
+        for m in raw[table]:  # a table may include another's rows, in place
+            rows += expand(m["include"]) if m["include"] else [(m["kind"], m["type"], m["name"])]
+        return rows
+
+    return {table: expand(table) for table in raw}
+
+
+def c_config_structs() -> dict[str, str | None]:
+    """Every config struct in the headers -> the table it is declared by
+    (None when its fields are written out by hand)."""
+    structs = {}
+    for header in HEADERS:
+        text = _without_comments(header.read_text())
+        for match in STRUCT.finditer(text):
+            name = match.group("name")
+            lines = [line for line in match.group("body").splitlines() if line.strip()]
+            uses = [TABLE_USE.match(line) for line in lines]
+            table = next((u.group("table") for u in uses if u), None)
+            if table is None and not _is_config(name):
+                continue  # a state or an output struct, not a parameter
+            structs[name] = table
+            rest = "\n".join(line for line, u in zip(lines, uses) if not u)
+            extra = set(re.findall(r"(\w+)(?:\[\w+\])?\s*;", rest)) if table else set()
+            assert extra == HAND_WRITTEN.get(name, set()), f"{name}: members outside its table: {extra}"
+    return structs
+
+
+# Members that no row kind can hold (arrays, pointers to caller-owned data, a
+# 64-bit seed), declared once in the struct and bound by hand; anything else
+# outside a table fails c_config_structs().
+HAND_WRITTEN = {
+    "botlab_sim_config_t": {"terrains", "regions", "region_count", "world", "seed"},
+    "botlab_sim_world_config_t": {"walls"},
+}
+
+
+def _is_config(c_type: str) -> bool:
+    """The structs a user or a profile sets: configs, their nested parts
+    (gains, calibration lines), and terrain descriptions."""
+    return c_type.endswith(("_config_t", "_gains_t", "_line_t", "_terrain_t"))
+
+
+def bound_configs() -> dict[str, type]:
+    return {cls.__c_type__: cls for cls in vars(_core).values()
+            if isinstance(cls, type) and hasattr(cls, "__fields__")}
+
+
+def test_the_parser_reads_the_pid_table_as_the_header_writes_it():
+    """The parser itself, on a table whose rows are known (pid.h)."""
+    rows = c_tables()["BOTLAB_PID_CONFIG_FIELDS"]
+    assert [name for _, _, name in rows] == ["kp", "ki", "kd", "dt_s", "d_cutoff_hz", "out_min", "out_max",
+                                            "integral_min", "integral_max", "tracking_time_s",
+                                            "integral_band", "antiwindup", "derivative"]
+    assert rows[-1] == ("E", "botlab_pid_derivative_t", "derivative")
+
+
+def test_every_config_struct_is_declared_by_a_field_table():
+    by_hand = sorted(name for name, table in c_config_structs().items() if table is None)
+    assert by_hand == [], f"config structs with fields written out by hand: {by_hand}"
+
+
+def test_every_table_is_bound_field_for_field():
+    tables = c_tables()
+    bound = bound_configs()
+    for c_type, table in c_config_structs().items():
+        assert c_type in bound, f"{c_type} ({table}) has no binding with __fields__"
+        assert [name for _, _, name in tables[table]] == [row.name for row in params.fields(bound[c_type])], c_type
+
+
+def test_no_binding_without_a_table():
+    assert set(bound_configs()) <= set(c_config_structs())
+
+
+def test_defaults_come_from_c():
+    """A bound class's no-argument constructor holds the table's defaults,
+    and the generated dataclass the same (float32 values, shortest spelling)."""
+    for cls in bound_configs().values():
+        c_default = cls()
+        for row in params.fields(cls):
+            if row.kind == "number":
+                value = getattr(c_default, row.name)
+                assert value == row.default or math.isclose(value, row.default, rel_tol=1e-7), (cls, row.name)
+
+
+def python_sources() -> list[Path]:
+    return sorted((ROOT / "src" / "botlab").rglob("*.py"))
+
+
+def test_no_hand_written_mirror_of_a_c_struct():
+    """No Python class of the name of a bound config (PidConfigC -> PidConfig)
+    is written by hand: they are made from the table."""
+    mirrored = {params.python_name(cls) for cls in bound_configs().values()}
+    found = []
+    for source in python_sources():
+        for node in ast.walk(ast.parse(source.read_text())):
+            if isinstance(node, ast.ClassDef) and node.name in mirrored:
+                found.append(f"{source.relative_to(ROOT)}: class {node.name}")
+    assert found == []
+
+
+@pytest.mark.parametrize("c_type", sorted(c_config_structs()))
+def test_the_docs_show_each_table_as_it_is(c_type):
+    cls = bound_configs()[c_type]
+    marker = f"<!-- params: {cls.__name__} -->"
+    pages = [page for page in (ROOT / "docs").glob("*.md") if marker in page.read_text()]
+    assert pages, f"no docs page has the key table of {c_type} ({marker})"
+    for page in pages:
+        text = page.read_text()
+        shown = text.split(marker, 1)[1].split("<!-- /params -->", 1)[0].strip()
+        assert shown == params.markdown_table(cls), f"{page.name}: stale table; run python -m botlab.core.params --write"
+
+
+# Sim config rows that no [plant] key sets, and where each comes from instead.
+SIM_ROWS_FROM_ELSEWHERE = {
+    "left_motor.polarity": "[plant.motor] left_polarity", "right_motor.polarity": "[plant.motor] right_polarity",
+    "left_encoder.polarity": "[plant.encoder] left_polarity",
+    "right_encoder.polarity": "[plant.encoder] right_polarity",
+    "control_rate_hz": "the profile's control_rate_hz (docs/profile.md)",
+    "body_radius_m": "the profile's [geometry] body_radius_m (docs/profile.md)",
+    "initial_x_m": "the maze's start cell, or the caller's start pose",
+    "initial_y_m": "the maze's start cell, or the caller's start pose",
+    "initial_heading_rad": "the maze's start cell, or the caller's start pose",
+}
+
+
+def test_every_plant_row_is_a_documented_profile_key_or_says_where_it_comes_from():
+    """Each leaf of the sim config (the firmware's aside) is a key the docs
+    list for the profile, or its source is stated above; a new C row that is
+    neither fails here."""
+    documented = (ROOT / "docs" / "simulator.md").read_text() + (ROOT / "docs" / "profile.md").read_text()
+    missing = []
+    for path, row in params.flat_rows(_core.SimConfigC):
+        if path.startswith("firmware.") or path in SIM_ROWS_FROM_ELSEWHERE:
+            continue
+        if not re.search(rf"`[^`\n]*\b{row.name}`", documented):
+            missing.append(path)
+    assert missing == []
+
+
+def test_the_firmware_rows_handed_down_are_the_firmwares_own():
+    """Every handed-down pair names a firmware row and a sub-config row of
+    the same type (firmware.h), so one value reaches each module."""
+    firmware = {row.name: row for row in params.fields(_core.FirmwareConfigC)}
+    for target, source in _core.FirmwareConfigC.__handed_down__:
+        sub, name = target.split(".")
+        sub_row = params.field(firmware[sub].type, name)
+        assert firmware[source].c_type == sub_row.c_type, (target, source)
