@@ -40,4 +40,5 @@ add_subdirectory(sim)
 
 if(SKBUILD)
   add_subdirectory(src/botlab/_ext)
+  add_subdirectory(lcmtypes)
 endif()

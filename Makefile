@@ -10,8 +10,8 @@ BOTLAB := $(VENV)/bin/botlab
 CBUILD := build/c
 ASAN_BUILD := build/asan
 
-# Sources whose change means the extension must be rebuilt.
-NATIVE_SOURCES := $(shell find core sim src/botlab/_ext -name '*.c' -o -name '*.h' -o -name '*.cpp' -o -name 'CMakeLists.txt' 2>/dev/null) CMakeLists.txt
+# Sources whose change means the extension (or the generated LCM types) must be rebuilt.
+NATIVE_SOURCES := $(shell find core sim src/botlab/_ext lcmtypes -name '*.c' -o -name '*.h' -o -name '*.cpp' -o -name '*.lcm' -o -name 'CMakeLists.txt' 2>/dev/null) CMakeLists.txt
 # The editable install maps the Python files it knew of: a new one needs a reinstall.
 PYTHON_SOURCES := $(shell find src/botlab -name '*.py' -o -name '*.toml' -o -name '*.txt' 2>/dev/null)
 
@@ -62,9 +62,7 @@ test-deps:
 
 $(VENV)/.deps: pyproject.toml $(VENV)/.system-deps
 	[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)
-	$(PIP) install -q --disable-pip-version-check "scikit-build-core==1.1.2" "nanobind==3.1.0"
-	$(PIP) install -q --disable-pip-version-check "numpy==2.3.5" "matplotlib==3.10.7" "rich==14.2.0" \
-	  "tomli-w==1.2.0" "pytest==9.0.2" "hypothesis==6.148.7"
+	$(PIP) install -q --disable-pip-version-check $$($(PY) tools/requirements.py build runtime test)
 	touch $@
 
 install: $(VENV)/.installed
@@ -96,7 +94,7 @@ pytest: install chromium arm-toolchain
 	$(PY) -m pytest
 
 bench: install firmware
-	$(PIP) install -q --disable-pip-version-check "control==0.10.2" "scipy==1.16.3" "unicorn==2.1.4"
+	$(PIP) install -q --disable-pip-version-check $$($(PY) tools/requirements.py bench)
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(PY) "$$b"; done
 
 # Headless browser for tests/test_report_browser.py (the report must render offline).
@@ -146,14 +144,13 @@ clean:
 # tools/mutmut_run.py lifts the editable install's import hook so that the tests
 # import the mutants.  mutate-c: tools/mutate_c.py, deliberate bugs in core/src,
 # one at a time, in build/mutate-c, against the core's ctest.
-MUTMUT_VERSION := 3.8.1
 MUTATE_PY_DIR := build/mutate
 MUTATE_JOBS ?= 2
 .PHONY: mutate mutate-py mutate-c
 mutate: mutate-py mutate-c
 
 mutate-py: install
-	$(PIP) install -q --disable-pip-version-check "mutmut==$(MUTMUT_VERSION)"
+	$(PIP) install -q --disable-pip-version-check $$($(PY) tools/requirements.py mutate)
 	rm -rf $(MUTATE_PY_DIR) && mkdir -p $(MUTATE_PY_DIR)
 	cp -r src tests pyproject.toml $(MUTATE_PY_DIR)/
 	find $(MUTATE_PY_DIR) -name __pycache__ -prune -exec rm -rf {} +

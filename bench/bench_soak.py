@@ -58,7 +58,8 @@ def rss_kib() -> int:
 
 def calibrated_firmware(profile):
     from botlab.experiments.calibrate.run import run_calibration
-    from botlab.experiments.maze.run import DRIVE_MODE, umbmark_calibration
+    from botlab.experiments.maze.run import DRIVE_MODE
+    from botlab.experiments.umbmark.run import umbmark_calibration
     from botlab.robot.config import firmware_config
     from botlab.sim.robot import sim_robot_factory
 

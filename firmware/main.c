@@ -68,29 +68,26 @@ static uint32_t fw_wheel_raw(const fw_wheel_t *w)
 
 static botlab_firmware_config_t fw_config(void)
 {
-    const botlab_encoder_config_t left_enc = {20, 78.0f, 0.042f, 1, 0.0f}; /* 0: the firmware derives the guard */
-    const botlab_encoder_config_t right_enc = {20, 78.0f, 0.042f, -1, 0.0f};
-    botlab_firmware_config_t cfg = {
-        .left_encoder = left_enc,
-        .right_encoder = right_enc,
-        .odometry = {.wheel_base_m = 0.15f,
-                     .left_radius_factor = 1.0f,
-                     .right_radius_factor = 1.0f,
-                     .wheel_base_factor = 1.0f,
-                     .integrator = BOTLAB_ODOMETRY_MIDPOINT},
-        .drive = {.dt_s = BOTLAB_FW_DT_S,
-                  .wheel_base_m = 0.15f,
-                  /* Report eqs. 5-8, MBot #105 on the rubber mat. */
-                  .left_calibration = {.forward = {1.449f, 0.0922f}, .reverse = {1.5149f, -0.0924f}},
-                  .right_calibration = {.forward = {1.5339f, 0.1102f}, .reverse = {1.5583f, -0.0975f}},
-                  .wheel_feedforward = true,
-                  .max_accel_m_s2 = 0.0f,
-                  .max_angular_accel_rad_s2 = 0.0f,
-                  .max_wheel_speed_m_s = 0.0f,
-                  .command_timeout_s = 1.0f},
-        .left_motor_polarity = 1,
-        .right_motor_polarity = -1,
-    };
+    /* The defaults of the field tables, then MBot #105: the period and the
+     * geometry are set once, on the firmware, which hands them down. */
+    botlab_firmware_config_t cfg = botlab_firmware_default_config();
+    cfg.dt_s = BOTLAB_FW_DT_S;
+    cfg.wheel_base_m = 0.15f;
+    cfg.wheel_radius_m = 0.042f;
+    cfg.gear_ratio = 78.0f;
+    cfg.encoder_resolution = 20;
+    cfg.left_encoder.polarity = 1;
+    cfg.right_encoder.polarity = -1;
+    cfg.left_motor_polarity = 1;
+    cfg.right_motor_polarity = -1;
+    cfg.odometry.integrator = BOTLAB_ODOMETRY_MIDPOINT;
+    /* Report eqs. 5-8, MBot #105 on the rubber mat. */
+    cfg.drive.left_calibration.forward = (botlab_calibration_line_t){1.449f, 0.0922f};
+    cfg.drive.left_calibration.reverse = (botlab_calibration_line_t){1.5149f, -0.0924f};
+    cfg.drive.right_calibration.forward = (botlab_calibration_line_t){1.5339f, 0.1102f};
+    cfg.drive.right_calibration.reverse = (botlab_calibration_line_t){1.5583f, -0.0975f};
+    cfg.drive.wheel_feedforward = true;
+    cfg.drive.command_timeout_s = 1.0f;
     cfg.drive.gains = botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED);
     return cfg;
 }

@@ -188,3 +188,106 @@ def test_the_firmware_rows_handed_down_are_the_firmwares_own():
         sub, name = target.split(".")
         sub_row = params.field(firmware[sub].type, name)
         assert firmware[source].c_type == sub_row.c_type, (target, source)
+
+
+# The keys of the profile (botlab.core.keys): declared once, read through
+# their declaration, shown in the docs from it.
+def _declared_keys():
+    from botlab.robot.profile import SOFTWARE_KEYS
+    from botlab.sim.plant import PLANT_KEYS
+
+    return SOFTWARE_KEYS + PLANT_KEYS
+
+
+def _expanded(path: str) -> list[str]:
+    """motor.{left,right}.x -> motor.left.x, motor.right.x"""
+    match = re.search(r"\{([^}]*)\}", path)
+    if not match:
+        return [path]
+    return [p for choice in match.group(1).split(",")
+            for p in _expanded(path[:match.start()] + choice + path[match.end():])]
+
+
+@pytest.mark.parametrize("marker", ["botlab.robot.profile:SOFTWARE_KEYS", "botlab.sim.plant:PLANT_KEYS"])
+def test_the_docs_show_each_key_table_as_it_is(marker):
+    from botlab.core.keys import key_table
+
+    module, name = marker.split(":")
+    keys = getattr(__import__(module, fromlist=[name]), name)
+    opening = f"<!-- keys: {marker} -->"
+    pages = [page for page in (ROOT / "docs").glob("*.md") if opening in page.read_text()]
+    assert len(pages) == 1, marker
+    shown = pages[0].read_text().split(opening, 1)[1].split("<!-- /keys -->", 1)[0].strip()
+    assert shown == key_table(keys), f"{pages[0].name}: stale; run python -m botlab.core.params --write"
+
+
+def test_no_key_restates_its_rows_default():
+    """A key gives a default only where the profile's differs from the C
+    row's (the 1 s command timeout): a copy of the row's default is a second
+    declaration of it."""
+    from botlab.core.keys import ROW
+
+    copies = [key.path for key in _declared_keys()
+              if key.default is not ROW and key.row.c_type and key.default == key.row.default]
+    assert copies == []
+
+
+def test_every_declared_key_is_read_and_every_shipped_key_is_declared(tmp_path):
+    """A profile holding every declared key (each at a value its key accepts)
+    loads; and every key of the shipped profiles is a declared one."""
+    import tomllib
+
+    import tomli_w
+    from botlab.core.keys import REQUIRED, Derived
+    from botlab.robot.profile import load_profile, shipped_profiles
+
+    declared = {p for key in _declared_keys() for p in _expanded(key.path)}
+    root = ROOT / "src" / "botlab" / "robots"
+    for name in shipped_profiles():
+        data = tomllib.loads((root / f"{name}.toml").read_text())
+
+        def leaves(table, prefix=""):
+            for k, v in table.items():
+                yield from leaves(v, f"{prefix}{k}.") if isinstance(v, dict) else [f"{prefix}{k}"]
+
+        assert set(leaves(data)) - declared == set(), name
+    full = tomllib.loads((root / "mbot-105.toml").read_text())
+    for key in _declared_keys():
+        if key.default is REQUIRED or isinstance(key.default, Derived):
+            continue
+        for path in _expanded(key.path):
+            *tables, leaf = path.split(".")
+            node = full
+            for t in tables:
+                node = node.setdefault(t, {})
+            node.setdefault(leaf, key.default_value())
+    for path in _expanded("plant.motor.{left,right}_polarity") + _expanded("plant.encoder.{left,right}_polarity"):
+        *tables, leaf = path.split(".")
+        node = full
+        for t in tables:
+            node = node[t]
+        node.setdefault(leaf, 1 if "left" in leaf else -1)
+    (tmp_path / "every.toml").write_text(tomli_w.dumps(full))
+    load_profile(tmp_path / "every.toml")  # refuses any key no reader asks for
+
+
+def test_the_type_stubs_carry_every_bound_field_with_its_doc():
+    """The extension ships _core.pyi made by nanobind's stubgen at build
+    time: each config class has a typed property per C row, documented by
+    the row's doc."""
+    stub = Path(_core.__file__).with_name("_core.pyi")
+    assert stub.is_file(), f"no type stubs beside {_core.__file__}"
+    tree = ast.parse(stub.read_text())
+    classes = {node.name: node for node in tree.body if isinstance(node, ast.ClassDef)}
+    for cls in bound_configs().values():
+        assert cls.__name__ in classes, cls.__name__
+        properties = {}
+        for node in classes[cls.__name__].body:
+            if isinstance(node, ast.FunctionDef) and any(
+                    isinstance(d, ast.Name) and d.id == "property" for d in node.decorator_list):
+                properties[node.name] = (ast.get_docstring(node) or "", node.returns)
+        for row in params.fields(cls):
+            assert row.name in properties, f"{cls.__name__}.{row.name} missing from _core.pyi"
+            doc, returns = properties[row.name]
+            assert doc == row.doc, f"{cls.__name__}.{row.name}"
+            assert returns is not None

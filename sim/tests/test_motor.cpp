@@ -11,12 +11,16 @@ extern "C" {
 
 namespace {
 
+// MBot #105's left lines (mbot105_lines.h)
+constexpr double kLfSlope = MBOT105_LEFT_FORWARD_SLOPE, kLfIntercept = MBOT105_LEFT_FORWARD_INTERCEPT;
+constexpr double kLrSlope = MBOT105_LEFT_REVERSE_SLOPE, kLrIntercept = MBOT105_LEFT_REVERSE_INTERCEPT;
+
 botlab_sim_motor_config_t line105_left()
 {
     botlab_sim_motor_config_t c;
     std::memset(&c, 0, sizeof(c));
-    c.forward = {1.449, 0.0922};   // report eq. 5
-    c.reverse = {1.5149, -0.0924}; // report eq. 6
+    c.forward = {kLfSlope, kLfIntercept}; // report eq. 5
+    c.reverse = {kLrSlope, kLrIntercept}; // report eq. 6
     c.tau_s = 0.1;
     c.stall_current_a = 2.0;
     c.polarity = 1;
@@ -36,9 +40,9 @@ TEST(SimMotor, TargetInvertsTheLines)
     auto c = line105_left();
     ASSERT_EQ(botlab_sim_motor_init(&m, &c, 0.95), BOTLAB_OK);
     // duty = 1.449 v + 0.0922  =>  v = (0.6 - 0.0922) / 1.449 = 0.350449...
-    EXPECT_NEAR(botlab_sim_motor_target_m_s(&m, 0.6, 0.0, 1), (0.6 - 0.0922) / 1.449, 1e-15);
+    EXPECT_NEAR(botlab_sim_motor_target_m_s(&m, 0.6, 0.0, 1), (0.6 - kLfIntercept) / kLfSlope, 1e-15);
     // reverse: v = (-0.6 + 0.0924) / 1.5149
-    EXPECT_NEAR(botlab_sim_motor_target_m_s(&m, -0.6, 0.0, -1), (-0.6 + 0.0924) / 1.5149, 1e-15);
+    EXPECT_NEAR(botlab_sim_motor_target_m_s(&m, -0.6, 0.0, -1), (-0.6 - kLrIntercept) / kLrSlope, 1e-15);
 }
 
 TEST(SimMotor, LoadCostsTauOverMassPerNewton)
@@ -50,8 +54,8 @@ TEST(SimMotor, LoadCostsTauOverMassPerNewton)
     const double free_v = botlab_sim_motor_target_m_s(&m, 0.6, 0.0, 1);
     EXPECT_NEAR(free_v - botlab_sim_motor_target_m_s(&m, 0.6, 1.0, 1), 0.1 / 0.95, 1e-15);
     // Force per duty F_d = m_eq / (tau slope) = 0.95 / (0.1 * 1.449) = 6.556 N.
-    EXPECT_NEAR(botlab_sim_motor_force_per_duty_n(&m, 1), 0.95 / (0.1 * 1.449), 1e-12);
-    EXPECT_NEAR(botlab_sim_motor_force_per_duty_n(&m, -1), 0.95 / (0.1 * 1.5149), 1e-12);
+    EXPECT_NEAR(botlab_sim_motor_force_per_duty_n(&m, 1), 0.95 / (0.1 * kLfSlope), 1e-12);
+    EXPECT_NEAR(botlab_sim_motor_force_per_duty_n(&m, -1), 0.95 / (0.1 * kLrSlope), 1e-12);
 }
 
 TEST(SimMotor, CurrentIsTheResistiveShare)
@@ -62,8 +66,8 @@ TEST(SimMotor, CurrentIsTheResistiveShare)
     // At rest and duty 1: the stall current.
     EXPECT_DOUBLE_EQ(botlab_sim_motor_current_a(&m, 1.0, 0.0, 1), 2.0);
     // On the line (steady state): i = I_stall * intercept, the Coulomb share.
-    const double v = (0.6 - 0.0922) / 1.449;
-    EXPECT_NEAR(botlab_sim_motor_current_a(&m, 0.6, v, 1), 2.0 * 0.0922, 1e-12);
+    const double v = (0.6 - kLfIntercept) / kLfSlope;
+    EXPECT_NEAR(botlab_sim_motor_current_a(&m, 0.6, v, 1), 2.0 * kLfIntercept, 1e-12);
 }
 
 TEST(SimMotor, ValidatesEachField)

@@ -11,7 +11,8 @@ extern "C" {
 
 namespace {
 
-constexpr double kSlope = 1.449, kIntercept = 0.0922;  // report eq. 5
+constexpr double kSlope = MBOT105_LEFT_FORWARD_SLOPE, kIntercept = MBOT105_LEFT_FORWARD_INTERCEPT;
+constexpr double kRevSlope = MBOT105_LEFT_REVERSE_SLOPE, kRevIntercept = MBOT105_LEFT_REVERSE_INTERCEPT;
 constexpr double kTau = 0.1, kBodyMass = 0.75, kRimMass = 0.2, kLoad = 5.886;
 constexpr double kH = 0.001;
 
@@ -27,7 +28,7 @@ struct Wheel {
         botlab_sim_motor_config_t mc;
         std::memset(&mc, 0, sizeof(mc));
         mc.forward = {kSlope, kIntercept};
-        mc.reverse = {1.5149, -0.0924};
+        mc.reverse = {kRevSlope, kRevIntercept};
         mc.tau_s = kTau;
         mc.stall_current_a = 2.0;
         mc.polarity = 1;
@@ -99,7 +100,7 @@ TEST(SimWheel, ReverseUsesTheReverseLine)
 {
     Wheel w;
     for (int k = 0; k < 5000; ++k) w.step(-0.5);
-    EXPECT_NEAR(w.wheel.rim_m_s, (-0.5 + 0.0924) / 1.5149, 1e-9);
+    EXPECT_NEAR(w.wheel.rim_m_s, (-0.5 - kRevIntercept) / kRevSlope, 1e-9);
 }
 
 TEST(SimWheel, CoastingStopsAtZeroWithoutReversing)

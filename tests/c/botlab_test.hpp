@@ -6,6 +6,8 @@
 #include <limits>
 #include <string>
 
+#include "mbot105_lines.h"
+
 extern "C" {
 #include "botlab/params.h"
 #include "botlab/wheel_calibration.h"
@@ -17,13 +19,15 @@ constexpr double kPi = 3.14159265358979323846;
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 const float kInf = std::numeric_limits<float>::infinity();
 
-// MBot #105's measured motor lines, the truth of src/botlab/robots/mbot-105.toml
-// ([plant.motor.*], equations 5-8 of "Botlab: Motion and Odometry"):
-// duty = slope * rim speed (m/s) + intercept.
-constexpr float kMbot105LeftForwardSlope = 1.449f, kMbot105LeftForwardIntercept = 0.0922f;
-constexpr float kMbot105LeftReverseSlope = 1.5149f, kMbot105LeftReverseIntercept = -0.0924f;
-constexpr float kMbot105RightForwardSlope = 1.5339f, kMbot105RightForwardIntercept = 0.1102f;
-constexpr float kMbot105RightReverseSlope = 1.5583f, kMbot105RightReverseIntercept = -0.0975f;
+// MBot #105's motor lines (mbot105_lines.h) as the core's floats.
+constexpr float kMbot105LeftForwardSlope = float(MBOT105_LEFT_FORWARD_SLOPE);
+constexpr float kMbot105LeftForwardIntercept = float(MBOT105_LEFT_FORWARD_INTERCEPT);
+constexpr float kMbot105LeftReverseSlope = float(MBOT105_LEFT_REVERSE_SLOPE);
+constexpr float kMbot105LeftReverseIntercept = float(MBOT105_LEFT_REVERSE_INTERCEPT);
+constexpr float kMbot105RightForwardSlope = float(MBOT105_RIGHT_FORWARD_SLOPE);
+constexpr float kMbot105RightForwardIntercept = float(MBOT105_RIGHT_FORWARD_INTERCEPT);
+constexpr float kMbot105RightReverseSlope = float(MBOT105_RIGHT_REVERSE_SLOPE);
+constexpr float kMbot105RightReverseIntercept = float(MBOT105_RIGHT_REVERSE_INTERCEPT);
 
 inline botlab_wheel_calibration_config_t mbot105_left_lines()
 {

@@ -9,3 +9,13 @@ if(TARGET botlab_sim AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bind_sim.cpp)
   target_compile_definitions(_core PRIVATE BOTLAB_HAVE_SIM=1)
 endif()
 install(TARGETS _core LIBRARY DESTINATION botlab COMPONENT python)
+
+# Type stubs made from the bindings themselves (nanobind's stubgen imports the
+# built module): attributes, defaults and docstrings of every bound C row, so
+# an editor or mypy sees the field tables without a copy written by hand.
+nanobind_add_stub(_core_stub
+  MODULE _core
+  OUTPUT _core.pyi
+  PYTHON_PATH $<TARGET_FILE_DIR:_core>
+  DEPENDS _core)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi DESTINATION botlab COMPONENT python)

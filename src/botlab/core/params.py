@@ -203,17 +203,29 @@ def markdown_table(c_class: type) -> str:
     return "\n".join(lines)
 
 
-MARKER = re.compile(r"(<!-- params: (?P<name>\w+) -->\n)(?P<table>.*?)(\n<!-- /params -->)", re.S)
+# <!-- params: PidConfigC --> (a C struct's table) or <!-- keys: module:NAME -->
+# (a file's keys, botlab.core.keys), closed by <!-- /params --> or <!-- /keys -->
+MARKER = re.compile(r"(<!-- (?P<kind>params|keys): (?P<name>[\w.:]+) -->\n)(?P<table>.*?)(\n<!-- /(?P=kind) -->)",
+                    re.S)
+
+
+def marked_table(kind: str, name: str) -> str:
+    """The table a marker names."""
+    import importlib
+
+    if kind == "params":
+        from botlab import _core
+
+        return markdown_table(getattr(_core, name))
+    from botlab.core.keys import key_table
+
+    module, attribute = name.split(":")
+    return key_table(getattr(importlib.import_module(module), attribute))
 
 
 def refresh_tables(text: str) -> str:
-    """`text` with every key table between its markers made from the C table."""
-    from botlab import _core
-
-    def table(match: re.Match) -> str:
-        return match.group(1) + markdown_table(getattr(_core, match.group("name"))) + match.group(4)
-
-    return MARKER.sub(table, text)
+    """`text` with every table between its markers made anew."""
+    return MARKER.sub(lambda m: m.group(1) + marked_table(m["kind"], m["name"]) + m.group(5), text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,12 +15,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from botlab.core.drive import DRIVE_MODES, GAINS_PRESETS, preset_gains
+from botlab import _core
+from botlab.core.drive import DRIVE_MODES, preset_gains
+from botlab.core.keys import REQUIRED, Key, declared, row
+from botlab.names import spelled
 from botlab.core.wheel_calibration import CalibrationLine, WheelCalibrationConfig
 from botlab.tomlkeys import ConfigFileError, Table, WrongFileKind, load_toml
 
-ODOMETRY_INTEGRATORS = ("euler", "midpoint", "exact-arc")
-HEADING_SOURCES = ("odometry", "gyrodometry")
+ODOMETRY_INTEGRATORS: tuple[str, ...] = spelled(_core.OdometryIntegrator.__members__)
+HEADING_SOURCES: tuple[str, ...] = spelled(_core.HeadingSource.__members__)
 WHEELS = ("left", "right")
 DIRECTIONS = ("forward", "reverse")
 
@@ -33,11 +36,11 @@ class Geometry:
     wheel_base_m: float
     gear_ratio: float
     encoder_resolution: int          # counts per motor-shaft revolution
-    left_encoder_polarity: int = 1   # sign that makes forward positive
-    right_encoder_polarity: int = 1
-    left_motor_polarity: int = 1     # sign from "drive forward" duty to the H-bridge
-    right_motor_polarity: int = 1
-    body_radius_m: float = 0.1       # the robot body as a circle, for walls
+    left_encoder_polarity: int       # sign that makes forward positive
+    right_encoder_polarity: int
+    left_motor_polarity: int         # sign from "drive forward" duty to the H-bridge
+    right_motor_polarity: int
+    body_radius_m: float             # the robot body as a circle, for walls
 
     @property
     def counts_per_wheel_rev(self) -> float:
@@ -46,15 +49,15 @@ class Geometry:
 
 @dataclass(frozen=True)
 class ControlSettings:
-    """Firmware settings of the drive and odometry."""
+    """Firmware settings of the drive and odometry (defaults: CONTROL below)."""
 
-    gains_preset: str = "frame-advanced"
-    max_accel_m_s2: float = 0.0            # 0 = unlimited
-    max_angular_accel_rad_s2: float = 0.0  # 0 = unlimited
-    command_timeout_s: float = 1.0         # the MBot firmware's 1 s; 0 = never
-    odometry_integrator: str = "midpoint"  # the report's eq. 13-14
-    heading_source: str = "odometry"       # or "gyrodometry" (docs/gyrodometry.md)
-    gyro_threshold_rate_rad_s: float = 0.25  # Algorithm 1's threshold as a rate (0.005 rad at 50 Hz)
+    gains_preset: str
+    max_accel_m_s2: float            # 0 = unlimited
+    max_angular_accel_rad_s2: float  # 0 = unlimited
+    command_timeout_s: float         # 0 = never
+    odometry_integrator: str
+    heading_source: str
+    gyro_threshold_rate_rad_s: float
 
 
 @dataclass(frozen=True)
@@ -118,8 +121,8 @@ def resolve_profile_path(name_or_path: str | os.PathLike[str]) -> Path:
 
 def read_line(table: Table, direction: str) -> CalibrationLine:
     """One calibration line, with the MBot firmware's sign rules."""
-    slope = table.float("slope", positive=True)
-    intercept = table.float("intercept")
+    slope = LINE["slope"].read(table)
+    intercept = LINE["intercept"].read(table)
     if direction == "forward" and intercept < 0.0:
         raise table.error("intercept", f"a forward intercept must be >= 0, got {intercept}")
     if direction == "reverse" and intercept > 0.0:
@@ -136,50 +139,77 @@ def read_motor_lines(table: Table) -> MotorLines:
     return MotorLines(**wheels)
 
 
-# Plausible ranges for a small differential-drive robot: far wider than any
-# MBot, narrow enough that nothing derived from them (counts per metre, the
-# control period) overflows a float or divides by nearly nothing in the core.
-MAX_WHEEL_RADIUS_M = 1.0
-MAX_LENGTH_M = 10.0
-MAX_GEAR_RATIO = 1e4
-MAX_ENCODER_RESOLUTION = 1_000_000
-MAX_CONTROL_RATE_HZ = 10_000.0
+# The profile's keys, each declared once (botlab.core.keys): the C row a key
+# sets gives its type, unit, range and default; a key says only where the
+# profile's rule differs.  The maxima are plausible ranges for a small
+# differential-drive robot: far wider than any MBot, narrow enough that
+# nothing derived from them (counts per metre, the control period) overflows
+# a float or divides by nearly nothing in the core.
+_FW = _core.FirmwareConfigC
+_POLARITY = (1, -1)
+NAME = Key("name", declared("name", str, "the robot's name, recorded in every result"), REQUIRED)
+CONTROL_RATE = Key("control_rate_hz", declared(
+    "control_rate_hz", float, "the firmware's control loop rate (its dt_s is the inverse); above twice the "
+    "preset's derivative-filter cutoff (40 Hz for every shipped preset)", "Hz", lo=0.0, hi=10_000.0,
+    bounds="above"), REQUIRED)
+GEOMETRY = {key.leaf: key for key in (
+    Key("geometry.wheel_radius_m", row(_FW, "wheel_radius_m"), REQUIRED, maximum=1.0,
+        doc="nominal wheel radius (both wheels)"),
+    Key("geometry.wheel_base_m", row(_FW, "wheel_base_m"), REQUIRED, maximum=10.0,
+        doc="nominal distance between the wheels' contact points"),
+    Key("geometry.gear_ratio", row(_FW, "gear_ratio"), REQUIRED, maximum=1e4),
+    Key("geometry.encoder_resolution", row(_FW, "encoder_resolution"), REQUIRED, maximum=1_000_000),
+    Key("geometry.left_encoder_polarity", row(_core.EncoderConfigC, "polarity"), choices=_POLARITY,
+        doc="sign that makes the left wheel's forward motion count up"),
+    Key("geometry.right_encoder_polarity", row(_core.EncoderConfigC, "polarity"), choices=_POLARITY,
+        doc="same for the right wheel (the MBot's right axis points outward: -1)"),
+    Key("geometry.left_motor_polarity", row(_FW, "left_motor_polarity"), choices=_POLARITY),
+    Key("geometry.right_motor_polarity", row(_FW, "right_motor_polarity"), choices=_POLARITY,
+        doc="sign from a 'drive forward' duty to the right H-bridge (the MBot's right motor: -1)"),
+    Key("geometry.body_radius_m", declared("body_radius_m", float, "the robot body as a circle, for walls",
+                                           "m", lo=0.0, hi=10.0, bounds="above"), 0.1),
+)}
+CONTROL = {key.leaf: key for key in (
+    Key("control.gains_preset", declared("gains_preset", _core.GainsPreset,
+                                         "the report's gain table the drive starts with"), "frame-advanced"),
+    Key("control.max_accel_m_s2", row(_core.DriveConfigC, "max_accel_m_s2")),
+    Key("control.max_angular_accel_rad_s2", row(_core.DriveConfigC, "max_angular_accel_rad_s2")),
+    Key("control.command_timeout_s", row(_core.DriveConfigC, "command_timeout_s"), 1.0,
+        doc="a command older than this zeroes the motors (0 = never; 1 s as the MBot firmware)"),
+    Key("control.odometry_integrator", row(_core.OdometryConfigC, "integrator")),
+    Key("control.heading_source", row(_FW, "heading_source"),
+        doc="wheels only, or Algorithm 1 with the IMU monitor (docs/gyrodometry.md)"),
+    Key("control.gyro_threshold_rate_rad_s", row(_core.GyrodometryConfigC, "threshold_rate_rad_s"), 0.25,
+        positive=True,        doc="Algorithm 1's threshold as a rate: 0.005 rad per step at 50 Hz"),
+)}
+LINE = {key.leaf: key for key in (
+    Key("calibration.{left,right}.{forward,reverse}.slope", row(_core.CalibrationLineC, "slope"), REQUIRED,
+        doc="the line the firmware holds before `botlab calibrate`"),
+    Key("calibration.{left,right}.{forward,reverse}.intercept", row(_core.CalibrationLineC, "intercept"),
+        REQUIRED, doc="forward >= 0, reverse <= 0 (the MBot's boot check)"),
+)}
+# What the simulated robot really is, beside the simulator's own keys (sim/plant.py)
+PLANT_GEOMETRY = {key.leaf: key for key in (
+    Key("plant.left_wheel_radius_m", row(_core.SimConfigC, "left_wheel_radius_m"), REQUIRED, maximum=1.0),
+    Key("plant.right_wheel_radius_m", row(_core.SimConfigC, "right_wheel_radius_m"), REQUIRED, maximum=1.0),
+    Key("plant.wheel_base_m", row(_core.SimConfigC, "wheel_base_m"), REQUIRED, maximum=10.0),
+)}
+# The docs' table of the software's keys (docs/profile.md)
+SOFTWARE_KEYS = (NAME, CONTROL_RATE, *GEOMETRY.values(), *CONTROL.values(), *LINE.values())
 
 
 def _geometry(root: Table) -> Geometry:
     g = root.table("geometry")
-    return Geometry(
-        wheel_radius_m=g.float("wheel_radius_m", positive=True, maximum=MAX_WHEEL_RADIUS_M),
-        wheel_base_m=g.float("wheel_base_m", positive=True, maximum=MAX_LENGTH_M),
-        gear_ratio=g.float("gear_ratio", positive=True, maximum=MAX_GEAR_RATIO),
-        encoder_resolution=g.int("encoder_resolution", positive=True, maximum=MAX_ENCODER_RESOLUTION),
-        left_encoder_polarity=g.int("left_encoder_polarity", 1, choices=(1, -1)),
-        right_encoder_polarity=g.int("right_encoder_polarity", 1, choices=(1, -1)),
-        left_motor_polarity=g.int("left_motor_polarity", 1, choices=(1, -1)),
-        right_motor_polarity=g.int("right_motor_polarity", 1, choices=(1, -1)),
-        body_radius_m=g.float("body_radius_m", 0.1, positive=True, maximum=MAX_LENGTH_M),
-    )
+    return Geometry(**{name: key.read(g) for name, key in GEOMETRY.items()})
 
 
 def _control(root: Table) -> ControlSettings:
     c = root.table("control", required=False)
-    defaults = ControlSettings()
-    return ControlSettings(
-        gains_preset=c.str("gains_preset", defaults.gains_preset, choices=GAINS_PRESETS),
-        max_accel_m_s2=c.float("max_accel_m_s2", defaults.max_accel_m_s2, non_negative=True),
-        max_angular_accel_rad_s2=c.float("max_angular_accel_rad_s2", defaults.max_angular_accel_rad_s2,
-                                         non_negative=True),
-        command_timeout_s=c.float("command_timeout_s", defaults.command_timeout_s, non_negative=True),
-        odometry_integrator=c.str("odometry_integrator", defaults.odometry_integrator,
-                                  choices=ODOMETRY_INTEGRATORS),
-        heading_source=c.str("heading_source", defaults.heading_source, choices=HEADING_SOURCES),
-        gyro_threshold_rate_rad_s=c.float("gyro_threshold_rate_rad_s", defaults.gyro_threshold_rate_rad_s,
-                                          positive=True),
-    )
+    return ControlSettings(**{name: key.read(c) for name, key in CONTROL.items()})
 
 
 def _control_rate_hz(root: Table, control: ControlSettings) -> float:
-    rate = root.float("control_rate_hz", positive=True, maximum=MAX_CONTROL_RATE_HZ)
+    rate = CONTROL_RATE.read(root)
     # the drive's derivative filters must sit below Nyquist at this rate
     gains = preset_gains(control.gains_preset)
     cutoff_hz = max(getattr(gains, loop).d_cutoff_hz for loop in ("left_wheel", "right_wheel", "forward", "turn"))
@@ -203,17 +233,13 @@ def _parse(root: Table) -> RobotProfile:
     rate = _control_rate_hz(root, control)
     plant = root.table("plant")
     return RobotProfile(
-        name=root.str("name"),
+        name=NAME.read(root),
         path=str(path),
         control_rate_hz=rate,
         geometry=geometry,
         control=control,
         calibration=read_motor_lines(root.table("calibration")),
-        plant_geometry=PlantGeometry(
-            left_wheel_radius_m=plant.float("left_wheel_radius_m", positive=True, maximum=MAX_WHEEL_RADIUS_M),
-            right_wheel_radius_m=plant.float("right_wheel_radius_m", positive=True, maximum=MAX_WHEEL_RADIUS_M),
-            wheel_base_m=plant.float("wheel_base_m", positive=True, maximum=MAX_LENGTH_M),
-        ),
+        plant_geometry=PlantGeometry(**{name: key.read(plant) for name, key in PLANT_GEOMETRY.items()}),
         plant_motors=read_motor_lines(plant.table("motor")),
         plant=plant,
         raw=data,

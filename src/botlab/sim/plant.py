@@ -15,7 +15,8 @@ from botlab.core import params
 from botlab.core._convert import from_c
 from botlab.core.params import config_dataclass
 from botlab.names import spelled
-from botlab.robot.profile import RobotProfile
+from botlab.core.keys import REQUIRED, ROW, Derived, Key, as_enum, declared, row
+from botlab.robot.profile import PLANT_GEOMETRY, RobotProfile
 from botlab.tomlkeys import Table
 
 # in botlab's one spelling (botlab.names): never-starts, not never_starts
@@ -68,57 +69,92 @@ class PlantConfig:
     terrains: dict[str, TerrainConfig]
 
 
-_REQUIRED = object()
+# The [plant] keys, each declared once (botlab.core.keys): the sim config row
+# it sets gives type, unit, range and default; a key adds the profile's own
+# rule only.  The docs' table (docs/simulator.md) is made from PLANT_KEYS.
+_SIM, _MOTOR, _LINE, _ENC = _core.SimConfigC, _core.SimMotorConfigC, _core.SimMotorLineC, _core.SimEncoderConfigC
+_POLARITY = (1, -1)
+TOP = {key.leaf: key for key in (
+    Key("plant.mass_kg", row(_SIM, "mass_kg")),
+    Key("plant.drive_load_fraction", row(_SIM, "drive_load_fraction")),
+    Key("plant.rim_mass_kg", row(_SIM, "rim_mass_kg")),
+    Key("plant.physics_rate_hz", row(_SIM, "physics_rate_hz"),
+        doc="physics steps per second; >= control_rate_hz"),
+    Key("plant.jitter_std_s", row(_SIM, "jitter_std_s"), doc="std of a tick's offset from its nominal instant"),
+    Key("plant.timer_resolution_s", row(_SIM, "timer_resolution_s")),
+    Key("plant.initial_terrain", as_enum(row(_SIM, "initial_terrain"), _core.SimTerrain),
+        doc="the base terrain at the start"),
+)}
+LINE = {key.leaf: key for key in (
+    Key("plant.motor.{left,right}.{forward,reverse}.slope", row(_LINE, "slope"), REQUIRED,
+        doc="the true steady-state line at nominal voltage on the mat: duty per m/s of rim speed"),
+    Key("plant.motor.{left,right}.{forward,reverse}.intercept", row(_LINE, "intercept"), REQUIRED,
+        minimum=-1.0, maximum=1.0, doc="its intercept (the deadband): forward in [0, 1), reverse in (-1, 0]"),
+)}
+MOTOR = {key.leaf: key for key in (
+    Key("plant.motor.tau_s", row(_MOTOR, "tau_s")),
+    Key("plant.motor.stall_current_a", row(_MOTOR, "stall_current_a")),
+    Key("plant.motor.{left,right}_polarity", row(_MOTOR, "polarity"), Derived("`geometry.*_motor_polarity`"),
+        choices=_POLARITY),
+)}
+ENCODER = {key.leaf: key for key in (
+    Key("plant.encoder.counts_per_rev", row(_ENC, "counts_per_rev"),
+        Derived("`geometry.encoder_resolution` × `geometry.gear_ratio`")),
+    Key("plant.encoder.{left,right}_polarity", row(_ENC, "polarity"), Derived("`geometry.*_encoder_polarity`"),
+        choices=_POLARITY),
+    Key("plant.encoder.{left,right}_initial_count", row(_ENC, "initial_count"), minimum=0, maximum=0xFFFFFFFF),
+)}
+IMU_FAULT = Key("plant.imu.fault", declared("fault", _core.SimImuFault,
+                                            "the fault from t = 0 (docs/simulator.md, Faults)"), "ok")
+_TERRAIN_DEFAULT = Derived("per terrain (Terrain above)")
 
 
-def _read(table: Table, key: str, c_class: type, default=None, name: str | None = None):
-    """One key, read as its C row says: type, default (the row's unless
-    given; _REQUIRED: no default), and the row's range."""
-    row = params.field(c_class, name or key)
-    default = row.default if default is None else (None if default is _REQUIRED else default)
-    value = table.int(key, default) if row.type is int else table.float(key, default)
-    reason = row.refusal(value)
-    if reason is not None:
-        raise table.error(key, f"{reason}, got {value}")
-    return value
+def _struct_keys(prefix: str, c_class: type, default=None) -> dict[str, Key]:
+    """A key per row of a C struct without nested structs."""
+    keys = (Key(f"{prefix}.{r.name}", r) if default is None else Key(f"{prefix}.{r.name}", r, default)
+            for r in params.fields(c_class))
+    return {key.leaf: key for key in keys}
 
 
-def _read_all(table: Table, c_class: type, **defaults) -> dict:
-    """Every row of a C struct without nested structs, as keys of `table`."""
-    table.only({row.name for row in params.fields(c_class)})
-    return {row.name: _read(table, row.name, c_class, defaults.get(row.name)) for row in params.fields(c_class)}
+RUB = _struct_keys("plant.rub.{left,right}", _core.SimRubConfigC)
+BATTERY = _struct_keys("plant.battery", _core.SimBatteryConfigC)
+IMU = _struct_keys("plant.imu", _core.SimImuConfigC)
+TERRAIN = _struct_keys("plant.terrain.{mat,sand,asphalt}", _core.SimTerrainC, _TERRAIN_DEFAULT)
+# docs/simulator.md's table
+PLANT_KEYS = (*PLANT_GEOMETRY.values(), *TOP.values(), *LINE.values(), *MOTOR.values(), *ENCODER.values(),
+              *BATTERY.values(), *IMU.values(), IMU_FAULT, *RUB.values(), *TERRAIN.values())
+
+
+def _read_all(table: Table, keys: dict[str, Key], **defaults) -> dict:
+    """Every key of `keys` from `table`, which may hold no others."""
+    table.only(set(keys))
+    return {name: key.read(table, default=defaults.get(name, ROW)) for name, key in keys.items()}
 
 
 def _line(table: Table, direction: str) -> MotorLine:
-    table.only({"slope", "intercept"})
-    slope = _read(table, "slope", _core.SimMotorLineC, _REQUIRED)
-    intercept = _read(table, "intercept", _core.SimMotorLineC, _REQUIRED)
-    if direction == "forward" and not 0.0 <= intercept < 1.0:
-        raise table.error("intercept", f"a forward intercept must be in [0, 1), got {intercept}")
-    if direction == "reverse" and not -1.0 < intercept <= 0.0:
-        raise table.error("intercept", f"a reverse intercept must be in (-1, 0], got {intercept}")
-    return MotorLine(slope, intercept)
-
-
-def _polarity(table: Table, name: str, default: int) -> int:
-    return table.int(name, default, choices=(1, -1))
+    line = MotorLine(**_read_all(table, LINE))
+    if direction == "forward" and not 0.0 <= line.intercept < 1.0:
+        raise table.error("intercept", f"a forward intercept must be in [0, 1), got {line.intercept}")
+    if direction == "reverse" and not -1.0 < line.intercept <= 0.0:
+        raise table.error("intercept", f"a reverse intercept must be in (-1, 0], got {line.intercept}")
+    return line
 
 
 def _motors(plant: Table, profile: RobotProfile) -> tuple[MotorConfig, MotorConfig]:
     motor = plant.table("motor")
     motor.only({"left", "right", "tau_s", "stall_current_a", "left_polarity", "right_polarity"})
-    tau_s = _read(motor, "tau_s", _core.SimMotorConfigC)
-    stall_a = _read(motor, "stall_current_a", _core.SimMotorConfigC)
+    tau_s = MOTOR["tau_s"].read(motor)
+    stall_a = MOTOR["stall_current_a"].read(motor)
     result = []
     for side in WHEELS:
         wheel = motor.table(side)
         wheel.only(set(DIRECTIONS))
-        default_polarity = getattr(profile.geometry, f"{side}_motor_polarity", 1)
+        polarity = MOTOR["{left,right}_polarity"].read(motor, f"{side}_polarity",
+                                                      getattr(profile.geometry, f"{side}_motor_polarity"))
         result.append(MotorConfig(
             forward=_line(wheel.table("forward"), "forward"),
             reverse=_line(wheel.table("reverse"), "reverse"),
-            tau_s=tau_s, stall_current_a=stall_a,
-            polarity=_polarity(motor, f"{side}_polarity", default_polarity)))
+            tau_s=tau_s, stall_current_a=stall_a, polarity=polarity))
     return result[0], result[1]
 
 
@@ -127,26 +163,25 @@ def _encoders(plant: Table, profile: RobotProfile) -> tuple[EncoderTruth, Encode
     enc.only({"counts_per_rev", "left_polarity", "right_polarity", "left_initial_count", "right_initial_count"})
     g = profile.geometry
     # by default the truth is what the firmware believes: resolution x gear ratio
-    cpr = _read(enc, "counts_per_rev", _core.SimEncoderConfigC, float(g.encoder_resolution * g.gear_ratio))
+    cpr = ENCODER["counts_per_rev"].read(enc, default=float(g.encoder_resolution * g.gear_ratio))
     result = []
     for side in WHEELS:
-        initial = _read(enc, f"{side}_initial_count", _core.SimEncoderConfigC, name="initial_count")
-        if not 0 <= initial <= 0xFFFFFFFF:
-            raise enc.error(f"{side}_initial_count", f"must be in [0, 2^32 - 1], got {initial}")
-        result.append(EncoderTruth(cpr, _polarity(enc, f"{side}_polarity", getattr(g, f"{side}_encoder_polarity")),
-                                   initial))
+        polarity = ENCODER["{left,right}_polarity"].read(enc, f"{side}_polarity",
+                                                        getattr(g, f"{side}_encoder_polarity"))
+        initial = ENCODER["{left,right}_initial_count"].read(enc, f"{side}_initial_count")
+        result.append(EncoderTruth(cpr, polarity, initial))
     return result[0], result[1]
 
 
 def _rub(plant: Table) -> tuple[RubConfig, RubConfig]:
     rub = plant.table("rub", required=False)
     rub.only(set(WHEELS))
-    return tuple(RubConfig(**_read_all(rub.table(side, required=False), _core.SimRubConfigC)) for side in WHEELS)
+    return tuple(RubConfig(**_read_all(rub.table(side, required=False), RUB)) for side in WHEELS)
 
 
 def _battery(plant: Table) -> BatteryConfig:
     t = plant.table("battery", required=False)
-    battery = BatteryConfig(**_read_all(t, _core.SimBatteryConfigC))
+    battery = BatteryConfig(**_read_all(t, BATTERY))
     if battery.empty_voltage_v > battery.full_voltage_v:
         raise t.error("empty_voltage_v", f"must be <= full_voltage_v ({battery.full_voltage_v}), "
                                          f"got {battery.empty_voltage_v}")
@@ -156,11 +191,11 @@ def _battery(plant: Table) -> BatteryConfig:
 def _imu(plant: Table, physics_rate_hz: float) -> tuple[ImuConfig, str]:
     t = plant.table("imu", required=False)
     t.allow("fault")  # not a C field: the fault the run starts with (an event)
-    imu = ImuConfig(**_read_all(t, _core.SimImuConfigC))
+    imu = ImuConfig(**_read_all(t, IMU))
     if imu.sample_rate_hz > physics_rate_hz:
         raise t.error("sample_rate_hz", f"must be <= plant.physics_rate_hz ({physics_rate_hz}), "
                                         f"got {imu.sample_rate_hz}")
-    return imu, t.str("fault", "ok", choices=IMU_FAULTS)
+    return imu, IMU_FAULT.read(t)
 
 
 def _terrains(plant: Table) -> dict[str, TerrainConfig]:
@@ -169,45 +204,39 @@ def _terrains(plant: Table) -> dict[str, TerrainConfig]:
     result = {}
     for name in TERRAINS:
         defaults = dataclasses.asdict(DEFAULT_TERRAINS[name])
-        result[name] = TerrainConfig(**_read_all(t.table(name, required=False), _core.SimTerrainC, **defaults))
+        result[name] = TerrainConfig(**_read_all(t.table(name, required=False), TERRAIN, **defaults))
     return result
 
 
-# the keys of [plant] itself that are sim config rows of the same name
-_SIM_ROWS = ("mass_kg", "drive_load_fraction", "rim_mass_kg", "jitter_std_s", "timer_resolution_s")
-PLANT_KEYS = {"left_wheel_radius_m", "right_wheel_radius_m", "wheel_base_m", "physics_rate_hz", "initial_terrain",
-              "motor", "encoder", "rub", "battery", "imu", "terrain", *_SIM_ROWS}
+_TABLES = {"motor", "encoder", "rub", "battery", "imu", "terrain"}
 
 
 def read_plant(profile: RobotProfile) -> PlantConfig:
     """The profile's [plant] table as a PlantConfig; refuses an invalid one
     naming the file and the key."""
     plant: Table = profile.plant
-    plant.only(PLANT_KEYS)
-    sim = _core.SimConfigC
-    physics = _read(plant, "physics_rate_hz", sim)
+    plant.only({*PLANT_GEOMETRY, *TOP, *_TABLES})
+    physics = TOP["physics_rate_hz"].read(plant)
     if physics < profile.control_rate_hz:
         raise plant.error("physics_rate_hz", f"must be >= control_rate_hz ({profile.control_rate_hz}), got {physics}")
     left_motor, right_motor = _motors(plant, profile)
     left_encoder, right_encoder = _encoders(plant, profile)
     left_rub, right_rub = _rub(plant)
     imu, fault = _imu(plant, physics)
+    top = {name: key.read(plant) for name, key in TOP.items() if name != "physics_rate_hz"}
     return PlantConfig(
-        left_wheel_radius_m=_read(plant, "left_wheel_radius_m", sim, _REQUIRED),
-        right_wheel_radius_m=_read(plant, "right_wheel_radius_m", sim, _REQUIRED),
-        wheel_base_m=_read(plant, "wheel_base_m", sim, _REQUIRED),
+        **{name: key.read(plant) for name, key in PLANT_GEOMETRY.items()},
         left_motor=left_motor, right_motor=right_motor,
         left_encoder=left_encoder, right_encoder=right_encoder,
         physics_rate_hz=physics,
-        initial_terrain=plant.str("initial_terrain", "mat", choices=TERRAINS),
         left_rub=left_rub, right_rub=right_rub,
         battery=_battery(plant), imu=imu, imu_fault=fault,
         terrains=_terrains(plant),
-        **{key: _read(plant, key, sim) for key in _SIM_ROWS},
+        **top,
     )
 
 
 __all__ = [
     "BatteryConfig", "DEFAULT_TERRAINS", "EncoderTruth", "IMU_FAULTS", "ImuConfig", "MotorConfig", "MotorLine",
-    "PlantConfig", "RubConfig", "TERRAINS", "TerrainConfig", "read_plant",
+    "PLANT_KEYS", "PlantConfig", "RubConfig", "TERRAINS", "TerrainConfig", "read_plant",
 ]

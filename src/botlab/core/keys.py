@@ -1,0 +1,166 @@
+"""The keys of botlab's files (a robot profile, its ``[plant]``), each declared
+once: the key's path, the C row it sets (type, unit, default, range, doc:
+botlab.core.params) and only where the file's rule differs from the row's.
+
+A reader reads every value through its Key, so the defaults and ranges a
+file obeys are the very ones the docs' key tables show: those tables are
+made from the same Keys (``key_table``; ``python -m botlab.core.params``
+rewrites or checks them between ``<!-- keys: module:NAME -->`` markers).
+
+    >>> from botlab import _core
+    >>> tau = Key("motor.tau_s", params.field(_core.SimMotorConfigC, "tau_s"))
+    >>> tau.default_text, tau.valid
+    ('`0.1`', '> 0')
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+from botlab.core import params
+from botlab.core.params import Field
+from botlab.names import spelling
+from botlab.tomlkeys import Table
+
+
+class _Marker:
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __repr__(self) -> str:
+        return self.name
+
+
+ROW = _Marker("ROW")            # the C row's default
+REQUIRED = _Marker("REQUIRED")  # no default: the key must be there
+
+
+@dataclass(frozen=True)
+class Derived:
+    """A default computed from other keys; `text` says from which, for the docs."""
+
+    text: str
+
+
+def declared(name: str, type: type, doc: str, unit: str = "", *, lo: float = -math.inf, hi: float = math.inf,
+             bounds: str = "any", default: Any = None) -> Field:
+    """A row for a key that sets no C field (a profile's name, the control
+    rate the firmware's dt_s comes from): declared here, once."""
+    kind = "enum" if isinstance(type, enum.EnumMeta) else "text" if type is str else \
+        "bool" if type is bool else "number"
+    return Field(name=name, kind=kind, type=type, c_type="", default=default, lo=lo, hi=hi, bounds=bounds,
+                 unit=unit, doc=doc)
+
+
+def as_enum(field: Field, enum_type: type) -> Field:
+    """A numeric C row that holds an enum's value (a uint8 id), seen as that
+    enum: its default is the enum's spelling of the row's."""
+    return replace(field, kind="enum", type=enum_type, default=spelling(enum_type(int(field.default)).name))
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a file and the row it reads."""
+
+    path: str                       # as the docs show it: "motor.{left,right}.{forward,reverse}.slope"
+    row: Field
+    default: Any = ROW              # ROW, REQUIRED, a value, or a Derived
+    maximum: float | None = None    # the file's tighter upper bound (a plausible robot)
+    positive: bool = False          # the file needs > 0 where the row allows 0
+    minimum: float | None = None    # the file's tighter lower bound
+    choices: tuple | None = None    # the file's allowed values, for numbers (polarity: 1, -1)
+    doc: str = ""                   # the docs' meaning, when the row's doc needs the file's context
+
+    @property
+    def leaf(self) -> str:
+        return self.path.rsplit(".", 1)[-1]
+
+    @property
+    def meaning(self) -> str:
+        return self.doc or self.row.doc
+
+    def default_value(self) -> Any:
+        if self.default is ROW:
+            return self.row.default
+        if self.default is REQUIRED or isinstance(self.default, Derived):
+            return None
+        return self.default
+
+    def read(self, table: Table, name: str | None = None, default: Any = ROW) -> Any:
+        """The key `name` (default: the path's last part) of `table`, refused
+        naming the file, the line and the key when the row or the file's own
+        rule refuses it.  `default` overrides the Key's (for a Derived)."""
+        name = name or self.leaf
+        fallback = self.default_value() if default is ROW else default
+        row = self.row
+        if row.kind == "enum":
+            return table.str(name, fallback, choices=self.choice_names())
+        if row.kind == "text":
+            return table.str(name, fallback)
+        if row.kind == "bool":
+            return table.bool(name, fallback)
+        if row.type is int:
+            value = table.int(name, fallback, choices=self.choices)
+        else:
+            value = table.float(name, fallback)
+        reason = row.refusal(value)
+        if reason is None and self.positive and value <= 0:
+            reason = "must be > 0"
+        if reason is None and self.minimum is not None and value < self.minimum:
+            reason = f"must be >= {self.minimum}"
+        if reason is None and self.maximum is not None and value > self.maximum:
+            reason = f"must be <= {self.maximum}"
+        if reason is not None:
+            raise table.error(name, f"{reason}, got {value}")
+        return value
+
+    def choice_names(self) -> tuple[str, ...]:
+        return tuple(spelling(name) for name in self.row.type.__members__)
+
+    @property
+    def valid(self) -> str:
+        if self.choices is not None:
+            return ", ".join(f"{c:+d}" if isinstance(c, int) else str(c) for c in self.choices)
+        narrowed = self.row
+        if self.positive:
+            narrowed = replace(narrowed, lo=max(narrowed.lo, 0.0), bounds="above")
+        if self.minimum is not None:
+            narrowed = replace(narrowed, lo=self.minimum, bounds="closed")
+        if self.maximum is not None:
+            narrowed = replace(narrowed, hi=self.maximum, bounds="closed" if narrowed.bounds == "any"
+                               else narrowed.bounds)
+        return narrowed.valid
+
+    @property
+    def default_text(self) -> str:
+        if self.default is REQUIRED:
+            return "required"
+        if isinstance(self.default, Derived):
+            return self.default.text
+        value = self.default_value()
+        return f"`{str(value).lower() if isinstance(value, bool) else value}`"
+
+    @property
+    def type_text(self) -> str:
+        if self.row.kind in ("enum", "text", "bool"):
+            return {"enum": "name", "text": "string", "bool": "bool"}[self.row.kind]
+        return "int" if self.row.type is int else "float"
+
+
+def key_table(keys: list[Key] | tuple[Key, ...], prefix: str = "") -> str:
+    """The docs' table of a file's keys."""
+    lines = ["| key | type | unit | default | valid | meaning |", "|---|---|---|---|---|---|"]
+    for key in keys:
+        cells = [f"`{prefix}{key.path}`", key.type_text, key.row.unit or "-", key.default_text, key.valid,
+                 key.meaning]
+        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
+    return "\n".join(lines)
+
+
+def row(c_class: type, name: str) -> Field:
+    """The C row `name` of a bound config class (params.field, re-exported
+    for the key declarations)."""
+    return params.field(c_class, name)
