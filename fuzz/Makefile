@@ -16,7 +16,7 @@ CFLAGS := -std=c11 -g -O1 -fno-omit-frame-pointer -I$(ROOT)/core/include $(SANIT
 # Project flags; -Wdouble-promotion and -fno-math-errno as core's own build.
 WARN := -Wall -Wextra -Wpedantic -Wdouble-promotion -Werror -fno-math-errno
 
-C_HARNESSES := drive odometry gyro path_follower
+C_HARNESSES := drive odometry gyro path_follower mbot_frame
 PY_HARNESSES := profile calibration maze
 CORE_SOURCES := $(wildcard $(ROOT)/core/src/*.c)
 CORE_HEADERS := $(wildcard $(ROOT)/core/include/botlab/*.h $(ROOT)/core/src/*.h)

@@ -104,6 +104,32 @@ def path_follower_seeds() -> dict[str, bytes]:
     }
 
 
+def mbot_frame_seeds() -> dict[str, bytes]:
+    """First byte: max payload (< 128: 254, else byte - 128); second: chunk size."""
+    def frame(topic: int, payload: bytes) -> bytes:  # the stock formula, low bytes % 255
+        n = len(payload)
+        header = bytes([0xFF, 0xFE, n % 255, n >> 8, 255 - ((n % 255 + (n >> 8)) % 256), topic % 255, topic >> 8])
+        return header + payload + bytes([255 - ((topic % 255 + (topic >> 8) + sum(payload)) % 256)])
+
+    sizes = {201: 8, 210: 20, 211: 20, 214: 20, 220: 76, 221: 48, 222: 48, 223: 32,
+             230: 20, 231: 20, 232: 20, 233: 20, 234: 20}
+    stock = b"".join(frame(topic, bytes((topic + i) % 251 for i in range(n))) for topic, n in sizes.items())
+    vel = frame(214, struct.pack("<qfff", 1_000_000, 0.25, 0.0, 0.5))
+    bad_cs2 = bytearray(vel)
+    bad_cs2[-1] ^= 0x40
+    return {
+        "stock-frames": bytes([0, 7]) + stock,
+        # garbage, a lone FF, a valid header announcing 5 bytes over a real frame, FF FE cut short
+        "garbage-false-starts": bytes([0, 3]) + b"\x00\x13" + b"\xff" + vel + bytes([0xFF, 0xFE, 5, 0, 0xFA, 0, 0])
+        + vel + b"\xff\xfe" + vel + bytes(bad_cs2) + vel,
+        # max payload 20: the IMU and encoder frames are oversized, the rest decode
+        "small-buffer": bytes([128 + 20, 1]) + stock,
+        # unknown topics, a wrong size for a known one, an empty payload
+        "unknown-and-wrong-size": bytes([0, 16]) + frame(209, bytes(20)) + frame(210, bytes(19))
+        + frame(201, b"") + frame(254, bytes(range(254))) + vel,
+    }
+
+
 def loader_seeds() -> dict[str, dict[str, bytes]]:
     profiles = {p.stem: p.read_bytes() for p in sorted((ROOT / "src/botlab/robots").glob("*.toml"))}
     mazes = {p.stem: p.read_bytes() for p in sorted((ROOT / "src/botlab/worlds").glob("*.txt"))}
@@ -123,7 +149,7 @@ def loader_seeds() -> dict[str, dict[str, bytes]]:
 
 def main() -> None:
     harnesses = {"drive": drive_seeds(), "odometry": odometry_seeds(), "gyro": gyro_seeds(),
-                 "path_follower": path_follower_seeds(), **loader_seeds()}
+                 "path_follower": path_follower_seeds(), "mbot_frame": mbot_frame_seeds(), **loader_seeds()}
     for harness, seeds in harnesses.items():
         folder = FUZZ / "corpus" / harness
         shutil.rmtree(folder, ignore_errors=True)

@@ -67,6 +67,10 @@ void bind_firmware(nb::module_ &m)
     nb::class_<Firmware>(m, "FirmwareC")
         .def(nb::init<const botlab_firmware_config_t &>())
         .def("reset", [](Firmware &f) { botlab_firmware_reset(&f.state); })
+        // as the board's ODOMETRY_RESET: the pose is set, nothing else changes
+        .def("reset_odometry", [](Firmware &f, float x_m, float y_m, float heading_rad) {
+            botlab_odometry_reset_to(&f.state.odometry, x_m, y_m, heading_rad);
+        }, nb::arg("x_m") = 0.0f, nb::arg("y_m") = 0.0f, nb::arg("heading_rad") = 0.0f)
         .def("command", [](Firmware &f, const botlab_drive_command_t &c) { return botlab_firmware_command(&f.state, &c); })
         .def("step", [](Firmware &f, uint32_t left, uint32_t right, float dt_s, bool gyro_new, float gyro_z) {
             botlab_firmware_input_t in{left, right, dt_s, gyro_new, gyro_z};

@@ -20,6 +20,7 @@ void bind_core(nb::module_ &m);
 void bind_drive(nb::module_ &m);
 void bind_firmware(nb::module_ &m);
 void bind_gyro(nb::module_ &m);
+void bind_mbot(nb::module_ &m);
 void bind_path(nb::module_ &m);
 void bind_sim(nb::module_ &m);
 

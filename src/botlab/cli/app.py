@@ -140,4 +140,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # stdout closed early (`botlab ... | head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        # a real robot is left stopped however the command ended (docs/mbot.md)
+        link = sys.modules.get("botlab.mbot.link")
+        if link is not None:
+            link.close_open_links()
 

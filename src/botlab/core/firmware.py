@@ -36,3 +36,7 @@ class Firmware:
 
     def reset(self) -> None:
         self._c.reset()
+
+    def reset_odometry(self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0) -> None:
+        """As the board's ODOMETRY_RESET: the pose is set, nothing else changes."""
+        self._c.reset_odometry(x_m, y_m, heading_rad)

@@ -13,6 +13,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "maze",
     "umbmark",
     "sim",
+    "serve",
     "report",
     "demo",
     "version",

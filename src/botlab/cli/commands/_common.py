@@ -102,11 +102,37 @@ def check_output_directory(path: str, flag: str) -> None:
         raise ValueError(f"{flag} {path}: directory {str(ancestor)!r} is not writable")
 
 
-def factory_for(profile: RobotProfile) -> RobotFactory:
-    """The simulated robot (a real MBot over LCM would plug in here)."""
-    from botlab.sim.robot import sim_robot_factory
+def add_link_arguments(parser: argparse.ArgumentParser) -> None:
+    """--link and --board-control: which robot the command drives (docs/mbot.md)."""
+    parser.add_argument("--link", default="sim", metavar="sim|serial:PATH|lcm[:URL]",
+                        help="the robot driven: sim (the simulator, default); serial:PATH, a real MBot's board "
+                             "(or `botlab serve`) on its port, botlab speaking the frames in place of "
+                             "lcm_serial_server; lcm[:URL], through the stock bridge on the robot's LCM bus "
+                             "(default URL the MBot's). --robot still names the profile")
+    parser.add_argument("--board-control", action="store_true",
+                        help="on a link: send velocity commands and let the board's firmware control, "
+                             "instead of botlab's core on the host commanding the duties")
 
-    return sim_robot_factory(profile)
+
+def factory_for(profile: RobotProfile, args: argparse.Namespace | None = None) -> RobotFactory:
+    """The robots the command drives: the simulator, or a real MBot over
+    args.link (opened now, failing within 3 s when no board answers; the
+    CLI closes it, motors stopped, however the command ends)."""
+    spec = getattr(args, "link", "sim") or "sim"
+    board_control = bool(getattr(args, "board_control", False))
+    if spec == "sim":
+        if board_control:
+            raise ValueError("--board-control needs a real robot: --link serial:PATH or --link lcm[:URL]")
+        from botlab.sim.robot import sim_robot_factory
+
+        return sim_robot_factory(profile)
+    from botlab.mbot.link import Link, link_robot_factory, parse_link
+
+    parse_link(spec)  # refuses a malformed --link before anything opens
+    print(f"botlab: connecting to {spec} ...", file=sys.stderr, flush=True)
+    link = Link.open(spec)
+    print(f"botlab: connected to {link.name}", file=sys.stderr, flush=True)
+    return link_robot_factory(link, profile, board_control=board_control)
 
 
 @contextmanager

@@ -14,7 +14,8 @@ import argparse
 import sys
 
 from botlab.calibration.store import write_calibration
-from botlab.cli.commands._common import add_terrain_argument, check_output_file, factory_for, load_robot
+from botlab.cli.commands._common import (add_link_arguments, add_terrain_argument, check_output_file, factory_for,
+                                         load_robot)
 from botlab.experiments.calibrate.run import run_calibration
 from botlab.experiments.calibrate.section import calibration_metrics
 
@@ -23,6 +24,7 @@ HELP = "calibrate the motors: polarity, duty sweep, line fit; writes a calibrati
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    add_link_arguments(parser)
     parser.add_argument("--out", required=True, metavar="FILE", help="calibration file to write (TOML)")
     parser.add_argument("--duty-step", type=float, default=0.05, help="duty increment of the sweep (default 0.05)")
     parser.add_argument("--step-time", type=float, default=0.5, help="seconds per duty step (default 0.5)")
@@ -32,7 +34,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     check_output_file(args.out, "--out")
     profile = load_robot(args.robot)
-    result = run_calibration(factory_for(profile), profile, seed=args.seed, terrain=args.terrain,
+    result = run_calibration(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,
                              duty_step=args.duty_step, step_s=args.step_time)
     path = write_calibration(args.out, result.calibration)
     metrics = calibration_metrics(result)

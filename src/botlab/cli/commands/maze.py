@@ -18,7 +18,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from botlab.cli.commands._common import add_calibration_argument, factory_for, robot_and_calibration
+from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, factory_for,
+                                         robot_and_calibration)
 from botlab.core.path_follower import CONTROLLER_NAMES, SPEEDS
 from botlab.errors import ExperimentFailed
 from botlab.experiments.maze.run import DEFAULT_TIMEOUT_S, run_maze
@@ -31,6 +32,7 @@ HELP = "drive a maze from S to G with the path follower: completion, time, colli
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    add_link_arguments(parser)
     parser.add_argument("--world", default="botlab", metavar="NAME|FILE",
                         help=f"a shipped maze ({', '.join(shipped_worlds())}) or a maze file (default: botlab)")
     add_choice_argument(parser, "--controller", tuple(CONTROLLER_NAMES), default="pursuit",
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> dict:
     limits, speed_m_s = _limits_and_speed(args)
     profile, calibration = robot_and_calibration(args)
     maze = load_maze(args.world)  # unknown names list the shipped ones; malformed files name line and column
-    factory = factory_for(profile)
+    factory = factory_for(profile, args)
     if args.calibrate:
         if calibration is None:
             from botlab.experiments.calibrate.run import run_calibration

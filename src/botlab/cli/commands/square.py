@@ -8,8 +8,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from botlab.cli.commands._common import (add_calibration_argument, add_terrain_argument, factory_for,
-                                         robot_and_calibration)
+from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
+                                         factory_for, robot_and_calibration)
 from botlab.experiments.square.run import run_square
 from botlab.names import add_choice_argument
 from botlab.robot.profile import HEADING_SOURCES
@@ -19,6 +19,7 @@ HELP = "drive a square on odometry: end pose against the start, odometry against
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    add_link_arguments(parser)
     parser.add_argument("--side", type=float, default=1.0, help="side of the square in m (default 1.0)")
     parser.add_argument("--speed", type=float, default=0.25, help="speed on the legs in m/s (default 0.25)")
     add_choice_argument(parser, "--heading", HEADING_SOURCES, default=None,
@@ -31,7 +32,7 @@ def run(args: argparse.Namespace) -> dict:
     if not (math.isfinite(args.side) and args.side > 0.0):
         raise ValueError(f"--side must be a positive number of metres, got {args.side}")
     profile, calibration = robot_and_calibration(args)
-    result = run_square(factory_for(profile), profile, side_m=args.side, seed=args.seed, terrain=args.terrain,
+    result = run_square(factory_for(profile, args), profile, side_m=args.side, seed=args.seed, terrain=args.terrain,
                         calibration=calibration, speed_m_s=args.speed, heading_source=args.heading)
     out = result.as_dict()
     if not args.json:

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import argparse
 
-from botlab.cli.commands._common import (add_calibration_argument, add_terrain_argument, factory_for,
-                                         robot_and_calibration)
+from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
+                                         factory_for, robot_and_calibration)
 from botlab.experiments.step.run import CONTROLLERS, run_step
 from botlab.names import add_choice_argument
 
@@ -22,6 +22,7 @@ HELP = "step response of a drive controller (rise, overshoot, settling, steady-s
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    add_link_arguments(parser)
     add_choice_argument(parser, "--controller", tuple(CONTROLLERS), required=True,
                         help="the drive controller (its drive mode and gains)")
     parser.add_argument("--vx", type=float, default=0.0, help="forward set-point in m/s")
@@ -35,7 +36,7 @@ def run(args: argparse.Namespace) -> dict:
     if (args.vx == 0.0) == (args.wz == 0.0):
         raise ValueError("give exactly one non-zero set-point: --vx or --wz")
     profile, calibration = robot_and_calibration(args)
-    result = run_step(factory_for(profile), profile, args.controller, vx_m_s=args.vx, wz_rad_s=args.wz,
+    result = run_step(factory_for(profile, args), profile, args.controller, vx_m_s=args.vx, wz_rad_s=args.wz,
                       duration_s=args.duration, seed=args.seed, terrain=args.terrain, calibration=calibration)
     out = result.metrics.as_dict()
     if result.reverse_metrics is not None:

@@ -24,8 +24,8 @@ import math
 import sys
 
 from botlab.calibration.store import write_calibration
-from botlab.cli.commands._common import (add_calibration_argument, add_terrain_argument, check_output_file,
-                                         factory_for, progress, robot_and_calibration)
+from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
+                                         check_output_file, factory_for, progress, robot_and_calibration)
 from botlab.experiments.calibrate.run import run_calibration
 from botlab.experiments.maneuvers import check_leg_fits
 from botlab.experiments.umbmark.analysis import read_measured_positions
@@ -36,6 +36,7 @@ HELP = "UMBmark: bidirectional square test, E_d and E_b, corrections into the ca
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    add_link_arguments(parser)
     parser.add_argument("--side", type=float, default=DEFAULT_SIDE_M,
                         help=f"side of the square in m (default {DEFAULT_SIDE_M:g}, Borenstein's)")
     parser.add_argument("--runs", type=int, default=DEFAULT_RUNS,
@@ -66,7 +67,11 @@ def run(args: argparse.Namespace) -> dict:
     profile, calibration = robot_and_calibration(args)
     # before the calibration sweep: a leg too long to hold is refused at once
     check_leg_fits(profile.control_rate_hz, max(args.side, args.straight or 0.0), SPEED_M_S, "--side")
-    factory = factory_for(profile)
+    ask_distance, ask_end = None, None
+    if getattr(args, "link", "sim") != "sim" and measured is None:
+        ask_distance, ask_end = tape_prompts(args)
+        input("Place the robot at the start, facing +x, with room for the square, and press Enter: ")
+    factory = factory_for(profile, args)
     if calibration is None:
         print("no --calibration: calibrating the motors first", file=sys.stderr)
         calibration = run_calibration(factory, profile, seed=args.seed, terrain=args.terrain).calibration
@@ -75,7 +80,7 @@ def run(args: argparse.Namespace) -> dict:
                              terrain=args.terrain, straight_m=args.straight, measured=measured,
                              measured_distance_m=args.measured_distance,
                              measured_source=f"measured: {args.measured}" if args.measured else "",
-                             progress=update)
+                             progress=update, ask_distance=ask_distance, ask_end=ask_end)
     path = write_calibration(out, result.calibration)
     report = result.as_dict()
     report["calibration"] = str(path)
@@ -86,6 +91,47 @@ def run(args: argparse.Namespace) -> dict:
         print_summary(report)
     print(f"wrote {path}", file=sys.stderr)
     return report
+
+
+def tape_prompts(args: argparse.Namespace):
+    """On a real robot the end positions come from a tape measure: asked for
+    on the terminal after each run (or read from --measured FILE)."""
+    if not sys.stdin.isatty():
+        raise ValueError("on a real robot UMBmark needs the tape-measured end positions: give --measured FILE "
+                         "(and --measured-distance M), or run it in a terminal to be asked after each run")
+
+    def number_pair(prompt: str) -> tuple[float, float]:
+        while True:
+            fields = input(prompt).replace(",", " ").split()
+            try:
+                values = [float(f) for f in fields]
+            except ValueError:
+                values = []
+            if len(values) == 2 and all(math.isfinite(v) for v in values):
+                return values[0], values[1]
+            print("  two numbers in metres, e.g. 0.012 -0.034", file=sys.stderr)
+
+    def ask_distance() -> float:
+        if args.measured_distance is not None:
+            return float(args.measured_distance)
+        while True:
+            text = input("Straight run done. Its length, start to end, by tape (m): ")
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if math.isfinite(value) and value > 0.0:
+                input("Put the robot back at the start, facing +x, and press Enter: ")
+                return value
+            print("  a positive number of metres", file=sys.stderr)
+
+    def ask_end(direction: str, run: int) -> tuple[float, float]:
+        x, y = number_pair(f"{direction.upper()} run {run + 1} of {args.runs} done. The robot's centre from the "
+                           f"start point, x forward and y left of the start heading (m): x y? ")
+        input("Put the robot back at the start, facing +x, and press Enter: ")
+        return x, y
+
+    return ask_distance, ask_end
 
 
 def print_summary(r: dict) -> None:

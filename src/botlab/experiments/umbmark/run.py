@@ -173,11 +173,19 @@ def _robot(factory: RobotFactory, profile: RobotProfile, calibration: Calibratio
     return factory(config, seed=seed, terrain=terrain)
 
 
+# On a robot without ground truth the tape measure gives it, after each run:
+# ask_distance() -> the straight run's length (m); ask_end(direction, run) ->
+# the end position (x_m, y_m) in the start frame (x forward, y left).
+AskDistance = Callable[[], float]
+AskEnd = Callable[[str, int], tuple[float, float]]
+
+
 def straight_run(factory: RobotFactory, profile: RobotProfile, calibration: Calibration, *, distance_m: float,
                  seed: int, terrain: str = "mat", measured_m: float | None = None,
-                 speed_m_s: float = SPEED_M_S) -> StraightRun:
+                 speed_m_s: float = SPEED_M_S, ask_distance: AskDistance | None = None) -> StraightRun:
     """Drives distance_m straight on odometry; scale = true / odometry distance.
-    The true distance is the tape's (measured_m, start to end, straight) or the truth."""
+    The true distance is the tape's (measured_m, start to end, straight; or
+    asked for once the run is over) or the truth."""
     robot = _robot(factory, profile, calibration, seed, terrain)
     log = drive_distance(robot, distance_m, speed_m_s=speed_m_s)
     odometry_m = math.hypot(log.last("odo_x_m") - log.odo_x_m[0], log.last("odo_y_m") - log.odo_y_m[0])
@@ -185,6 +193,8 @@ def straight_run(factory: RobotFactory, profile: RobotProfile, calibration: Cali
         true_m, source = float(measured_m), "measured"
     elif robot.has_truth:
         true_m, source = math.hypot(log.last("x_m") - log.x_m[0], log.last("y_m") - log.y_m[0]), "truth"
+    elif ask_distance is not None:
+        true_m, source = float(ask_distance()), "measured"
     else:
         raise ValueError("the robot has no ground truth: give the straight run's measured distance")
     scale = analysis.distance_scale([true_m], [odometry_m])
@@ -195,11 +205,13 @@ def square_test(factory: RobotFactory, profile: RobotProfile, calibration: Calib
                 runs: int, first_seed: int, terrain: str = "mat",
                 measured: analysis.MeasuredPositions | None = None, speed_m_s: float = SPEED_M_S,
                 turn_rate_rad_s: float = TURN_RATE_RAD_S, progress: Progress | None = None,
-                progress_offset: int = 0, progress_total: int = 0) -> SquareTest:
-    """runs CW then runs CCW, each a fresh robot; true ends from `measured` or the truth."""
+                progress_offset: int = 0, progress_total: int = 0, ask_end: AskEnd | None = None) -> SquareTest:
+    """runs CW then runs CCW, each a fresh robot; true ends from `measured`,
+    the truth, or (a robot without truth) asked for after each run."""
     true_end: dict[str, list] = {d: [] for d in DIRECTIONS}
     odometry_end: dict[str, list] = {d: [] for d in DIRECTIONS}
     seeds: dict[str, list[int]] = {d: [] for d in DIRECTIONS}
+    asked = False
     for k, (direction, run) in enumerate((d, i) for d in DIRECTIONS for i in range(runs)):
         if progress:
             progress(f"{direction.upper()} run {run + 1} of {runs}", progress_offset + k, progress_total)
@@ -208,15 +220,19 @@ def square_test(factory: RobotFactory, profile: RobotProfile, calibration: Calib
         log = drive_square(robot, side_m, speed_m_s, turn_rate_rad_s, clockwise=direction == "cw")
         odometry_end[direction].append(_start_frame(log.odo_x_m, log.odo_y_m, log.odo_heading_unwrapped_rad[0]))
         if measured is None:
-            if not robot.has_truth:
+            if robot.has_truth:
+                true_end[direction].append(_start_frame(log.x_m, log.y_m, log.heading_unwrapped_rad[0]))
+            elif ask_end is not None:
+                true_end[direction].append(np.array(ask_end(direction, run), dtype=float))
+                asked = True
+            else:
                 raise ValueError("the robot has no ground truth: give the measured end positions (measured)")
-            true_end[direction].append(_start_frame(log.x_m, log.y_m, log.heading_unwrapped_rad[0]))
         seeds[direction].append(seed)
     if measured is not None:
         true_end = {"cw": list(measured.cw), "ccw": list(measured.ccw)}
         source = "measured"
     else:
-        source = "truth"
+        source = "measured" if asked else "truth"
     return SquareTest(side_m, calibration.odometry, {d: np.array(true_end[d]) for d in DIRECTIONS},
                       {d: np.array(odometry_end[d]) for d in DIRECTIONS}, source, seeds)
 
@@ -233,7 +249,8 @@ def run_umbmark(factory: RobotFactory, profile: RobotProfile, calibration: Calib
                 straight_m: float | None = None, measured: analysis.MeasuredPositions | None = None,
                 measured_distance_m: float | None = None, measured_source: str = "",
                 speed_m_s: float = SPEED_M_S, turn_rate_rad_s: float = TURN_RATE_RAD_S,
-                progress: Progress | None = None) -> UmbmarkRun:
+                progress: Progress | None = None, ask_distance: AskDistance | None = None,
+                ask_end: AskEnd | None = None) -> UmbmarkRun:
     """The whole procedure of the module docstring on the robot from ``factory``.
 
     ``calibration`` is the one to extend (its motor lines drive the robot, its
@@ -260,14 +277,14 @@ def run_umbmark(factory: RobotFactory, profile: RobotProfile, calibration: Calib
     if progress:
         progress("straight run (distance scale)", 0, total)
     straight = straight_run(factory, profile, calibration, distance_m=straight_m, seed=seed, terrain=terrain,
-                            measured_m=measured_distance_m, speed_m_s=speed_m_s)
+                            measured_m=measured_distance_m, speed_m_s=speed_m_s, ask_distance=ask_distance)
     scaled = OdometryCalibration(previous.left_radius_factor, previous.right_radius_factor,
                              previous.wheel_base_factor, previous.distance_scale * straight.scale)
     check_factors(scaled, "the corrected calibration")
     test_calibration = calibration.with_odometry(scaled)
     before = square_test(factory, profile, test_calibration, side_m=side_m, runs=runs, first_seed=seed + 1,
                          terrain=terrain, measured=measured, speed_m_s=speed_m_s, turn_rate_rad_s=turn_rate_rad_s,
-                         progress=progress, progress_offset=1, progress_total=total)
+                         progress=progress, progress_offset=1, progress_total=total, ask_end=ask_end)
     errors = before.errors_m
     believed_base_m = profile.geometry.wheel_base_m * scaled.wheel_base_factor
     result = analysis.analyse(errors["cw"], errors["ccw"], side_m, believed_base_m)  # refuses implausible ones

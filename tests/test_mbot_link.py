@@ -1,0 +1,311 @@
+"""The host end of the MBot link (botlab.mbot.link): refusals, safety, the
+host loop's decimation, against a scripted board on a pseudo-terminal.
+
+The scripted board is a SerialTransport on the pty's master: it sends the
+frames a test chooses and records what the host wrote, so every figure here
+is the test's own (no simulator in the loop; tests/test_mbot_serve*.py and
+tests/test_mbot_end_to_end.py drive a served simulator)."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+import pytest
+
+from botlab.core.drive import DriveCommand
+from botlab.mbot.link import (CONNECT_TIMEOUT_S, ENCODER_TIMEOUT_S, Link, LinkError, LinkRobot,
+                              close_open_links, parse_link)
+from botlab.mbot.transport import SerialTransport, configure_raw
+from botlab.robot.config import firmware_config
+from botlab.robot.profile import load_profile
+
+
+def _pty(tmp_path):
+    """(board transport on a pty's master, the slave's fd, a symlink to the slave)."""
+    master, slave = os.openpty()
+    configure_raw(slave)
+    path = tmp_path / "mbot_lcm"
+    path.symlink_to(os.ttyname(slave))
+    return SerialTransport(master, "board"), slave, str(path)
+
+
+@pytest.fixture
+def pty_board(tmp_path):
+    """(board transport on the master, path of the slave as a symlink)."""
+    board, slave, path = _pty(tmp_path)
+    yield board, path
+    board.close()
+    os.close(slave)
+
+
+def encoders(ticks=(0, 0), delta=(0, 0), dt_us=4545, utime=0):
+    return {"utime": utime, "ticks": [ticks[0], ticks[1], 0], "delta_ticks": [delta[0], delta[1], 0],
+            "delta_time": dt_us}
+
+
+def test_parse_link_knows_the_three_kinds_and_refuses_others():
+    assert parse_link("sim") == ("sim", None)
+    assert parse_link("serial:/dev/mbot_lcm") == ("serial", "/dev/mbot_lcm")
+    assert parse_link("lcm") == ("lcm", "udpm://239.255.76.67:7667?ttl=0")
+    assert parse_link("lcm:memq://") == ("lcm", "memq://")
+    for bad in ("serial", "serial:", "tcp:1.2.3.4", ""):
+        with pytest.raises(ValueError, match="expected sim, serial:PATH"):
+            parse_link(bad)
+
+
+def test_a_missing_port_is_refused_naming_it(tmp_path):
+    with pytest.raises(ConnectionError, match=r"serial:.*nothing: no such device"):
+        Link.open(f"serial:{tmp_path}/nothing")
+
+
+def test_a_file_that_is_not_a_terminal_is_refused(tmp_path):
+    plain = tmp_path / "plain"
+    plain.write_text("")
+    with pytest.raises(ConnectionError, match="not a serial port"):
+        Link.open(f"serial:{plain}")
+
+
+def test_a_port_with_no_board_fails_within_three_seconds(pty_board):
+    board, path = pty_board
+    start = time.monotonic()
+    with pytest.raises(LinkError, match=r"no MBot board answering on serial:.*no MBOT_ENCODERS frame in 3 s"):
+        Link.open(f"serial:{path}")
+    elapsed = time.monotonic() - start
+    assert CONNECT_TIMEOUT_S <= elapsed < CONNECT_TIMEOUT_S + 0.5
+    # it asked: TIMESYNC frames reached the board, and it left the motors at zero
+    seen = [channel for channel, _ in board.receive(0.1)]
+    assert "MBOT_TIMESYNC" in seen
+    assert "MBOT_MOTOR_PWM_CMD" in seen
+
+
+def test_an_lcm_bus_with_no_robot_fails_within_three_seconds():
+    start = time.monotonic()
+    with pytest.raises(LinkError, match=r"no MBot on the LCM bus memq:// .*lcm_serial_server"):
+        Link.open("lcm:memq://")
+    assert time.monotonic() - start < CONNECT_TIMEOUT_S + 0.5
+
+
+def _scripted_board(board: SerialTransport, stop: threading.Event, *, n_encoders: int | None = None,
+                    garbage_after: int | None = None, dt_us: int = 4545, counts_per_msg=(3, -3)):
+    """A board that, once a TIMESYNC came, publishes ENCODERS every dt_us
+    (none after n_encoders; only garbage bytes after garbage_after) and
+    records every (channel, fields) the host sends."""
+    got: list = []
+
+    def run():
+        linked, sent, next_t, ticks = False, 0, time.monotonic(), [0, 0]
+        while not stop.is_set():
+            for message in board.receive(0.001):
+                got.append(message)
+                linked = linked or message[0] == "MBOT_TIMESYNC"
+            if not linked or (n_encoders is not None and sent >= n_encoders) or time.monotonic() < next_t:
+                continue
+            if garbage_after is not None and sent >= garbage_after:
+                board.write(bytes([0xFF, 0xFE, 0x30, 0x00, 0x00]) + os.urandom(40))
+            else:
+                ticks = [ticks[0] + counts_per_msg[0], ticks[1] + counts_per_msg[1]]
+                board.send("MBOT_ENCODERS", encoders(tuple(ticks), counts_per_msg, dt_us))
+            sent += 1
+            next_t += dt_us * 1e-6
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    return got, thread
+
+
+def _sent(got: list, channel: str) -> list[dict]:
+    return [fields for c, fields in got if c == channel]
+
+
+def test_the_host_loop_steps_once_per_control_period_and_commands_the_duties(pty_board):
+    """220 ENCODERS a second (4545 µs), a 50 Hz profile: the host steps when
+    the messages cover 20 ms, to within half a message: every 4 or 5
+    messages, dt in [18.2, 22.7] ms, mean 20 ms within half a message."""
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    try:
+        link = Link.open(f"serial:{path}")
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot.command(DriveCommand.pwm(0.3, 0.3))
+        log = robot.advance(1.0)
+        assert len(log) == 50
+        dts = log.measured_dt_s
+        assert ((dts > 0.018) & (dts < 0.0228)).all()
+        assert abs(dts.mean() - 0.020) < 0.5 * 0.004545
+        assert log.time_s[-1] == pytest.approx(dts.sum())
+        # duties: PWM mode passes them through with the motor polarity (right -1)
+        assert log.duty_left[-1] == pytest.approx(0.3) and log.duty_right[-1] == pytest.approx(-0.3)
+        link.close()
+    finally:
+        stop.set()
+        thread.join(2)
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert len(pwm) >= 50
+    assert pwm[-1] == [0.0, 0.0, 0.0]  # closing stopped the motors
+    assert any(p[0] == pytest.approx(0.3) and p[1] == pytest.approx(-0.3) for p in pwm)
+
+
+def test_the_host_counts_speed_from_the_raw_ticks_with_the_profiles_polarity(pty_board):
+    """3 counts per 4545 µs on the left, -3 on the right (the MBot's mirrored
+    encoder): both wheels forward at 3 / 1560 rev * 2 pi * 0.042 m / 4.545 ms."""
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    try:
+        link = Link.open(f"serial:{path}")
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile))
+        log = robot.advance(0.5)
+        link.close()
+    finally:
+        stop.set()
+        thread.join(2)
+    expected = 3 / 1560 * 2 * 3.141592653589793 * 0.042 / 0.004545
+    assert log.measured_left_m_s[-1] == pytest.approx(expected, rel=0.01)
+    assert log.measured_right_m_s[-1] == pytest.approx(expected, rel=0.01)
+    assert log.odo_x_m[-1] > 0.0
+
+
+def test_encoder_messages_that_stop_fail_the_run_with_the_motors_stopped(pty_board):
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop, n_encoders=120)  # about 0.55 s of messages
+    try:
+        link = Link.open(f"serial:{path}")
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot.command(DriveCommand.pwm(0.4, 0.4))
+        start = time.monotonic()
+        with pytest.raises(LinkError, match=r"MBOT_ENCODERS stopped for 0\.2\d s .*the robot was stopped"):
+            robot.advance(5.0)
+        assert time.monotonic() - start < 0.6 + ENCODER_TIMEOUT_S + 0.3
+        time.sleep(0.05)
+    finally:
+        stop.set()
+        thread.join(2)
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert pwm[-1] == [0.0, 0.0, 0.0]
+    close_open_links()
+
+
+def test_every_open_link_is_closed_with_the_motors_stopped(pty_board):
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    try:
+        link = Link.open(f"serial:{path}")
+        link.send("MBOT_MOTOR_PWM_CMD", {"utime": 0, "pwm": [0.5, -0.5, 0.0]})
+        close_open_links()  # what the CLI does however a command ends
+        assert link.closed
+        time.sleep(0.05)
+    finally:
+        stop.set()
+        thread.join(2)
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert pwm[0] == [0.5, -0.5, 0.0] and pwm[-1] == [0.0, 0.0, 0.0]
+
+
+def test_board_control_sends_velocity_commands_not_duties(pty_board):
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    try:
+        link = Link.open(f"serial:{path}")
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile), board_control=True)
+        robot.command(DriveCommand.body("frame-advanced", 0.25, 0.5))
+        robot.advance(0.3)
+        robot.command(DriveCommand.wheels("wheel-pid", 0.2, 0.1))
+        robot.advance(0.3)
+        link.close()
+        time.sleep(0.05)
+    finally:
+        stop.set()
+        thread.join(2)
+    channels = [channel for channel, _ in got]
+    vel = _sent(got, "MBOT_VEL_CMD")
+    motor_vel = _sent(got, "MBOT_MOTOR_VEL_CMD")
+    assert vel[0]["vx"] == pytest.approx(0.25) and vel[0]["wz"] == pytest.approx(0.5)
+    # rad/s in each wheel's own sense: the right wheel mirrored
+    assert motor_vel[0]["velocity"][0] == pytest.approx(0.2 / 0.042, rel=1e-6)
+    assert motor_vel[0]["velocity"][1] == pytest.approx(-0.1 / 0.042, rel=1e-6)
+    # no duty commands while the board controls, until the closing zeros
+    pwm_before_close = [c for c in channels[:channels.index("MBOT_MOTOR_VEL_CMD")] if c == "MBOT_MOTOR_PWM_CMD"]
+    assert pwm_before_close == []
+    assert vel[-1] == {"utime": vel[-1]["utime"], "vx": 0.0, "vy": 0.0, "wz": 0.0}
+
+
+@pytest.mark.parametrize(("signum", "status"), [(2, 130), (15, 143)])
+def test_ctrl_c_and_sigterm_leave_the_robot_stopped(pty_board, signum, status):
+    """A host command interrupted mid-run exits 130 (SIGINT) or 143 (SIGTERM)
+    and its last frame to the board commands zero duties."""
+    import signal
+    import subprocess
+    import sys
+
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    try:
+        host = subprocess.Popen([sys.executable, "-m", "botlab.cli", "step", "--controller", "open-loop",
+                                 "--vx", "0.3", "--duration", "30", "--link", f"serial:{path}"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 20
+        while not any(c == "MBOT_MOTOR_PWM_CMD" and f["pwm"][0] > 0.1 for c, f in list(got)):
+            assert time.monotonic() < deadline and host.poll() is None, host.stderr.read() if host.poll() else ""
+            time.sleep(0.02)
+        host.send_signal(signum)
+        host.communicate(timeout=20)
+        time.sleep(0.1)
+    finally:
+        stop.set()
+        thread.join(2)
+    assert host.returncode == status
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert max(p[0] for p in pwm) > 0.1   # it was driving
+    assert pwm[-1] == [0.0, 0.0, 0.0]     # and stopped
+
+
+def test_a_board_that_turns_to_garbage_stops_the_run_with_the_motors_stopped(pty_board):
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop, garbage_after=150)
+    try:
+        link = Link.open(f"serial:{path}")
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot.command(DriveCommand.pwm(0.4, 0.4))
+        with pytest.raises(LinkError, match="MBOT_ENCODERS stopped"):
+            robot.advance(5.0)
+        dropped = link.transport.counters
+        time.sleep(0.05)
+    finally:
+        stop.set()
+        thread.join(2)
+        close_open_links()
+    assert dropped["dropped_bad_header"] + dropped["dropped_bad_checksum"] + dropped["bytes_skipped"] > 0
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert pwm[-1] == [0.0, 0.0, 0.0]
+
+
+def test_a_board_that_disconnects_mid_run_stops_the_run_with_a_message(tmp_path):
+    board, slave, port = _pty(tmp_path)
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    os.close(slave)
+    try:
+        link = Link.open(f"serial:{port}")
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot.advance(0.2)
+        stop.set()
+        thread.join(2)
+        board.close()  # the board goes away: the host's port hangs up
+        with pytest.raises(LinkError, match=r"serial:.*(closed|stopped)"):
+            robot.advance(2.0)
+    finally:
+        stop.set()
+        close_open_links()
