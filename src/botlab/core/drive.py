@@ -5,11 +5,7 @@ from __future__ import annotations
 from botlab import _core
 from botlab.core.params import config_dataclass
 from botlab.core._convert import enum_value, from_c, to_c
-from botlab.names import spelled
-
-# in botlab's one spelling (botlab.names); the C enums' names with '-' for '_'
-DRIVE_MODES: tuple[str, ...] = spelled(_core.DriveMode.__members__)
-GAINS_PRESETS: tuple[str, ...] = spelled(_core.GainsPreset.__members__)
+from botlab.core.enums import DRIVE_MODES, GAINS_PRESETS  # re-exported
 
 
 LoopGains = config_dataclass(_core.DriveLoopGainsC, __name__)  # the C table: drive.h

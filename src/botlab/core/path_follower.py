@@ -8,11 +8,13 @@ from typing import Sequence
 
 from botlab import _core
 from botlab.core._convert import enum_value, from_c, to_c
+from botlab.core.enums import PATH_CONTROLLER_SHORT_NAMES, PATH_SPEEDS
 from botlab.core.params import config_dataclass
 
-# CLI names of the controllers and speed presets
-CONTROLLER_NAMES = {"turn-drive": "turn_then_drive", "pursuit": "pure_pursuit"}
-SPEEDS = ("slow", "fast")
+# Short CLI names of the controllers (the C names are accepted too), and the
+# speed presets (the C value table)
+CONTROLLER_NAMES = PATH_CONTROLLER_SHORT_NAMES
+SPEEDS = PATH_SPEEDS
 
 
 # fields, defaults, units and docs: the C field table (path_follower.h)

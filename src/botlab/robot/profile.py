@@ -18,12 +18,10 @@ from typing import Any
 from botlab import _core
 from botlab.core.drive import DRIVE_MODES, preset_gains
 from botlab.core.keys import REQUIRED, Key, declared, row
-from botlab.names import spelled
 from botlab.core.wheel_calibration import CalibrationLine, WheelCalibrationConfig
 from botlab.tomlkeys import ConfigFileError, Table, WrongFileKind, load_toml
+from botlab.core.enums import HEADING_SOURCES, ODOMETRY_INTEGRATORS  # re-exported
 
-ODOMETRY_INTEGRATORS: tuple[str, ...] = spelled(_core.OdometryIntegrator.__members__)
-HEADING_SOURCES: tuple[str, ...] = spelled(_core.HeadingSource.__members__)
 WHEELS = ("left", "right")
 DIRECTIONS = ("forward", "reverse")
 

@@ -14,14 +14,11 @@ from botlab import _core
 from botlab.core import params
 from botlab.core._convert import from_c
 from botlab.core.params import config_dataclass
-from botlab.names import spelled
 from botlab.core.keys import REQUIRED, ROW, Derived, Key, as_enum, declared, row
 from botlab.robot.profile import PLANT_GEOMETRY, RobotProfile
 from botlab.tomlkeys import Table
+from botlab.core.enums import IMU_FAULTS, TERRAINS  # in botlab's spelling (re-exported)
 
-# in botlab's one spelling (botlab.names): never-starts, not never_starts
-TERRAINS: tuple[str, ...] = spelled(_core.SIM_TERRAINS)
-IMU_FAULTS: tuple[str, ...] = spelled(_core.SIM_IMU_FAULTS)
 WHEELS = ("left", "right")
 DIRECTIONS = ("forward", "reverse")
 

@@ -1,4 +1,8 @@
-"""What the experiment subcommands share: the robot, the calibration, progress."""
+"""What the experiment subcommands share: the robot, the calibration, progress.
+
+Parsing the command line imports this module and every command's configure():
+nothing here (or there) may import numpy, matplotlib or the experiments at the
+top level; they are imported inside the functions that run a command."""
 
 from __future__ import annotations
 
@@ -7,12 +11,12 @@ import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import TYPE_CHECKING, Callable, Iterator
 
-from botlab.calibration.store import Calibration, load_calibration
-from botlab.robot.profile import RobotProfile, load_profile
-from botlab.robot.protocol import RobotFactory
-from botlab.tomlkeys import WrongFileKind
+if TYPE_CHECKING:
+    from botlab.calibration.store import Calibration
+    from botlab.robot.profile import RobotProfile
+    from botlab.robot.protocol import RobotFactory
 
 
 def add_calibration_argument(parser: argparse.ArgumentParser) -> None:
@@ -23,29 +27,35 @@ def add_calibration_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def add_terrain_argument(parser: argparse.ArgumentParser) -> None:
+    from botlab.core.enums import TERRAINS
     from botlab.names import add_choice_argument
-    from botlab.sim.robot import TERRAINS
 
     add_choice_argument(parser, "--terrain", TERRAINS, default="mat", help="floor under the robot (default: mat)")
 
 
-def load_robot(name_or_path: str) -> RobotProfile:
+def load_robot(name_or_path: str) -> "RobotProfile":
     """The --robot profile; a calibration file given there is told where it goes."""
+    from botlab.robot.profile import load_profile
+    from botlab.tomlkeys import WrongFileKind
+
     try:
         return load_profile(name_or_path)
     except WrongFileKind as error:
         raise WrongFileKind(error.path, error.kind, f"{error.reason} (a calibration goes to --calibration)") from None
 
 
-def load_calibration_file(path: str) -> Calibration:
+def load_calibration_file(path: str) -> "Calibration":
     """The --calibration file; a profile given there is told where it goes."""
+    from botlab.calibration.store import load_calibration
+    from botlab.tomlkeys import WrongFileKind
+
     try:
         return load_calibration(path)
     except WrongFileKind as error:
         raise WrongFileKind(error.path, error.kind, f"{error.reason} (a profile goes to --robot)") from None
 
 
-def robot_and_calibration(args: argparse.Namespace) -> tuple[RobotProfile, Calibration | None]:
+def robot_and_calibration(args: argparse.Namespace) -> "tuple[RobotProfile, Calibration | None]":
     """The profile, and the calibration checked to be this robot's (unless --force)."""
     profile = load_robot(args.robot)
     path = getattr(args, "calibration", None)
@@ -56,7 +66,7 @@ def robot_and_calibration(args: argparse.Namespace) -> tuple[RobotProfile, Calib
     return profile, calibration
 
 
-def check_calibration_robot(calibration: Calibration, profile: RobotProfile, path: str, *, force: bool) -> None:
+def check_calibration_robot(calibration: "Calibration", profile: "RobotProfile", path: str, *, force: bool) -> None:
     """Each robot's motors differ (the report's MBot #26 and #105 by up to
     10 % in slope): another robot's lines make every controller worse."""
     made_on = calibration.meta.get("robot")
@@ -114,7 +124,7 @@ def add_link_arguments(parser: argparse.ArgumentParser) -> None:
                              "instead of botlab's core on the host commanding the duties")
 
 
-def factory_for(profile: RobotProfile, args: argparse.Namespace | None = None) -> RobotFactory:
+def factory_for(profile: "RobotProfile", args: argparse.Namespace | None = None) -> "RobotFactory":
     """The robots the command drives: the simulator, or a real MBot over
     args.link (opened now, failing within 3 s when no board answers; the
     CLI closes it, motors stopped, however the command ends)."""

@@ -13,11 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from botlab.calibration.store import write_calibration
 from botlab.cli.commands._common import (add_link_arguments, add_terrain_argument, check_output_file, factory_for,
                                          load_robot)
-from botlab.experiments.calibrate.run import run_calibration
-from botlab.experiments.calibrate.section import calibration_metrics
 
 NAME = "calibrate"
 HELP = "calibrate the motors: polarity, duty sweep, line fit; writes a calibration file"
@@ -32,6 +29,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.calibration.store import write_calibration
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.experiments.calibrate.section import calibration_metrics
+
     check_output_file(args.out, "--out")
     profile = load_robot(args.robot)
     result = run_calibration(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,

@@ -11,14 +11,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-import numpy as np
-
 from botlab.cli.commands._common import load_robot
-from botlab.core.drive import Drive, DriveCommand
-from botlab.core.wheel_calibration import WheelCalibration
-from botlab.metrics import step_metrics
-from botlab.robot.config import drive_config
-from botlab.robot.protocol import check_run_fits
 
 NAME = "demo"
 HELP = "closed-loop wheel-speed step of the core on a first-order motor"
@@ -32,6 +25,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def simulate_wheel_step(mode: str, speed_m_s: float, duration_s: float, tau_s: float, profile) -> dict:
     """First-order motor: v += (1 - exp(-dt/tau)) (line^-1(duty) - v), exact for constant duty."""
+    import numpy as np
+
+    from botlab.core.drive import Drive, DriveCommand
+    from botlab.core.wheel_calibration import WheelCalibration
+    from botlab.metrics import step_metrics
+    from botlab.robot.config import drive_config
+
     dt = profile.dt_s
     truth = WheelCalibration(profile.plant_motors.left)
     # the firmware's drive as the robot would have it, on the nominal lines; the
@@ -52,6 +52,8 @@ def simulate_wheel_step(mode: str, speed_m_s: float, duration_s: float, tau_s: f
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.robot.protocol import check_run_fits
+
     if not args.speed > 0 or not args.duration > 0 or not args.tau > 0:
         raise ValueError("--speed, --duration and --tau must be > 0")
     profile = load_robot(args.robot)

@@ -15,11 +15,6 @@ from pathlib import Path
 
 from botlab.cli.commands._common import add_calibration_argument, check_output_directory, factory_for, progress, \
     robot_and_calibration
-from botlab.errors import ExperimentFailed
-from botlab.experiments.lab import LabContext, run_lab
-from botlab.experiments.registry import FRAME, ODOMETRY, SQUARE
-from botlab.report import metrics_document, write_report
-from botlab.report.write import check_replaceable
 
 NAME = "lab"
 HELP = "run every experiment and write the report (index.html, metrics.json)"
@@ -32,6 +27,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def print_summary(run_data) -> None:
     """A few headline figures on stdout; the page has them all."""
+    from botlab.experiments.registry import FRAME, ODOMETRY, SQUARE
+
     print(f"botlab lab on {run_data.meta['robot']} (seed {run_data.meta['seed']})")
     for section in run_data.sections:
         if section.status != "done":
@@ -52,6 +49,11 @@ def print_summary(run_data) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.errors import ExperimentFailed
+    from botlab.experiments.lab import LabContext, run_lab
+    from botlab.report import metrics_document, write_report
+    from botlab.report.write import check_replaceable
+
     check_output_directory(args.out, "--out")
     check_replaceable(Path(args.out))  # before a 35 s run, not after it
     profile, calibration = robot_and_calibration(args)

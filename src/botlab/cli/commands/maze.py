@@ -20,11 +20,8 @@ import sys
 
 from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, factory_for,
                                          robot_and_calibration)
-from botlab.core.path_follower import CONTROLLER_NAMES, SPEEDS
-from botlab.errors import ExperimentFailed
-from botlab.experiments.maze.run import DEFAULT_TIMEOUT_S, run_maze
-from botlab.experiments.maze.world import load_maze, shipped_worlds
-from botlab.experiments.umbmark.run import has_odometry_factors, umbmark_calibration
+from botlab.core.enums import PATH_CONTROLLER_SHORT_NAMES as CONTROLLER_NAMES, PATH_SPEEDS as SPEEDS
+from botlab.experiments.maze.options import DEFAULT_TIMEOUT_S, shipped_worlds
 from botlab.names import add_choice_argument
 
 NAME = "maze"
@@ -76,6 +73,11 @@ def _limits_and_speed(args: argparse.Namespace) -> tuple[str, float | None]:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.errors import ExperimentFailed
+    from botlab.experiments.maze.run import run_maze
+    from botlab.experiments.maze.world import load_maze
+    from botlab.experiments.umbmark.run import has_odometry_factors, umbmark_calibration
+
     limits, speed_m_s = _limits_and_speed(args)
     profile, calibration = robot_and_calibration(args)
     maze = load_maze(args.world)  # unknown names list the shipped ones; malformed files name line and column

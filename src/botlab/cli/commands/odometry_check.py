@@ -14,7 +14,6 @@ import sys
 
 from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
                                          factory_for, robot_and_calibration)
-from botlab.experiments.odometry_check.run import run_odometry_check
 
 NAME = "odometry-check"
 HELP = "1 m straight and rotations of pi/2..2pi: odometry against truth, in %"
@@ -43,6 +42,8 @@ def hand_measure(kind: str, target: float, odometry: float) -> float:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.experiments.odometry_check.run import run_odometry_check
+
     profile, calibration = robot_and_calibration(args)
     measure = hand_measure if getattr(args, "link", "sim") != "sim" and sys.stdin.isatty() else None
     trials = run_odometry_check(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,

@@ -13,12 +13,8 @@ import math
 import sys
 
 from botlab.cli.commands._common import check_output_file, load_robot
-from botlab.core.drive import DRIVE_MODES, DriveCommand
-from botlab.experiments.maze.run import check_robot_fits
-from botlab.experiments.maze.world import load_maze
+from botlab.core.enums import DRIVE_MODES, TERRAINS
 from botlab.names import add_choice_argument
-from botlab.robot.protocol import check_run_fits
-from botlab.sim import TERRAINS, Schedule, Simulator
 
 NAME = "sim"
 HELP = "run the simulated robot at a body velocity and log it to CSV"
@@ -36,6 +32,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.experiments.maze.run import check_robot_fits
+    from botlab.experiments.maze.world import load_maze
+    from botlab.robot.protocol import check_run_fits
+    from botlab.core.drive import DriveCommand
+    from botlab.sim import Schedule, Simulator
+
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be > 0, got {args.duration}")
     if not (math.isfinite(args.vx) and math.isfinite(args.wz)):

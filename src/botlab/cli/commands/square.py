@@ -10,9 +10,8 @@ import math
 
 from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
                                          factory_for, robot_and_calibration)
-from botlab.experiments.square.run import run_square
 from botlab.names import add_choice_argument
-from botlab.robot.profile import HEADING_SOURCES
+from botlab.core.enums import HEADING_SOURCES
 
 NAME = "square"
 HELP = "drive a square on odometry: end pose against the start, odometry against truth"
@@ -29,6 +28,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.experiments.square.run import run_square
+
     if not (math.isfinite(args.side) and args.side > 0.0):
         raise ValueError(f"--side must be a positive number of metres, got {args.side}")
     profile, calibration = robot_and_calibration(args)

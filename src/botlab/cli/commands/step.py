@@ -14,7 +14,7 @@ import argparse
 
 from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
                                          factory_for, robot_and_calibration)
-from botlab.experiments.step.run import CONTROLLERS, run_step
+from botlab.experiments.step.options import CONTROLLERS
 from botlab.names import add_choice_argument
 
 NAME = "step"
@@ -33,6 +33,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.experiments.step.run import run_step
+
     if (args.vx == 0.0) == (args.wz == 0.0):
         raise ValueError("give exactly one non-zero set-point: --vx or --wz")
     profile, calibration = robot_and_calibration(args)

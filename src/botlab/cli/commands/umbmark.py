@@ -23,13 +23,9 @@ import argparse
 import math
 import sys
 
-from botlab.calibration.store import write_calibration
 from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
                                          check_output_file, factory_for, progress, robot_and_calibration)
-from botlab.experiments.calibrate.run import run_calibration
-from botlab.experiments.maneuvers import check_leg_fits
-from botlab.experiments.umbmark.analysis import read_measured_positions
-from botlab.experiments.umbmark.run import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S, run_umbmark, true_corrections
+from botlab.experiments.umbmark.options import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S
 
 NAME = "umbmark"
 HELP = "UMBmark: bidirectional square test, E_d and E_b, corrections into the calibration file"
@@ -54,6 +50,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.calibration.store import write_calibration
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.experiments.maneuvers import check_leg_fits
+    from botlab.experiments.umbmark.analysis import read_measured_positions
+    from botlab.experiments.umbmark.run import run_umbmark, true_corrections
+
     out = args.out or args.calibration
     if not out:
         raise ValueError("give --out FILE (the calibration file to write) or --calibration FILE to extend")

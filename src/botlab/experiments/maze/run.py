@@ -45,13 +45,13 @@ import numpy as np
 from botlab.calibration.store import Calibration
 from botlab.core.drive import DriveCommand
 from botlab.core.path_follower import CONTROLLER_NAMES, SPEEDS, PathFollower, PathFollowerConfig, preset
+from botlab.experiments.maze.options import DEFAULT_TIMEOUT_S
 from botlab.experiments.maze.world import Maze, distance_to_polyline, plan_path, planned_polyline
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry, check_run_fits
 
 DRIVE_MODE = "frame-advanced"
-DEFAULT_TIMEOUT_S = 120.0
 SETTLE_S = 0.5  # after the follower's stop: the robot comes to rest before the final error is taken
 
 # The JSON keys of `botlab maze --json` (docs/architecture.md) and the extra ones.

@@ -55,6 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from botlab.tomlkeys import byte_position
+from botlab.experiments.maze.options import shipped_worlds
 
 DEFAULT_CELL_M = 0.5
 WALL = "#"
@@ -309,12 +310,6 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray
     t = np.clip(np.einsum("mij,ij->mi", rel, d) / np.where(len2 > 0, len2, 1.0), 0.0, 1.0)
     closest = a[None, :, :] + t[..., None] * d[None, :, :]
     return np.min(np.hypot(*(p[:, None, :] - closest).transpose(2, 0, 1)), axis=1)
-
-
-def shipped_worlds() -> list[str]:
-    """Names of the mazes shipped in the package (``botlab/worlds/*.txt``)."""
-    folder = resources.files("botlab") / "worlds"
-    return sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".txt"))
 
 
 def resolve_world_path(name_or_path: str | os.PathLike[str]) -> Path:

@@ -16,6 +16,7 @@ import numpy as np
 
 from botlab.calibration.store import Calibration
 from botlab.core.drive import DriveCommand
+from botlab.experiments.step.options import CONTROLLERS
 from botlab.metrics import StepMetrics, step_metrics
 from botlab.names import parse_choice
 from botlab.robot.config import firmware_config
@@ -23,12 +24,6 @@ from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry
 
 # CLI name -> (drive mode, gain preset)
-CONTROLLERS: dict[str, tuple[str, str]] = {
-    "open-loop": ("open-loop", "wheel-pid"),
-    "wheel-pid": ("wheel-pid", "wheel-pid"),
-    "frame-simple": ("frame-simple", "frame-simple"),
-    "frame-advanced": ("frame-advanced", "frame-advanced"),
-}
 # Set-points beyond these are no step a small robot can answer (a typo such
 # as --vx 1e30): refused rather than reported as a response that never rose.
 MAX_STEP_V_M_S = 10.0

@@ -43,14 +43,11 @@ from botlab.calibration.store import Calibration, OdometryCalibration, check_fac
 from botlab.experiments.maneuvers import drive_distance
 from botlab.experiments.square.run import drive_square
 from botlab.experiments.umbmark import analysis
+from botlab.experiments.umbmark.options import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S, TURN_RATE_RAD_S
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry
 
-DEFAULT_SIDE_M = 4.0
-DEFAULT_RUNS = 5
-SPEED_M_S = 0.2                 # "slowly": Borenstein's test
-TURN_RATE_RAD_S = math.pi / 4   # turns in place
 DIRECTIONS = analysis.DIRECTIONS  # ("cw", "ccw")
 
 Progress = Callable[[str, int, int], None]
