@@ -23,6 +23,7 @@ import argparse
 import json
 import os
 import resource
+import signal
 import statistics
 import subprocess
 import sys
@@ -45,7 +46,7 @@ def percentile(values: list[float], q: float) -> float:
 
 def run(duration_s: float) -> dict:
     from botlab.core.drive import DriveCommand
-    from botlab.mbot.link import Link, LinkError, LinkRobot
+    from botlab.mbot.link import Link, LinkRobot
     from botlab.robot.config import firmware_config
     from botlab.robot.profile import load_profile
 
@@ -53,7 +54,7 @@ def run(duration_s: float) -> dict:
         port = Path(folder) / "mbot_lcm"
         board = subprocess.Popen(
             [sys.executable, "-m", "botlab.cli", "serve", "--robot", "mbot-105", "--serial-link", str(port),
-             "--duration", str(duration_s + 1.5), "--json"],
+             "--json"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             deadline = time.monotonic() + 30.0
@@ -70,12 +71,14 @@ def run(duration_s: float) -> dict:
             robot.advance(duration_s)
             wall, cpu = time.monotonic() - wall0, cpu_s() - cpu0
             link.stop_motors()
-            # read until the board ends, so that every frame it sent is counted
-            try:
-                while True:
-                    link.receive(0.5)
-            except LinkError:
-                pass
+            # stop the TIMESYNCs: the board's watchdog stops its publishing 1 s
+            # later; read until it has, so that every frame it sent is counted
+            link.send_timesync = False
+            quiet_since = time.monotonic()
+            while time.monotonic() - quiet_since < 1.5:
+                if link.receive(0.1):
+                    quiet_since = time.monotonic()
+            board.send_signal(signal.SIGTERM)
             out, err = board.communicate(timeout=30)
         finally:
             if board.poll() is None:
