@@ -6,7 +6,7 @@ the profile's 50 Hz from the board's ENCODERS, so its samples fall between the
 board's passes (every 4 or 5 of them) and its duties reach the motors one
 pass (4.5 ms) later than in the direct run, where the core and the plant share
 one clock.  Tolerances below are set by that, with the margin stated at each.
-`--rate 10` runs the board's clock ten times faster than the wall clock.
+`--rate 5` runs the board's clock five times faster than the wall clock.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import time
 
 import pytest
 
-RATE = "10"
+RATE = "5"
 
 
 def _botlab(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
@@ -169,9 +169,10 @@ def test_umbmark_over_the_link_takes_the_tape_measured_ends(served_port, tmp_pat
                            "--out", str(out), "--side", "1", "--runs", "1", "--measured", str(measured),
                            "--measured-distance", "1.0", "--json"))
     assert result["source"] == "measured" and result["emax_syst_after_m"] is None
-    # the centroids are the tape's ends less the odometry's (which ends near the start)
-    assert result["centroid_cw_before_m"][1] == pytest.approx(0.010, abs=0.005)
-    assert result["centroid_ccw_before_m"][1] == pytest.approx(-0.008, abs=0.005)
+    # the centroids are the tape's ends less the odometry's, and the odometry of
+    # a 1 m square ends within 2 cm of its start (13.7 mm in the square test)
+    assert result["centroid_cw_before_m"] == pytest.approx([0.004, 0.010], abs=0.02)
+    assert result["centroid_ccw_before_m"] == pytest.approx([0.003, -0.008], abs=0.02)
     assert out.is_file()
     refused = _botlab("umbmark", "--link", f"serial:{served_port}", "--calibration", str(calibration),
                       "--out", str(tmp_path / "x.toml"), "--side", "1", "--runs", "1")

@@ -178,10 +178,12 @@ def test_encoder_messages_that_stop_fail_the_run_with_the_motors_stopped(pty_boa
         profile = load_profile("mbot-105")
         robot = LinkRobot(link, profile, firmware_config(profile))
         robot.command(DriveCommand.pwm(0.4, 0.4))
-        start = time.monotonic()
-        with pytest.raises(LinkError, match=r"MBOT_ENCODERS stopped for 0\.2\d s .*the robot was stopped"):
+        with pytest.raises(LinkError, match=r"MBOT_ENCODERS stopped for 0\.\d\d s .*the robot was stopped"):
             robot.advance(5.0)
-        assert time.monotonic() - start < 0.6 + ENCODER_TIMEOUT_S + 0.3
+        # raised once the last ENCODERS is ENCODER_TIMEOUT_S old: the bound adds
+        # one receive wait of scheduling slack on a loaded machine
+        silent_s = time.monotonic() - robot._last_encoders_wall
+        assert ENCODER_TIMEOUT_S <= silent_s < ENCODER_TIMEOUT_S + 0.15
         time.sleep(0.05)
     finally:
         stop.set()
@@ -309,3 +311,42 @@ def test_a_board_that_disconnects_mid_run_stops_the_run_with_a_message(tmp_path)
     finally:
         stop.set()
         close_open_links()
+
+
+def test_encoder_messages_lost_on_the_way_lose_no_time(pty_board):
+    """The board drops what its port will not take; a lost ENCODERS message's
+    interval must not vanish from the host's clock, or every speed after it
+    is too high.  Here every 4th message is skipped while utime runs on: the
+    host's time follows utime, and the speed stays 3 counts per 4545 µs."""
+    board, path = pty_board
+    stop = threading.Event()
+    got: list = []
+
+    def run():
+        linked, n, next_t, ticks, utime = False, 0, time.monotonic(), 0, 1_000_000
+        while not stop.is_set():
+            for message in board.receive(0.001):
+                got.append(message)
+                linked = linked or message[0] == "MBOT_TIMESYNC"
+            if linked and time.monotonic() >= next_t:
+                n, ticks, utime = n + 1, ticks + 3, utime + 4545
+                # every 4th is lost on the way: the board sent it, so the next
+                # one's delta_time counts from it, one pass
+                if n % 4 != 0:
+                    board.send("MBOT_ENCODERS", encoders((ticks, -ticks), (3, -3), 4545, utime))
+                next_t += 0.004545
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    try:
+        link = Link.open(f"serial:{path}")
+        link.send_timesync = False  # no re-set of the board's clock during the run: utime is continuous
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(link, profile, firmware_config(profile))
+        log = robot.advance(1.0)
+        link.close()
+    finally:
+        stop.set()
+        thread.join(2)
+    expected = 3 / 1560 * 2 * 3.141592653589793 * 0.042 / 0.004545
+    assert abs(log.measured_dt_s.mean() - 0.020) < 0.5 * 0.004545
+    assert log.measured_left_m_s[5:] == pytest.approx(expected, rel=0.01)

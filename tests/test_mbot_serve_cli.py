@@ -42,7 +42,7 @@ def test_serve_on_a_serial_link_a_client_connects_the_link_goes_at_exit(tmp_path
         got: dict[str, list] = {}
         deadline = time.monotonic() + 5.0
         try:
-            while "MBOT_ENCODERS" not in got and time.monotonic() < deadline:
+            while len(got.get("MBOT_ENCODERS", [])) < 3 and time.monotonic() < deadline:
                 # the board's watchdog runs on sim time: at --rate 50 its second is 20 ms here
                 host.send("MBOT_TIMESYNC", {"utime": int(time.time() * 1e6)})
                 for channel, fields in host.receive(0.005):
@@ -56,7 +56,11 @@ def test_serve_on_a_serial_link_a_client_connects_the_link_goes_at_exit(tmp_path
             process.kill()
             process.wait()
     assert process.returncode == 0, err
-    assert "MBOT_ENCODERS" in got and got["MBOT_ENCODERS"][0]["delta_time"] > 0
+    # the first message counts from boot (0 when the link came up at the very
+    # first pass), every later one one pass or more
+    encoders = got.get("MBOT_ENCODERS", [])
+    assert len(encoders) >= 3 and encoders[0]["delta_time"] >= 0
+    assert all(m["delta_time"] > 0 for m in encoders[1:])
     summary = json.loads(out)
     assert summary["robot"] == "mbot-105" and summary["sim_time_s"] == 25.0
     assert summary["messages_sent"]["MBOT_ENCODERS"] >= len(got["MBOT_ENCODERS"])

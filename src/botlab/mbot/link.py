@@ -104,8 +104,10 @@ class Link:
         self.pump = pump
         self.encoder_timeout_s = encoder_timeout_s
         self.closed = False
-        self.board_time_s = 0.0            # the board's clock, from ENCODERS delta_time
+        self.board_time_s = 0.0            # the board's clock, from the ENCODERS' times
         self._timesync_at_s: float | None = None
+        self._last_utime: int | None = None
+        self._synced_since_last = True
         self._utime_origin = int(time.time() * 1e6)
         self.last_command: dict[str, dict] = {}
         self.received: Counter = Counter()   # messages by channel
@@ -163,11 +165,27 @@ class Link:
         for channel, fields in messages:
             self.received[channel] += 1
             if channel == "MBOT_ENCODERS":
-                delta = fields.get("delta_time", 0)
-                if isinstance(delta, int) and 0 < delta < 10_000_000:
-                    self.board_time_s += delta * 1e-6
+                fields["board_dt_us"] = self._board_dt_us(fields)
+                if fields["board_dt_us"] > 0:
+                    self.board_time_s += fields["board_dt_us"] * 1e-6
                 self._sync()
         return messages
+
+    def _board_dt_us(self, fields: dict) -> int:
+        """The board time (µs) since the previous ENCODERS message received.
+
+        delta_time says how long since the board's previous ENCODERS message, so
+        a message lost on the way (a host too slow to read: the board drops
+        what its port will not take) would lose that much time; the utimes of
+        two messages differ by the true interval, lost ones included, as long
+        as no TIMESYNC re-set the board's clock in between, which the host
+        knows, since it sends them.  Then delta_time is used."""
+        utime, delta = fields.get("utime"), fields.get("delta_time", 0)
+        previous, self._last_utime = self._last_utime, utime if isinstance(utime, int) else None
+        resynced, self._synced_since_last = self._synced_since_last, False
+        if not resynced and isinstance(utime, int) and previous is not None and 0 < utime - previous < 1_000_000:
+            return utime - previous
+        return delta if isinstance(delta, int) and 0 < delta < 10_000_000 else 0
 
     def send(self, channel: str, fields: dict[str, Any]) -> None:
         if self.closed:
@@ -189,6 +207,7 @@ class Link:
             return
         if force or self._timesync_at_s is None or self.board_time_s - self._timesync_at_s >= TIMESYNC_PERIOD_S:
             self._timesync_at_s = self.board_time_s
+            self._synced_since_last = True
             try:
                 self.transport.send("MBOT_TIMESYNC", {"utime": self.utime()})
             except LinkClosed:
@@ -250,6 +269,7 @@ class LinkRobot:
         # seconds from reading the ENCODERS frame that completed a control
         # period to writing the duties it gave (make bench's latency), when a list
         self.latencies_s: list[float] | None = None
+        self._backlog: list[tuple[str, dict]] = []  # read, not yet stepped on (an advance ended mid-batch)
 
     @property
     def time_s(self) -> float:
@@ -290,11 +310,14 @@ class LinkRobot:
                 if waited > self.link.encoder_timeout_s:
                     raise LinkError(f"{self.link.name}: MBOT_ENCODERS stopped for {waited:.2f} s (more than "
                                     f"{self.link.encoder_timeout_s:g} s); the robot was stopped")
-                for channel, fields in self.link.receive(self.link.encoder_timeout_s - waited):
+                batch = self._backlog or self.link.receive(self.link.encoder_timeout_s - waited)
+                self._backlog = []
+                for k, (channel, fields) in enumerate(batch):
                     row = self._on_message(channel, fields)
                     if row is not None:
                         rows.append(row)
                         if len(rows) == ticks:
+                            self._backlog = batch[k + 1:]
                             break
         except BaseException:
             self.link.stop_motors()
@@ -315,7 +338,7 @@ class LinkRobot:
         return None
 
     def _on_encoders(self, fields: dict) -> dict[str, float] | None:
-        delta_s = fields["delta_time"] * 1e-6
+        delta_s = fields.get("board_dt_us", fields["delta_time"]) * 1e-6
         if not (0.0 < delta_s < 1.0):  # the first message after a reset, or nonsense
             self._counts = (fields["ticks"][0], fields["ticks"][1])
             return None
