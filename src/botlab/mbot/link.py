@@ -53,6 +53,9 @@ CONNECT_TIMEOUT_S = 3.0
 #: TIMESYNC period: 4 per second of the board's clock, against its 1 s watchdog
 #: (the stock bridge sends one a second, with no margin).
 TIMESYNC_PERIOD_S = 0.25
+#: After a TIMESYNC, this many ENCODERS messages may straddle the board's re-set
+#: clock: their interval is taken from delta_time, not from the utimes.
+RESYNC_MESSAGES = 3
 #: The held command is re-issued to the host core this often (its own timeout).
 RESEND_S = 0.1
 COUNTER_MASK = 0xFFFFFFFF
@@ -107,7 +110,8 @@ class Link:
         self.board_time_s = 0.0            # the board's clock, from the ENCODERS' times
         self._timesync_at_s: float | None = None
         self._last_utime: int | None = None
-        self._synced_since_last = True
+        self._last_dt_us = 0
+        self._messages_since_sync = 0
         self._utime_origin = int(time.time() * 1e6)
         self.last_command: dict[str, dict] = {}
         self.received: Counter = Counter()   # messages by channel
@@ -179,13 +183,18 @@ class Link:
         what its port will not take) would lose that much time; the utimes of
         two messages differ by the true interval, lost ones included, as long
         as no TIMESYNC re-set the board's clock in between, which the host
-        knows, since it sends them.  Then delta_time is used."""
+        knows, since it sends them: for the few messages that may have been
+        sent on either side of the board taking a TIMESYNC, delta_time is used."""
         utime, delta = fields.get("utime"), fields.get("delta_time", 0)
         previous, self._last_utime = self._last_utime, utime if isinstance(utime, int) else None
-        resynced, self._synced_since_last = self._synced_since_last, False
-        if not resynced and isinstance(utime, int) and previous is not None and 0 < utime - previous < 1_000_000:
-            return utime - previous
-        return delta if isinstance(delta, int) and 0 < delta < 10_000_000 else 0
+        self._messages_since_sync += 1
+        settled = self._messages_since_sync > RESYNC_MESSAGES
+        if settled and isinstance(utime, int) and previous is not None and 0 < utime - previous < 1_000_000:
+            dt_us = utime - previous
+        else:
+            dt_us = delta if isinstance(delta, int) and 0 < delta < 10_000_000 else 0
+        self._last_dt_us = dt_us
+        return dt_us
 
     def send(self, channel: str, fields: dict[str, Any]) -> None:
         if self.closed:
@@ -198,8 +207,12 @@ class Link:
             self.last_command[channel] = dict(fields)
 
     def utime(self) -> int:
-        """The board's clock as botlab set it (µs): the first TIMESYNC's wall
-        time plus the board time counted since."""
+        """The board's clock now, as well as the host knows it (µs): the last
+        ENCODERS' utime plus one pass (what a TIMESYNC arriving now should
+        say, so that it re-sets the board's clock by no more than the jitter);
+        before any, the wall clock when the link opened plus the board time."""
+        if self._last_utime is not None:
+            return self._last_utime + self._last_dt_us
         return self._utime_origin + int(self.board_time_s * 1e6)
 
     def _sync(self, force: bool = False) -> None:
@@ -207,7 +220,7 @@ class Link:
             return
         if force or self._timesync_at_s is None or self.board_time_s - self._timesync_at_s >= TIMESYNC_PERIOD_S:
             self._timesync_at_s = self.board_time_s
-            self._synced_since_last = True
+            self._messages_since_sync = 0
             try:
                 self.transport.send("MBOT_TIMESYNC", {"utime": self.utime()})
             except LinkClosed:
