@@ -67,9 +67,9 @@ def test_calibrate_over_the_link_finds_the_lines_the_simulator_finds(served_port
 
 
 def test_a_frame_advanced_step_over_the_link_agrees_with_the_direct_run(served_port):
-    """Measured (rate 1 and 10): rise 0.058-0.061 s against 0.062 s, steady
-    state within 0.5 mm/s of it, overshoot 5-8 % against 2.5 % and IAE
-    0.023-0.025 against 0.017: the pass of delay adds phase lag.  Bounds:
+    """Measured (rates 1 to 10): rise 0.058-0.061 s against 0.062 s, steady
+    state within 0.5 mm/s of it, overshoot 4-9 % against 2.5 % and IAE
+    0.023-0.027 against 0.017: the pass of delay adds phase lag.  Bounds:
     rise within 25 %, steady state within 3 mm/s, overshoot within 8 points,
     IAE within 1.8x."""
     args = ("step", "--controller", "frame-advanced", "--vx", "0.3", "--json")
