@@ -118,6 +118,12 @@ def _sent(got: list, channel: str) -> list[dict]:
     return [fields for c, fields in got if c == channel]
 
 
+def _host(path: str, **options) -> LinkRobot:
+    """botlab's host end on the port, with mbot-105's profile and firmware."""
+    profile = load_profile("mbot-105")
+    return LinkRobot(Link.open(f"serial:{path}"), profile, firmware_config(profile), **options)
+
+
 def test_the_host_loop_steps_once_per_control_period_and_commands_the_duties(pty_board):
     """220 ENCODERS a second (4545 µs), a 50 Hz profile: the host steps when
     the messages cover 20 ms, to within half a message: every 4 or 5
@@ -155,11 +161,9 @@ def test_the_host_counts_speed_from_the_raw_ticks_with_the_profiles_polarity(pty
     stop = threading.Event()
     got, thread = _scripted_board(board, stop)
     try:
-        link = Link.open(f"serial:{path}")
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot = _host(path)
         log = robot.advance(0.5)
-        link.close()
+        robot.link.close()
     finally:
         stop.set()
         thread.join(2)
@@ -338,12 +342,10 @@ def test_encoder_messages_lost_on_the_way_lose_no_time(pty_board):
     thread = threading.Thread(target=run, daemon=True)
     thread.start()
     try:
-        link = Link.open(f"serial:{path}")
-        link.send_timesync = False  # no re-set of the board's clock during the run: utime is continuous
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot = _host(path)
+        robot.link.send_timesync = False  # no re-set of the board's clock during the run: utime is continuous
         log = robot.advance(1.0)
-        link.close()
+        robot.link.close()
     finally:
         stop.set()
         thread.join(2)
