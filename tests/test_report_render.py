@@ -35,9 +35,15 @@ def test_figures_are_numbered_across_the_page_in_order(sample):
 def test_tables_are_numbered_in_order_with_captions(sample):
     run, page = sample
     captions = [t.caption for s in run.sections for t in s.tables]
-    found = re.findall(r'<caption><span class="label">Table (\d+)\.</span> (.*?)</caption>', page)
-    assert found == [(str(n), c) for n, c in enumerate(captions, start=1)]
+    found = re.findall(r'<div class="table" id="table-(\d+)" role="figure" aria-labelledby="table-\d+-caption">\n'
+                       r'<p class="caption" id="table-(\d+)-caption"><span class="label">Table (\d+)\.</span> '
+                       r'(.*?)</p>', page)
+    assert found == [(str(n), str(n), str(n), c) for n, c in enumerate(captions, start=1)]
     assert len(found) == 2
+    # the caption is outside the box that scrolls; the box and the table name it
+    for n in ("1", "2"):
+        assert (f'</p>\n<div class="table-scroll" role="region" aria-labelledby="table-{n}-caption" '
+                f'tabindex="0"><table aria-labelledby="table-{n}-caption">') in page
 
 
 def test_images_are_inline_pngs_with_their_true_size(sample):
@@ -116,15 +122,21 @@ def test_all_text_is_escaped():
 
 
 def test_number_cells_are_formatted_and_right_aligned():
-    table = Table("t", ["name", "rise time (s)", "count", "flag"],
-                  [["a", 0.123456, 3, True], ["b", None, 12, False], ["c", 12345.6, None, None]])
+    table = Table("t", ["name", "rise time (s)", "count", "flag", "gain"],
+                  [["a", 0.123456, 3, True, 0.5], ["b", None, 12, False, 1.25], ["c", 12345.6, None, None, 2.0]])
     page = render_html(RunData({}, [Section("s", "S", tables=[table])]))
     head = re.findall(r"<th scope=\"col\"( class=\"num\")?>([^<]+)</th>", page)
-    assert head == [("", "name"), (' class="num"', "rise time (s)"), (' class="num"', "count"), ("", "flag")]
+    assert head == [("", "name"), (' class="num"', "rise time (s)"), (' class="num"', "count"), ("", "flag"),
+                    (' class="num"', "gain")]
     rows = re.findall(r"<tr>(<td.*?)</tr>", page)
-    assert rows[0] == '<td>a</td><td class="num">0.1235</td><td class="num">3</td><td>yes</td>'
-    assert rows[1] == '<td>b</td><td class="num">\u2014</td><td class="num">12</td><td>no</td>'
-    assert rows[2] == '<td>c</td><td class="num">12346</td><td class="num">\u2014</td><td>\u2014</td>'
+    # 0.1235 and 12346 in one column: fixed would need 7 digits, so both scientific;
+    # 0.5 .. 2: fixed, 4 significant digits on the largest (3 decimals)
+    assert rows[0] == ('<td>a</td><td class="num">1.235e-01</td><td class="num">3</td><td>yes</td>'
+                       '<td class="num">0.500</td>')
+    assert rows[1] == ('<td>b</td><td class="num">\u2014</td><td class="num">12</td><td>no</td>'
+                       '<td class="num">1.250</td>')
+    assert rows[2] == ('<td>c</td><td class="num">1.235e+04</td><td class="num">\u2014</td><td>\u2014</td>'
+                       '<td class="num">2.000</td>')
 
 
 @pytest.mark.parametrize("value, text", [

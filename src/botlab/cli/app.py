@@ -131,9 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             _print_json(result)
         return 0
     except _Stop:
+        _close_views(keep=False)
         print("botlab: terminated; no partial output was kept", file=sys.stderr)
         return 143
     except KeyboardInterrupt:
+        _close_views(keep=False)
         print("botlab: interrupted; no partial output was kept", file=sys.stderr)
         return 130
     except BrokenPipeError:
@@ -145,4 +147,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         link = sys.modules.get("botlab.mbot.link")
         if link is not None:
             link.close_open_links()
+        _close_views(keep=True)
+
+
+def _close_views(keep: bool) -> None:
+    """Finishes the command's Foxglove views (docs/foxglove.md): the --mcap file
+    renamed into place (keep) or removed (a stopped command keeps nothing), the
+    --live server stopped.  A no-op unless a view was opened."""
+    recorder = sys.modules.get("botlab.view.recorder")
+    if recorder is not None:
+        recorder.close_open_sessions(keep=keep)
 

@@ -14,7 +14,7 @@ from html import escape
 from typing import Any, Iterator
 
 from botlab.report.model import RunData, Section, Table
-from botlab.report.numfmt import MISSING, format_cell, is_number
+from botlab.report.numfmt import MISSING, column_format, format_cell, is_number
 from botlab.report.plots import png_size, render_png
 from botlab.report.style import CSS
 
@@ -23,6 +23,8 @@ __all__ = ["render_html", "CSP"]
 # Inline styles and data: images only; nothing from the network, no script.
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 _NUM = ' class="num"'
+_WORD = ' class="word"'
+_WORD_MAX = 24  # longer words may break rather than widen their column
 
 _NOTICE = {
     "not_built": ("Not built yet.", "This experiment is not part of botlab yet; the section stays on "
@@ -41,14 +43,16 @@ def _meta_text(meta: dict[str, Any], key: str) -> str:
     return MISSING if value is None or value == "" else str(value)
 
 
-def _header(meta: dict[str, Any]) -> Iterator[str]:
+def _header(meta: dict[str, Any], title: str) -> Iterator[str]:
     robot = _meta_text(meta, "robot")
-    yield f"<header>\n<h1>botlab report: {_e(robot)}</h1>\n<dl class=\"meta\">"
+    yield f"<header>\n<h1>{_e(title)}</h1>\n<dl class=\"meta\">"
     durations = meta.get("durations_s") or {}
     total = sum(v for v in durations.values() if isinstance(v, (int, float))) if durations else None
     rows = [("robot", robot), ("botlab version", _meta_text(meta, "botlab_version")),
             ("seed", _meta_text(meta, "seed")), ("date (UTC)", _meta_text(meta, "date_utc")),
             ("command", _meta_text(meta, "command_line")), ("profile", _meta_text(meta, "profile_path"))]
+    if meta.get("source"):
+        rows.append(("source", str(meta["source"])))  # what the page was drawn from, e.g. an LCM log
     if total is not None:
         rows.append(("run time", f"{format_cell(float(total))} s"))
     for label, value in rows:
@@ -76,21 +80,36 @@ def _toc(run: RunData) -> Iterator[str]:
     yield "</ol>\n</nav>"
 
 
+def _cell(text: str, numeric: bool) -> str:
+    if numeric:
+        return f"<td{_NUM}>{_e(text)}</td>"
+    # one word (a robot's name, frame-advanced) never breaks at its hyphen
+    word = len(text) <= _WORD_MAX and " " not in text and ("-" in text or "/" in text)
+    return f"<td{_WORD if word else ''}>{_e(text)}</td>"
+
+
 def _table(table: Table, number: int) -> Iterator[str]:
+    # The caption sits outside the box that scrolls, so a table wider than the
+    # column scrolls inside its box and its caption stays readable in place.
     numeric = [all(is_number(row[j]) or row[j] is None for row in table.rows) and
                any(is_number(row[j]) for row in table.rows) for j in range(len(table.columns))]
-    yield (f"<div class=\"table-wrap\"><table id=\"table-{number}\">\n"
-           f"<caption><span class=\"label\">Table {number}.</span> {_e(table.caption)}</caption>")
+    formats = [column_format(row[j] for row in table.rows) for j in range(len(table.columns))]
+    ident = f"table-{number}"
+    yield (f"<div class=\"table\" id=\"{ident}\" role=\"figure\" aria-labelledby=\"{ident}-caption\">\n"
+           f"<p class=\"caption\" id=\"{ident}-caption\"><span class=\"label\">Table {number}.</span> "
+           f"{_e(table.caption)}</p>\n"
+           f"<div class=\"table-scroll\" role=\"region\" aria-labelledby=\"{ident}-caption\" tabindex=\"0\">"
+           f"<table aria-labelledby=\"{ident}-caption\">")
     head = "".join(f"<th scope=\"col\"{_NUM if numeric[j] else ''}>{_e(c)}</th>"
                    for j, c in enumerate(table.columns))
     yield f"<thead><tr>{head}</tr></thead>\n<tbody>"
     for row in table.rows:
-        cells = "".join(f"<td{_NUM if numeric[j] else ''}>{_e(format_cell(v))}</td>"
-                        for j, v in enumerate(row))
+        cells = "".join(_cell(formats[j](v), numeric[j]) for j, v in enumerate(row))
         yield f"<tr>{cells}</tr>"
     yield "</tbody></table></div>"
     if table.notes:
         yield f"<p class=\"table-notes\">{_e(table.notes)}</p>"
+    yield "</div>"
 
 
 def _flatten(value: Any, prefix: str) -> Iterator[tuple[str, Any]]:
@@ -113,11 +132,11 @@ def _metrics(section: Section) -> Iterator[str]:
     if not section.metrics:
         return
     yield (f"<details class=\"metrics\"><summary>Metrics of this section (metrics.json, "
-           f"key \"{_e(section.key)}\")</summary>\n<table class=\"metrics\"><tbody>")
+           f"key \"{_e(section.key)}\")</summary>\n<div class=\"table-scroll\"><table class=\"metrics\"><tbody>")
     for key, value in _flatten(section.metrics, ""):
         cls = _NUM if is_number(value) or value is None else ""
         yield f"<tr><td>{_e(key)}</td><td{cls}>{_e(_metric_text(value))}</td></tr>"
-    yield "</tbody></table></details>"
+    yield "</tbody></table></div></details>"
 
 
 class _Counter:
@@ -152,19 +171,34 @@ def _section(section: Section, number: int, count: _Counter) -> Iterator[str]:
     yield "</section>"
 
 
-def _footer(meta: dict[str, Any]) -> Iterator[str]:
-    yield ("<footer>\n<p>Written by botlab " + _e(_meta_text(meta, "botlab_version")) + " from the run's saved "
+_NUMBERS_NOTE = (f"<p>In a table, each column's numbers share one notation: the same decimals, or scientific "
+                 f"with four significant digits; elsewhere numbers show four significant digits. {MISSING} "
+                 "marks a value that is undefined (for example a response that never settled).</p>")
+
+
+def _footer(meta: dict[str, Any], standalone: bool) -> Iterator[str]:
+    version = _e(_meta_text(meta, "botlab_version"))
+    if standalone:
+        # --html FILE of a command: the page is all that was written
+        yield ("<footer>\n<p>Written by botlab " + version + " for this one run (command above); no run data "
+               "was saved with it, so running the command again, with the same seed, draws it again. "
+               "<code>--json</code> prints its numbers.</p>\n" + _NUMBERS_NOTE + "\n</footer>")
+        return
+    yield ("<footer>\n<p>Written by botlab " + version + " from the run's saved "
            "data (<code>run.json</code>, <code>arrays.npz</code>; the numbers are also in "
            "<code>metrics.json</code>). To re-render this page without re-running anything: "
            "<code>botlab report --from DIR</code>, where DIR is the directory that holds it.</p>\n"
-           f"<p>Numbers show four significant digits; {MISSING} marks a value that is undefined "
-           "(for example a response that never settled).</p>\n</footer>")
+           + _NUMBERS_NOTE + "\n</footer>")
 
 
-def render_html(run: RunData) -> str:
-    """The whole page as a string; deterministic in `run`."""
+def render_html(run: RunData, *, standalone: bool = False) -> str:
+    """The whole page as a string; deterministic in `run`.
+
+    standalone: the page is written on its own (a command's ``--html FILE``),
+    not in a report directory with the run data; only the footer differs."""
     count = _Counter()
     robot = _meta_text(run.meta, "robot")
+    title = str(run.meta.get("title") or f"botlab report: {robot}")
     parts = [
         "<!DOCTYPE html>",
         "<html lang=\"en\">",
@@ -173,15 +207,15 @@ def render_html(run: RunData) -> str:
         f"<meta http-equiv=\"Content-Security-Policy\" content=\"{CSP}\">",
         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">",
         f"<meta name=\"generator\" content=\"botlab {_e(_meta_text(run.meta, 'botlab_version'))}\">",
-        f"<title>botlab report: {_e(robot)}</title>",
+        f"<title>{_e(title)}</title>",
         f"<style>\n{CSS}\n</style>",
         "</head>",
         "<body>",
-        *_header(run.meta),
+        *_header(run.meta, title),
         *_toc(run),
         "<main>",
     ]
     for number, section in enumerate(run.sections, start=1):
         parts.extend(_section(section, number, count))
-    parts += ["</main>", *_footer(run.meta), "</body>", "</html>", ""]
+    parts += ["</main>", *_footer(run.meta, standalone), "</body>", "</html>", ""]
     return "\n".join(parts)

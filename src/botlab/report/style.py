@@ -6,7 +6,7 @@ CSS = """
         --bad: #9b1c1c; --bad-bg: #fdecec; }
 * { box-sizing: border-box; }
 html { font-size: 16px; }
-body { margin: 0 auto; max-width: 60rem; padding: 1.5rem 1.25rem 3rem; color: var(--ink);
+body { margin: 0 auto; max-width: 64rem; padding: 1.5rem 1.25rem 3rem; color: var(--ink);
        background: #fff; line-height: 1.5;
        font-family: system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif; }
 h1 { font-size: 1.7rem; margin: 0 0 .4rem; }
@@ -23,24 +23,33 @@ nav .status, nav .duration { color: var(--muted); font-size: .9rem; }
 .notice.failed { border-left-color: var(--bad); background: var(--bad-bg); }
 figure { margin: 1.2rem 0; break-inside: avoid; page-break-inside: avoid; }
 figure img { display: block; max-width: 100%; height: auto; margin: 0 auto; }
-figcaption, caption { font-size: .92rem; color: var(--muted); text-align: left; }
+figcaption, caption, p.caption { font-size: .92rem; color: var(--muted); text-align: left; }
 figcaption { margin-top: .3rem; }
 caption { caption-side: top; padding-bottom: .3rem; }
 .label { font-weight: 600; color: var(--ink); }
-.table-wrap { overflow-x: auto; margin: 1.2rem 0; }
-table { border-collapse: collapse; font-size: .92rem; break-inside: avoid; }
-th, td { padding: .25rem .7rem; border-bottom: 1px solid var(--rule); vertical-align: top; }
+/* A table is a figure: its caption above, then a box that scrolls sideways on its own when the
+   table is wider than the column (so the page never does), then its notes. */
+div.table { margin: 1.2rem 0; break-inside: avoid; page-break-inside: avoid; }
+div.table > p.caption { margin: 0 0 .3rem; }
+.table-scroll { overflow-x: auto; max-width: 100%; }
+.table-scroll:focus-visible { outline: 2px solid var(--accent); outline-offset: 2px; }
+table { border-collapse: collapse; font-size: .9rem; break-inside: avoid; }
+th, td { padding: .25rem .5rem; border-bottom: 1px solid var(--rule); vertical-align: top; }
 thead th { border-bottom: 2px solid var(--ink); text-align: left; }
 th.num, td.num { text-align: right; font-variant-numeric: tabular-nums; }
+/* a number is one word: never broken at its minus sign or exponent */
+td.num, td.word { white-space: nowrap; }
 p.table-notes { font-size: .88rem; color: var(--muted); margin-top: .2rem; }
 details { margin: .8rem 0; padding: .4rem .8rem; background: var(--panel); border-radius: 4px; }
 details summary { cursor: pointer; }
 details pre { overflow-x: auto; white-space: pre; margin: .6rem 0 .2rem; }
-table.metrics td:first-child { font-family: ui-monospace, "DejaVu Sans Mono", monospace; font-size: .85rem; }
+table.metrics td:first-child { font-family: ui-monospace, "DejaVu Sans Mono", monospace; font-size: .85rem;
+                               overflow-wrap: anywhere; }
 footer { margin-top: 3rem; padding-top: .8rem; border-top: 1px solid var(--rule); color: var(--muted);
          font-size: .9rem; }
 @media print {
   body { max-width: none; padding: 0; font-size: 11pt; }
+  .table-scroll { overflow: visible; }
   details { display: none; }
   h2 { break-after: avoid; page-break-after: avoid; }
   a { color: inherit; text-decoration: none; }

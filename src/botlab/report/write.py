@@ -12,14 +12,14 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from botlab.atomic import atomic_directory, atomic_write_text
-from botlab.report.model import RunData
+from botlab.report.model import RunData, Section
 from botlab.report.render import render_html
 from botlab.report.store import RUN_JSON, jsonable, load_run, save_run
 
-__all__ = ["INDEX_HTML", "METRICS_JSON", "metrics_document", "write_report", "rerender"]
+__all__ = ["INDEX_HTML", "METRICS_JSON", "metrics_document", "write_page", "write_report", "rerender"]
 
 INDEX_HTML = "index.html"
 METRICS_JSON = "metrics.json"
@@ -49,6 +49,20 @@ def check_replaceable(out_dir: Path) -> None:
                          f"directory; refusing to replace it (choose another --out)")
 
 
+def write_page(path: str | os.PathLike[str], sections: Sequence[Section], meta: Mapping[str, Any], *,
+               standalone: bool = False) -> Path:
+    """Render the page of `sections` under `meta` and write it to `path` atomically.
+
+    The one way a page is written: the lab's report directory (index.html,
+    through ``write_report``), ``botlab report`` and a command's ``--html
+    FILE`` (standalone=True: a page on its own, without run data beside it).
+    Everything is rendered before the file is touched; on any error the old
+    file stays as it was.
+    """
+    html = render_html(RunData(dict(meta), list(sections)), standalone=standalone)
+    return atomic_write_text(path, html)
+
+
 def write_report(run: RunData, out_dir: str | os.PathLike[str],
                  extra_files: Mapping[str, bytes | str] | None = None) -> Path:
     """Write the report directory `out_dir` atomically; returns the index.html path.
@@ -71,7 +85,7 @@ def write_report(run: RunData, out_dir: str | os.PathLike[str],
             data = content.encode("utf-8") if isinstance(content, str) else content
             (tmp / name).write_bytes(data)
         (tmp / METRICS_JSON).write_bytes(_metrics_text(saved).encode("utf-8"))
-        (tmp / INDEX_HTML).write_bytes(render_html(saved).encode("utf-8"))
+        write_page(tmp / INDEX_HTML, saved.sections, saved.meta)
     return final / INDEX_HTML
 
 
@@ -92,8 +106,7 @@ def rerender(source_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str]
         extra = {p.name: p.read_bytes() for p in sorted(source.iterdir())
                  if p.is_file() and p.name not in _OWN_FILES and not p.name.startswith(".")}
         return run, write_report(run, target, extra)
-    html = render_html(run)  # render everything before replacing anything
-    metrics = _metrics_text(run)
+    metrics = _metrics_text(run)  # everything that can fail before anything is replaced
+    index = write_page(source / INDEX_HTML, run.sections, run.meta)
     atomic_write_text(source / METRICS_JSON, metrics)
-    atomic_write_text(source / INDEX_HTML, html)
-    return run, source / INDEX_HTML
+    return run, index

@@ -112,6 +112,37 @@ def check_output_directory(path: str, flag: str) -> None:
         raise ValueError(f"{flag} {path}: directory {str(ancestor)!r} is not writable")
 
 
+def add_html_argument(parser: argparse.ArgumentParser) -> None:
+    """--html FILE: the run's figures and metrics on the lab's page (docs/report.md)."""
+    parser.add_argument("--html", metavar="FILE", default=None,
+                        help="also write this run's figures and metrics as one offline HTML page, the lab "
+                             "report's page (docs/report.md)")
+
+
+def check_html_argument(args: argparse.Namespace) -> None:
+    """Before the run: refuses an --html FILE that could not be written, and
+    notes when the run starts (the page's run time)."""
+    import time
+
+    check_output_file(getattr(args, "html", None), "--html")
+    args.html_started_s = time.perf_counter()
+
+
+def write_html_page(args: argparse.Namespace, profile: "RobotProfile", sections: list) -> None:
+    """After the run: --html FILE, the run's sections on the lab's page, written
+    atomically by botlab.report.write_page (the one code path of every page)."""
+    import time
+
+    from botlab.report import new_meta, write_page
+
+    started = getattr(args, "html_started_s", None)
+    durations = {} if started is None or not sections else {sections[0].key: round(time.perf_counter() - started, 3)}
+    meta = new_meta(profile.name, profile.path, args.seed, ["botlab", *sys.argv[1:]], durations)
+    meta["title"] = f"botlab {args.command}: {profile.name}"
+    path = write_page(args.html, sections, meta, standalone=True)
+    print(f"wrote {path}", file=sys.stderr)
+
+
 def add_link_arguments(parser: argparse.ArgumentParser) -> None:
     """--link and --board-control: which robot the command drives (docs/mbot.md)."""
     parser.add_argument("--link", default="sim", metavar="sim|serial:PATH|lcm[:URL]",
@@ -122,36 +153,113 @@ def add_link_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--board-control", action="store_true",
                         help="on a link: send velocity commands and let the board's firmware control, "
                              "instead of botlab's core on the host commanding the duties")
+    add_view_arguments(parser)
 
 
 def factory_for(profile: "RobotProfile", args: argparse.Namespace | None = None) -> "RobotFactory":
     """The robots the command drives: the simulator, or a real MBot over
     args.link (opened now, failing within 3 s when no board answers; the
-    CLI closes it, motors stopped, however the command ends)."""
+    CLI closes it, motors stopped, however the command ends).  With --mcap or
+    --live its robots are recorded on the command's view (view_session)."""
     spec = getattr(args, "link", "sim") or "sim"
     board_control = bool(getattr(args, "board_control", False))
+    view = view_session(args)  # before a link opens: a bad --mcap or a busy port fails first
     if spec == "sim":
         if board_control:
             raise ValueError("--board-control needs a real robot: --link serial:PATH or --link lcm[:URL]")
         from botlab.sim.robot import sim_robot_factory
 
-        return sim_robot_factory(profile)
+        return _viewed(sim_robot_factory(profile), view)
     from botlab.mbot.link import Link, link_robot_factory, parse_link
 
     parse_link(spec)  # refuses a malformed --link before anything opens
     print(f"botlab: connecting to {spec} ...", file=sys.stderr, flush=True)
     link = Link.open(spec)
     print(f"botlab: connected to {link.name}", file=sys.stderr, flush=True)
-    return link_robot_factory(link, profile, board_control=board_control)
+    return _viewed(link_robot_factory(link, profile, board_control=board_control), view)
+
+
+def _viewed(factory: "RobotFactory", view) -> "RobotFactory":
+    return factory if view is None else view.wrap(factory)
+
+
+def add_view_arguments(parser: argparse.ArgumentParser, *, rate: bool = True) -> None:
+    """--mcap FILE, --live [PORT], --live-host HOST and (rate) --rate X: the run
+    in Foxglove (docs/foxglove.md).  Parsing imports no SDK: botlab.view's
+    package holds only the defaults."""
+    from botlab.view import DEFAULT_HOST, DEFAULT_PORT
+
+    group = parser.add_argument_group("Foxglove view (docs/foxglove.md)")
+    group.add_argument("--mcap", metavar="FILE",
+                       help="record the run for Foxglove: an MCAP file of frames, poses, the maze, trails, wheel "
+                            "speeds, duties, body velocity, heading and phases, written when the command ends")
+    group.add_argument("--live", nargs="?", type=_live_port, const=DEFAULT_PORT, default=None, metavar="PORT",
+                       help=f"serve the run live to Foxglove (WebSocket) on PORT (default {DEFAULT_PORT}; 0: any "
+                            f"free port) while the command runs"
+                            + (", the robot's clock paced at real time (--rate)" if rate else ""))
+    group.add_argument("--live-host", default=DEFAULT_HOST, metavar="HOST",
+                       help=f"the address --live binds (default {DEFAULT_HOST}: this machine only)")
+    if rate:
+        group.add_argument("--rate", type=float, default=None, metavar="X",
+                           help="with --live: the robot's clock runs X times faster than real time, X > 0 "
+                                "(default 1; inf: as fast as it computes)")
+
+
+def _live_port(text: str) -> int:
+    try:
+        port = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number 0-65535 (0: any free port), got {port}")
+    return port
+
+
+def view_session(args: argparse.Namespace | None, *, paced: bool = True):
+    """The command's Foxglove view (--mcap, --live): opened on first use, shared
+    by every robot the command makes, None without those flags.  The CLI closes
+    it however the command ends (botlab.view.recorder.close_open_sessions).
+    paced: the view paces the robot's clock (--rate); False where the command
+    paces itself (botlab serve)."""
+    if args is None:
+        return None
+    session = getattr(args, "_view_session", None)
+    if session is not None:
+        return session
+    mcap, live = getattr(args, "mcap", None), getattr(args, "live", None)
+    rate = getattr(args, "rate", None) if paced else None
+    if rate is not None and live is None:
+        raise ValueError("--rate paces the live view: give --live too")
+    if rate is not None and not rate > 0.0:  # NaN too
+        raise ValueError(f"--rate must be > 0, got {rate}")
+    if not mcap and live is None:
+        return None
+    check_output_file(mcap, "--mcap")
+    from botlab.view.recorder import ViewSession
+
+    metadata = {"command": str(getattr(args, "command", "")), "robot": str(getattr(args, "robot", "")),
+                "seed": str(getattr(args, "seed", ""))}
+    session = ViewSession(mcap_path=mcap or None, live_port=live, live_host=getattr(args, "live_host", "127.0.0.1"),
+                          rate=(1.0 if rate is None else rate) if paced else None, metadata=metadata)
+    args._view_session = session
+    return session
+
+
+def view_note(args: argparse.Namespace | None, level: str, text: str) -> None:
+    """A phase or a warning on the command's Foxglove view, if it has one."""
+    session = getattr(args, "_view_session", None) if args is not None else None
+    if session is not None:
+        session.log(level, text)
 
 
 @contextmanager
-def progress(description: str, enabled: bool = True) -> Iterator[Callable[[str, int, int], None]]:
-    """A rich progress bar on stderr; yields update(step_title, done, total)."""
+def progress(description: str, enabled: bool = True, view=None) -> Iterator[Callable[[str, int, int], None]]:
+    """A rich progress bar on stderr; yields update(step_title, done, total).
+    view: the command's Foxglove view (view_session), which logs each step as a phase."""
     if not enabled or not sys.stderr.isatty():
         def plain(title: str, done: int, total: int) -> None:
             print(f"[{done}/{total}] {title}", file=sys.stderr, flush=True)
-        yield plain
+        yield _logged(plain, view, description)
         return
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -163,4 +271,14 @@ def progress(description: str, enabled: bool = True) -> Iterator[Callable[[str, 
 
         def update(title: str, done: int, total: int) -> None:
             bar.update(task, description=f"{description}: {title}", completed=done, total=total)
-        yield update
+        yield _logged(update, view, description)
+
+
+def _logged(update: Callable[[str, int, int], None], view, description: str) -> Callable[[str, int, int], None]:
+    if view is None:
+        return update
+
+    def both(title: str, done: int, total: int) -> None:
+        view.log("info", f"{description}: {title} ({done}/{total})")
+        update(title, done, total)
+    return both

@@ -13,8 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from botlab.cli.commands._common import add_calibration_argument, check_output_directory, factory_for, progress, \
-    robot_and_calibration
+from botlab.cli.commands._common import add_calibration_argument, add_view_arguments, check_output_directory, \
+    factory_for, progress, robot_and_calibration, view_session
 
 NAME = "lab"
 HELP = "run every experiment and write the report (index.html, metrics.json)"
@@ -23,6 +23,7 @@ HELP = "run every experiment and write the report (index.html, metrics.json)"
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="report", metavar="DIR", help="report directory (default: report)")
     add_calibration_argument(parser)
+    add_view_arguments(parser)
 
 
 def print_summary(run_data) -> None:
@@ -57,8 +58,10 @@ def run(args: argparse.Namespace) -> dict:
     check_output_directory(args.out, "--out")
     check_replaceable(Path(args.out))  # before a 35 s run, not after it
     profile, calibration = robot_and_calibration(args)
-    ctx = LabContext(profile=profile, factory=factory_for, seed=args.seed, calibration=calibration)
-    with progress(f"lab on {profile.name}") as update:
+    view = view_session(args)  # --mcap, --live: every robot of every section, one timeline
+    ctx = LabContext(profile=profile, factory=lambda p: factory_for(p, args), seed=args.seed,
+                     calibration=calibration)
+    with progress(f"lab on {profile.name}", view=view) as update:
         run_data, extra = run_lab(ctx, ["botlab", *sys.argv[1:]], update)
     failed = [s for s in run_data.sections if s.status == "failed"]
     if failed and len(failed) == len(run_data.sections):

@@ -29,6 +29,8 @@ HELP = "drive a maze from S to G with the path follower: completion, time, colli
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from botlab.cli.commands._common import add_html_argument
+
     add_link_arguments(parser)
     parser.add_argument("--world", default="botlab", metavar="NAME|FILE",
                         help=f"a shipped maze ({', '.join(shipped_worlds())}) or a maze file (default: botlab)")
@@ -48,6 +50,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="calibrate in the simulator first: wheel lines (as botlab calibrate, unless "
                              "--calibration gives them) and odometry factors by UMBmark (unless the calibration "
                              "has them)")
+    add_html_argument(parser)
 
 
 def _speed(text: str) -> float | str:
@@ -77,7 +80,10 @@ def run(args: argparse.Namespace) -> dict:
     from botlab.experiments.maze.run import run_maze
     from botlab.experiments.maze.world import load_maze
     from botlab.experiments.umbmark.run import has_odometry_factors, umbmark_calibration
+    from botlab.cli.commands._common import view_note
+    from botlab.cli.commands._common import check_html_argument, write_html_page
 
+    check_html_argument(args)  # a bad --html path is refused before the robot moves
     limits, speed_m_s = _limits_and_speed(args)
     profile, calibration = robot_and_calibration(args)
     maze = load_maze(args.world)  # unknown names list the shipped ones; malformed files name line and column
@@ -87,14 +93,17 @@ def run(args: argparse.Namespace) -> dict:
             from botlab.experiments.calibrate.run import run_calibration
 
             print("calibrating the wheel lines ...", file=sys.stderr, flush=True)
+            view_note(args, "info", "calibrating the wheel lines")
             calibration = run_calibration(factory, profile, seed=args.seed).calibration
         if not has_odometry_factors(calibration):
             print("measuring the odometry factors (UMBmark in the simulator) ...", file=sys.stderr, flush=True)
+            view_note(args, "info", "measuring the odometry factors (UMBmark)")
             calibration = umbmark_calibration(factory, profile, calibration, seed=args.seed)
     if not has_odometry_factors(calibration):
         print("botlab maze: note: no odometry factors in the calibration: the odometry the follower steers by "
               "drifts (docs/maze.md); pass --calibrate or a calibration from botlab umbmark",
               file=sys.stderr, flush=True)
+        view_note(args, "warning", "no odometry factors in the calibration: the odometry drifts")
     result = run_maze(factory, profile, maze, args.controller, limits, vmax_m_s=speed_m_s,
                       wmax_rad_s=args.turn_rate, seed=args.seed, calibration=calibration, timeout_s=args.timeout)
     out = result.as_dict()
@@ -102,8 +111,15 @@ def run(args: argparse.Namespace) -> dict:
         for key, value in out.items():
             shown = round(value, 5) if isinstance(value, float) else value
             print(f"{key:28s} {shown}")
+    if args.html:  # a run that misses its goal gets its picture too
+        from botlab.experiments.maze.section import maze_section
+        from botlab.experiments.registry import MAZE
+
+        write_html_page(args, profile, [maze_section(MAZE, [result], figure_robot=profile.name,
+                                                     figure_maze=result.maze)])
     if not result.completed:
         why = "aborted by the follower" if result.aborted else (
             f"timed out after {args.timeout:g} s" if result.timed_out else f"{result.collisions} collisions")
+        view_note(args, "error", f"the maze run did not complete ({why})")
         raise ExperimentFailed(f"the run did not complete ({why})", out)
     return out

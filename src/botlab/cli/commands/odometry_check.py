@@ -20,9 +20,12 @@ HELP = "1 m straight and rotations of pi/2..2pi: odometry against truth, in %"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from botlab.cli.commands._common import add_html_argument
+
     add_link_arguments(parser)
     add_calibration_argument(parser)
     add_terrain_argument(parser)
+    add_html_argument(parser)
 
 
 def hand_measure(kind: str, target: float, odometry: float) -> float:
@@ -42,8 +45,10 @@ def hand_measure(kind: str, target: float, odometry: float) -> float:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.cli.commands._common import check_html_argument, write_html_page
     from botlab.experiments.odometry_check.run import run_odometry_check
 
+    check_html_argument(args)  # a bad --html path is refused before the robot moves
     profile, calibration = robot_and_calibration(args)
     measure = hand_measure if getattr(args, "link", "sim") != "sim" and sys.stdin.isatty() else None
     trials = run_odometry_check(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,
@@ -55,4 +60,9 @@ def run(args: argparse.Namespace) -> dict:
             unit = "m" if t.kind == "straight" else "rad"
             truth = "(not measured)" if t.truth is None else f"truth {t.truth:8.4f}  error {t.error_pct:+.3f} %"
             print(f"{t.kind:8s} {t.target:7.4f} {unit:3s}  odometry {t.odometry:8.4f}  {truth}")
+    if args.html:
+        from botlab.experiments.odometry_check.section import odometry_section
+        from botlab.experiments.registry import ODOMETRY
+
+        write_html_page(args, profile, [odometry_section(ODOMETRY, trials)])
     return out

@@ -1,9 +1,19 @@
-"""botlab report: draw a saved lab run's page again, without re-running anything.
+"""botlab report: draw a saved lab run's page again, or a real robot's LCM log's.
 
-Reads DIR/run.json and DIR/arrays.npz (written by `botlab lab`) and writes
-index.html and metrics.json: into DIR itself by default (each file replaced
-atomically, nothing else in DIR touched), or as a complete report directory
-under --out.
+    botlab report --from report                       # re-render, without re-running anything
+    botlab report --from-lcmlog run.lcm --robot mbot-105 --out report
+
+--from DIR reads DIR/run.json and DIR/arrays.npz (written by `botlab lab`) and
+writes index.html and metrics.json: into DIR itself by default (each file
+replaced atomically, nothing else in DIR touched), or as a complete report
+directory under --out.
+
+--from-lcmlog FILE reads an lcm-logger file of the MBot's channels (LCM's own
+event-log reader, the project's message types) and writes a report directory
+(default: report) with its wheel speeds, duties, body velocity, odometry path,
+IMU and the metrics of every step it holds (docs/report.md).  A truncated or
+corrupt log is refused naming the file and the byte offset; nothing is written.
+--mcap FILE also converts the log for Foxglove.
 """
 
 from __future__ import annotations
@@ -12,27 +22,90 @@ import argparse
 import sys
 
 NAME = "report"
-HELP = "re-render a saved run's report page (index.html, metrics.json) without re-running"
+HELP = "re-render a saved run's report page (index.html, metrics.json), or draw one from an MBot's LCM log"
 EXPERIMENT = False
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--from", dest="source", required=True, metavar="DIR",
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--from", dest="source", metavar="DIR",
                         help="directory of a saved run (holds run.json and arrays.npz)")
+    source.add_argument("--from-lcmlog", dest="lcmlog", metavar="FILE",
+                        help="an lcm-logger file of an MBot's channels: its wheel speeds, duties, body velocity, "
+                             "odometry path, IMU and the metrics of every step it holds")
     parser.add_argument("--out", metavar="DIR2", default=None,
-                        help="write the report here instead (default: in place, into DIR)")
+                        help="write the report here instead (default: with --from, in place, into DIR; with "
+                             "--from-lcmlog, report)")
+    parser.add_argument("--robot", default=None, metavar="NAME|PATH",
+                        help="with --from-lcmlog: the robot's profile, for its wheel radius and motor polarities "
+                             "(default: mbot-105)")
+    parser.add_argument("--mcap", metavar="FILE", default=None,
+                        help="with --from-lcmlog: also convert the log to MCAP for Foxglove")
     parser.add_argument("--json", action="store_true",
                         help='print one JSON object: {"index", "sections", "figures"}')
 
 
-def run(args: argparse.Namespace) -> dict:
-    from botlab.report import rerender
+def _mcap_writer():
+    """botlab.view.lcmlog.write_mcap(events, path), where this botlab has it."""
+    import importlib
+    import importlib.util
 
-    run_data, index = rerender(args.source, args.out)
+    try:
+        found = importlib.util.find_spec("botlab.view.lcmlog") is not None
+    except ModuleNotFoundError:  # no botlab.view package at all
+        found = False
+    if not found:
+        raise ValueError("--mcap: not available in this botlab (the MCAP writer, botlab.view.lcmlog, is not "
+                         "installed); nothing was read or written")
+    return importlib.import_module("botlab.view.lcmlog").write_mcap
+
+
+def _from_lcmlog(args: argparse.Namespace) -> tuple:
+    from datetime import datetime, timezone
+    from pathlib import Path
+
+    from botlab.cli.commands._common import check_output_directory, check_output_file, load_robot
+    from botlab.report import RunData, new_meta, write_report
+    from botlab.report.lcmlog import lcmlog_sections, read_lcmlog
+    from botlab.report.write import check_replaceable
+
+    out = args.out or "report"
+    check_output_directory(out, "--out")
+    check_replaceable(Path(out))
+    write_mcap = None
+    if args.mcap:
+        write_mcap = _mcap_writer()
+        check_output_file(args.mcap, "--mcap")
+    profile = load_robot(args.robot or "mbot-105")
+    log = read_lcmlog(args.lcmlog)  # a truncated or corrupt log is refused here, before anything is written
+    sections = lcmlog_sections(log, profile)
+    # the log's own date (its first event's), so that the same log draws the same page
+    start = datetime.fromtimestamp(log.start_utime / 1e6, tz=timezone.utc)
+    meta = new_meta(profile.name, profile.path, 0, ["botlab", *sys.argv[1:]], now=start)
+    meta.update(seed=None, title=f"botlab report: LCM log {log.path.name}",
+                source=f"{log.path} (lcm-logger file, {len(log.events)} events, {log.size_bytes} bytes)")
+    run_data = RunData(meta, sections)
+    if write_mcap is not None:  # first: when it refuses the log, nothing is written
+        write_mcap(log.events, args.mcap, profile=profile)
+        print(f"wrote {args.mcap}", file=sys.stderr)
+    return sections, write_report(run_data, out)
+
+
+def run(args: argparse.Namespace) -> dict:
+    if args.lcmlog is None:
+        for flag, value in (("--robot", args.robot), ("--mcap", args.mcap)):
+            if value is not None:
+                raise ValueError(f"{flag} goes with --from-lcmlog FILE (a saved run already has its robot)")
+        from botlab.report import rerender
+
+        run_data, index = rerender(args.source, args.out)
+        sections = run_data.sections
+    else:
+        sections, index = _from_lcmlog(args)
     result = {
         "index": str(index),
-        "sections": [s.key for s in run_data.sections],
-        "figures": sum(len(s.figures) for s in run_data.sections),
+        "sections": [s.key for s in sections],
+        "figures": sum(len(s.figures) for s in sections),
     }
     if not args.json:
         print(f"wrote {index} ({len(result['sections'])} sections, {result['figures']} figures)")

@@ -25,7 +25,7 @@ import argparse
 import math
 import sys
 
-from botlab.cli.commands._common import load_robot
+from botlab.cli.commands._common import add_view_arguments, load_robot, view_session
 
 NAME = "serve"
 HELP = "serve the simulated robot as an MBot board (serial pseudo-terminal or LCM)"
@@ -41,6 +41,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="sim time runs X times faster than the wall clock, X > 0 (default 1: real time)")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S seconds of sim time (default: serve until Ctrl-C or SIGTERM)")
+    add_view_arguments(parser, rate=False)  # serving paces itself (--rate above)
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -74,8 +75,13 @@ def run(args: argparse.Namespace) -> dict:
         profile = load_robot(args.robot)
     except ValueError as error:
         raise ValueError(f"--robot: {error}") from None
+    view = view_session(args, paced=False)  # --mcap, --live: every pass the board publishes
     served, where = _open(args, profile)
     try:
+        if view is not None:
+            from botlab.view.recorder import watch_board
+
+            watch_board(view, served.board)
         print(f"serving {profile.name} on {where}", file=sys.stderr, flush=True)
         try:
             served.run(args.duration, rate=args.rate)

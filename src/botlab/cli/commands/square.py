@@ -18,6 +18,8 @@ HELP = "drive a square on odometry: end pose against the start, odometry against
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from botlab.cli.commands._common import add_html_argument
+
     add_link_arguments(parser)
     parser.add_argument("--side", type=float, default=1.0, help="side of the square in m (default 1.0)")
     parser.add_argument("--speed", type=float, default=0.25, help="speed on the legs in m/s (default 0.25)")
@@ -25,11 +27,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="heading source of the firmware (default: the profile's)")
     add_calibration_argument(parser)
     add_terrain_argument(parser)
+    add_html_argument(parser)
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.cli.commands._common import check_html_argument, write_html_page
     from botlab.experiments.square.run import run_square
 
+    check_html_argument(args)  # a bad --html path is refused before the robot moves
     if not (math.isfinite(args.side) and args.side > 0.0):
         raise ValueError(f"--side must be a positive number of metres, got {args.side}")
     profile, calibration = robot_and_calibration(args)
@@ -39,4 +44,9 @@ def run(args: argparse.Namespace) -> dict:
     if not args.json:
         for key, value in out.items():
             print(f"{key:40s} {value if value is None else round(value, 5)}")
+    if args.html:
+        from botlab.experiments.registry import SQUARE
+        from botlab.experiments.square.section import square_section
+
+        write_html_page(args, profile, [square_section(SQUARE, result)])
     return out

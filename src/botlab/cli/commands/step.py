@@ -22,6 +22,8 @@ HELP = "step response of a drive controller (rise, overshoot, settling, steady-s
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from botlab.cli.commands._common import add_html_argument
+
     add_link_arguments(parser)
     add_choice_argument(parser, "--controller", tuple(CONTROLLERS), required=True,
                         help="the drive controller (its drive mode and gains)")
@@ -30,11 +32,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=2.0, help="seconds of the step (default 2)")
     add_calibration_argument(parser)
     add_terrain_argument(parser)
+    add_html_argument(parser)
 
 
 def run(args: argparse.Namespace) -> dict:
+    from botlab.cli.commands._common import check_html_argument, write_html_page
     from botlab.experiments.step.run import run_step
 
+    check_html_argument(args)  # a bad --html path is refused before the robot moves
     if (args.vx == 0.0) == (args.wz == 0.0):
         raise ValueError("give exactly one non-zero set-point: --vx or --wz")
     profile, calibration = robot_and_calibration(args)
@@ -51,4 +56,8 @@ def run(args: argparse.Namespace) -> dict:
         print(f"{args.controller} step to {result.setpoint:g} {unit} on {profile.name} ({args.terrain}):")
         print(f"  rise {m.rise_time_s:.3f} s  overshoot {m.overshoot_pct:.1f} %  settling {m.settling_time_s:.3f} s"
               f"  steady-state error {m.steady_state_error:+.4f} {unit}  IAE {m.iae:.4f}  ITAE {m.itae:.4f}")
+    if args.html:
+        from botlab.experiments.step.section import step_section
+
+        write_html_page(args, profile, [step_section(result)])
     return out

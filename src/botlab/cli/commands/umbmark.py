@@ -32,6 +32,8 @@ HELP = "UMBmark: bidirectional square test, E_d and E_b, corrections into the ca
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from botlab.cli.commands._common import add_html_argument
+
     add_link_arguments(parser)
     parser.add_argument("--side", type=float, default=DEFAULT_SIDE_M,
                         help=f"side of the square in m (default {DEFAULT_SIDE_M:g}, Borenstein's)")
@@ -47,6 +49,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="length of the distance-scale run in m (default: the side)")
     add_calibration_argument(parser)
     add_terrain_argument(parser)
+    add_html_argument(parser)
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -55,11 +58,13 @@ def run(args: argparse.Namespace) -> dict:
     from botlab.experiments.maneuvers import check_leg_fits
     from botlab.experiments.umbmark.analysis import read_measured_positions
     from botlab.experiments.umbmark.run import run_umbmark, true_corrections
+    from botlab.cli.commands._common import check_html_argument, write_html_page
 
     out = args.out or args.calibration
     if not out:
         raise ValueError("give --out FILE (the calibration file to write) or --calibration FILE to extend")
     check_output_file(out, "--out" if args.out else "--calibration")
+    check_html_argument(args)  # a bad --html path is refused before the robot moves
     if not (isinstance(args.runs, int) and args.runs >= 1):
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
     if not (math.isfinite(args.side) and args.side > 0.0):
@@ -92,6 +97,12 @@ def run(args: argparse.Namespace) -> dict:
     if not args.json:
         print_summary(report)
     print(f"wrote {path}", file=sys.stderr)
+    if args.html:
+        from botlab.experiments.registry import UMBMARK
+        from botlab.experiments.umbmark.section import umbmark_section
+
+        truths = {profile.name: truth} if result.straight.robot_has_truth else {}
+        write_html_page(args, profile, [umbmark_section(UMBMARK, [result], truths)])
     return report
 
 

@@ -60,14 +60,16 @@ def _targets(results: Sequence[MazeResult]) -> list[list]:
     pairs = [(by[(robot, maze, "turn-drive", "fast")], p) for (robot, maze, c, s), p in by.items()
              if c == "pursuit" and s == "fast" and (robot, maze, "turn-drive", "fast") in by]
     faster = [p.time_s is not None and (t.time_s is None or p.time_s < t.time_s) for t, p in pairs]
-    rows.append(["fast: pursuit finishes before turn-then-drive", "fast",
-                 f"{sum(faster)} of {len(pairs)} (robot, maze) pairs",
-                 "yes" if pairs and all(faster) else "no"])
-    fast_pursuit = [p.max_cross_track_m for _, p in pairs if p.max_cross_track_m is not None]
+    if pairs:  # a target about pairs says nothing of runs without their pair (one `botlab maze` run)
+        rows.append(["fast: pursuit finishes before turn-then-drive", "fast",
+                     f"{sum(faster)} of {len(pairs)} (robot, maze) pairs", "yes" if all(faster) else "no"])
+    fast = [r for r in results if r.controller == "pursuit" and r.speed == "fast"]
+    fast_pursuit = [r.max_cross_track_m for r in fast if r.max_cross_track_m is not None]
     worst_e = max(fast_pursuit) if fast_pursuit else None
-    rows.append(["fast: pursuit max cross-track < 10 cm", "fast, pursuit",
-                 None if worst_e is None else f"worst {100 * worst_e:.2f} cm",
-                 "yes" if worst_e is not None and worst_e < FAST_PURSUIT_CROSS_TRACK_TARGET_M else "no"])
+    if fast:
+        rows.append(["fast: pursuit max cross-track < 10 cm", "fast, pursuit",
+                     None if worst_e is None else f"worst {100 * worst_e:.2f} cm",
+                     "yes" if worst_e is not None and worst_e < FAST_PURSUIT_CROSS_TRACK_TARGET_M else "no"])
     return rows
 
 

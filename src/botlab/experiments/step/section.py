@@ -91,6 +91,41 @@ def open_closed_section(experiment: Experiment, open_loop: StepResult, wheel_pid
                  "veer_rad_s": {label: veer_rad_s(result, leg) for label, result, leg in legs}})
 
 
+def step_metrics_document(result: StepResult) -> dict:
+    """One step run's metrics: what ``botlab step --json`` prints."""
+    out = result.metrics.as_dict()
+    if result.reverse_metrics is not None:
+        out["reverse"] = result.reverse_metrics.as_dict()
+    if result.true_metrics is not None:
+        out["truth"] = result.true_metrics.as_dict()
+    return out
+
+
+def step_section(result: StepResult, key: str = "step", title: str = "Step response") -> Section:
+    """One step run (``botlab step``): its metrics, with the truth's where the
+    robot has one, open loop's reverse leg, and its figure, as the lab draws them."""
+    unit = "m/s" if result.quantity == "v" else "rad/s"
+    truth = result.true_metrics is not None
+    rows = [_metric_row(result.controller, f"{result.setpoint:.4g} {unit}", result.metrics, result.true_metrics)]
+    if result.reverse_metrics is not None:
+        row = _metric_row(f"{result.controller}, reverse", f"{-result.setpoint:.4g} {unit}", result.reverse_metrics)
+        rows.append(row + [None, None] if truth else row)
+    quantity = "forward speed" if result.quantity == "v" else "turn rate"
+    legs = "forward then reverse, " if result.reverse_metrics is not None else ""
+    figure = _step_figure(result, f"{result.controller}-{result.quantity}",
+                          f"{result.controller} step of the {quantity} to {result.setpoint:.4g} {unit}, {legs}"
+                          f"{result.duration_s:g} s on {result.terrain}.")
+    return Section(key, title, paragraphs=[
+        f"A step of the {quantity} to {result.setpoint:.4g} {unit} with the {result.controller} controller, held "
+        f"{result.duration_s:g} s on {result.terrain}. Metrics on the robot's measured (encoder) velocity: rise "
+        "time 10-90 %, overshoot, settling within 2 %, steady-state error over the last 20 % (set-point minus "
+        "measured), IAE and ITAE" + ("; the true ones from the simulator's ground truth." if truth else ".")],
+        tables=[Table("Step metrics on the measured (encoder) body velocity"
+                      + (", and the true overshoot and settling." if truth else "."),
+                      METRIC_COLUMNS + (TRUTH_COLUMNS if truth else []), rows)],
+        figures=[figure], metrics=step_metrics_document(result))
+
+
 def frame_section(experiment: Experiment, results: list[StepResult]) -> Section:
     rows, figures, metrics = [], [], {}
     for r in results:
