@@ -15,7 +15,7 @@ import time
 import pytest
 
 from botlab.core.drive import DriveCommand
-from botlab.mbot.link import (CONNECT_TIMEOUT_S, ENCODER_TIMEOUT_S, Link, LinkError, LinkRobot,
+from botlab.mbot.link import (CONNECT_TIMEOUT_S, DEFAULT_LCM_URL, ENCODER_TIMEOUT_S, Link, LinkError, LinkRobot,
                               close_open_links, parse_link)
 from botlab.mbot.transport import SerialTransport, configure_raw
 from botlab.robot.config import firmware_config
@@ -48,7 +48,7 @@ def encoders(ticks=(0, 0), delta=(0, 0), dt_us=4545, utime=0):
 def test_parse_link_knows_the_three_kinds_and_refuses_others():
     assert parse_link("sim") == ("sim", None)
     assert parse_link("serial:/dev/mbot_lcm") == ("serial", "/dev/mbot_lcm")
-    assert parse_link("lcm") == ("lcm", "udpm://239.255.76.67:7667?ttl=0")
+    assert parse_link("lcm") == ("lcm", DEFAULT_LCM_URL)  # the MBot's bus: never opened by a test
     assert parse_link("lcm:memq://") == ("lcm", "memq://")
     for bad in ("serial", "serial:", "tcp:1.2.3.4", ""):
         with pytest.raises(ValueError, match="expected sim, serial:PATH"):
@@ -132,9 +132,8 @@ def test_the_host_loop_steps_once_per_control_period_and_commands_the_duties(pty
     stop = threading.Event()
     got, thread = _scripted_board(board, stop)
     try:
-        link = Link.open(f"serial:{path}")
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot = _host(path)
+        link = robot.link
         robot.command(DriveCommand.pwm(0.3, 0.3))
         log = robot.advance(1.0)
         assert len(log) == 50
@@ -178,9 +177,7 @@ def test_encoder_messages_that_stop_fail_the_run_with_the_motors_stopped(pty_boa
     stop = threading.Event()
     got, thread = _scripted_board(board, stop, n_encoders=120)  # about 0.55 s of messages
     try:
-        link = Link.open(f"serial:{path}")
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot = _host(path)
         robot.command(DriveCommand.pwm(0.4, 0.4))
         with pytest.raises(LinkError, match=r"MBOT_ENCODERS stopped for 0\.\d\d s .*the robot was stopped"):
             robot.advance(5.0)
@@ -219,9 +216,8 @@ def test_board_control_sends_velocity_commands_not_duties(pty_board):
     stop = threading.Event()
     got, thread = _scripted_board(board, stop)
     try:
-        link = Link.open(f"serial:{path}")
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile), board_control=True)
+        robot = _host(path, board_control=True)
+        link = robot.link
         robot.command(DriveCommand.body("frame-advanced", 0.25, 0.5))
         robot.advance(0.3)
         robot.command(DriveCommand.wheels("wheel-pid", 0.2, 0.1))
@@ -248,7 +244,6 @@ def test_board_control_sends_velocity_commands_not_duties(pty_board):
 def test_ctrl_c_and_sigterm_leave_the_robot_stopped(pty_board, signum, status):
     """A host command interrupted mid-run exits 130 (SIGINT) or 143 (SIGTERM)
     and its last frame to the board commands zero duties."""
-    import signal
     import subprocess
     import sys
 
@@ -280,9 +275,8 @@ def test_a_board_that_turns_to_garbage_stops_the_run_with_the_motors_stopped(pty
     stop = threading.Event()
     got, thread = _scripted_board(board, stop, garbage_after=150)
     try:
-        link = Link.open(f"serial:{path}")
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot = _host(path)
+        link = robot.link
         robot.command(DriveCommand.pwm(0.4, 0.4))
         with pytest.raises(LinkError, match="MBOT_ENCODERS stopped"):
             robot.advance(5.0)
@@ -303,9 +297,7 @@ def test_a_board_that_disconnects_mid_run_stops_the_run_with_a_message(tmp_path)
     got, thread = _scripted_board(board, stop)
     os.close(slave)
     try:
-        link = Link.open(f"serial:{port}")
-        profile = load_profile("mbot-105")
-        robot = LinkRobot(link, profile, firmware_config(profile))
+        robot = _host(port)
         robot.advance(0.2)
         stop.set()
         thread.join(2)

@@ -30,13 +30,7 @@ const double kArcPerCount = 0.042 * 2.0 * kPi / 1560.0;  // 1.691648e-4 m
 botlab_firmware_config_t make_config()
 {
     botlab_firmware_config_t c{};
-    c.dt_s = kDt;
-    c.wheel_base_m = 0.15f;
-    c.wheel_radius_m = 0.042f;
-    c.gear_ratio = 78.0f;
-    c.encoder_resolution = 20;
-    c.left_encoder.polarity = 1;
-    c.right_encoder.polarity = 1;
+    botlab_test::set_nominal_geometry(c, kDt);
     c.odometry.left_radius_factor = 1.0f;
     c.odometry.right_radius_factor = 1.0f;
     c.odometry.wheel_base_factor = 1.0f;
@@ -46,8 +40,6 @@ botlab_firmware_config_t make_config()
     d.right_calibration = botlab_test::mbot105_right_lines();
     d.gains = botlab_drive_preset_gains(BOTLAB_GAINS_WHEEL_PID);
     d.wheel_feedforward = true;
-    c.left_motor_polarity = 1;
-    c.right_motor_polarity = 1;
     return c;
 }
 

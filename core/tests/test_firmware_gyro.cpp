@@ -24,21 +24,13 @@ botlab_firmware_config_t gyro_config()
 {
     // The shared parameters at the firmware level (firmware.h hands them down).
     botlab_firmware_config_t c{};
-    c.dt_s = kDt;
-    c.wheel_base_m = 0.15f;
-    c.wheel_radius_m = 0.042f;
-    c.gear_ratio = 78.0f;
-    c.encoder_resolution = 20;
-    c.left_encoder.polarity = 1;
-    c.right_encoder.polarity = 1;
+    botlab_test::set_nominal_geometry(c, kDt);
     c.odometry = botlab_odometry_default_config();
     c.odometry.integrator = BOTLAB_ODOMETRY_MIDPOINT;
     c.drive.left_calibration.forward = {1.5f, 0.1f};
     c.drive.left_calibration.reverse = {1.5f, -0.1f};
     c.drive.right_calibration = c.drive.left_calibration;
     c.drive.gains = botlab_drive_preset_gains(BOTLAB_GAINS_WHEEL_PID);
-    c.left_motor_polarity = 1;
-    c.right_motor_polarity = 1;
     c.heading_source = BOTLAB_HEADING_GYRODOMETRY;
     c.imu_health = botlab_imu_health_default_config();
     c.gyro_bias = botlab_gyro_bias_default_config();

@@ -9,6 +9,7 @@
 #include "mbot105_lines.h"
 
 extern "C" {
+#include "botlab/firmware.h"
 #include "botlab/params.h"
 #include "botlab/wheel_calibration.h"
 }
@@ -43,6 +44,22 @@ inline botlab_wheel_calibration_config_t mbot105_right_lines()
     c.forward = {kMbot105RightForwardSlope, kMbot105RightForwardIntercept};
     c.reverse = {kMbot105RightReverseSlope, kMbot105RightReverseIntercept};
     return c;
+}
+
+// The report's nominal MBot geometry (r 0.042 m, b 0.15 m, 78:1, 20 counts),
+// set once at the firmware level, which hands it down (firmware.h); every
+// polarity +1, so the tests' counts and duties need no sign.
+inline void set_nominal_geometry(botlab_firmware_config_t &c, float dt_s)
+{
+    c.dt_s = dt_s;
+    c.wheel_base_m = 0.15f;
+    c.wheel_radius_m = 0.042f;
+    c.gear_ratio = 78.0f;
+    c.encoder_resolution = 20;
+    c.left_encoder.polarity = 1;
+    c.right_encoder.polarity = 1;
+    c.left_motor_polarity = 1;
+    c.right_motor_polarity = 1;
 }
 
 // The status and the refused field's path of validate(&cfg, &where).

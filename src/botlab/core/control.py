@@ -9,9 +9,6 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
-
 from botlab import _core
 from botlab.core._convert import to_c
 from botlab.core.params import config_dataclass

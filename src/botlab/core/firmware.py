@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import ClassVar
-
 from botlab import _core
 from botlab.core.params import config_dataclass
 from botlab.core._convert import to_c
-from botlab.core.drive import DriveCommand, DriveConfig
-from botlab.core.gyro import GyroBiasConfig, GyrodometryConfig, ImuHealthConfig
-from botlab.core.odometry import EncoderConfig, OdometryConfig, Pose
+from botlab.core.drive import DriveCommand
+# imported for their dataclasses too: each names the nested configs' classes
+# (botlab.core.params.config_dataclass) before FirmwareConfig holds them
+from botlab.core import gyro as _gyro  # noqa: F401
+from botlab.core.odometry import Pose
 
 
 FirmwareConfig = config_dataclass(_core.FirmwareConfigC, __name__)  # the C table: firmware.h

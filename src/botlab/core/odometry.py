@@ -10,8 +10,7 @@ Example: the ROS 2 diff_drive_controller case, one exact-arc step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar, Literal, NamedTuple
+from typing import Literal, NamedTuple
 
 from botlab import _core
 from botlab.core.params import config_dataclass

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
-
 from botlab import _core
 from botlab.core.params import config_dataclass
 from botlab.core._convert import to_c

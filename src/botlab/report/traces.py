@@ -22,7 +22,6 @@ its own steps (the response at the command's instant counts as the old value).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 

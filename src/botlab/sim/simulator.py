@@ -3,7 +3,7 @@ configured (botlab.robot.config) around the plant of the profile's [plant]."""
 
 from __future__ import annotations
 
-from typing import ClassVar, Iterable, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -16,8 +16,7 @@ from botlab.robot.config import firmware_config
 from botlab.robot.profile import RobotProfile, load_profile
 from botlab.robot.protocol import check_run_fits
 from botlab.sim.log import LOG_COLUMNS, SimLog
-from botlab.sim.plant import (IMU_FAULTS, TERRAINS, BatteryConfig, EncoderTruth, ImuConfig, MotorConfig,
-                              PlantConfig, RubConfig, TerrainConfig, read_plant)
+from botlab.sim.plant import IMU_FAULTS, TERRAINS, PlantConfig, read_plant
 from botlab.sim.schedule import Schedule, _index
 
 
