@@ -295,9 +295,11 @@ def test_a_board_that_disconnects_mid_run_stops_the_run_with_a_message(tmp_path)
     board, slave, port = _pty(tmp_path)
     stop = threading.Event()
     got, thread = _scripted_board(board, stop)
-    os.close(slave)
     try:
         robot = _host(port)
+        # only now: with no slave open, the board's master reads fail with EIO,
+        # and a board thread reading before the host opened the port would die
+        os.close(slave)
         robot.advance(0.2)
         stop.set()
         thread.join(2)
