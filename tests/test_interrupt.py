@@ -14,8 +14,9 @@ import pytest
 
 def _start(tmp_path):
     out = tmp_path / "u.toml"
-    process = subprocess.Popen([sys.executable, "-m", "botlab.cli", "umbmark", "--robot", "mbot-105", "--out",
-                                str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    # 2,000 squares per direction: seconds of work even at the simulator's speed
+    process = subprocess.Popen([sys.executable, "-m", "botlab.cli", "umbmark", "--robot", "mbot-105", "--runs", "2000",
+                                "--out", str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, cwd=tmp_path)
     # wait until it drives (its first progress line), so the signal lands mid-run
     line = process.stderr.readline()

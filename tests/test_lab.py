@@ -18,7 +18,7 @@ SECTION_ORDER = [e.key for e in EXPERIMENTS]
 def test_the_registry_follows_the_reports_order():
     # the one place the order is spelled out besides the registry: the report's contract
     assert SECTION_ORDER == ["calibrate", "open_closed", "frame", "odometry", "gyrodometry", "square", "comparison",
-                             "maze", "umbmark"]
+                             "maze", "umbmark", "tuning"]
     assert len({e.title for e in EXPERIMENTS}) == len(EXPERIMENTS)
 
 
@@ -61,8 +61,8 @@ def differences(expected, got, path=""):
 
 
 def test_lab_reproduces_the_golden_metrics(lab_run):
-    """The guard of the redesign (docs/architecture.md): the lab's metrics for
-    mbot-105, seed 1, recorded before it, reproduced to the last bit."""
+    """The guard of the results (docs/architecture.md): the lab's metrics for
+    mbot-105, seed 1, as recorded (tools/golden_lab.py), reproduced to the last bit."""
     metrics = json.loads(json.dumps(lab_run[1]))  # a copy: the fixture is shared
     for key in UNSTABLE_META:
         metrics["meta"].pop(key)

@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 
+from botlab.robot.plan import run_plan_stepwise
 from botlab.cli import main
 from botlab.core.path_follower import PathFollower, preset
 from botlab.experiments.calibrate.run import run_calibration
@@ -194,6 +195,9 @@ class JumpingOdometry:
 
     def reset_odometry(self) -> None:
         self._robot.reset_odometry()
+
+    def run_plan(self, steps):  # the jump sits between robot and host: the plan tick by tick
+        return run_plan_stepwise(self, steps)
 
 
 @pytest.mark.parametrize("jump_m", [0.3, math.nan])

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from botlab.metrics import step_metrics
+from botlab.metrics import derivative, step_metrics
 
 TAU = 0.1
 T_END = 2.0
@@ -77,3 +77,18 @@ def test_bad_setpoint_refused(setpoint):
 def test_mismatched_arrays_refused():
     with pytest.raises(ValueError, match="same length"):
         step_metrics([0, 1, 2], [0, 1], 1.0)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 101])
+def test_derivative_is_numpys_gradient_on_uneven_samples(n):
+    # a second method: numpy's own (general, slower) gradient
+    rng = np.random.default_rng(n)
+    t = np.cumsum(rng.uniform(0.015, 0.025, n))  # jittered 20 ms ticks
+    y = np.sin(3.0 * t) + rng.normal(0.0, 0.01, n)
+    np.testing.assert_allclose(derivative(y, t), np.gradient(y, t), rtol=1e-12, atol=1e-12)
+
+
+def test_derivative_of_a_quadratic_is_exact_inside():
+    # second order inside: exact for a parabola, whatever the spacing
+    t = np.array([0.0, 0.02, 0.045, 0.06, 0.1])
+    np.testing.assert_allclose(derivative(3.0 * t ** 2, t)[1:-1], 6.0 * t[1:-1], rtol=1e-12)

@@ -171,7 +171,7 @@ def test_a_bad_html_path_is_refused_before_anything_runs(tmp_path, capsys, monke
 
 
 def test_a_page_that_fails_to_render_leaves_the_old_file(tmp_path, capsys, monkeypatch):
-    import botlab.report.render as render
+    import botlab.report.parallel as render  # the page's figures are drawn there
 
     out = tmp_path / "page.html"
     out.write_text("old page\n")

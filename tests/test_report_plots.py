@@ -110,3 +110,112 @@ def test_bad_data_names_the_figure_and_the_fault(kind, data, message):
     text = str(info.value)
     assert text.startswith(f"figure 'broken' (kind '{kind}'): ")
     assert message in text
+
+
+# --- layout and speed (docs/report.md, "Speed") ---
+
+def _drawn(figure):
+    """render_png's matplotlib figure, kept: every plot ends in plots._png."""
+    from botlab.report import plots
+
+    kept = []
+    original = plots._png
+
+    def keep(mpl_figure, **options):
+        kept.append(mpl_figure)
+        return original(mpl_figure, **options)
+
+    plots._png = keep
+    try:
+        png = render_png(figure)
+    finally:
+        plots._png = original
+    return kept[0], png
+
+
+def _awkward_figures():
+    """Figures whose labels reach far: long negative tick labels, an offset
+    text (1e-6 and +1e4 scales), rotated bar categories, a stacked trio."""
+    t = np.linspace(0, 1, 60)
+    tiny = [{"label": "a", "y": 1e-6 * t}, {"label": "b", "y": -2e-6 * t}]
+    yield Figure("offset", "c", "timeseries", {"t": t, "ylabels": ["tiny (m)"], "series": tiny})
+    yield Figure("shifted", "c", "timeseries", {"t": 1e4 + t, "ylabels": ["big (m)"], "xlabel": "clock (s)",
+                                                "series": [{"y": -123456.7 + t}]})
+    yield Figure("trio", "c", "timeseries", {"t": t, "ylabels": ["a (m)", "b (rad)", "c (V)"],
+                                             "series": [{"y": -1000 * t, "axis": 0}, {"y": t, "axis": 1},
+                                                        {"y": 12 - t, "axis": 2}]})
+    yield Figure("rotated", "c", "bars", {"categories": [f"category number {k} with a long name" for k in range(4)],
+                                          "groups": [{"values": [1.0, -2.0, 3.0, None]}], "ylabel": "e (m)"})
+    yield Figure("maze", "c", "xy", {"paths": [{"x": [-3.0, 8.0], "y": [-0.2, 4.6]}], "walls": [[0, 0, 5.5, 0.1]]})
+    yield from sample_figures().values()
+
+
+@pytest.mark.parametrize("figure", list(_awkward_figures()), ids=lambda f: f.name)
+def test_every_label_is_inside_the_canvas_with_constrained_layouts_margins(figure):
+    mpl_figure, png = _drawn(figure)
+    renderer = mpl_figure.canvas.get_renderer()
+    width, height = png_size(png)
+    # everything drawn, legends and labels included, measured by matplotlib after the draw
+    ink = mpl_figure.get_tightbbox(renderer).transformed(mpl_figure.dpi_scale_trans)
+    assert ink.x0 >= 0 and ink.y0 >= 0 and ink.x1 <= width and ink.y1 <= height
+    # and the margins are tight: the labels come to within a pad or two of each edge,
+    # as constrained layout (3 pt pad) puts them
+    pad_px = 3 / 72 * 110
+    assert ink.x0 <= 2.5 * pad_px and ink.y0 <= 2.5 * pad_px
+    assert width - ink.x1 <= 2.5 * pad_px and height - ink.y1 <= 2.5 * pad_px
+
+
+def test_stacked_axes_share_their_frame_edges_and_do_not_overlap():
+    figure = next(f for f in _awkward_figures() if f.name == "trio")
+    mpl_figure, _ = _drawn(figure)
+    renderer = mpl_figure.canvas.get_renderer()
+    frames = [ax.get_window_extent(renderer) for ax in mpl_figure.axes]
+    assert len({round(b.x0, 6) for b in frames}) == 1 and len({round(b.x1, 6) for b in frames}) == 1
+    assert len({round(b.height, 6) for b in frames}) == 1  # equal heights
+    for upper, lower in zip(mpl_figure.axes, mpl_figure.axes[1:]):
+        # the upper axes' decorations (tick marks) end above the lower one's (tick labels, offset text)
+        assert upper.get_tightbbox(renderer).y0 > lower.get_tightbbox(renderer).y1
+
+
+def test_a_figure_from_the_template_is_byte_identical_to_one_made_from_scratch(monkeypatch):
+    from botlab.report import plots
+
+    figures = list(_awkward_figures())
+    templated = [render_png(f) for f in figures]
+    templated_reversed = [render_png(f) for f in reversed(figures)][::-1]
+
+    def from_scratch(n_axes=1):
+        mpl_figure = plots._blank_figure(n_axes)
+        return mpl_figure, list(mpl_figure.axes)
+    monkeypatch.setattr(plots, "_new_axes", from_scratch)
+    assert [render_png(f) for f in figures] == templated  # the template changes nothing
+    assert templated_reversed == templated                # nor does what was drawn before
+
+
+def test_the_png_is_opaque_rgb_with_no_text_chunks():
+    png = render_png(next(iter(sample_figures().values())))
+    assert png[25] == 2  # IHDR colour type 2: RGB (the canvas is opaque), 8 bits
+    assert png[24] == 8
+    for chunk in (b"tEXt", b"zTXt", b"iTXt", b"tIME"):
+        assert chunk not in png  # no date, no software name: the bytes are the pixels'
+
+
+def test_a_figure_copied_from_the_template_names_its_transforms_parents_by_live_ids():
+    # An unpickled transform keeps its parents under the ids they had when the
+    # template was pickled.  Were the template freed, a new object could take
+    # one of those ids and, made a parent under it, replace the old parent,
+    # which would stop hearing of changes (the axes moved by the layout): a
+    # label drawn at the old place, once in a few thousand figures.
+    import gc
+
+    from matplotlib.transforms import TransformNode
+
+    from botlab.report import plots
+
+    plots._TEMPLATES.clear()
+    copies = [plots._new_axes(n_axes) for n_axes in (1, 2)]
+    gc.collect()
+    nodes = [o for o in gc.get_objects() if isinstance(o, TransformNode)]
+    live = {id(o) for o in nodes}
+    stale = [k for node in nodes for k in node._parents if k not in live]
+    assert stale == [] and len(copies) == 2

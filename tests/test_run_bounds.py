@@ -13,6 +13,7 @@ import pytest
 
 from botlab.cli import main
 from botlab.core.drive import DriveCommand
+from botlab.robot.plan import run_plan_stepwise
 from botlab.experiments.maneuvers import drive_distance, leg_time_limit_s, turn_angle
 from botlab.experiments.maze.world import parse_maze
 from botlab.robot.config import firmware_config
@@ -124,6 +125,9 @@ class _Stuck:
 
     def advance(self, duration_s):
         return self._robot.advance(duration_s)
+
+    def run_plan(self, steps):  # a robot with only command() and advance(): the plan tick by tick
+        return run_plan_stepwise(self, steps)
 
 
 def test_umbmark_on_a_15_m_square_measures_the_true_e_d(tmp_path, capsys):

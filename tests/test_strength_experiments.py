@@ -6,9 +6,9 @@ docs/lab.md reports seed 1: frame-advanced 0.5 m/s settling 0.19 s, rise 0.13 s,
 overshoot 1.5 %, steady-state error -0.0004 m/s; calibrated open loop -0.2 %;
 odometry 1 m straight -0.07 %, 2 pi rotation +0.28 %.  Each experiment takes a
 few milliseconds, so ten seeds (each with its own calibration, as the lab does)
-cost about 0.5 s.  Measured over seeds 1-10 when this test was written:
-settling (true velocity) 0.182-0.202 s, rise 0.133-0.137 s, overshoot 1.00-1.83 %,
-|steady-state error| <= 0.00044 m/s, open loop |error| 0.16-0.25 %.
+cost about 0.5 s.  Measured over seeds 1-30 since the steps are plans
+(commanded on a tick, issue 13): settling (true velocity) 0.179-0.183 s, rise
+0.131-0.136 s, overshoot at most 1.70 %, |steady-state error| <= 0.00056 m/s.
 """
 
 from __future__ import annotations
@@ -57,32 +57,23 @@ def per_seed(mbot105):
 def test_frame_advanced_step_over_seeds_is_near_the_documented_figures(per_seed):
     for seed, runs in per_seed.items():
         m, true = runs["advanced"].metrics, runs["advanced"].true_metrics
-        # settling on the true velocity: documented 0.19 s, worst of 30 seeds 0.202 s; bound 0.25 s (1.24x)
+        # settling on the true velocity: documented 0.19 s, worst of 30 seeds 0.183 s; bound 0.25 s (1.37x)
         assert true.settling_time_s <= 0.25, seed
-        # rise: documented 0.13 s, 0.133-0.137 s over the seeds; bound 0.15 s (1.1x); and not faster
+        # rise: documented 0.13 s, 0.131-0.136 s over the seeds; bound 0.15 s (1.1x); and not faster
         # than the wheels can: 0.12 s
         assert 0.12 <= m.rise_time_s <= 0.15, seed
-        # overshoot: documented 1.5 %, worst over the seeds 1.83 %; bound 2.5 % (1.37x of the worst)
+        # overshoot: documented 1.5 %, worst over the seeds 1.70 %; bound 2.5 % (1.47x of the worst)
         assert 0.0 <= m.overshoot_pct <= 2.5, seed
-        # steady-state error: documented -0.0004 m/s (0.09 %), worst 0.00044; bound 0.0006 m/s (1.4x)
+        # steady-state error: documented -0.0004 m/s (0.09 %), worst of 30 seeds 0.00056; bound 0.0006 m/s
         assert abs(m.steady_state_error) <= 0.0006, seed
 
 
 def test_measured_settling_over_seeds_meets_the_target(per_seed):
-    # The measured (encoder) settling: documented 0.19 s, 0.19-0.215 s over seeds 1-30 but for
-    # seed 7 (below).  Bound 0.25 s (1.16x of 0.215), on every seed but 7.
+    # The measured (encoder) settling: documented 0.19 s, 0.187-0.192 s over seeds 1-30 since the
+    # step is commanded on a tick (seed 7 was 0.499 s before: docs/reliability.md, "Known limits").
+    # Bound 0.25 s (1.3x of 0.192), on every seed.
     for seed, runs in per_seed.items():
-        if seed != 7:
-            assert runs["advanced"].metrics.settling_time_s <= 0.25, seed
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "reported defect: on seed 7 the measured (encoder) settling is 0.499 s, over the issue's 0.4 s "
-    "target, although the true velocity settles in 0.20 s: one encoder count per 20 ms tick is "
-    "8.5 mm/s, nearly the whole +-2 % band (10 mm/s at 0.5 m/s), so one late quantisation step "
-    "re-exits the band"))
-def test_measured_settling_on_seed_7_meets_the_target(per_seed):
-    assert per_seed[7]["advanced"].metrics.settling_time_s <= 0.4
+        assert runs["advanced"].metrics.settling_time_s <= 0.25, seed
 
 
 def test_calibrated_open_loop_holds_the_speed_over_seeds(per_seed):

@@ -337,16 +337,13 @@ def test_refused_input_writes_no_file(tmp_path, capsys):
 
 def test_an_interrupted_run_leaves_no_file(tmp_path, monkeypatch, capsys):
     path = tmp_path / "interrupted.mcap"
-    advance = SimRobot.advance
-    calls = []
+    run_plan = SimRobot.run_plan
 
-    def interrupted(self, duration_s):
-        calls.append(duration_s)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        return advance(self, duration_s)
+    def interrupted(self, steps):
+        run_plan(self, steps)  # the run happened, but Ctrl-C came before its rows were handed back
+        raise KeyboardInterrupt
 
-    monkeypatch.setattr(SimRobot, "advance", interrupted)
+    monkeypatch.setattr(SimRobot, "run_plan", interrupted)
     assert main(["maze", "--world", "square", "--mcap", str(path)]) == 130
     assert list(tmp_path.iterdir()) == []
 

@@ -19,6 +19,7 @@ static botlab_drive_loop_gains_t loop_gains(float kp, float ki, float kd, float 
     g.kd = kd;
     g.d_cutoff_hz = d_cutoff_hz;
     g.integral_limit = integral_limit;
+    g.tracking_time_s = 0.0f; /* the report's loops: CLAMP anti-windup */
     return g;
 }
 
@@ -159,7 +160,8 @@ botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, botlab_f
 
 /* The PID of one loop: output limits per the header (duty +-1 for the
  * wheels, +-out_limit for the frame loops), integral +-integral_limit,
- * CLAMP anti-windup, derivative on measurement. */
+ * derivative on measurement; CLAMP anti-windup, or back-calculation when a
+ * tracking time is given (0 keeps the report's loops exactly as they were). */
 static botlab_pid_config_t loop_pid_config(const botlab_drive_loop_gains_t *g, float dt_s,
                                            float out_limit)
 {
@@ -174,8 +176,9 @@ static botlab_pid_config_t loop_pid_config(const botlab_drive_loop_gains_t *g, f
     pc.integral_min = -g->integral_limit;
     pc.integral_max = g->integral_limit;
     pc.integral_band = g->integral_band;
-    pc.tracking_time_s = 0.0f;
-    pc.antiwindup = BOTLAB_PID_ANTIWINDUP_CLAMP;
+    pc.tracking_time_s = g->tracking_time_s;
+    pc.antiwindup = g->tracking_time_s > 0.0f ? BOTLAB_PID_ANTIWINDUP_BACK_CALCULATION
+                                              : BOTLAB_PID_ANTIWINDUP_CLAMP;
     pc.derivative = BOTLAB_PID_DERIVATIVE_ON_MEASUREMENT;
     return pc;
 }

@@ -261,6 +261,37 @@ TEST_F(DriveTest, LoopPidsAreConfiguredAsTheHeaderSays)
     EXPECT_EQ(drive.turn_pid.cfg.antiwindup, BOTLAB_PID_ANTIWINDUP_CLAMP);
 }
 
+// A loop's tracking time > 0 selects back-calculation anti-windup with that
+// Tt (pid.h).  Saturated first step of the left wheel, e = 0.5 - (-1) = 1.5,
+// no feed-forward, D = 0 on a first step:
+//   I = Ki e dt = 0.4 * 1.5 * 0.02 = 0.012;  u = 1.2 * 1.5 + 0.012 = 1.812;
+//   out = 1;  back-calculation: I += dt / Tt (out - u) = 0.012 + 0.2 (1 - 1.812)
+//   = -0.1504 with Tt = 0.1 s; CLAMP (Tt = 0) keeps I = 0.012.
+TEST_F(DriveTest, TrackingTimeSelectsBackCalculation)
+{
+    botlab_drive_config_t cfg = make_config(BOTLAB_GAINS_WHEEL_PID);
+    cfg.gains.left_wheel.tracking_time_s = 0.1f;
+    init(cfg);
+    EXPECT_EQ(drive.left_pid.cfg.antiwindup, BOTLAB_PID_ANTIWINDUP_BACK_CALCULATION);
+    EXPECT_FLOAT_EQ(drive.left_pid.tracking_time_s, 0.1f);
+    EXPECT_EQ(drive.right_pid.cfg.antiwindup, BOTLAB_PID_ANTIWINDUP_CLAMP);
+    command(wheels(BOTLAB_DRIVE_WHEEL_PID, 0.5f, 0.5f));
+    const botlab_drive_output_t out = step(-1.0f, -1.0f);
+    EXPECT_EQ(out.duty_left, 1.0f);
+    EXPECT_NEAR(botlab_pid_integral(&drive.left_pid), 0.012f + 0.2f * (1.0f - 1.812f), 1e-6f);
+    EXPECT_NEAR(botlab_pid_integral(&drive.right_pid), 0.012f, 1e-7f);
+}
+
+TEST(DrivePresets, ReportLoopsUseClampAntiWindup)
+{
+    for (int p = 0; p < BOTLAB_GAINS_PRESET_COUNT; ++p) {
+        const botlab_drive_gains_t g = botlab_drive_preset_gains(static_cast<botlab_gains_preset_t>(p));
+        for (const botlab_drive_loop_gains_t *l : {&g.left_wheel, &g.right_wheel, &g.forward, &g.turn}) {
+            EXPECT_EQ(l->tracking_time_s, 0.0f);
+        }
+    }
+}
+
 // ------------------------------------------------------------------- PWM
 
 TEST_F(DriveTest, NoCommandGivesZeroDuty)

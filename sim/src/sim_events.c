@@ -5,7 +5,7 @@
 #include <math.h>
 #include <stddef.h>
 
-static bool command_finite(const botlab_drive_command_t *c)
+bool botlab_sim_command_finite(const botlab_drive_command_t *c)
 {
     return isfinite(c->vx_m_s) && isfinite(c->wz_rad_s) && isfinite(c->left_m_s) &&
            isfinite(c->right_m_s) && isfinite(c->duty_left) && isfinite(c->duty_right);
@@ -69,7 +69,7 @@ static botlab_status_t check_event(const botlab_sim_event_t *e, double last_s, b
         if ((int)e->command.mode < 0 || (int)e->command.mode >= BOTLAB_DRIVE_MODE_COUNT) {
             return botlab_field_path_set(where, BOTLAB_ERR_MODE, "command.mode");
         }
-        if (!command_finite(&e->command)) {
+        if (!botlab_sim_command_finite(&e->command)) {
             return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "command");
         }
     }

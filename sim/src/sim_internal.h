@@ -22,6 +22,13 @@ botlab_status_t botlab_sim_path_prefix_index(botlab_field_path_t *where, botlab_
 
 /* sim_events.c: applies the events due at t_s (time <= t_s). */
 void botlab_sim_apply_events(botlab_sim_t *sim, double t_s);
+/* Every set-point of the command finite (a plan's or a schedule's). */
+bool botlab_sim_command_finite(const botlab_drive_command_t *c);
+
+/* sim_plan.c: the plan's host step after the tick at t_s, whose row (the
+ * sim's last_row) is row_index of the call's log; start enters its first step. */
+void botlab_sim_plan_tick(botlab_sim_t *sim, double t_s, uint32_t row_index);
+void botlab_sim_plan_start(botlab_sim_t *sim, botlab_sim_plan_t *plan);
 
 /* sim_kernel.c */
 /* The terrain under each wheel from the regions (or the base terrain). */

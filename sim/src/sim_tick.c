@@ -108,6 +108,9 @@ static void tick_into(botlab_sim_t *sim, double t_s, sim_log_sink_t *sink)
         } else {
             sink->overflow = true;
         }
+        if (sim->plan != NULL) {
+            botlab_sim_plan_tick(sim, t_s, sink->written - 1u);
+        }
     }
 }
 
@@ -206,6 +209,9 @@ botlab_status_t botlab_sim_advance(botlab_sim_t *sim, double duration_s, botlab_
             continue;
         }
         general_step(sim, &sink);
+        if (sim->plan != NULL && sim->plan->done) {
+            break;
+        }
     }
     if (rows != NULL) {
         *rows = sink.written;
@@ -229,6 +235,22 @@ botlab_status_t botlab_sim_run(botlab_sim_t *sim, const botlab_sim_event_t *even
         return st;
     }
     return botlab_sim_advance(sim, duration_s, log, capacity, rows);
+}
+
+botlab_status_t botlab_sim_run_plan(botlab_sim_t *sim, botlab_sim_plan_t *plan, botlab_sim_log_row_t *log,
+                                    uint32_t capacity, uint32_t *rows)
+{
+    botlab_status_t st;
+    if (rows != NULL) {
+        *rows = 0;
+    }
+    if (sim == NULL || plan == NULL) {
+        return BOTLAB_ERR_NULL;
+    }
+    botlab_sim_plan_start(sim, plan);
+    st = botlab_sim_advance(sim, botlab_sim_plan_max_duration_s(plan, sim->period_s), log, capacity, rows);
+    sim->plan = NULL;
+    return st;
 }
 
 uint32_t botlab_sim_max_rows(const botlab_sim_t *sim, double duration_s)

@@ -34,12 +34,30 @@ class StepMetrics:
         return asdict(self)
 
 
+def derivative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """dy/dt on samples at uneven times: np.gradient(y, t)'s values (second
+    order inside, first order at the ends), without its generality's cost
+    (a step's true-velocity metrics take this thousands of times)."""
+    y = np.asarray(y, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if y.size < 2:
+        return np.gradient(y, t) if y.size else y.copy()
+    h = t[1:] - t[:-1]
+    out = np.empty_like(y)
+    out[0] = (y[1] - y[0]) / h[0]
+    out[-1] = (y[-1] - y[-2]) / h[-1]
+    if y.size > 2:
+        h0, h1 = h[:-1], h[1:]  # the spacing before and after each inner sample
+        h0_2, h1_2 = h0 * h0, h1 * h1
+        out[1:-1] = (h0_2 * y[2:] - h1_2 * y[:-2] + (h1_2 - h0_2) * y[1:-1]) / (h0 * h1 * (h0 + h1))
+    return out
+
+
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float:
     """First time y reaches `level` (y normalised so the step is upwards)."""
-    above = np.nonzero(y >= level)[0]
-    if above.size == 0:
+    k = int((y >= level).argmax())
+    if not y[k] >= level:  # argmax of all-False is 0
         return math.nan
-    k = int(above[0])
     if k == 0:
         return float(t[0])
     y0, y1 = y[k - 1], y[k]
@@ -53,9 +71,9 @@ def rise_time(t: np.ndarray, y_norm: np.ndarray, low: float = 0.1, high: float =
 def settling_time(t: np.ndarray, y_norm: np.ndarray, band: float = 0.02) -> float:
     """Time from t[0] after which |y_norm - 1| <= band for good; nan if never settled."""
     outside = np.abs(y_norm - 1.0) > band
-    if not outside.any():
+    k = outside.size - 1 - int(outside[::-1].argmax())  # the last sample outside the band
+    if not outside[k]:
         return 0.0
-    k = int(np.nonzero(outside)[0][-1])
     if k == len(t) - 1:
         return math.nan
     # interpolate where the error re-enters the band between samples k and k+1
@@ -76,14 +94,20 @@ def step_metrics(t: ArrayLike, y: ArrayLike, setpoint: float, tail_fraction: flo
     if not 0.0 < tail_fraction <= 1.0:
         raise ValueError(f"tail_fraction must be in (0, 1], got {tail_fraction}")
     y_norm = y / setpoint
-    error = setpoint - y
+    abs_error = np.abs(setpoint - y)
     tail = y[int(math.floor((1.0 - tail_fraction) * y.size)):]
-    peak = float(np.max(y_norm))
+    peak = float(y_norm.max())
+    dt = t[1:] - t[:-1]
     return StepMetrics(
         rise_time_s=rise_time(t, y_norm),
         overshoot_pct=max(0.0, 100.0 * (peak - 1.0)),
         settling_time_s=settling_time(t, y_norm, band),
-        steady_state_error=float(setpoint - np.mean(tail)),
-        iae=float(np.trapezoid(np.abs(error), t)),
-        itae=float(np.trapezoid((t - t[0]) * np.abs(error), t)),
+        steady_state_error=float(setpoint - tail.sum() / tail.size),
+        iae=_trapezoid(abs_error, dt),
+        itae=_trapezoid((t - t[0]) * abs_error, dt),
     )
+
+
+def _trapezoid(f: np.ndarray, dt: np.ndarray) -> float:
+    """np.trapezoid(f, t) with dt = diff(t), in one dot product."""
+    return 0.5 * float(dt.dot(f[1:] + f[:-1]))

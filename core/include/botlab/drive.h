@@ -38,8 +38,10 @@
  * any body set-point, and turned back by inverse kinematics, so acceleration
  * limits and saturation apply to every velocity command.
  *
- * Every loop is a botlab_pid (CLAMP anti-windup, derivative on measurement,
- * D low-pass at d_cutoff_hz, integral clamped to +-integral_limit):
+ * Every loop is a botlab_pid (derivative on measurement, D low-pass at
+ * d_cutoff_hz, integral clamped to +-integral_limit; CLAMP anti-windup, or
+ * BACK_CALCULATION with Tt = tracking_time_s when that is > 0, the value
+ * `botlab tune` chooses by rule):
  *   wheel loops   output duty, limits [-1, 1] (feed-forward included);
  *   forward loop  output m/s,   limits +-2 max_wheel_speed;
  *   turn loop     output rad/s, limits +-4 max_wheel_speed / wheel_base.
@@ -171,7 +173,9 @@ typedef struct {
     F(float, integral_limit, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "output", \
       "the integral term is clamped to [-integral_limit, +integral_limit]") \
     F(float, integral_band, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "error", \
-      "integrate only while |error| <= band (pid.h); 0 = always")
+      "integrate only while |error| <= band (pid.h); 0 = always") \
+    F(float, tracking_time_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "s", \
+      "back-calculation anti-windup with this tracking time Tt (pid.h); 0 = CLAMP anti-windup")
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_LOOP_GAINS_FIELDS)

@@ -1,4 +1,5 @@
-// Bindings of the path follower (core/include/botlab/path_follower.h).
+// Bindings of the host-side controllers: the path follower
+// (core/include/botlab/path_follower.h) and the maneuvers (maneuver.h).
 //
 // The C follower keeps a pointer to a caller-owned path: the handle owns a
 // copy of the waypoints, so the Python list may go away after construction.
@@ -13,6 +14,7 @@
 #include <vector>
 
 extern "C" {
+#include "botlab/maneuver.h"
 #include "botlab/path_follower.h"
 }
 
@@ -97,4 +99,40 @@ void bind_path(nb::module_ &m)
         .def_prop_ro("status", [](const PathFollower &p) { return botlab_path_follower_status(&p.state); })
         .def_prop_ro("n_waypoints", [](const PathFollower &p) { return p.state.n_waypoints; })
         .def_prop_ro("config", [](const PathFollower &p) { return p.state.cfg; });
+
+    BOTLAB_BIND_ENUM(m, botlab_maneuver_kind_t, "ManeuverKind", "drive a distance or turn an angle",
+                     BOTLAB_MANEUVER_KIND_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_maneuver_status_t, "ManeuverStatus", "how a maneuver stands",
+                     BOTLAB_MANEUVER_STATUS_VALUES);
+    using MC = botlab_maneuver_config_t;
+    auto mconfig = params_bind::config_class<MC>(m, "ManeuverConfigC", botlab_maneuver_default_config,
+                                                 "a drive or turn leg on odometry (maneuver.h)");
+    BOTLAB_BIND_FIELDS(mconfig, botlab_maneuver_config_t, BOTLAB_MANEUVER_CONFIG_FIELDS);
+    using MO = botlab_maneuver_output_t;
+    nb::class_<MO>(m, "ManeuverOutputC")
+        .def(nb::init<>())
+        .def_ro("vx_m_s", &MO::vx_m_s)
+        .def_ro("wz_rad_s", &MO::wz_rad_s)
+        .def_ro("status", &MO::status)
+        .def_ro("progress", &MO::progress);
+    nb::class_<botlab_maneuver_t>(m, "ManeuverC")
+        .def("__init__", [](botlab_maneuver_t *self, const MC &cfg) {
+            validate_or_raise(cfg, botlab_maneuver_validate, "ManeuverConfig");
+            new (self) botlab_maneuver_t{};
+            botlab_check(botlab_maneuver_init(self, &cfg), "Maneuver", nullptr);
+        }, nb::arg("config"))
+        .def("start", [](botlab_maneuver_t &mv, float x, float y, float heading_unwrapped) {
+            botlab_check(botlab_maneuver_start(&mv, x, y, heading_unwrapped), "Maneuver.start", nullptr);
+        }, nb::arg("x_m"), nb::arg("y_m"), nb::arg("heading_unwrapped_rad"))
+        .def("step", [](botlab_maneuver_t &mv, float x, float y, float heading_unwrapped, float elapsed_s) {
+            MO out{};
+            const botlab_status_t st = botlab_maneuver_step(&mv, x, y, heading_unwrapped, elapsed_s, &out);
+            return nb::make_tuple(st, out);
+        }, nb::arg("x_m"), nb::arg("y_m"), nb::arg("heading_unwrapped_rad"), nb::arg("elapsed_s"));
+}
+
+// The follower a plan step drives (bind_sim.cpp builds plans of them).
+botlab_path_follower_t *path_follower_state(nb::handle follower)
+{
+    return &nb::cast<PathFollower &>(follower).state;
 }

@@ -8,6 +8,7 @@
 
 extern "C" {
 #include "botlab/params.h"
+#include "botlab/path_follower.h"
 #include "botlab/status.h"
 }
 
@@ -23,6 +24,10 @@ void bind_gyro(nb::module_ &m);
 void bind_mbot(nb::module_ &m);
 void bind_path(nb::module_ &m);
 void bind_sim(nb::module_ &m);
+
+// The C state of a botlab._core.PathFollowerC (bind_path.cpp), which owns
+// it and its path: a plan step (bind_sim.cpp) drives it.
+botlab_path_follower_t *path_follower_state(nb::handle follower);
 
 // Raises ValueError("<what>.<field>: <reason>") for a non-OK status, so the
 // Python API names the field that C validation refused.

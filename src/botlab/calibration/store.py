@@ -8,7 +8,8 @@
     [left.reverse] [right.forward] [right.reverse]   likewise
     [odometry]        left_radius_factor, right_radius_factor, wheel_base_factor,
                       distance_scale                      (optional; 1 = none)
-    [gains.<loop>]    kp, ki, kd, d_cutoff_hz, integral_limit, integral_band (optional)
+    [gains.<loop>]    kp, ki, kd, d_cutoff_hz, integral_limit, integral_band, tracking_time_s
+                      (optional; tracking_time_s defaults to 0, CLAMP anti-windup)
 
 A failed or interrupted write never replaces the previous file (atomic rename).
 """
@@ -30,12 +31,16 @@ from botlab.robot.profile import DIRECTIONS, WHEELS, MotorLines, read_line
 from botlab.tomlkeys import ConfigFileError, Table, WrongFileKind, load_toml
 
 GAIN_LOOPS = ("left_wheel", "right_wheel", "forward", "turn")
+# a [gains.<loop>] table's keys: the rows of drive.h's loop-gains table
+GAIN_KEYS = ("kp", "ki", "kd", "d_cutoff_hz", "integral_limit", "integral_band", "tracking_time_s")
 # [meta]: where the file came from.  The tools write these; any other key is
 # refused like a typo anywhere else in the file.
 META_KEYS = (
     "robot", "terrain", "seed", "date", "botlab_version", "source", "duty_step", "step_s", "repeats",
     "umbmark_date", "umbmark_botlab_version", "umbmark_seed", "umbmark_side_m", "umbmark_runs", "umbmark_terrain",
     "umbmark_source", "umbmark_e_d", "umbmark_e_b", "umbmark_emax_syst_before_m", "umbmark_emax_syst_after_m",
+    "tune_date", "tune_botlab_version", "tune_seed", "tune_loop", "tune_terrain", "tune_robust", "tune_plants",
+    "tune_source", "tune_itae_before", "tune_itae_after",
 )
 # UMBmark-style corrections outside this band are a measurement fault, not a robot.
 PLAUSIBLE_FACTOR = (0.9, 1.1)
@@ -137,7 +142,7 @@ def load_calibration(path: str | os.PathLike[str]) -> Calibration:
     if root.has("gains"):
         g = root.table("gains")
         gains = DriveGains(*(LoopGains(**{k: g.table(loop).float(k, 0.0, non_negative=True)
-                                          for k in ("kp", "ki", "kd", "d_cutoff_hz", "integral_limit", "integral_band")})
+                                          for k in GAIN_KEYS})
                              for loop in GAIN_LOOPS))
     meta_table = root.table("meta", required=False)
     meta_table.only(META_KEYS)

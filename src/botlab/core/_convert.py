@@ -8,6 +8,7 @@ serves every module and C's own validation stays the single source of truth.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import enum
 import typing
 from typing import Any
@@ -44,6 +45,14 @@ def to_c(config: Any, where: str | None = None) -> Any:
         except TypeError as error:
             raise ValueError(f"{field_where}: expected a number, got {value!r}") from error
     return c_struct
+
+
+@functools.lru_cache(maxsize=1024)
+def to_c_cached(config: Any) -> Any:
+    """to_c of a frozen (hashable) config, converted once: a command re-sent
+    every tick, a plan run thousands of times.  The C struct is shared:
+    pass it to C (which copies it), never change it."""
+    return to_c(config)
 
 
 def from_c(config_type: type, c_struct: Any) -> Any:

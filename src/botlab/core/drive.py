@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 from botlab import _core
 from botlab.core.params import config_dataclass
 from botlab.core._convert import enum_value, from_c, to_c
@@ -12,8 +14,9 @@ LoopGains = config_dataclass(_core.DriveLoopGainsC, __name__)  # the C table: dr
 DriveGains = config_dataclass(_core.DriveGainsC, __name__)  # the C table: drive.h
 
 
+@functools.lru_cache(maxsize=None)
 def preset_gains(name: str) -> DriveGains:
-    """The report's gain tables, as the core defines them."""
+    """The report's gain tables, as the core defines them (a frozen value, read once)."""
     preset = enum_value(_core.GainsPreset, name, "gains preset")
     return from_c(DriveGains, _core.drive_preset_gains(preset))
 

@@ -40,3 +40,7 @@ class PathFollower:
 
     def reset(self) -> None:
         self._c.reset()
+
+    @property
+    def n_waypoints(self) -> int:
+        return self._c.n_waypoints

@@ -30,6 +30,8 @@ from botlab.experiments.square.run import run_square
 from botlab.experiments.square.section import square_section
 from botlab.experiments.step.run import REPORT_ANGULAR_STEPS, REPORT_LINEAR_STEPS, run_step
 from botlab.experiments.step.section import frame_section, open_closed_section
+from botlab.experiments.tuning.run import run_tuning
+from botlab.experiments.tuning.section import tuning_section
 from botlab.experiments.umbmark.run import true_corrections
 from botlab.experiments.umbmark.section import umbmark_section
 from botlab.report import Section
@@ -171,6 +173,11 @@ def _umbmark_section(experiment: Experiment, ctx: LabContext, results: tuple[lis
     return umbmark_section(experiment, runs, truths)
 
 
+def _tuning(ctx: LabContext):
+    # the wheel loop tuned nominally and robustly, on the lab's calibrations: about 1 s
+    return run_tuning(ctx.profiles(), ctx.profile.name, ctx.calibrations, seed=ctx.seed)
+
+
 # ---------------------------------------------------------------- the registry, in the report's order
 
 CALIBRATE = Experiment("calibrate", "Wheel speed calibration", _calibrate, _calibrate_section)
@@ -187,10 +194,12 @@ COMPARISON = Experiment("comparison", "Open loop against feedback, on mat and sa
                         lambda experiment, ctx, rows: comparison_section(experiment, rows))
 MAZE = Experiment("maze", "Maze drive", _maze, _maze_section)
 UMBMARK = Experiment("umbmark", "UMBmark odometry calibration", _umbmark, _umbmark_section)
+TUNING = Experiment("tuning", "Tuning the wheel loop by measurement", _tuning,
+                    lambda experiment, ctx, run: tuning_section(experiment, run))
 
 EXPERIMENTS: tuple[Experiment, ...] = (CALIBRATE, OPEN_CLOSED, FRAME, ODOMETRY, GYRODOMETRY, SQUARE, COMPARISON,
-                                       MAZE, UMBMARK)
+                                       MAZE, UMBMARK, TUNING)
 BY_KEY: dict[str, Experiment] = {e.key: e for e in EXPERIMENTS}
 
 __all__ = ["BY_KEY", "CALIBRATE", "COMPARISON", "EXPERIMENTS", "Experiment", "FRAME", "GYRODOMETRY", "MAZE",
-           "ODOMETRY", "OPEN_CLOSED", "SQUARE", "UMBMARK"]
+           "ODOMETRY", "OPEN_CLOSED", "SQUARE", "TUNING", "UMBMARK"]

@@ -6,12 +6,19 @@ and names the figure in any error.  Data layouts are in docs/report.md.
 Size: 7 x 3.5 in at 110 dpi, i.e. 770 x 385 px; a "timeseries" with n >= 2
 stacked axes is 7 x 2.4n in (770 x 264n px).  matplotlib's object API with the
 Agg canvas only: no pyplot, no global figure state, no display.
+
+Speed (docs/report.md, "Speed"): a figure is laid out once from its axes'
+tight boxes (``_fit_margins``: constrained layout's margins, without its
+solver and the second draw ``savefig`` makes for it), drawn once, and its
+opaque RGB pixels are encoded by Pillow.  The bytes depend on the figure's
+data only, never on what was drawn before in the process.
 """
 
 from __future__ import annotations
 
 import io
 import math
+import pickle
 import struct
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
@@ -21,6 +28,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure as MplFigure
 from matplotlib.patches import Rectangle
+from PIL import Image
 
 from botlab.report.model import Figure
 
@@ -40,16 +48,112 @@ def _inches(pixels: int) -> float:
     return (pixels + 0.5) / DPI
 
 
-def _new_figure(height_px: int = HEIGHT_PX) -> MplFigure:
-    figure = MplFigure(figsize=(_inches(WIDTH_PX), _inches(height_px)), dpi=DPI, layout="constrained")
+# Constrained layout's default pad (3 pt) between the decorations and the
+# canvas edge, and twice that between two stacked axes.
+PAD_PX = 3 / 72 * DPI
+# Where the axes start before _fit_margins measures them: typical final
+# margins, so that the tick positions (which follow the axes' length in pixels)
+# rarely change when the axes move to their measured place.
+_START_PX = {"left": 62.0, "right": 5.0, "bottom": 52.0, "top": 5.0, "gap": 19.0}
+_TEMPLATE_TICKS = 8  # ticks made ahead per axis (most use 6 to 9; more are made as needed): 12 cost 7 % more
+_TEMPLATES: dict[int, tuple[MplFigure, bytes]] = {}  # n_axes -> a blank figure and its pickle, see _new_axes
+PNG_COMPRESS_LEVEL = 4  # zlib: 6 (its default) costs 10 % more time for 0.5 % fewer bytes, 3 saves 1 ms for 8 % more
+
+
+def _blank_figure(n_axes: int) -> MplFigure:
+    height_px = HEIGHT_PX if n_axes == 1 else STACKED_AXIS_PX * n_axes
+    # no layout engine: _fit_margins places the axes once they hold their data
+    figure = MplFigure(figsize=(_inches(WIDTH_PX), _inches(height_px)), dpi=DPI)
     FigureCanvasAgg(figure)
+    _set_margins(figure, n_axes, _START_PX["left"], _START_PX["right"], _START_PX["bottom"], _START_PX["top"],
+                 _START_PX["gap"])
+    for ax in figure.subplots(n_axes, 1, sharex=True, squeeze=False)[:, 0]:
+        ax.xaxis.get_major_ticks(_TEMPLATE_TICKS)
+        ax.yaxis.get_major_ticks(_TEMPLATE_TICKS)
     return figure
 
 
-def _png(figure: MplFigure) -> bytes:
+def _new_axes(n_axes: int = 1) -> tuple[MplFigure, list[Axes]]:
+    """A blank figure of n_axes stacked axes (sharing x), from this process's template.
+
+    Making the axes and their ticks is a fifth of a figure's time; a copy of a
+    blank figure made once (pickled and unpickled) costs half of that.  Every
+    figure starts from the same blank state, so its bytes never depend on what
+    was drawn before (tests/test_report_plots.py checks them against a figure
+    made from scratch)."""
+    if n_axes not in _TEMPLATES:
+        template = _blank_figure(n_axes)
+        # The template stays alive: an unpickled transform keeps its parents
+        # under the template's object ids, and were those ids reused by new
+        # objects, a parent added later under the same id would replace one,
+        # whose changes (the axes moved by _fit_margins) would then not reach
+        # it: a label drawn where the axes were.
+        _TEMPLATES[n_axes] = (template, pickle.dumps(template, pickle.HIGHEST_PROTOCOL))
+    figure = pickle.loads(_TEMPLATES[n_axes][1])
+    FigureCanvasAgg(figure)
+    return figure, list(figure.axes)
+
+
+def _set_margins(figure: MplFigure, n_axes: int, left_px: float, right_px: float, bottom_px: float,
+                 top_px: float, gap_px: float) -> None:
+    width_px, height_px = figure.canvas.get_width_height()
+    axis_height_px = (height_px - top_px - bottom_px - (n_axes - 1) * gap_px) / n_axes
+    figure.subplots_adjust(left=left_px / width_px, right=1 - right_px / width_px, bottom=bottom_px / height_px,
+                           top=1 - top_px / height_px, hspace=gap_px / axis_height_px)
+
+
+def _overhang_px(ax: Axes, renderer: Any) -> tuple[float, float, float, float]:
+    """(left, right, bottom, top) px that `ax`'s decorations reach beyond its frame.
+
+    What ``Axes.get_tightbbox(for_layout_only=True)`` measures (the axes' own
+    tick labels, axis labels, offset texts, and the tick marks out of the
+    frame), without the spines and legend it also visits: the spines recompute
+    every tick (a third of the cost), the legend and lines lie inside the frame.
+    """
+    ax.apply_aspect()  # the data limits an equal aspect sets decide the ticks
+    frame = ax.get_window_extent(renderer)
+    x0, y0, x1, y1 = frame.x0, frame.y0, frame.x1, frame.y1
+    for axis in (ax.xaxis, ax.yaxis):
+        box = axis.get_tightbbox(renderer, for_layout_only=True)
+        if box is not None:
+            x0, y0, x1, y1 = min(x0, box.x0), min(y0, box.y0), max(x1, box.x1), max(y1, box.y1)
+    # ticks point out of the bottom and left spines (matplotlib's default)
+    tick_x_px = ax.xaxis.get_tick_padding() * DPI / 72 if ax.xaxis.get_ticklocs().size else 0.0
+    tick_y_px = ax.yaxis.get_tick_padding() * DPI / 72 if ax.yaxis.get_ticklocs().size else 0.0
+    return (max(frame.x0 - x0, tick_y_px), x1 - frame.x1, max(frame.y0 - y0, tick_x_px), y1 - frame.y1)
+
+
+def _fit_margins(figure: MplFigure, passes: int = 1) -> None:
+    """Margins that just hold the labels, as constrained layout chooses them.
+
+    What each axes' decorations reach beyond its frame gives the margins, plus
+    PAD_PX; stacked axes (top to bottom, one column) share the left and right
+    margins and are PAD_PX * 2 apart beyond what hangs out between them.  One
+    measurement instead of constrained layout's solver and its extra draw: the
+    same axes positions within 1.5 px on the lab's figures.  The ticks it makes
+    are the ones the draw then uses.  A second pass (as constrained layout
+    makes) where labels sit at fixed data places that move with the axes'
+    width: the rotated categories of bars.
+    """
+    renderer = figure.canvas.get_renderer()
+    for _ in range(passes):
+        overhang = [_overhang_px(ax, renderer) for ax in figure.axes]
+        between = [overhang[k][2] + overhang[k + 1][3] for k in range(len(overhang) - 1)]
+        _set_margins(figure, len(overhang), max(o[0] for o in overhang) + PAD_PX,
+                     max(o[1] for o in overhang) + PAD_PX, overhang[-1][2] + PAD_PX, overhang[0][3] + PAD_PX,
+                     max(between, default=0.0) + 2 * PAD_PX)
+
+
+def _png(figure: MplFigure, layout_passes: int = 1) -> bytes:
+    _fit_margins(figure, layout_passes)
+    figure.canvas.draw()
+    # The canvas is opaque (a white figure patch), so RGB loses nothing and is
+    # 9 % smaller than RGBA.  Pillow writes no text chunks: no date, no
+    # software name; the bytes depend on the pixels only.
+    size = figure.canvas.get_width_height()
+    rgba = Image.frombuffer("RGBA", size, figure.canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
     buffer = io.BytesIO()
-    # no "Software" text chunk: the bytes depend on the data only
-    figure.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
+    rgba.convert("RGB").save(buffer, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(DPI, DPI))
     return buffer.getvalue()
 
 
@@ -132,8 +236,7 @@ def timeseries(data: Mapping[str, Any]) -> bytes:
     if min(axis_of) < 0 or len(ylabels) != n_axes:
         raise ValueError(f"series use axes {sorted(set(axis_of))}, so 'ylabels' needs {n_axes} labels, "
                          f"it has {len(ylabels)}")
-    figure = _new_figure(HEIGHT_PX if n_axes == 1 else STACKED_AXIS_PX * n_axes)
-    axes = figure.subplots(n_axes, 1, sharex=True, squeeze=False)[:, 0]
+    figure, axes = _new_axes(n_axes)
     for i, (s, axis) in enumerate(zip(series, axis_of)):
         where = f"series[{i}]"
         ts = _vector(s["t"], f"{where}.t") if "t" in s else t
@@ -149,8 +252,7 @@ def timeseries(data: Mapping[str, Any]) -> bytes:
 
 def xy(data: Mapping[str, Any]) -> bytes:
     """Paths in the plane, over filled grey wall rectangles [x0, y0, x1, y1]."""
-    figure = _new_figure()
-    ax = figure.subplots()
+    figure, (ax,) = _new_axes()
     for k, wall in enumerate(_entries(data, "walls", required=False)):
         if len(wall) != 4:
             raise ValueError(f"walls[{k}] must be [x0, y0, x1, y1], got {wall!r}")
@@ -170,8 +272,7 @@ def xy(data: Mapping[str, Any]) -> bytes:
 
 def scatter(data: Mapping[str, Any]) -> bytes:
     """Point clouds, e.g. UMBmark's clockwise and counter-clockwise end positions."""
-    figure = _new_figure()
-    ax = figure.subplots()
+    figure, (ax,) = _new_axes()
     for i, g in enumerate(_entries(data, "groups")):
         x, y = _pair(g, "x", "y", f"groups[{i}]")
         ax.scatter(x, y, marker=g.get("marker", "o"), s=22, label=g.get("label"), zorder=3)
@@ -187,8 +288,7 @@ def calibration(data: Mapping[str, Any]) -> bytes:
 
     The i-th line takes the colour of the i-th point group.
     """
-    figure = _new_figure()
-    ax = figure.subplots()
+    figure, (ax,) = _new_axes()
     for i, p in enumerate(_entries(data, "points")):
         speed, duty = _pair(p, "speed", "duty", f"points[{i}]")
         ax.plot(speed, duty, linestyle="none", marker="o", markersize=3.5, color=f"C{i}",
@@ -212,8 +312,7 @@ def bars(data: Mapping[str, Any]) -> bytes:
     groups = _entries(data, "groups")
     if not categories or not groups:
         raise ValueError("'categories' and 'groups' must be non-empty")
-    figure = _new_figure()
-    ax = figure.subplots()
+    figure, (ax,) = _new_axes()
     slot = np.arange(len(categories), dtype=float)
     width = 0.8 / len(groups)
     for i, g in enumerate(groups):
@@ -228,7 +327,7 @@ def bars(data: Mapping[str, Any]) -> bytes:
         ax.tick_params(axis="x", labelrotation=25)
     _finish(ax, data.get("xlabel"), _req(data, "ylabel"))
     ax.grid(False, axis="x")
-    return _png(figure)
+    return _png(figure, layout_passes=2)
 
 
 PLOTTERS: Mapping[str, Callable[[Mapping[str, Any]], bytes]] = MappingProxyType({

@@ -3,7 +3,8 @@
 Figures are PNGs inlined as data: URLs, the stylesheet is inline, there is no
 script, and a Content-Security-Policy forbids the page to load anything else.
 The output depends only on the RunData (the date comes from its meta), so the
-same run renders to the same bytes.
+same run renders to the same bytes.  The figures are drawn first, all at once
+(``botlab.report.parallel``: on every core), then the page is assembled.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from typing import Any, Iterator
 
 from botlab.report.model import RunData, Section, Table
 from botlab.report.numfmt import MISSING, column_format, format_cell, is_number
-from botlab.report.plots import png_size, render_png
+from botlab.report.parallel import render_pngs
+from botlab.report.plots import png_size
 from botlab.report.style import CSS
 
 __all__ = ["render_html", "CSP"]
@@ -145,7 +147,7 @@ class _Counter:
         self.tables = 0
 
 
-def _section(section: Section, number: int, count: _Counter) -> Iterator[str]:
+def _section(section: Section, number: int, count: _Counter, pngs: Iterator[bytes]) -> Iterator[str]:
     yield f"<section id=\"sec-{_e(section.key)}\" class=\"status-{_e(section.status)}\">"
     yield f"<h2>{number}. {_e(section.title)}</h2>"
     if section.status in _NOTICE:
@@ -161,7 +163,7 @@ def _section(section: Section, number: int, count: _Counter) -> Iterator[str]:
         yield from _table(table, count.tables)
     for figure in section.figures:
         count.figures += 1
-        png = render_png(figure)
+        png = next(pngs)  # drawn beforehand, in this order
         width, height = png_size(png)
         src = "data:image/png;base64," + base64.b64encode(png).decode("ascii")
         yield (f"<figure id=\"fig-{count.figures}\"><img src=\"{src}\" width=\"{width}\" height=\"{height}\" "
@@ -191,11 +193,14 @@ def _footer(meta: dict[str, Any], standalone: bool) -> Iterator[str]:
            + _NUMBERS_NOTE + "\n</footer>")
 
 
-def render_html(run: RunData, *, standalone: bool = False) -> str:
+def render_html(run: RunData, *, standalone: bool = False, workers: int | None = None) -> str:
     """The whole page as a string; deterministic in `run`.
 
     standalone: the page is written on its own (a command's ``--html FILE``),
-    not in a report directory with the run data; only the footer differs."""
+    not in a report directory with the run data; only the footer differs.
+    workers: processes drawing the figures (``render_pngs``; None: one per
+    core when there are enough figures); the page is the same for any."""
+    pngs = iter(render_pngs([f for s in run.sections for f in s.figures], workers))
     count = _Counter()
     robot = _meta_text(run.meta, "robot")
     title = str(run.meta.get("title") or f"botlab report: {robot}")
@@ -216,6 +221,6 @@ def render_html(run: RunData, *, standalone: bool = False) -> str:
         "<main>",
     ]
     for number, section in enumerate(run.sections, start=1):
-        parts.extend(_section(section, number, count))
+        parts.extend(_section(section, number, count, pngs))
     parts += ["</main>", *_footer(run.meta, standalone), "</body>", "</html>", ""]
     return "\n".join(parts)

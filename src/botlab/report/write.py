@@ -50,21 +50,22 @@ def check_replaceable(out_dir: Path) -> None:
 
 
 def write_page(path: str | os.PathLike[str], sections: Sequence[Section], meta: Mapping[str, Any], *,
-               standalone: bool = False) -> Path:
+               standalone: bool = False, workers: int | None = None) -> Path:
     """Render the page of `sections` under `meta` and write it to `path` atomically.
 
     The one way a page is written: the lab's report directory (index.html,
     through ``write_report``), ``botlab report`` and a command's ``--html
     FILE`` (standalone=True: a page on its own, without run data beside it).
     Everything is rendered before the file is touched; on any error the old
-    file stays as it was.
+    file stays as it was.  `workers`: processes drawing the figures (see
+    ``render_html``); the bytes are the same for any.
     """
-    html = render_html(RunData(dict(meta), list(sections)), standalone=standalone)
+    html = render_html(RunData(dict(meta), list(sections)), standalone=standalone, workers=workers)
     return atomic_write_text(path, html)
 
 
 def write_report(run: RunData, out_dir: str | os.PathLike[str],
-                 extra_files: Mapping[str, bytes | str] | None = None) -> Path:
+                 extra_files: Mapping[str, bytes | str] | None = None, *, workers: int | None = None) -> Path:
     """Write the report directory `out_dir` atomically; returns the index.html path.
 
     `extra_files` (name -> content) are written alongside, e.g. a calibration
@@ -85,7 +86,7 @@ def write_report(run: RunData, out_dir: str | os.PathLike[str],
             data = content.encode("utf-8") if isinstance(content, str) else content
             (tmp / name).write_bytes(data)
         (tmp / METRICS_JSON).write_bytes(_metrics_text(saved).encode("utf-8"))
-        write_page(tmp / INDEX_HTML, saved.sections, saved.meta)
+        write_page(tmp / INDEX_HTML, saved.sections, saved.meta, workers=workers)
     return final / INDEX_HTML
 
 

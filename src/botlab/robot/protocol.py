@@ -2,8 +2,13 @@
 
 A ``Robot`` takes drive commands, advances in time and returns ``Telemetry``:
 one row per control tick of what the robot itself knows (encoders, the
-core's odometry, duties, gyro, set-points).  The simulator implements it now
-(``botlab.sim.SimRobot``); a real MBot over LCM can implement it later.
+core's odometry, duties, gyro, set-points).  ``run_plan(steps)`` runs a
+whole host program (botlab.robot.plan: held commands, drive and turn legs,
+path following) and returns its telemetry and how each step ended.  The
+simulator implements the protocol (``botlab.sim.SimRobot``, which runs a
+plan inside its own loop in C) and so does a real MBot over its serial link
+or LCM (``botlab.mbot.LinkRobot``, which runs a plan tick by tick,
+``botlab.robot.plan.run_plan_stepwise``).
 Ground truth (``x_m``, ``y_m``, ``heading_rad``, ...) is present only where
 ``robot.has_truth``: experiments treat it as optional.
 
@@ -17,7 +22,7 @@ clear error.  Experiments reach the robot through this interface only.
 from __future__ import annotations
 
 import math
-from typing import Callable, Iterable, Mapping, Protocol
+from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Protocol
 
 import numpy as np
 
@@ -25,6 +30,9 @@ from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
 from botlab.errors import RobotCapabilityError
 from botlab.robot.profile import RobotProfile
+
+if TYPE_CHECKING:
+    from botlab.robot.plan import PlanRun
 
 # Columns every robot provides (the robot's own view).
 ROBOT_COLUMNS: tuple[str, ...] = (
@@ -72,6 +80,13 @@ class Telemetry:
         if len(lengths) > 1:
             raise ValueError(f"telemetry columns differ in length: {sorted(lengths)}")
         self.columns: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in columns.items()}
+
+    @classmethod
+    def of_rows(cls, names: Iterable[str], rows: np.ndarray) -> "Telemetry":
+        """The columns of a (rows x names) array, as views: equal lengths by construction."""
+        telemetry = cls.__new__(cls)
+        telemetry.columns = dict(zip(names, rows.T))
+        return telemetry
 
     def __len__(self) -> int:
         return len(next(iter(self.columns.values()))) if self.columns else 0
@@ -133,6 +148,8 @@ class Robot(Protocol):
     def command(self, command: DriveCommand) -> None: ...
 
     def advance(self, duration_s: float) -> Telemetry: ...
+
+    def run_plan(self, steps) -> "PlanRun": ...
 
     def reset_odometry(self) -> None: ...
 

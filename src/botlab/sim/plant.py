@@ -208,9 +208,26 @@ def _terrains(plant: Table) -> dict[str, TerrainConfig]:
 _TABLES = {"motor", "encoder", "rub", "battery", "imu", "terrain"}
 
 
+# read_plant's results by profile (the profile kept, so its id is not reused):
+# thousands of simulated runs of one profile read its table once.
+_READ: dict[int, tuple[RobotProfile, PlantConfig]] = {}
+
+
 def read_plant(profile: RobotProfile) -> PlantConfig:
     """The profile's [plant] table as a PlantConfig; refuses an invalid one
-    naming the file and the key."""
+    naming the file and the key.  Read once per profile object: the result
+    is shared, so change it with dataclasses.replace, never in place."""
+    cached = _READ.get(id(profile))
+    if cached is not None and cached[0] is profile:
+        return cached[1]
+    result = _read_plant(profile)
+    if len(_READ) >= 64:
+        _READ.clear()
+    _READ[id(profile)] = (profile, result)
+    return result
+
+
+def _read_plant(profile: RobotProfile) -> PlantConfig:
     plant: Table = profile.plant
     plant.only({*PLANT_GEOMETRY, *TOP, *_TABLES})
     physics = TOP["physics_rate_hz"].read(plant)

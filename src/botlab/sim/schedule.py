@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 from botlab import _core
-from botlab.core._convert import to_c
+from botlab.core._convert import to_c_cached
 from botlab.core.drive import DriveCommand
 from botlab.names import parse_choice
 from botlab.sim.plant import IMU_FAULTS, TERRAINS
@@ -118,7 +118,7 @@ class Schedule:
             if cmd is None:
                 return None
             if cmd not in converted:
-                converted[cmd] = to_c(cmd)
+                converted[cmd] = to_c_cached(cmd)
             return converted[cmd]
 
         events = [(t + offset_s, kind, value, c_command(cmd), amount, duration)

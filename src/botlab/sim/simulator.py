@@ -8,7 +8,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from botlab import _core
-from botlab.core._convert import to_c
+from botlab.core._convert import to_c, to_c_cached
 from botlab.core.params import config_dataclass
 from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
@@ -65,6 +65,23 @@ def to_sim_c(config: SimConfig, plant: PlantConfig, seed: int):
     return c
 
 
+# (profile, plant, firmware, start) -> (SimConfig, its C struct): a profile run
+# thousands of times (UMBmark's squares, a tuning sweep) converts once.  The
+# profile and plant are kept so their ids are not reused.
+_CONFIGS: dict[tuple, tuple] = {}
+
+
+def _configs(profile: RobotProfile, plant: PlantConfig, firmware: FirmwareConfig, start: tuple[float, float, float]):
+    key = (id(profile), id(plant), firmware, start)
+    cached = _CONFIGS.get(key)
+    if cached is None or cached[0] is not profile or cached[1] is not plant:
+        config = sim_config(profile, plant, firmware, 0, start)
+        if len(_CONFIGS) >= 256:
+            _CONFIGS.clear()
+        cached = _CONFIGS[key] = (profile, plant, config, to_sim_c(config, plant, 0))
+    return cached[2], cached[3]
+
+
 class Simulator:
     """One simulated robot.
 
@@ -97,10 +114,13 @@ class Simulator:
         self.seed = int(seed)
         self.regions = tuple(regions)
         self.odometry_at_start = odometry_at_start
-        self.config = sim_config(self.profile, self.plant, self.firmware, self.seed, self.start)
+        if not 0 <= self.seed < 2**64:
+            raise ValueError(f"seed must be in [0, 2^64), got {seed}")
+        self.config, c_config = _configs(self.profile, self.plant, self.firmware, self.start)
+        c_config.seed = self.seed  # the shared struct: SimC copies it now
         walls = np.ascontiguousarray(maze.wall_grid(), dtype=np.uint8) if maze is not None else None
         cell_m = float(maze.cell_m) if maze is not None else 0.5
-        self._c = _core.SimC(to_sim_c(self.config, self.plant, self.seed), walls, cell_m, 0.0, 0.0, [r.c_tuple() for r in self.regions])
+        self._c = _core.SimC(c_config, walls, cell_m, 0.0, 0.0, [r.c_tuple() for r in self.regions])
         self._restart()
 
     def _restart(self) -> None:
@@ -133,7 +153,7 @@ class Simulator:
         self._c.set_schedule(schedule.c_events(offset_s=self.time_s))
 
     def command(self, command: DriveCommand) -> _core.Status:
-        return self._c.command(to_c(command))
+        return self._c.command(to_c_cached(command))
 
     def set_imu_fault(self, fault: str) -> None:
         self._c.set_imu_fault(_index(fault, IMU_FAULTS, "IMU fault"))

@@ -121,6 +121,20 @@ def describe_command(command) -> str:
     return f"{command.mode}: vx {command.vx_m_s:+.3g} m/s, wz {command.wz_rad_s:+.3g} rad/s"
 
 
+def describe_step(step) -> str:
+    """A plan step in a few words, for the log channel."""
+    kind = type(step).__name__
+    if kind == "Hold":
+        return f"command {describe_command(step.command)} for {step.duration_s:g} s"
+    if kind == "Drive":
+        return f"drive {step.distance_m:g} m at {step.speed_m_s:g} m/s"
+    if kind == "Turn":
+        return f"turn {step.angle_rad:+.3g} rad at {step.rate_rad_s:g} rad/s"
+    if kind == "Wait":
+        return f"wait {step.duration_s:g} s"
+    return f"follow the path ({step.follower.n_waypoints} waypoints)"
+
+
 class Run:
     """One robot's stretch of the session's timeline."""
 
@@ -591,6 +605,19 @@ class ViewedRobot:
         telemetry = self._robot.advance(duration_s)
         self._session.record(run, telemetry.columns)
         return telemetry
+
+    def run_plan(self, steps):
+        """The robot's own plan run; its rows, and a note where each step began, go to the session."""
+        run = self._run if self._run is not None else self._ensure_run()
+        plan = self._robot.run_plan(steps)
+        for result in plan.steps:
+            if result.outcome == "not_run":
+                continue
+            ended = "" if result.outcome == "completed" else f" ({result.outcome.replace('_', ' ')})"
+            level = "warning" if result.outcome in ("timed_out", "aborted") else "info"
+            self._session.log(level, describe_step(result.step) + ended, at_s=result.start_s + run.offset_s)
+        self._session.record(run, plan.telemetry.columns)
+        return plan
 
     def reset_odometry(self) -> None:
         self._robot.reset_odometry()

@@ -12,6 +12,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "square",
     "maze",
     "umbmark",
+    "tune",
     "sim",
     "serve",
     "report",

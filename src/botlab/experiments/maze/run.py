@@ -3,9 +3,12 @@ simulator with walls, the core's path follower steering it on the robot's
 own odometry, as the MBot's host program would:
 
     every control tick (profile.dt_s):
-        pose  = the latest odometry pose in the telemetry
+        pose  = the odometry pose of that tick
         (v, w) = PathFollower.step(pose, dt_s)         path = plan_path(maze)
-        robot.command(DriveCommand.body("frame-advanced", v, w))
+        command body velocity (v, w), mode "frame-advanced"
+
+as one plan step (botlab.robot.plan.Follow): the simulator runs the whole
+drive inside its own loop (sim_plan.h), a robot on a link tick by tick.
 
 The firmware's odometry starts at the start pose (the centre of S heading
 +x), so the follower's frame is the maze's.  Fast limits (0.8 m/s, pi rad/s)
@@ -43,11 +46,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from botlab.calibration.store import Calibration
-from botlab.core.drive import DriveCommand
 from botlab.core.path_follower import CONTROLLER_NAMES, SPEEDS, PathFollower, PathFollowerConfig, preset
 from botlab.experiments.maze.options import DEFAULT_TIMEOUT_S
 from botlab.experiments.maze.world import Maze, distance_to_polyline, plan_path, planned_polyline
 from botlab.robot.config import firmware_config
+from botlab.robot.plan import Follow
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry, check_run_fits
 
@@ -137,39 +140,17 @@ def run_maze(factory: RobotFactory, profile: RobotProfile, maze: Maze, controlle
     waypoints = [(x, y, 0.0) for x, y in plan_path(maze)]
     follower = PathFollower(config, waypoints)  # refuses a bad path or config (ValueError)
     robot = factory(firmware_config(profile, calibration, gains=DRIVE_MODE), seed=seed, maze=maze)
-    dt = profile.dt_s
 
-    parts = [robot.advance(dt)]  # one tick at rest: the first pose
-    last = next((p for p in reversed(parts) if len(p)), None)
-    pose = (last.last("odo_x_m"), last.last("odo_y_m"), last.last("odo_heading_rad")) if last else maze.start_pose
-    start_t = robot.time_s
-    deadline = start_t + timeout_s
-    ts, vs, ws, es = [], [], [], []
-    reached_t = None
-    aborted = False
-    while robot.time_s < deadline - 1e-9:
-        _, out = follower.step(pose[0], pose[1], pose[2], dt)
-        ts.append(robot.time_s)
-        vs.append(out.v_m_s)
-        ws.append(out.w_rad_s)
-        es.append(out.cross_track_m)
-        status = out.status.name
-        if status == "ABORTED":
-            aborted = True
-            break
-        if status == "REACHED" and reached_t is None:
-            reached_t = robot.time_s
-        robot.command(DriveCommand.body(DRIVE_MODE, out.v_m_s, out.w_rad_s))
-        if reached_t is not None and out.v_m_s == 0.0 and out.w_rad_s == 0.0:
-            break  # the follower has ramped its command down to a stop
-        log = robot.advance(dt)
-        parts.append(log)
-        if len(log):  # a short advance may hold no control tick: keep the last pose
-            pose = (log.last("odo_x_m"), log.last("odo_y_m"), log.last("odo_heading_rad"))
+    # one tick at rest (the first pose), the follower every tick until it has
+    # ramped its command down to a stop at the goal, then a stop and SETTLE_S
+    plan = robot.run_plan([Follow(follower, timeout_s, SETTLE_S, DRIVE_MODE)])
+    leg = plan.steps[0]
+    telemetry = plan.telemetry
+    start_t = leg.leg_start_s
+    aborted = leg.outcome == "aborted"
+    reached_t = leg.reached_s if not aborted else None
     timed_out = reached_t is None and not aborted
-    robot.command(DriveCommand.body(DRIVE_MODE, 0.0, 0.0))
-    parts.append(robot.advance(SETTLE_S))
-    telemetry = Telemetry.concat(parts)
+    trace = plan.follow_trace
 
     polyline = planned_polyline(maze)
     metrics = dict.fromkeys(("collisions", "max_e", "rms_e", "final", "odo"))
@@ -193,8 +174,8 @@ def run_maze(factory: RobotFactory, profile: RobotProfile, maze: Maze, controlle
         time_s=None if reached_t is None else reached_t - start_t,
         collisions=metrics["collisions"], max_cross_track_m=metrics["max_e"], rms_cross_track_m=metrics["rms_e"],
         final_position_error_m=metrics["final"], final_odometry_error_m=metrics["odo"],
-        follower_t_s=np.asarray(ts) - start_t, follower_v_m_s=np.asarray(vs), follower_w_rad_s=np.asarray(ws),
-        follower_cross_track_m=np.asarray(es), telemetry=telemetry, planned_xy=polyline, walls=maze.walls,
+        follower_t_s=trace["time_s"] - start_t, follower_v_m_s=trace["v_m_s"], follower_w_rad_s=trace["w_rad_s"],
+        follower_cross_track_m=trace["cross_track_m"], telemetry=telemetry, planned_xy=polyline, walls=maze.walls,
         goal_xy=maze.goal_xy, start_time_s=start_t)
 
 

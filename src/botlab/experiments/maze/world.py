@@ -45,6 +45,7 @@ Walls are the edges of the ``#`` cells, given as axis-aligned rectangles
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -250,6 +251,12 @@ def _turns(d_from: int, d_to: int) -> int:
 
 def path_cells(maze: Maze) -> list[Cell]:
     """The planned path's cells from S to G (the tie rule of the module doc)."""
+    return list(_path_cells(maze))
+
+
+@functools.lru_cache(maxsize=64)
+def _path_cells(maze: Maze) -> tuple[Cell, ...]:
+    """path_cells, planned once per maze (a maze is frozen; a sweep runs it thousands of times)."""
     dist = _distances_to(maze, maze.goal_cell)
     # remaining[r, c, d]: fewest turns from cell (r, c), arrived moving in d,
     # to G along a shortest path; filled in order of increasing distance.
@@ -277,7 +284,7 @@ def path_cells(maze: Maze) -> list[Cell]:
         d, nxt = min(downhill(cells[-1]), key=lambda m: _turns(heading, m[0]) + remaining[m[1]][m[0]])
         cells.append(nxt)
         heading = d
-    return cells
+    return tuple(cells)
 
 
 def plan_path(maze: Maze) -> list[tuple[float, float]]:

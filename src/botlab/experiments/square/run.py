@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 from botlab.calibration.store import Calibration
-from botlab.experiments.maneuvers import drive_distance, turn_angle
+from botlab.experiments.maneuvers import run_legs, square_legs
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry
@@ -36,13 +36,9 @@ class SquareResult:
 
 def drive_square(robot, side_m: float, speed_m_s: float, turn_rate_rad_s: float,
                  clockwise: bool = False) -> Telemetry:
-    """Four legs and four turns in place (counter-clockwise unless clockwise)."""
-    parts = []
-    turn = -math.pi / 2 if clockwise else math.pi / 2
-    for _ in range(4):
-        parts.append(drive_distance(robot, side_m, speed_m_s=speed_m_s))
-        parts.append(turn_angle(robot, turn, rate_rad_s=turn_rate_rad_s))
-    return Telemetry.concat(parts)
+    """Four legs and four turns in place (counter-clockwise unless clockwise),
+    one plan; a leg that does not finish raises RuntimeError (the robot stopped)."""
+    return run_legs(robot, square_legs(side_m, speed_m_s, turn_rate_rad_s, clockwise)).telemetry
 
 
 def run_square(factory: RobotFactory, profile: RobotProfile, *, side_m: float = 1.0, seed: int = 1,

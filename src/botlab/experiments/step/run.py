@@ -17,9 +17,10 @@ import numpy as np
 from botlab.calibration.store import Calibration
 from botlab.core.drive import DriveCommand
 from botlab.experiments.step.options import CONTROLLERS
-from botlab.metrics import StepMetrics, step_metrics
+from botlab.metrics import StepMetrics, derivative, step_metrics
 from botlab.names import parse_choice
 from botlab.robot.config import firmware_config
+from botlab.robot.plan import Hold, Wait
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry
 
@@ -61,23 +62,28 @@ class StepResult:
 
 def body_velocity(log: Telemetry, quantity: str, truth: bool) -> np.ndarray:
     """Measured (or true) forward or turn rate of every row."""
+    return _velocity(log.columns, slice(None), quantity, truth)
+
+
+def _velocity(columns, rows: slice, quantity: str, truth: bool) -> np.ndarray:
+    """body_velocity of the rows: the measured one as logged, the true one
+    differentiated from the true pose (botlab.metrics.derivative)."""
     if not truth:
-        return log.measured_v_m_s if quantity == "v" else log.measured_w_rad_s
-    heading = log.heading_unwrapped_rad
+        return columns["measured_v_m_s" if quantity == "v" else "measured_w_rad_s"][rows]
+    t = columns["time_s"][rows]
     if quantity == "w":
-        return np.gradient(heading, log.time_s)
-    vx = np.gradient(log.x_m, log.time_s)
-    vy = np.gradient(log.y_m, log.time_s)
-    return vx * np.cos(log.heading_rad) + vy * np.sin(log.heading_rad)
+        return derivative(columns["heading_unwrapped_rad"][rows], t)
+    heading = columns["heading_rad"][rows]
+    return (derivative(columns["x_m"][rows], t) * np.cos(heading) +
+            derivative(columns["y_m"][rows], t) * np.sin(heading))
 
 
-def _metrics(log: Telemetry, t0: float, quantity: str, setpoint: float, truth: bool,
+def _metrics(log: Telemetry, rows: slice, t0: float, quantity: str, setpoint: float, truth: bool,
              initial: float = 0.0) -> StepMetrics:
-    """Metrics of the step from `initial` to `setpoint` commanded at t0."""
-    leg = log.window(t0, math.inf)
-    y = body_velocity(leg, quantity, truth) - initial
-    t = np.concatenate([[t0], leg.time_s])
-    return step_metrics(t, np.concatenate([[0.0], y]), setpoint - initial)
+    """Metrics of the step from `initial` to `setpoint` commanded at t0, on the leg's rows."""
+    y = _velocity(log.columns, rows, quantity, truth)
+    t = np.concatenate(((t0,), log.columns["time_s"][rows]))
+    return step_metrics(t, np.concatenate(((0.0,), y - initial)), setpoint - initial)
 
 
 def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, vx_m_s: float = 0.0,
@@ -92,25 +98,21 @@ def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, v
         raise ValueError(f"a step set-point must be within {MAX_STEP_V_M_S:g} m/s and {MAX_STEP_W_RAD_S:g} rad/s, "
                          f"got vx {vx_m_s:g} m/s, wz {wz_rad_s:g} rad/s")
     robot = factory(firmware_config(profile, calibration, gains=preset), terrain=terrain, seed=seed)
-    parts = [robot.advance(lead_s)]
-    t0 = robot.time_s
-    robot.command(DriveCommand.body(mode, vx_m_s, wz_rad_s))
-    parts.append(robot.advance(duration_s))
-    reverse_t0 = None
+    steps = [Wait(lead_s), Hold(DriveCommand.body(mode, vx_m_s, wz_rad_s), duration_s)]
     if controller == "open-loop":
-        reverse_t0 = robot.time_s
-        robot.command(DriveCommand.body(mode, -vx_m_s, -wz_rad_s))
-        parts.append(robot.advance(duration_s))
-    robot.command(DriveCommand.body(mode, 0.0, 0.0))
-    parts.append(robot.advance(0.5))
-    log = Telemetry.concat(parts)
+        steps.append(Hold(DriveCommand.body(mode, -vx_m_s, -wz_rad_s), duration_s))
+    steps.append(Hold(DriveCommand.body(mode, 0.0, 0.0), 0.5))
+    run = robot.run_plan(steps)  # the simulator: one call
+    log = run.telemetry
+    # the first tick the command acts on
+    t0 = run.steps[1].start_s
+    reverse_t0 = run.steps[2].start_s if controller == "open-loop" else None
     quantity = "v" if vx_m_s != 0.0 else "w"
     setpoint = vx_m_s if vx_m_s != 0.0 else wz_rad_s
-    forward_leg = log.window(0.0, t0 + duration_s + 1e-9)
-    measured = _metrics(forward_leg, t0, quantity, setpoint, truth=False)
-    true = _metrics(forward_leg, t0, quantity, setpoint, truth=True) if robot.has_truth else None
+    forward = run.steps[1].rows
+    measured = _metrics(log, forward, t0, quantity, setpoint, truth=False)
+    true = _metrics(log, forward, t0, quantity, setpoint, truth=True) if robot.has_truth else None
     reverse = None
     if reverse_t0 is not None:
-        reverse = _metrics(log.window(0.0, reverse_t0 + duration_s + 1e-9), reverse_t0, quantity, -setpoint,
-                           truth=False, initial=setpoint)
+        reverse = _metrics(log, run.steps[2].rows, reverse_t0, quantity, -setpoint, truth=False, initial=setpoint)
     return StepResult(controller, vx_m_s, wz_rad_s, duration_s, terrain, t0, measured, true, reverse, log)

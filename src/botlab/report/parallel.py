@@ -1,0 +1,147 @@
+"""Rendering a page's figures on every core: the PNGs, in order, the same bytes.
+
+``render_pngs(figures)`` draws each ``Figure`` with ``plots.render_png``; with
+enough figures it starts one pool of worker processes, sends them the figures
+(their data model, pickled) and gathers the PNG bytes back in the figures'
+order.  A figure's bytes depend on its data only, so the page is the same
+whatever the number of workers (tests/test_report_speed_parallel.py).
+
+The pool forks this process, so the workers start in milliseconds with
+matplotlib already imported.  Forking is only done when this process runs a
+single thread (a thread holding a lock at the fork would leave that lock held
+in the child) and where the platform forks safely; otherwise, or for a handful
+of figures, or if the pool cannot be started, the figures are drawn here,
+one after the other.
+"""
+
+from __future__ import annotations
+
+import gc
+import multiprocessing
+import os
+import pickle
+import signal
+import sys
+import threading
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Sequence
+
+from botlab.report.model import Figure
+from botlab.report.plots import render_png
+
+__all__ = ["MIN_FIGURES_PER_WORKER", "default_workers", "render_pngs"]
+
+# Starting and stopping a pool of two forked workers costs about 10 ms, a
+# figure 60 ms to draw; a worker is worth it from a few figures on, and 3 each
+# keeps the last figure's wait (the workers' imbalance) small beside the rest.
+MIN_FIGURES_PER_WORKER = 3
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))  # the cores this process may run on
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _can_fork() -> bool:
+    # macOS's system libraries are not fork-safe; Windows has no fork
+    return (sys.platform != "darwin" and "fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1)
+
+
+def default_workers(n_figures: int) -> int:
+    """How many processes draw `n_figures`: one per core, each with at least
+    MIN_FIGURES_PER_WORKER figures; 1 (this process) when forking is unsafe."""
+    if not _can_fork():
+        return 1
+    return max(1, min(_cpus(), n_figures // MIN_FIGURES_PER_WORKER))
+
+
+def _quiet_worker() -> None:
+    # Ctrl-C and SIGTERM reach the whole process group: the parent alone
+    # handles them (it cancels what is queued and cleans up); a worker that
+    # raised too would only print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def render_pngs(figures: Sequence[Figure], workers: int | None = None) -> list[bytes]:
+    """The PNG of each figure, in order; `workers` None picks ``default_workers``.
+
+    The first bad figure (in order) raises its ``render_png`` ValueError, as
+    when drawn one by one."""
+    figures = list(figures)
+    count = default_workers(len(figures)) if workers is None else max(1, min(int(workers), len(figures)))
+    if count <= 1 or not _can_fork():
+        return _render_here(figures)
+    try:
+        pool = ProcessPoolExecutor(count, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker)
+    except (OSError, ValueError):  # no processes to be had (a sandbox, a process limit)
+        return _render_here(figures)
+    try:
+        futures = _submit_all(pool, figures)
+        if futures is None:  # a figure does not pickle, or the workers could not be forked
+            return _render_here(figures)
+        pngs = []
+        for index, future in enumerate(futures):
+            try:
+                pngs.append(future.result())
+            except BrokenProcessPool:  # a worker died (killed, out of memory): draw the rest here
+                pngs.extend(_render_here(figures[index:]))
+                break
+        return pngs
+    finally:
+        # on an error or Ctrl-C, what is queued is dropped; what runs ends in a figure's time
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _render_here(figures: list[Figure]) -> list[bytes]:
+    # The objects that exist already are frozen while the figures are drawn:
+    # the garbage collector then visits only the figures' own, which saves a
+    # twentieth of the time in a process holding a whole run (the workers
+    # inherit the freeze made before they fork, see _submit_all).
+    gc.freeze()
+    try:
+        return [render_png(f) for f in figures]
+    finally:
+        gc.unfreeze()
+
+
+def _render_pickled(figure: bytes) -> bytes:
+    return render_png(pickle.loads(figure))
+
+
+def _weight(figure: Figure) -> int:
+    """A figure's drawing time, roughly: its axes (stacked timeseries have several)."""
+    if figure.kind == "timeseries" and isinstance(figure.data, dict):
+        return max(1, len(figure.data.get("ylabels") or ()))
+    return 1
+
+
+def _submit_all(pool: ProcessPoolExecutor, figures: list[Figure]) -> list[Future[bytes]] | None:
+    """One future per figure, in the figures' order; None when they cannot go to the pool."""
+    # Pickled here, not by the pool's feeder thread: a figure that does not
+    # pickle is drawn here then, and the pool, which can hang on its shutdown
+    # after a pickling error, never sees it.
+    try:
+        blobs = [pickle.dumps(f, pickle.HIGHEST_PROTOCOL) for f in figures]
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return None
+    # The heaviest first (a stable sort: ties keep the page's order), so that
+    # the last figures to finish are short ones and the workers end together.
+    order = sorted(range(len(figures)), key=lambda i: -_weight(figures[i]))
+    futures: dict[int, Future[bytes]] = {}
+    # The workers fork at the first submit.  Frozen, this process's objects are
+    # left alone by the workers' garbage collector, which would otherwise write
+    # to (and so copy) many of the pages that hold them: a tenth of their time.
+    gc.freeze()
+    try:
+        for i in order:
+            futures[i] = pool.submit(_render_pickled, blobs[i])
+    except OSError:
+        return None
+    finally:
+        gc.unfreeze()
+    return [futures[i] for i in range(len(figures))]
