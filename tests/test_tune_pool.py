@@ -5,6 +5,7 @@ is the same for a seed whatever the worker count."""
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import pickle
 import time
 
@@ -84,12 +85,18 @@ def test_an_unreachable_ray_address_fails_within_seconds():
     assert time.perf_counter() - started < 5.0
 
 
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None,
+                    reason="Ray is an optional extra (pip install 'botlab[ray]'); not installed")
 def test_ray_local_gives_the_process_pools_scores():
-    ray = pytest.importorskip("ray", reason="Ray is an optional extra (pip install 'botlab[ray]'); not installed")
+    # ray is imported by the Evaluator, which first puts a local instance on the loopback alone
     context = _context()
     with Evaluator(context, workers=2) as pool:
         expected = [s.as_dict() for s in pool.evaluate(GAINS)]
     with Evaluator(context, workers=2, ray_address="local") as on_ray:
         assert on_ray.backend == "ray"
         assert [s.as_dict() for s in on_ray.evaluate(GAINS)] == expected
+        import ray
+
+        # the local instance on the loopback: no test talks to another address
+        assert {node["NodeManagerAddress"] for node in ray.nodes()} == {"127.0.0.1"}
     assert not ray.is_initialized()

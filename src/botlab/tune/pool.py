@@ -27,6 +27,7 @@ import math
 import multiprocessing
 import os
 import socket
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from typing import Sequence
 
@@ -107,6 +108,15 @@ class Evaluator:
         self._chunks = chunks(len(context.plants), workers * CHUNKS_PER_WORKER)
 
     def _start_ray(self, address: str) -> None:
+        if address == "local" and "ray" not in sys.modules:
+            # A local instance is this machine's alone: Ray's single-machine
+            # mode (its default on Windows and macOS) keeps every one of its
+            # processes on 127.0.0.1, where its cluster mode would use the
+            # address it detects for the network.  Read when ray is imported,
+            # by this process and by every worker it starts.  Nor does a local
+            # instance report usage statistics to Ray's servers.
+            os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
+            os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         try:
             import ray
         except ImportError as error:
