@@ -60,14 +60,14 @@ def _response_figure(run: TuningRun) -> Figure:
     t = first.t_s
     series = []
     for k, spec in enumerate(run.plants):
-        series.append({"label": f"set-point ({spec.label})" if k == 0 else "set-point",
-                       "y": np.full_like(t, first.setpoint), "axis": k, "style": "dotted"})
+        series.append({"label": "set-point", "y": np.full_like(t, first.setpoint), "axis": k, "style": "dotted"})
         for name in GAIN_SETS:
             r = _response(run.scores[name][k], FIGURE_STEP)
             series.append({"label": name if k == 0 else f"{name} ", "y": np.interp(t, r.t_s, r.y), "axis": k})
     return Figure("tuning-steps", "The left wheel's 0.5 m/s step under each gain set; top to bottom: "
                   + "; ".join(spec.label for spec in run.plants) + ".", "timeseries",
-                  {"t": t, "series": series, "ylabels": ["rim speed (m/s)"] * len(run.plants)})
+                  {"t": t, "series": series,
+                   "ylabels": [f"{spec.label.split(',')[0]}\nrim speed (m/s)" for spec in run.plants]})
 
 
 def _fit_figure(run: TuningRun) -> Figure:
