@@ -103,6 +103,7 @@ def test_the_c_loop_logs_exactly_what_the_stepwise_loop_logs(mbot105, seed):
         np.testing.assert_array_equal(fast.telemetry.columns[name], slow.telemetry.columns[name], err_msg=name)
     for a, b in zip(fast.steps, slow.steps):
         assert a.rows == b.rows
+        assert (a.start_s, a.end_s) == (b.start_s, b.end_s)
         assert a.progress == b.progress
         assert (a.reached_s is None) == (b.reached_s is None)
         if a.leg_start_s == a.leg_start_s:  # the legs: started on the same tick

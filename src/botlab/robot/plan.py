@@ -261,6 +261,14 @@ class _Stepwise:
     def now_s(self) -> float:
         return _last(self.parts, "time_s", self.robot.time_s)
 
+    def time_of_row(self, index: int, default: float) -> float:
+        """The tick time of the index-th row logged so far (default: none yet)."""
+        for part in self.parts:
+            if index < len(part):
+                return float(part.time_s[index])
+            index -= len(part)
+        return default
+
     def stop(self, mode: str) -> None:
         self.robot.command(DriveCommand.body(mode, 0.0, 0.0))
 
@@ -329,13 +337,13 @@ def run_plan_stepwise(robot, steps) -> PlanRun:
         if failed:
             results.append(StepResult(step, "not_run", math.nan, math.nan, math.nan, None, 0.0, slice(0, 0)))
             continue
-        first_row = loop.rows
-        start_s = robot.time_s
+        first_row, before_s = loop.rows, robot.time_s
         run = {Hold: loop.hold, Wait: loop.wait, Follow: loop.follow}.get(type(step), loop.maneuver)
         outcome, leg_start, reached, progress = run(step)
         failed = outcome == "timed_out" and not isinstance(step, Follow)
-        results.append(StepResult(step, outcome, start_s, loop.now_s(), leg_start, reached, progress,
-                                  slice(first_row, loop.rows)))
+        # as in C: a step starts at its first tick (a step's command acts there)
+        results.append(StepResult(step, outcome, loop.time_of_row(first_row, before_s), loop.now_s(), leg_start,
+                                  reached, progress, slice(first_row, loop.rows)))
     trace = np.array(loop.trace, dtype=float).reshape(-1, len(FOLLOW_TRACE_COLUMNS))
     return PlanRun(Telemetry.concat(loop.parts), results, failed,
                    {name: trace[:, i] for i, name in enumerate(FOLLOW_TRACE_COLUMNS)})
