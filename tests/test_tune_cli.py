@@ -89,9 +89,32 @@ def test_the_improvement_holds_on_the_encoders_itae(tuned, mbot105):
     assert _encoder_itae(mbot105, tuned.gains) <= 0.70 * _encoder_itae(mbot105, REPORT)
 
 
-def test_robust_gains_are_stable_with_little_overshoot_over_the_default_set():
-    robust = ["mbot-105", "mbot-26"]
-    result = tune("mbot-105", "wheel", robust=robust, mc_size=24, max_evaluations=12)
+ROBUST = ["mbot-105", "mbot-26"]
+
+
+@pytest.fixture(scope="module")
+def robust_tuned():
+    return tune("mbot-105", "wheel", robust=ROBUST, mc_size=24, max_evaluations=12)
+
+
+def _worst_itae(gains, plants) -> float:
+    scores = Evaluator(EvalContext("wheel", tuple(plants), gains, {}, WHEEL_STEPS)).evaluate(gains)
+    return max(s.itae for s in scores)
+
+
+def test_the_robust_tune_lowers_the_worst_case_the_nominal_one_leaves(robust_tuned):
+    """--robust is what makes the worst plant better: on the default 200-plant
+    set the robust gains' worst ITAE is 0.67-0.72 of the nominal tune's (MC
+    seeds 1-3, the same budget); bound 0.8.  Without the worst-case objective
+    the two would be the same tune (ratio 1)."""
+    nominal = tune("mbot-105", "wheel", max_evaluations=12)
+    plants = monte_carlo_plants([profile_ref(p) for p in ROBUST], 200, seed=2)  # not the set it was tuned on
+    assert _worst_itae(robust_tuned.gains, plants) <= 0.8 * _worst_itae(nominal.gains, plants)
+
+
+def test_robust_gains_are_stable_with_little_overshoot_over_the_default_set(robust_tuned):
+    robust = ROBUST
+    result = robust_tuned
     assert result.robust_all_stable and result.robust_worst_overshoot_pct <= 10.0
     plants = monte_carlo_plants([profile_ref(p) for p in robust], 200, seed=1)  # the default set of --seed 1
     assert any(p.profile == profile_ref("mbot-26") and p.terrain == "sand" and p.battery_charge == LOW_BATTERY
