@@ -23,6 +23,7 @@ GOAL_S = 0.15
 
 
 def botlab_executable() -> str:
+    """The installed console script beside this interpreter (the other benchmarks use it too)."""
     beside = Path(sys.executable).with_name("botlab")
     return str(beside) if beside.exists() else (shutil.which("botlab") or "botlab")
 

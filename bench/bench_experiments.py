@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
+from bench_cli import botlab_executable  # this folder: each benchmark runs as a script from it
 from botlab.experiments.calibrate.run import run_calibration
 from botlab.experiments.maze.run import run_maze
 from botlab.experiments.maze.world import load_maze
@@ -68,8 +67,7 @@ def rate(run, sim_s_of) -> tuple[float, float]:
 
 
 def lab_wall_s(runs: int = 3) -> float:
-    exe = Path(sys.executable).with_name("botlab")
-    argv = [str(exe) if exe.exists() else (shutil.which("botlab") or "botlab"), "lab"]
+    argv = [botlab_executable(), "lab"]
     times = []
     for _ in range(runs):
         with tempfile.TemporaryDirectory() as out:

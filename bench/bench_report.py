@@ -29,15 +29,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_cli import botlab_executable  # this folder: each benchmark runs as a script from it
 from botlab.report import load_run, write_report
 
 GOAL_S = 1.2
 BEFORE_S = 3.48  # measured once with the old path, see above
-
-
-def botlab_executable() -> str:
-    beside = Path(sys.executable).with_name("botlab")
-    return str(beside) if beside.exists() else (shutil.which("botlab") or "botlab")
 
 
 def cpu_s() -> float:

@@ -21,24 +21,19 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import shutil
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from bench_cli import botlab_executable  # this folder: each benchmark runs as a script from it
 from botlab.core.drive import preset_gains
 from botlab.tune import EvalContext, Evaluator, monte_carlo_plants, profile_ref, tune
 from botlab.tune.objective import WHEEL_STEPS
 
 GOAL_TUNE_S = 60.0
 GOAL_SPEEDUP = 1.7
-
-
-def botlab_executable() -> str:
-    beside = Path(sys.executable).with_name("botlab")
-    return str(beside) if beside.exists() else (shutil.which("botlab") or "botlab")
 
 
 def default_tune_s() -> float:
