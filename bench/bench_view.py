@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import resource
 import statistics
@@ -45,11 +46,19 @@ def _children_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+# The commands run as on a user's machine, where Python caches the modules'
+# bytecode: a PYTHONDONTWRITEBYTECODE in this environment (as this project's
+# sandbox sets) would make every run compile every module it imports again,
+# which weighs on the --mcap runs' extra modules (about 12 ms) and is no cost
+# of the view.  The warm-up runs write the caches.
+CHILD_ENV = {name: value for name, value in os.environ.items() if name != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _botlab(*args: str) -> tuple[float, float]:
     """(wall s, CPU s) of one command."""
     cpu0, start = _children_cpu_s(), time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "botlab.cli", *args], stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True)
+                          stderr=subprocess.PIPE, text=True, env=CHILD_ENV)
     wall_s, cpu_s = time.perf_counter() - start, _children_cpu_s() - cpu0
     if done.returncode not in (0, 1):  # 1: a maze that missed its goal still ran
         sys.exit(f"bench_view: botlab {' '.join(args)} failed ({done.returncode}): {done.stderr[-800:]}")
@@ -60,7 +69,7 @@ def mcap_overhead(args: list[str], repeats: int) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         target = str(Path(folder) / "run.mcap")
         plain, viewed = [], []
-        _botlab(*args)  # warm the file cache
+        _botlab(*args)  # warm the file and bytecode caches
         _botlab(*args, "--mcap", target)
         for _ in range(repeats):
             plain.append(_botlab(*args))
