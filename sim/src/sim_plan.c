@@ -83,11 +83,6 @@ botlab_status_t botlab_sim_plan_init(botlab_sim_plan_t *plan, const botlab_sim_p
     return BOTLAB_OK;
 }
 
-static double ticks_s(double ticks, double period_s)
-{
-    return ticks * period_s;
-}
-
 double botlab_sim_plan_max_duration_s(const botlab_sim_plan_t *plan, double period_s)
 {
     double total = 0.0;
@@ -102,7 +97,7 @@ double botlab_sim_plan_max_duration_s(const botlab_sim_plan_t *plan, double peri
         } else {
             const double limit_s = s->kind == BOTLAB_SIM_PLAN_MANEUVER ? (double)s->maneuver.time_limit_s
                                                                       : s->duration_s;
-            total += ticks_s((double)s->lead_ticks + 2.0, period_s) + limit_s + s->settle_s;
+            total += ((double)s->lead_ticks + 2.0) * period_s + limit_s + s->settle_s;
         }
         total += period_s;
     }

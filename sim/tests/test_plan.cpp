@@ -16,17 +16,6 @@ namespace {
 
 constexpr double kT = 0.02;  // the fixture's control period
 
-botlab_drive_command_t body(int32_t mode, float v, float w)
-{
-    botlab_drive_command_t c;
-    std::memset(&c, 0, sizeof(c));
-    c.mode = static_cast<botlab_drive_mode_t>(mode);
-    c.kind = BOTLAB_SETPOINT_BODY;
-    c.vx_m_s = v;
-    c.wz_rad_s = w;
-    return c;
-}
-
 botlab_sim_plan_step_t hold(const botlab_drive_command_t &c, double duration_s)
 {
     botlab_sim_plan_step_t s;
@@ -43,7 +32,7 @@ botlab_sim_plan_step_t leg(botlab_maneuver_kind_t kind, float amount, float top,
     botlab_sim_plan_step_t s;
     std::memset(&s, 0, sizeof(s));
     s.kind = BOTLAB_SIM_PLAN_MANEUVER;
-    s.command = body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0f, 0.0f);
+    s.command = fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0, 0.0);
     s.settle_s = 0.5;
     s.lead_ticks = 2;
     s.maneuver = botlab_maneuver_default_config();
@@ -62,7 +51,7 @@ botlab_sim_plan_step_t follow(botlab_path_follower_t *follower, double timeout_s
     botlab_sim_plan_step_t s;
     std::memset(&s, 0, sizeof(s));
     s.kind = BOTLAB_SIM_PLAN_FOLLOW;
-    s.command = body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0f, 0.0f);
+    s.command = fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0, 0.0);
     s.duration_s = timeout_s;
     s.settle_s = settle_s;
     s.lead_ticks = 1;

@@ -28,6 +28,7 @@ import numpy as np
 from botlab.core.drive import DriveCommand
 from botlab.core.maneuver import Maneuver, ManeuverConfig
 from botlab.core.path_follower import PathFollower
+from botlab.robot.protocol import Telemetry, check_run_fits
 
 DRIVE_MODE = "frame-advanced"
 # How each step ended: the C outcome table's order (sim_plan.h; a test compares them).
@@ -326,8 +327,6 @@ class _Stepwise:
 
 def run_plan_stepwise(robot, steps) -> PlanRun:
     """The plan on any Robot, one control tick at a time (sim_plan.h's rules)."""
-    from botlab.robot.protocol import Telemetry, check_run_fits
-
     steps = check_plan(steps)
     check_run_fits(plan_duration_bound_s(steps, robot.profile.dt_s), robot.profile.control_rate_hz, "the plan")
     loop = _Stepwise(robot)

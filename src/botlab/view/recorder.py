@@ -46,6 +46,7 @@ import numpy as np
 from foxglove import Context
 from foxglove.mcap import MCAPWriteOptions
 
+from botlab.robot.plan import Drive, Hold, Turn, Wait
 from botlab.view import channels as ch
 from botlab.view.live import DEFAULT_HOST, DRAIN_S, LiveServer, Pacer
 
@@ -123,14 +124,13 @@ def describe_command(command) -> str:
 
 def describe_step(step) -> str:
     """A plan step in a few words, for the log channel."""
-    kind = type(step).__name__
-    if kind == "Hold":
+    if isinstance(step, Hold):
         return f"command {describe_command(step.command)} for {step.duration_s:g} s"
-    if kind == "Drive":
+    if isinstance(step, Drive):
         return f"drive {step.distance_m:g} m at {step.speed_m_s:g} m/s"
-    if kind == "Turn":
+    if isinstance(step, Turn):
         return f"turn {step.angle_rad:+.3g} rad at {step.rate_rad_s:g} rad/s"
-    if kind == "Wait":
+    if isinstance(step, Wait):
         return f"wait {step.duration_s:g} s"
     return f"follow the path ({step.follower.n_waypoints} waypoints)"
 
