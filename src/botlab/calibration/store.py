@@ -16,6 +16,7 @@ A failed or interrupted write never replaces the previous file (atomic rename).
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -27,7 +28,9 @@ from botlab.atomic import atomic_write_text
 from botlab.calibration.fit import LineFit
 from botlab.core.drive import DriveGains, LoopGains
 from botlab.core.wheel_calibration import WheelCalibrationConfig
-from botlab.robot.profile import DIRECTIONS, WHEELS, MotorLines, read_line
+from botlab import _core
+from botlab.core.keys import Derived, Key, declared, row
+from botlab.robot.profile import DIRECTIONS, LINE, LINE_INTERCEPT, WHEELS, MotorLines, read_line
 from botlab.tomlkeys import ConfigFileError, Table, WrongFileKind, load_toml
 
 GAIN_LOOPS = ("left_wheel", "right_wheel", "forward", "turn")
@@ -44,6 +47,40 @@ META_KEYS = (
 )
 # UMBmark-style corrections outside this band are a measurement fault, not a robot.
 PLAUSIBLE_FACTOR = (0.9, 1.1)
+
+# The file's numeric keys, each declared once (botlab.core.keys) with its
+# plausible range for an MBot-class robot; docs/calibration.md's table is
+# made from CALIBRATION_KEYS.  The lines obey the profile's own line keys.
+_LINES = "{left,right}.{forward,reverse}"
+FIT = {key.leaf: key for key in (
+    replace(LINE["slope"], path=f"{_LINES}.slope", doc="the fitted line duty = slope · speed + intercept"),
+    replace(LINE["intercept"], path=f"{_LINES}.intercept"),
+    Key(f"{_LINES}.r2", declared("r2", float, "coefficient of determination of the least-squares fit", lo=0.0,
+                                 hi=1.0, bounds="closed"), 1.0),
+    Key(f"{_LINES}.n_points", declared("n_points", int, "sweep points that moved the wheel and were kept",
+                                       lo=0.0, hi=100_000.0, bounds="closed"), 0),
+    Key(f"{_LINES}.deadband_duty", declared("deadband_duty", float, "smallest duty at which the wheel moved",
+                                            "duty", lo=LINE_INTERCEPT[0], hi=LINE_INTERCEPT[1], bounds="closed"),
+        Derived("the intercept")),
+    Key(f"{_LINES}.n_rejected", declared("n_rejected", int, "outliers dropped (a rubbing wheel)", lo=0.0,
+                                         hi=100_000.0, bounds="closed"), 0),
+)}
+_FACTOR_DOCS = {"left_radius_factor": "UMBmark's c_L (1 = none)", "right_radius_factor": "UMBmark's c_R",
+                "wheel_base_factor": "UMBmark's E_b",
+                "distance_scale": "straight-run scale, applied to both radius factors"}
+FACTORS = {key.leaf: key for key in (
+    Key(f"odometry.{name}", declared(name, float, doc, lo=PLAUSIBLE_FACTOR[0], hi=PLAUSIBLE_FACTOR[1],
+                                     bounds="closed"), 1.0) for name, doc in _FACTOR_DOCS.items())}
+# [gains.<loop>]: drive.h's loop-gains rows (>= 0 there), bounded to what a
+# small robot's loops can use: duty or m/s per m/s of error and rad/s per
+# rad/s, with room for a tune's refinement (its search spans e^+-8 of the
+# start, the report's presets are kp 0.26-1.8, ki 0-0.4)
+_GAIN_MAXIMA = {"kp": 1000.0, "ki": 10_000.0, "kd": 100.0, "d_cutoff_hz": 500.0, "integral_limit": 100.0,
+                "integral_band": 100.0, "tracking_time_s": 100.0}
+GAINS = {key.leaf: key for key in (
+    Key(f"gains.{{left_wheel,right_wheel,forward,turn}}.{name}", row(_core.DriveLoopGainsC, name), minimum=0.0,
+        maximum=maximum) for name, maximum in _GAIN_MAXIMA.items())}
+CALIBRATION_KEYS = (*FIT.values(), *FACTORS.values(), *GAINS.values())
 
 
 @dataclass(frozen=True)
@@ -102,6 +139,7 @@ def calibration_to_toml(cal: Calibration) -> str:
 def write_calibration(path: str | os.PathLike[str], cal: Calibration) -> Path:
     """Writes atomically: the old file survives any failure."""
     check_factors(cal.odometry, path)
+    check_gains(cal.gains, path)
     unknown = sorted(set(cal.meta) - set(META_KEYS))
     if unknown:  # the file would be refused when read back
         raise ValueError(f"{path}: meta keys {unknown} are not calibration meta keys ({', '.join(META_KEYS)})")
@@ -116,11 +154,22 @@ def check_factors(factors: OdometryCalibration, path: str | os.PathLike[str] = "
                                   f"{value:.6g} is outside the plausible range {low}-{high}; refusing to write it")
 
 
+def check_gains(gains: DriveGains | None, path: str | os.PathLike[str] = "<calibration>") -> None:
+    """Gains the file could not be read back with are never written."""
+    if gains is None:
+        return
+    for loop in GAIN_LOOPS:
+        for name, key in GAINS.items():
+            value = getattr(getattr(gains, loop), name)
+            if not (math.isfinite(value) and key.minimum <= value <= key.maximum):
+                raise ConfigFileError(path, f"gains.{loop}.{name}", f"{value:.6g} is outside the plausible range "
+                                                                   f"{key.valid}; refusing to write it")
+
+
 def _line_fit(table: Table, direction: str) -> LineFit:
     line = read_line(table, direction)
-    return LineFit(line.slope, line.intercept, table.float("r2", 1.0, maximum=1.0),
-                   table.int("n_points", 0), table.float("deadband_duty", line.intercept),
-                   table.int("n_rejected", 0))
+    return LineFit(line.slope, line.intercept, FIT["r2"].read(table), FIT["n_points"].read(table),
+                   FIT["deadband_duty"].read(table, default=line.intercept), FIT["n_rejected"].read(table))
 
 
 def load_calibration(path: str | os.PathLike[str]) -> Calibration:
@@ -134,15 +183,11 @@ def load_calibration(path: str | os.PathLike[str]) -> Calibration:
     polarity = Polarity(*(pol.int(k, 1, choices=(1, -1)) for k in ("left_encoder", "right_encoder",
                                                                     "left_motor", "right_motor")))
     odo = root.table("odometry", required=False)
-    factors = OdometryCalibration(*(odo.float(k, 1.0, positive=True)
-                                    for k in ("left_radius_factor", "right_radius_factor", "wheel_base_factor",
-                                              "distance_scale")))
-    check_factors(factors, path)
+    factors = OdometryCalibration(**{name: key.read(odo) for name, key in FACTORS.items()})
     gains = None
     if root.has("gains"):
         g = root.table("gains")
-        gains = DriveGains(*(LoopGains(**{k: g.table(loop).float(k, 0.0, non_negative=True)
-                                          for k in GAIN_KEYS})
+        gains = DriveGains(*(LoopGains(**{k: GAINS[k].read(g.table(loop)) for k in GAIN_KEYS})
                              for loop in GAIN_LOOPS))
     meta_table = root.table("meta", required=False)
     meta_table.only(META_KEYS)

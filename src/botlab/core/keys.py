@@ -68,9 +68,9 @@ class Key:
     path: str                       # as the docs show it: "motor.{left,right}.{forward,reverse}.slope"
     row: Field
     default: Any = ROW              # ROW, REQUIRED, a value, or a Derived
-    maximum: float | None = None    # the file's tighter upper bound (a plausible robot)
+    maximum: float | None = None    # the file's tighter upper bound (a plausible MBot-class robot)
     positive: bool = False          # the file needs > 0 where the row allows 0
-    minimum: float | None = None    # the file's tighter lower bound
+    minimum: float | None = None    # the file's tighter lower bound (likewise)
     choices: tuple | None = None    # the file's allowed values, for numbers (polarity: 1, -1)
     doc: str = ""                   # the docs' meaning, when the row's doc needs the file's context
 
@@ -110,11 +110,12 @@ class Key:
         if reason is None and self.positive and value <= 0:
             reason = "must be > 0"
         if reason is None and self.minimum is not None and value < self.minimum:
-            reason = f"must be >= {self.minimum}"
+            reason = f"must be >= {params._number(self.minimum)}"
         if reason is None and self.maximum is not None and value > self.maximum:
-            reason = f"must be <= {self.maximum}"
+            reason = f"must be <= {params._number(self.maximum)}"
         if reason is not None:
-            raise table.error(name, f"{reason}, got {value}")
+            # the whole range, not only the side that refused: the reader sees what would pass
+            raise table.error(name, f"{reason}, got {value} (valid: {self.valid})")
         return value
 
     def choice_names(self) -> tuple[str, ...]:

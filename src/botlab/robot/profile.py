@@ -139,24 +139,41 @@ def read_motor_lines(table: Table) -> MotorLines:
 
 # The profile's keys, each declared once (botlab.core.keys): the C row a key
 # sets gives its type, unit, range and default; a key says only where the
-# profile's rule differs.  The maxima are plausible ranges for a small
-# differential-drive robot: far wider than any MBot, narrow enough that
-# nothing derived from them (counts per metre, the control period) overflows
-# a float or divides by nearly nothing in the core.
+# profile's rule differs.  The minima and maxima are the plausible ranges of
+# an MBot-class robot (a small differential-drive robot: wheels of mm-cm
+# radius, a base of cm, 0.1-10 kg; docs/profile.md, "Plausible ranges"):
+# wider than any MBot, narrow enough that a value in the wrong unit (mm for m,
+# a percentage for a fraction) is refused, and nothing derived from them
+# (counts per metre, the control period) overflows or divides by nearly
+# nothing in the core.  Shared by the profile's keys and the plant's.
+WHEEL_RADIUS_M = (0.005, 0.25)
+WHEEL_BASE_M = (0.03, 1.0)
+# duty per m/s: (1 - deadband) / top speed, for top speeds of 0.05-10 m/s
+LINE_SLOPE = (0.1, 20.0)
+LINE_INTERCEPT = (-1.0, 1.0)
+GEAR_RATIO = (1.0, 1000.0)
+ENCODER_RESOLUTION = (1, 20_000)   # counts per motor-shaft revolution; x GEAR_RATIO: plant.encoder's range
+
+
+def _within(bounds: tuple[float, float]) -> dict[str, float]:
+    """A Key's plausible minimum and maximum."""
+    return {"minimum": bounds[0], "maximum": bounds[1]}
+
+
 _FW = _core.FirmwareConfigC
 _POLARITY = (1, -1)
 NAME = Key("name", declared("name", str, "the robot's name, recorded in every result"), REQUIRED)
 CONTROL_RATE = Key("control_rate_hz", declared(
     "control_rate_hz", float, "the firmware's control loop rate (its dt_s is the inverse); above twice the "
-    "preset's derivative-filter cutoff (40 Hz for every shipped preset)", "Hz", lo=0.0, hi=10_000.0,
+    "preset's derivative-filter cutoff (40 Hz for every shipped preset)", "Hz", lo=0.0, hi=1000.0,
     bounds="above"), REQUIRED)
 GEOMETRY = {key.leaf: key for key in (
-    Key("geometry.wheel_radius_m", row(_FW, "wheel_radius_m"), REQUIRED, maximum=1.0,
+    Key("geometry.wheel_radius_m", row(_FW, "wheel_radius_m"), REQUIRED, **_within(WHEEL_RADIUS_M),
         doc="nominal wheel radius (both wheels)"),
-    Key("geometry.wheel_base_m", row(_FW, "wheel_base_m"), REQUIRED, maximum=10.0,
+    Key("geometry.wheel_base_m", row(_FW, "wheel_base_m"), REQUIRED, **_within(WHEEL_BASE_M),
         doc="nominal distance between the wheels' contact points"),
-    Key("geometry.gear_ratio", row(_FW, "gear_ratio"), REQUIRED, maximum=1e4),
-    Key("geometry.encoder_resolution", row(_FW, "encoder_resolution"), REQUIRED, maximum=1_000_000),
+    Key("geometry.gear_ratio", row(_FW, "gear_ratio"), REQUIRED, **_within(GEAR_RATIO)),
+    Key("geometry.encoder_resolution", row(_FW, "encoder_resolution"), REQUIRED, **_within(ENCODER_RESOLUTION)),
     Key("geometry.left_encoder_polarity", row(_core.EncoderConfigC, "polarity"), choices=_POLARITY,
         doc="sign that makes the left wheel's forward motion count up"),
     Key("geometry.right_encoder_polarity", row(_core.EncoderConfigC, "polarity"), choices=_POLARITY,
@@ -165,32 +182,34 @@ GEOMETRY = {key.leaf: key for key in (
     Key("geometry.right_motor_polarity", row(_FW, "right_motor_polarity"), choices=_POLARITY,
         doc="sign from a 'drive forward' duty to the right H-bridge (the MBot's right motor: -1)"),
     Key("geometry.body_radius_m", declared("body_radius_m", float, "the robot body as a circle, for walls",
-                                           "m", lo=0.0, hi=10.0, bounds="above"), 0.1),
+                                           "m", lo=0.01, hi=1.0, bounds="closed"), 0.1),
 )}
 CONTROL = {key.leaf: key for key in (
     Key("control.gains_preset", declared("gains_preset", _core.GainsPreset,
                                          "the report's gain table the drive starts with"), "frame-advanced"),
-    Key("control.max_accel_m_s2", row(_core.DriveConfigC, "max_accel_m_s2")),
-    Key("control.max_angular_accel_rad_s2", row(_core.DriveConfigC, "max_angular_accel_rad_s2")),
-    Key("control.command_timeout_s", row(_core.DriveConfigC, "command_timeout_s"), 1.0,
+    Key("control.max_accel_m_s2", row(_core.DriveConfigC, "max_accel_m_s2"), maximum=50.0),
+    Key("control.max_angular_accel_rad_s2", row(_core.DriveConfigC, "max_angular_accel_rad_s2"), maximum=500.0),
+    Key("control.command_timeout_s", row(_core.DriveConfigC, "command_timeout_s"), 1.0, maximum=60.0,
         doc="a command older than this zeroes the motors (0 = never; 1 s as the MBot firmware)"),
     Key("control.odometry_integrator", row(_core.OdometryConfigC, "integrator")),
     Key("control.heading_source", row(_FW, "heading_source"),
         doc="wheels only, or Algorithm 1 with the IMU monitor (docs/gyrodometry.md)"),
     Key("control.gyro_threshold_rate_rad_s", row(_core.GyrodometryConfigC, "threshold_rate_rad_s"), 0.25,
-        positive=True,        doc="Algorithm 1's threshold as a rate: 0.005 rad per step at 50 Hz"),
+        positive=True, maximum=10.0, doc="Algorithm 1's threshold as a rate: 0.005 rad per step at 50 Hz"),
 )}
 LINE = {key.leaf: key for key in (
     Key("calibration.{left,right}.{forward,reverse}.slope", row(_core.CalibrationLineC, "slope"), REQUIRED,
-        doc="the line the firmware holds before `botlab calibrate`"),
+        **_within(LINE_SLOPE), doc="the line the firmware holds before `botlab calibrate`"),
     Key("calibration.{left,right}.{forward,reverse}.intercept", row(_core.CalibrationLineC, "intercept"),
-        REQUIRED, doc="forward >= 0, reverse <= 0 (the MBot's boot check)"),
+        REQUIRED, **_within(LINE_INTERCEPT), doc="forward >= 0, reverse <= 0 (the MBot's boot check)"),
 )}
 # What the simulated robot really is, beside the simulator's own keys (sim/plant.py)
 PLANT_GEOMETRY = {key.leaf: key for key in (
-    Key("plant.left_wheel_radius_m", row(_core.SimConfigC, "left_wheel_radius_m"), REQUIRED, maximum=1.0),
-    Key("plant.right_wheel_radius_m", row(_core.SimConfigC, "right_wheel_radius_m"), REQUIRED, maximum=1.0),
-    Key("plant.wheel_base_m", row(_core.SimConfigC, "wheel_base_m"), REQUIRED, maximum=10.0),
+    Key("plant.left_wheel_radius_m", row(_core.SimConfigC, "left_wheel_radius_m"), REQUIRED,
+        **_within(WHEEL_RADIUS_M)),
+    Key("plant.right_wheel_radius_m", row(_core.SimConfigC, "right_wheel_radius_m"), REQUIRED,
+        **_within(WHEEL_RADIUS_M)),
+    Key("plant.wheel_base_m", row(_core.SimConfigC, "wheel_base_m"), REQUIRED, **_within(WHEEL_BASE_M)),
 )}
 # The docs' table of the software's keys (docs/profile.md)
 SOFTWARE_KEYS = (NAME, CONTROL_RATE, *GEOMETRY.values(), *CONTROL.values(), *LINE.values())

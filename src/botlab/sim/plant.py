@@ -15,7 +15,8 @@ from botlab.core import params
 from botlab.core._convert import from_c
 from botlab.core.params import config_dataclass
 from botlab.core.keys import REQUIRED, ROW, Derived, Key, as_enum, declared, row
-from botlab.robot.profile import PLANT_GEOMETRY, RobotProfile
+from botlab.robot.profile import (ENCODER_RESOLUTION, GEAR_RATIO, LINE_INTERCEPT, LINE_SLOPE, PLANT_GEOMETRY,
+                                  RobotProfile, _within)
 from botlab.tomlkeys import Table
 from botlab.core.enums import IMU_FAULTS, TERRAINS  # in botlab's spelling (re-exported)
 
@@ -68,35 +69,38 @@ class PlantConfig:
 
 # The [plant] keys, each declared once (botlab.core.keys): the sim config row
 # it sets gives type, unit, range and default; a key adds the profile's own
-# rule only.  The docs' table (docs/simulator.md) is made from PLANT_KEYS.
+# rule only: the plausible range of an MBot-class robot where the row's is
+# wider (docs/profile.md, "Plausible ranges").  The docs' table
+# (docs/simulator.md) is made from PLANT_KEYS.
 _SIM, _MOTOR, _LINE, _ENC = _core.SimConfigC, _core.SimMotorConfigC, _core.SimMotorLineC, _core.SimEncoderConfigC
 _POLARITY = (1, -1)
 TOP = {key.leaf: key for key in (
-    Key("plant.mass_kg", row(_SIM, "mass_kg")),
-    Key("plant.drive_load_fraction", row(_SIM, "drive_load_fraction")),
-    Key("plant.rim_mass_kg", row(_SIM, "rim_mass_kg")),
-    Key("plant.physics_rate_hz", row(_SIM, "physics_rate_hz"),
+    Key("plant.mass_kg", row(_SIM, "mass_kg"), **_within((0.1, 10.0))),
+    Key("plant.drive_load_fraction", row(_SIM, "drive_load_fraction"), minimum=0.1),
+    Key("plant.rim_mass_kg", row(_SIM, "rim_mass_kg"), **_within((0.001, 10.0))),
+    Key("plant.physics_rate_hz", row(_SIM, "physics_rate_hz"), maximum=50_000.0,
         doc="physics steps per second; >= control_rate_hz"),
-    Key("plant.jitter_std_s", row(_SIM, "jitter_std_s"), doc="std of a tick's offset from its nominal instant"),
-    Key("plant.timer_resolution_s", row(_SIM, "timer_resolution_s")),
+    Key("plant.jitter_std_s", row(_SIM, "jitter_std_s"), maximum=0.01,
+        doc="std of a tick's offset from its nominal instant"),
+    Key("plant.timer_resolution_s", row(_SIM, "timer_resolution_s"), maximum=0.001),
     Key("plant.initial_terrain", as_enum(row(_SIM, "initial_terrain"), _core.SimTerrain),
         doc="the base terrain at the start"),
 )}
 LINE = {key.leaf: key for key in (
-    Key("plant.motor.{left,right}.{forward,reverse}.slope", row(_LINE, "slope"), REQUIRED,
+    Key("plant.motor.{left,right}.{forward,reverse}.slope", row(_LINE, "slope"), REQUIRED, **_within(LINE_SLOPE),
         doc="the true steady-state line at nominal voltage on the mat: duty per m/s of rim speed"),
     Key("plant.motor.{left,right}.{forward,reverse}.intercept", row(_LINE, "intercept"), REQUIRED,
-        minimum=-1.0, maximum=1.0, doc="its intercept (the deadband): forward in [0, 1), reverse in (-1, 0]"),
+        **_within(LINE_INTERCEPT), doc="its intercept (the deadband): forward in [0, 1), reverse in (-1, 0]"),
 )}
 MOTOR = {key.leaf: key for key in (
-    Key("plant.motor.tau_s", row(_MOTOR, "tau_s")),
-    Key("plant.motor.stall_current_a", row(_MOTOR, "stall_current_a")),
+    Key("plant.motor.tau_s", row(_MOTOR, "tau_s"), **_within((0.001, 1.0))),
+    Key("plant.motor.stall_current_a", row(_MOTOR, "stall_current_a"), maximum=50.0),
     Key("plant.motor.{left,right}_polarity", row(_MOTOR, "polarity"), Derived("`geometry.*_motor_polarity`"),
         choices=_POLARITY),
 )}
 ENCODER = {key.leaf: key for key in (
     Key("plant.encoder.counts_per_rev", row(_ENC, "counts_per_rev"),
-        Derived("`geometry.encoder_resolution` × `geometry.gear_ratio`")),
+        **_within((ENCODER_RESOLUTION[0] * GEAR_RATIO[0], ENCODER_RESOLUTION[1] * GEAR_RATIO[1])), default=Derived("`geometry.encoder_resolution` × `geometry.gear_ratio`")),
     Key("plant.encoder.{left,right}_polarity", row(_ENC, "polarity"), Derived("`geometry.*_encoder_polarity`"),
         choices=_POLARITY),
     Key("plant.encoder.{left,right}_initial_count", row(_ENC, "initial_count"), minimum=0, maximum=0xFFFFFFFF),
@@ -106,17 +110,32 @@ IMU_FAULT = Key("plant.imu.fault", declared("fault", _core.SimImuFault,
 _TERRAIN_DEFAULT = Derived("per terrain (Terrain above)")
 
 
-def _struct_keys(prefix: str, c_class: type, default=None) -> dict[str, Key]:
-    """A key per row of a C struct without nested structs."""
-    keys = (Key(f"{prefix}.{r.name}", r) if default is None else Key(f"{prefix}.{r.name}", r, default)
+def _struct_keys(prefix: str, c_class: type, plausible: dict[str, tuple[float | None, float | None]],
+                 default=None) -> dict[str, Key]:
+    """A key per row of a C struct without nested structs; `plausible`
+    names every row's (minimum, maximum) for an MBot-class robot (None: the
+    row's own), so that no row of a struct read whole is left unbounded."""
+    names = {r.name for r in params.fields(c_class)}
+    if set(plausible) != names:
+        raise AssertionError(f"{prefix}: plausible ranges for {sorted(plausible)}, rows {sorted(names)}")
+    keys = (Key(f"{prefix}.{r.name}", r, ROW if default is None else default,
+                minimum=plausible[r.name][0], maximum=plausible[r.name][1])
             for r in params.fields(c_class))
     return {key.leaf: key for key in keys}
 
 
-RUB = _struct_keys("plant.rub.{left,right}", _core.SimRubConfigC)
-BATTERY = _struct_keys("plant.battery", _core.SimBatteryConfigC)
-IMU = _struct_keys("plant.imu", _core.SimImuConfigC)
-TERRAIN = _struct_keys("plant.terrain.{mat,sand,asphalt}", _core.SimTerrainC, _TERRAIN_DEFAULT)
+RUB = _struct_keys("plant.rub.{left,right}", _core.SimRubConfigC, {
+    "force_n": (None, 50.0), "mean_interval_s": (None, 3600.0), "mean_duration_s": (None, 60.0)})
+BATTERY = _struct_keys("plant.battery", _core.SimBatteryConfigC, {  # 1S to 12S packs
+    "full_voltage_v": (1.0, 50.0), "empty_voltage_v": (1.0, 50.0), "nominal_voltage_v": (1.0, 50.0),
+    "internal_resistance_ohm": (None, 10.0), "capacity_ah": (None, 100.0), "initial_charge": (None, None),
+    "idle_current_a": (None, 20.0)})
+IMU = _struct_keys("plant.imu", _core.SimImuConfigC, {  # a MEMS gyro, from a BMI160 to a poor one
+    "sample_rate_hz": (None, 10_000.0), "noise_density_rad_s_sqrt_hz": (None, 0.1), "bias_rad_s": (-1.0, 1.0),
+    "bias_drift_rad_s_sqrt_s": (None, 0.01), "resolution_rad_s": (None, 0.1), "range_rad_s": (None, 100.0)})
+TERRAIN = _struct_keys("plant.terrain.{mat,sand,asphalt}", _core.SimTerrainC, {  # a floor's coefficients
+    "rolling_resistance": (None, 1.0), "traction": (None, 2.0), "slip_stiffness": (None, 1000.0)},
+    _TERRAIN_DEFAULT)
 # docs/simulator.md's table
 PLANT_KEYS = (*PLANT_GEOMETRY.values(), *TOP.values(), *LINE.values(), *MOTOR.values(), *ENCODER.values(),
               *BATTERY.values(), *IMU.values(), IMU_FAULT, *RUB.values(), *TERRAIN.values())
