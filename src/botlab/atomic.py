@@ -1,10 +1,19 @@
 """Writes that are all-or-nothing: an interrupted job never leaves half a file.
 
-A file is written to a temporary name in its own directory, flushed to disk and
-renamed over the target (``os.replace`` is atomic on POSIX and Windows when both
-names are on one file system, which a sibling guarantees).  A directory is built
-as a temporary sibling and swapped in whole.  On any exception, Ctrl-C included,
-the temporary is removed and the previous file or directory is left as it was.
+Every file botlab writes goes through ``AtomicFile`` (``atomic_write_bytes`` and
+``atomic_write_text`` are its one-call forms; the --mcap recorder streams into
+one for as long as a command runs).  A file is written to a temporary name in
+its own directory, flushed to disk and renamed over the target (``os.replace``
+is atomic on POSIX and Windows when both names are on one file system, which a
+sibling guarantees).  A directory is built as a temporary sibling and swapped in
+whole.  On any exception, Ctrl-C included, the temporary is removed and the
+previous file or directory is left as it was.
+
+What is at the target's name is never destroyed: a symbolic link is kept (the
+file or directory it points to is replaced), and a target that is not a regular
+file (a device such as /dev/null or /dev/stdout, a FIFO) has nothing to swap: the
+complete content is written through to it at the end, never a file put in its
+place.
 """
 
 from __future__ import annotations
@@ -18,8 +27,12 @@ import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import BinaryIO
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_directory"]
+__all__ = ["AtomicFile", "atomic_write_bytes", "atomic_write_text", "atomic_directory", "output_target"]
+
+#: bytes per read when a finished temporary is copied through to a device or FIFO
+COPY_CHUNK_BYTES = 1 << 20
 
 
 def _umask() -> int:
@@ -42,57 +55,10 @@ def _fsync_directory(directory: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[bytes]) -> Path:
-    """Replace `path` with `data`, or leave it untouched if anything fails.
-
-    `data` is bytes, or an iterable of byte chunks (a generator may stream a
-    large file; if it raises, the half-written temporary is removed).  The new
-    file keeps the old file's permissions, or gets the usual 0666 & ~umask for
-    a new file (mkstemp alone would make it 0600).
-
-    A symbolic link is kept: the file it points to is replaced.  A target
-    that is not a regular file (a device such as /dev/stdout, a FIFO) has
-    nothing to swap: it is written to directly, never replaced by a file.
-    """
-    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
-    directory = target.parent
-    try:
-        st = target.stat()
-    except FileNotFoundError:
-        st = None
-    if st is not None and stat.S_ISDIR(st.st_mode):
-        raise _named(IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR)), target)
-    if st is not None and not stat.S_ISREG(st.st_mode):
-        return _write_through(target, data)
-    mode = st.st_mode & 0o7777 if st is not None else 0o666 & ~_umask()
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
-    except OSError as error:
-        # the error would name the hidden temporary: name the user's file
-        raise _named(error, target) from None
-    try:
-        with os.fdopen(fd, "wb") as tmp:
-            for chunk in _chunks(data):
-                tmp.write(chunk)
-            tmp.flush()
-            os.fsync(tmp.fileno())
-        os.chmod(tmp_name, mode)
-        os.replace(tmp_name, target)
-    except BaseException as error:
-        try:
-            os.unlink(tmp_name)
-        except FileNotFoundError:
-            pass
-        if isinstance(error, OSError) and error.errno is not None:
-            # the OS names the hidden temporary, or nothing: name the user's file
-            raise _named(error, target) from error
-        raise
-    _fsync_directory(directory)
-    return target
-
-
-def _chunks(data: bytes | Iterable[bytes]) -> Iterable[bytes]:
-    return (data,) if isinstance(data, (bytes, bytearray, memoryview)) else data
+def output_target(path: str | os.PathLike[str]) -> Path:
+    """Where a write to `path` lands: the file a symbolic link points to (the
+    link is kept), else `path` itself."""
+    return Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
 
 
 def _named(error: OSError, target: Path) -> OSError:
@@ -100,14 +66,130 @@ def _named(error: OSError, target: Path) -> OSError:
     return type(error)(error.errno, f"cannot write {target}: {error.strerror}")
 
 
-def _write_through(target: Path, data: bytes | Iterable[bytes]) -> Path:
-    try:
-        with open(target, "wb") as stream:
+class AtomicFile:
+    """One output file, written under a temporary name and put in place whole.
+
+        output = AtomicFile("run.mcap")
+        output.file.write(b"...")     # a seekable binary file, or let another
+        ...                           # writer open output.temporary by its name
+        output.commit()               # the target now holds it all; or output.discard()
+
+    The temporary is a hidden sibling of the target (``.NAME.XXXX.tmp``), so the
+    final rename stays on one file system; the new file keeps the old file's
+    permissions, or gets the usual 0666 & ~umask (mkstemp alone would make it
+    0600).  For a target that is not a regular file (device, FIFO) the
+    temporary is in the system's temporary directory and its content is copied
+    through to the target at commit.  Used as a context manager it commits on
+    success and discards on any exception.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.target = output_target(path)
+        try:
+            st = self.target.stat()
+        except FileNotFoundError:
+            st = None
+        if st is not None and stat.S_ISDIR(st.st_mode):
+            raise _named(IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR)), self.target)
+        #: the target is a device or a FIFO: written through, never replaced
+        self.through = st is not None and not stat.S_ISREG(st.st_mode)
+        self._mode = None if self.through else (st.st_mode & 0o7777 if st is not None else 0o666 & ~_umask())
+        directory = None if self.through else self.target.parent
+        try:
+            fd, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".tmp", dir=directory)
+        except OSError as error:
+            # the error would name the hidden temporary: name the user's file
+            raise _named(error, self.target) from None
+        self.temporary = Path(name)
+        self.file: BinaryIO = os.fdopen(fd, "w+b")
+        self.done = False
+
+    def commit(self) -> Path:
+        """Puts the content in place (renamed over the target, or copied
+        through to it); on any failure the target is as it was and the
+        temporary gone.  Returns the target written."""
+        if self.done:
+            raise ValueError(f"{self.target}: this output was already committed or discarded")
+        try:
+            self._sync()
+            if self.through:
+                self._copy_through()
+                self.temporary.unlink()
+            else:
+                os.chmod(self.temporary, self._mode)
+                os.replace(self.temporary, self.target)
+        except BaseException as error:
+            self.discard()
+            if isinstance(error, OSError) and error.errno is not None:
+                # the OS names the hidden temporary, or nothing: name the user's file
+                raise _named(error, self.target) from error
+            raise
+        self.done = True
+        if not self.through:
+            _fsync_directory(self.target.parent)
+        return self.target
+
+    def discard(self) -> None:
+        """Removes the temporary; the target is left as it was."""
+        self.done = True
+        try:
+            self.file.close()
+        except OSError:
+            pass
+        try:
+            self.temporary.unlink()
+        except FileNotFoundError:
+            pass
+
+    def _sync(self) -> None:
+        """The temporary's content on disk, whoever wrote it (this object's
+        file, or another writer that opened the temporary by name and closed it)."""
+        if not self.file.closed:
+            self.file.flush()
+            os.fsync(self.file.fileno())
+            self.file.close()
+        elif not self.through:
+            fd = os.open(self.temporary, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+    def _copy_through(self) -> None:
+        with open(self.temporary, "rb") as source, open(self.target, "wb") as stream:
+            shutil.copyfileobj(source, stream, COPY_CHUNK_BYTES)
+
+    def __enter__(self) -> "AtomicFile":
+        return self
+
+    def __exit__(self, exc_type, _exc, _tb) -> None:
+        if exc_type is None:
+            self.commit()
+        elif not self.done:
+            self.discard()
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[bytes]) -> Path:
+    """Replace `path` with `data`, or leave it untouched if anything fails.
+
+    `data` is bytes, or an iterable of byte chunks (a generator may stream a
+    large file; if it raises, the half-written temporary is removed).  A
+    symbolic link is kept, a device or FIFO written through (``AtomicFile``).
+    """
+    with AtomicFile(path) as output:
+        try:
             for chunk in _chunks(data):
-                stream.write(chunk)
-    except OSError as error:
-        raise _named(error, target) from None
-    return target
+                output.file.write(chunk)
+        except OSError as error:
+            if error.errno is None:
+                raise
+            raise _named(error, output.target) from error
+    return output.target
+
+
+def _chunks(data: bytes | Iterable[bytes]) -> Iterable[bytes]:
+    return (data,) if isinstance(data, (bytes, bytearray, memoryview)) else data
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> Path:
@@ -126,9 +208,11 @@ def atomic_directory(final_dir: str | os.PathLike[str]) -> Iterator[Path]:
     in and the old one deleted, so `final_dir` is at every instant either the
     complete old or the complete new directory (between the two renames it is
     briefly absent).  On an exception or KeyboardInterrupt inside the block the
-    temporary directory is removed and `final_dir` is not touched.
+    temporary directory is removed and `final_dir` is not touched.  A symbolic
+    link at `final_dir` is kept: the directory it points to is the one swapped.
     """
-    final = Path(os.path.abspath(final_dir))  # "." and "x/.." have no usable name or parent
+    # "." and "x/.." have no usable name or parent
+    final = Path(os.path.abspath(output_target(final_dir)))
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final}: exists and is not a directory")
     parent = final.parent

@@ -21,7 +21,9 @@ import sys
 from types import ModuleType
 from typing import Any, Sequence
 
+from botlab.cli import bounds
 from botlab.cli.commands import COMMAND_MODULES
+from botlab.cli.commands._common import check_outputs
 from botlab.errors import ExperimentFailed
 
 # Seeds index every random stream and are offset per run (seed + 1, ...):
@@ -56,12 +58,30 @@ def _help_text(text: str) -> str:
     return text.replace("%", "%%")
 
 
+class _VersionAction(argparse.Action):
+    """--version: prints what `botlab version` prints, and exits 0.  Not
+    argparse's "version" action: that needs the text when the parser is built,
+    and looking the version up costs every command's start-up."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="print botlab's version (as `botlab version`) and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        from botlab.cli.commands.version import version_line
+
+        print(version_line())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="botlab",
         description="Motion control and odometry for MBot-class robots, on a simulator that runs the firmware's code.",
         epilog="`botlab COMMAND --help` shows a command's options.  Start with: botlab lab --out report",
     )
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _commands():
         command = sub.add_parser(module.NAME, help=_help_text(module.HELP), description=module.__doc__,
@@ -69,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
         if getattr(module, "EXPERIMENT", True):
             add_experiment_arguments(command)
         module.configure(command)
+        bounds.document(command, module.NAME)
         command.set_defaults(_module=module)
     return parser
 
@@ -118,6 +139,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _install_stop_handlers()
     try:
         try:
+            check_outputs(args)  # every output path of the command, before it runs (before a robot moves)
+            bounds.check(args)     # a count or duration past its bound: refused before anything runs
+            bounds.announce(args)  # a long run says how long first
             result = args._module.run(args)
         except ExperimentFailed as failure:
             if getattr(args, "json", False):
@@ -131,12 +155,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             _print_json(result)
         return 0
     except _Stop:
-        _close_views(keep=False)
-        print("botlab: terminated; no partial output was kept", file=sys.stderr)
+        print(f"botlab: terminated; {_kept(_close_views(keep=False))}", file=sys.stderr)
         return 143
     except KeyboardInterrupt:
-        _close_views(keep=False)
-        print("botlab: interrupted; no partial output was kept", file=sys.stderr)
+        print(f"botlab: interrupted; {_kept(_close_views(keep=False))}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         # stdout closed early (`botlab ... | head`): not an error of ours
@@ -150,11 +172,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         _close_views(keep=True)
 
 
-def _close_views(keep: bool) -> None:
+def _close_views(keep: bool) -> list:
     """Finishes the command's Foxglove views (docs/foxglove.md): the --mcap file
-    renamed into place (keep) or removed (a stopped command keeps nothing), the
-    --live server stopped.  A no-op unless a view was opened."""
+    renamed into place (keep) or removed (a stopped command keeps nothing but
+    serve's recording, whose end is a stop), the --live server stopped.  A
+    no-op unless a view was opened.  Returns the files written."""
     recorder = sys.modules.get("botlab.view.recorder")
-    if recorder is not None:
-        recorder.close_open_sessions(keep=keep)
+    return recorder.close_open_sessions(keep=keep) if recorder is not None else []
+
+
+def _kept(written: list) -> str:
+    """What a stopped command kept: nothing partial; a recording finished at the stop."""
+    if not written:
+        return "no partial output was kept"
+    return f"{', '.join(map(str, written))} finished at the stop and kept; no other output was kept"
 

@@ -25,9 +25,14 @@ and the session paces the rows it publishes to the wall clock at ``rate`` times
 real time (the robot computes ahead; what a person sees moves at the robot's
 pace); ``rate=None`` publishes at once (``botlab serve`` paces itself).
 
-``close(keep=True)`` finishes the file under a temporary name and renames it
-over the target; ``keep=False`` (Ctrl-C, SIGTERM) removes it, and a session
-that recorded no row writes nothing.  Every open session is listed so that the
+The file is streamed as the command runs into a ``botlab.atomic.AtomicFile``
+(a hidden temporary beside the target, or in the temporary directory when the
+target is a device or a FIFO).  ``close(keep=True)`` finishes it and puts it in
+place: renamed over the target (a symlink is kept, the file it points to
+replaced), or copied through to a device; ``keep=False`` (Ctrl-C, SIGTERM)
+removes it, and a session that recorded no row writes nothing.  A session made
+with ``keep_on_stop=True`` (``botlab serve``, which runs until it is stopped)
+is finished and kept on a stop too.  Every open session is listed so that the
 CLI closes it however a command ends (``close_open_sessions``).
 """
 
@@ -46,6 +51,7 @@ import numpy as np
 from foxglove import Context
 from foxglove.mcap import MCAPWriteOptions
 
+from botlab.atomic import AtomicFile
 from botlab.robot.plan import Drive, Hold, Turn, Wait
 from botlab.view import channels as ch
 from botlab.view.live import DEFAULT_HOST, DRAIN_S, LiveServer, Pacer
@@ -76,10 +82,16 @@ MCAP_ZSTD_LEVEL = 1
 _OPEN: list["ViewSession"] = []
 
 
-def close_open_sessions(keep: bool = True) -> None:
-    """Closes every open session (the CLI's exit path); keep=False discards their files."""
+def close_open_sessions(keep: bool = True) -> list[Path]:
+    """Closes every open session (the CLI's exit path); keep=False (a stopped
+    command) discards their files, except a recording whose natural end is a
+    stop (``keep_on_stop``: ``botlab serve``'s).  Returns the files written."""
+    written = []
     for session in list(_OPEN):
-        session.close(keep=keep)
+        path = session.close(keep=keep or session.keep_on_stop)
+        if path is not None:
+            written.append(path)
+    return written
 
 
 atexit.register(close_open_sessions)
@@ -155,7 +167,8 @@ class ViewSession:
 
     def __init__(self, *, mcap_path: str | os.PathLike[str] | None = None, live_port: int | None = None,
                  live_host: str = DEFAULT_HOST, rate: float | None = 1.0, name: str = "botlab",
-                 metadata: Mapping[str, str] | None = None, announce: Callable[[str], None] | None = None) -> None:
+                 metadata: Mapping[str, str] | None = None, announce: Callable[[str], None] | None = None,
+                 keep_on_stop: bool = False) -> None:
         if mcap_path is None and live_port is None:
             raise ValueError("a view needs an MCAP file, a live port or both")
         if rate is not None and not rate > 0.0:  # NaN too
@@ -163,9 +176,10 @@ class ViewSession:
         self.name = name
         self._announce = announce or (lambda text: print(f"botlab: {text}", file=sys.stderr, flush=True))
         self.mcap_path = Path(mcap_path) if mcap_path is not None else None
+        self.keep_on_stop = keep_on_stop
         self._sinks: list[ch.ChannelSet] = []
         self._writer = None
-        self._temporary: Path | None = None
+        self._output: AtomicFile | None = None
         self.live: LiveServer | None = None
         self.closed = False
         self.messages: Counter = Counter()     # per topic, as logged (once, whatever the sinks)
@@ -188,8 +202,11 @@ class ViewSession:
         try:
             if self.mcap_path is not None:
                 context = Context()
-                self._temporary = self.mcap_path.with_name(f".{self.mcap_path.name}.{os.getpid()}.tmp")
-                self._writer = foxglove.open_mcap(self._temporary, allow_overwrite=True, context=context,
+                self._output = AtomicFile(self.mcap_path)
+                # the SDK writes the temporary by its name (its own file, in Rust: no Python
+                # call that a signal could interrupt halfway); this handle is not used
+                self._output.file.close()
+                self._writer = foxglove.open_mcap(self._output.temporary, allow_overwrite=True, context=context,
                                                   writer_options=MCAPWriteOptions(compression_level=MCAP_ZSTD_LEVEL,
                                                                                   compression_threads=0))
                 if metadata:
@@ -203,7 +220,9 @@ class ViewSession:
                 if rate is not None and math.isfinite(rate):
                     self._pacer = Pacer(rate, on_time=self.live.broadcast_time)
                 pace = f"paced at {rate:g}x real time" if self._pacer is not None else "unpaced"
-                self._announce(f"live view on ws://{live_host}:{self.live.port} (Foxglove: Open connection, "
+                if self.live.exposure is not None:  # not loopback: say so before anything is served
+                    self._announce(f"warning: {self.live.exposure}")
+                self._announce(f"live view on {self.live.url} (Foxglove: Open connection, "
                                f"Foxglove WebSocket); {pace}")
         except BaseException:
             self._abort()
@@ -231,8 +250,8 @@ class ViewSession:
             except Exception:
                 pass
             self._writer = None
-        if self._temporary is not None:
-            self._temporary.unlink(missing_ok=True)
+        if self._output is not None:
+            self._output.discard()
         if self.live is not None:
             self.live.stop()
 
@@ -499,7 +518,7 @@ class ViewSession:
                 self._writer.close()
                 self._writer = None
                 if keep and self.rows:
-                    os.replace(self._temporary, self.mcap_path)
+                    self._output.commit()
                     written = self.mcap_path
                     self._announce(f"wrote {self.mcap_path} ({sum(self.messages.values())} messages, "
                                    f"{self.rows} rows of {len(self.runs)} run(s))")
@@ -507,8 +526,8 @@ class ViewSession:
                     self._announce(f"--mcap {self.mcap_path}: nothing was driven, so no file was written")
         finally:
             self.closed = True
-            if self._temporary is not None and self._temporary.exists():
-                self._temporary.unlink()
+            if self._output is not None and not self._output.done:
+                self._output.discard()
             if self.live is not None:
                 self.live.stop(drain_s=DRAIN_S if keep else 0.0)
             if self in _OPEN:
@@ -519,7 +538,7 @@ class ViewSession:
         return self
 
     def __exit__(self, exc_type, *_exc) -> None:
-        self.close(keep=exc_type is None or not issubclass(exc_type, KeyboardInterrupt))
+        self.close(keep=exc_type is None or not issubclass(exc_type, KeyboardInterrupt) or self.keep_on_stop)
 
 
 class ViewedFaults:

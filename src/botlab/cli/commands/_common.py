@@ -81,13 +81,138 @@ def check_calibration_robot(calibration: "Calibration", profile: "RobotProfile",
                      f"--out FILE) or pass --force to use it anyway")
 
 
+# --- outputs: every path a command writes, checked before anything runs -------------------
+
+#: What an output flag names: a file (written whole at the end, botlab.atomic),
+#: a directory (built aside and swapped in whole) or serve's symlink to its
+#: pseudo-terminal.
+OUTPUT_KINDS = ("file", "directory", "link")
+#: Inputs an output may not overwrite (a --calibration written in place is
+#: declared as the output's fallback, and allowed).
+INPUT_FLAGS = (("robot", "--robot"), ("calibration", "--calibration"), ("measured", "--measured"),
+               ("world", "--world"), ("maze", "--maze"), ("lcmlog", "--from-lcmlog"))
+
+
+def declare_output(parser: argparse.ArgumentParser, flag: str, *, kind: str = "file",
+                   fallback: str | None = None) -> None:
+    """Lists `flag` among the command's outputs (parser default ``_outputs``):
+    the CLI checks every one before the command runs (check_outputs).
+    fallback: the flag written instead when `flag` is not given (a calibration
+    updated in place: ``--calibration``)."""
+    if kind not in OUTPUT_KINDS:
+        raise ValueError(f"unknown output kind {kind!r}; valid: {', '.join(OUTPUT_KINDS)}")
+    outputs = tuple(parser.get_default("_outputs") or ())
+    parser.set_defaults(_outputs=outputs + ((flag, kind, fallback),))
+
+
+def _dest(flag: str) -> str:
+    return flag.lstrip("-").replace("-", "_")
+
+
+def _given_outputs(args: argparse.Namespace) -> list[tuple[str, str, str, bool]]:
+    """(flag, path, kind, in place of an input) of every output given."""
+    given = []
+    for flag, kind, fallback in getattr(args, "_outputs", ()):
+        path, in_place = getattr(args, _dest(flag), None), False
+        if path is None and fallback is not None:
+            flag, path, in_place = fallback, getattr(args, _dest(fallback), None), True
+        if path is not None:
+            given.append((flag, str(path), kind, in_place))
+    return given
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuses, before the command runs (before the robot moves), any output
+    that could not be written: an empty path, a path that cannot be created,
+    two outputs on one file (after symlinks), a file inside a directory that is
+    replaced whole, an output on one of the command's input files.  Every
+    message names the flag(s) and the path(s) as given."""
+    given = _given_outputs(args)
+    for flag, path, kind, _ in given:
+        if not path.strip():
+            noun = {"directory": "directory", "link": "path for the link"}.get(kind, "file name")
+            raise ValueError(f"{flag}: the path is empty; give a {noun}")
+        {"file": check_output_file, "directory": check_output_directory, "link": check_link_directory}[kind](
+            path, flag)
+    for i, (flag, path, kind, _) in enumerate(given):
+        for other_flag, other_path, other_kind, _ in given[:i]:
+            _check_apart((other_flag, other_path, other_kind), (flag, path, kind))
+    for dest, input_flag in INPUT_FLAGS:
+        value = getattr(args, dest, None)
+        if not isinstance(value, str) or not value or not os.path.isfile(value):
+            continue
+        for flag, path, kind, in_place in given:
+            if in_place and flag == input_flag:
+                continue
+            if _same_file(value, path) and not (input_flag == "--calibration" and _rewrites_calibration(args, flag)):
+                raise ValueError(f"{flag} {path}: is the {input_flag} file {value}, which this command reads; "
+                                 f"give the output another path")
+
+
+def _rewrites_calibration(args: argparse.Namespace, flag: str) -> bool:
+    """--out FILE given the --calibration file itself, on a command that
+    updates a calibration (its --out falls back to --calibration): in place."""
+    return any(f == flag and fallback == "--calibration" for f, _kind, fallback in getattr(args, "_outputs", ()))
+
+
+def _real(path: str) -> str:
+    return os.path.realpath(path)
+
+
+def _same_file(a: str, b: str) -> bool:
+    if _real(a) == _real(b):
+        return True
+    try:
+        return os.path.samefile(a, b)  # hard links, bind mounts
+    except OSError:
+        return False
+
+
+def _check_apart(first: tuple[str, str, str], second: tuple[str, str, str]) -> None:
+    """Two outputs of one command may not land on one file, nor one inside a
+    directory output that is replaced whole (it would be swapped away)."""
+    (flag_a, path_a, kind_a), (flag_b, path_b, kind_b) = first, second
+    if _same_file(path_a, path_b):
+        raise ValueError(f"{flag_b} {path_b} and {flag_a} {path_a} are the same file; give each output its own "
+                         f"path")
+    for (dir_flag, dir_path, dir_kind), (flag, path) in (((flag_a, path_a, kind_a), (flag_b, path_b)),
+                                                          ((flag_b, path_b, kind_b), (flag_a, path_a))):
+        if dir_kind == "directory" and _real(path).startswith(_real(dir_path).rstrip(os.sep) + os.sep):
+            raise ValueError(f"{flag} {path}: is inside {dir_flag} {dir_path}, which is replaced whole at the end; "
+                             f"put it outside that directory")
+
+
+def _probe_directory(directory: Path, flag: str, path: str) -> None:
+    """A file can be created in `directory`: tried, not guessed (as root,
+    os.access says yes to /proc and to a read-only file system)."""
+    import tempfile
+
+    try:
+        fd, name = tempfile.mkstemp(prefix=".botlab-check.", suffix=".tmp", dir=directory)
+    except OSError as error:
+        raise ValueError(f"{flag} {path}: cannot create a file in directory {str(directory)!r}: "
+                         f"{error.strerror}") from None
+    os.close(fd)
+    os.unlink(name)
+
+
 def check_output_file(path: str | None, flag: str) -> None:
-    """Refuses, before anything runs, an output file that could not be written."""
-    if not path:
+    """Refuses, before anything runs, an output file that could not be written.
+    A symlink is judged by the file it points to (botlab.atomic keeps the link);
+    a device or FIFO is written through, so it needs only to be writable."""
+    if path is None:
         return
-    target = Path(path)
+    if not str(path).strip():
+        raise ValueError(f"{flag}: the path is empty; give a file name")
+    from botlab.atomic import output_target
+
+    target = output_target(path)
     if target.is_dir():
         raise ValueError(f"{flag} {path}: is a directory; give a file name")
+    if target.exists() and not target.is_file():  # a device, a FIFO: written through, never replaced
+        if not os.access(target, os.W_OK):
+            raise ValueError(f"{flag} {path}: {str(target)!r} is not writable")
+        return
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise ValueError(f"{flag} {path}: directory {str(parent)!r} does not exist")
@@ -95,12 +220,17 @@ def check_output_file(path: str | None, flag: str) -> None:
         raise ValueError(f"{flag} {path}: directory {str(parent)!r} is not writable")
     if target.exists() and not os.access(target, os.W_OK):
         raise ValueError(f"{flag} {path}: the file exists and is not writable")
+    _probe_directory(parent, flag, path)
 
 
 def check_output_directory(path: str, flag: str) -> None:
     """Refuses, before anything runs, an output directory that could not be
     made: the nearest existing ancestor must be a writable directory."""
-    target = Path(os.path.abspath(path))
+    if not str(path).strip():
+        raise ValueError(f"{flag}: the path is empty; give a directory")
+    from botlab.atomic import output_target
+
+    target = Path(os.path.abspath(output_target(path)))
     if target.exists() and not target.is_dir():
         raise ValueError(f"{flag} {path}: exists and is not a directory")
     ancestor = target.parent
@@ -110,6 +240,18 @@ def check_output_directory(path: str, flag: str) -> None:
         raise ValueError(f"{flag} {path}: {str(ancestor)!r} is not a directory")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise ValueError(f"{flag} {path}: directory {str(ancestor)!r} is not writable")
+    _probe_directory(ancestor, flag, path)
+
+
+def check_link_directory(path: str, flag: str) -> None:
+    """serve's link: its directory exists and takes a new name (what may stand
+    at the path itself is botlab.mbot.serve.check_link_path's rule)."""
+    if not str(path).strip():
+        raise ValueError(f"{flag}: the path is empty; give a path for the link")
+    parent = Path(path).parent
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {path}: directory {str(parent)!r} does not exist")
+    _probe_directory(parent, flag, path)
 
 
 def add_html_argument(parser: argparse.ArgumentParser) -> None:
@@ -117,6 +259,7 @@ def add_html_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--html", metavar="FILE", default=None,
                         help="also write this run's figures and metrics as one offline HTML page, the lab "
                              "report's page (docs/report.md)")
+    declare_output(parser, "--html")
 
 
 def check_html_argument(args: argparse.Namespace) -> None:
@@ -197,8 +340,10 @@ def add_view_arguments(parser: argparse.ArgumentParser, *, rate: bool = True) ->
                        help=f"serve the run live to Foxglove (WebSocket) on PORT (default {DEFAULT_PORT}; 0: any "
                             f"free port) while the command runs"
                             + (", the robot's clock paced at real time (--rate)" if rate else ""))
-    group.add_argument("--live-host", default=DEFAULT_HOST, metavar="HOST",
-                       help=f"the address --live binds (default {DEFAULT_HOST}: this machine only)")
+    group.add_argument("--live-host", default=None, metavar="HOST",
+                       help=f"with --live: the address it binds (default {DEFAULT_HOST}: this machine only; any "
+                            "other address shows the run to its network, with a warning)")
+    declare_output(parser, "--mcap")
     if rate:
         group.add_argument("--rate", type=float, default=None, metavar="X",
                            help="with --live: the robot's clock runs X times faster than real time, X > 0 "
@@ -215,12 +360,13 @@ def _live_port(text: str) -> int:
     return port
 
 
-def view_session(args: argparse.Namespace | None, *, paced: bool = True):
+def view_session(args: argparse.Namespace | None, *, paced: bool = True, keep_on_stop: bool = False):
     """The command's Foxglove view (--mcap, --live): opened on first use, shared
     by every robot the command makes, None without those flags.  The CLI closes
     it however the command ends (botlab.view.recorder.close_open_sessions).
     paced: the view paces the robot's clock (--rate); False where the command
-    paces itself (botlab serve)."""
+    paces itself (botlab serve).  keep_on_stop: the --mcap file is finished and
+    kept when the command is stopped (botlab serve, which runs until it is)."""
     if args is None:
         return None
     session = getattr(args, "_view_session", None)
@@ -232,15 +378,28 @@ def view_session(args: argparse.Namespace | None, *, paced: bool = True):
         raise ValueError("--rate paces the live view: give --live too")
     if rate is not None and not rate > 0.0:  # NaN too
         raise ValueError(f"--rate must be > 0, got {rate}")
+    live_host = getattr(args, "live_host", None)
+    if live_host is not None and live is None:  # the rule of --rate: a flag of --live needs --live
+        raise ValueError("--live-host is the address --live binds: give --live too")
+    if live_host == "":
+        raise ValueError("--live-host: empty; give an address (default 127.0.0.1)")
     if not mcap and live is None:
         return None
     check_output_file(mcap, "--mcap")
+    from botlab.view import DEFAULT_HOST
     from botlab.view.recorder import ViewSession
 
     metadata = {"command": str(getattr(args, "command", "")), "robot": str(getattr(args, "robot", "")),
                 "seed": str(getattr(args, "seed", ""))}
-    session = ViewSession(mcap_path=mcap or None, live_port=live, live_host=getattr(args, "live_host", "127.0.0.1"),
-                          rate=(1.0 if rate is None else rate) if paced else None, metadata=metadata)
+    try:
+        session = ViewSession(mcap_path=mcap or None, live_port=live,
+                              live_host=live_host or DEFAULT_HOST,
+                              rate=(1.0 if rate is None else rate) if paced else None, metadata=metadata,
+                              keep_on_stop=keep_on_stop)
+    except OSError as error:
+        if not mcap or error.errno is None:
+            raise
+        raise ValueError(f"--mcap {mcap}: {error.strerror}") from None
     args._view_session = session
     return session
 

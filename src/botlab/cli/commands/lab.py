@@ -22,6 +22,8 @@ HELP = "run every experiment and write the report (index.html, metrics.json)"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="report", metavar="DIR", help="report directory (default: report)")
+    from botlab.cli.commands._common import declare_output
+    declare_output(parser, "--out", kind="directory")
     add_calibration_argument(parser)
     add_view_arguments(parser)
 

@@ -41,12 +41,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "(default: mbot-105)")
     parser.add_argument("--mcap", metavar="FILE", default=None,
                         help="with --from-lcmlog: also convert the log to MCAP for Foxglove")
+    from botlab.cli.commands._common import declare_output
+    declare_output(parser, "--out", kind="directory")
+    declare_output(parser, "--mcap")
     parser.add_argument("--json", action="store_true",
                         help='print one JSON object: {"index", "sections", "figures"}')
 
 
 def _mcap_writer():
-    """botlab.view.lcmlog.write_mcap(events, path), where this botlab has it."""
+    """botlab.view.lcmlog.write_mcap(log, path), where this botlab has it."""
     import importlib
     import importlib.util
 
@@ -58,6 +61,20 @@ def _mcap_writer():
         raise ValueError("--mcap: not available in this botlab (the MCAP writer, botlab.view.lcmlog, is not "
                          "installed); nothing was read or written")
     return importlib.import_module("botlab.view.lcmlog").write_mcap
+
+
+#: --from-lcmlog names this many of a log's clock jumps back on stderr, then counts the rest.
+MAX_JUMP_WARNINGS = 5
+
+
+def _warn_time_jumps(log) -> None:
+    """Each time the logger's clock went back: a warning naming the event (the rule: docs/report.md)."""
+    for jump in log.time_jumps[:MAX_JUMP_WARNINGS]:
+        print(f"botlab report: warning: {jump.describe(log.path)}", file=sys.stderr)
+    if len(log.time_jumps) > MAX_JUMP_WARNINGS:
+        print(f"botlab report: warning: {log.path}: the clock went back {len(log.time_jumps)} times in all "
+              f"(by {sum(j.back_s for j in log.time_jumps):.6f} s); the page's log section lists them",
+              file=sys.stderr)
 
 
 def _from_lcmlog(args: argparse.Namespace) -> tuple:
@@ -78,15 +95,16 @@ def _from_lcmlog(args: argparse.Namespace) -> tuple:
         check_output_file(args.mcap, "--mcap")
     profile = load_robot(args.robot or "mbot-105")
     log = read_lcmlog(args.lcmlog)  # a truncated or corrupt log is refused here, before anything is written
+    _warn_time_jumps(log)
     sections = lcmlog_sections(log, profile)
     # the log's own date (its first event's), so that the same log draws the same page
     start = datetime.fromtimestamp(log.start_utime / 1e6, tz=timezone.utc)
     meta = new_meta(profile.name, profile.path, 0, ["botlab", *sys.argv[1:]], now=start)
     meta.update(seed=None, title=f"botlab report: LCM log {log.path.name}",
-                source=f"{log.path} (lcm-logger file, {len(log.events)} events, {log.size_bytes} bytes)")
+                source=f"{log.path} (lcm-logger file, {log.event_count} events, {log.size_bytes} bytes)")
     run_data = RunData(meta, sections)
     if write_mcap is not None:  # first: when it refuses the log, nothing is written
-        write_mcap(log.events, args.mcap, profile=profile)
+        write_mcap(log, args.mcap, profile=profile)
         print(f"wrote {args.mcap}", file=sys.stderr)
     return sections, write_report(run_data, out)
 

@@ -15,8 +15,11 @@ command selecting the mode (botlab closes the loop on MOTOR_VEL_CMD and VEL_CMD
 where the stock firmware runs open loop).  See botlab.mbot.board.
 
 Time runs at the wall clock's pace (--rate X: X times faster) for --duration S
-of sim time, or until Ctrl-C or SIGTERM; the symlink is removed on the way out.
-`serving ROBOT on PATH` on stderr says the robot is ready.
+of sim time, or until Ctrl-C or SIGTERM; the symlink is removed on the way out
+if it is still serve's.  PATH must be free, or a stale link of a serve that was
+killed (replaced, with a note); anything else there is refused, another serve's
+link too (docs/mbot.md, "One program per port").  `serving ROBOT on PATH` on
+stderr says the robot is ready.
 """
 
 from __future__ import annotations
@@ -25,30 +28,53 @@ import argparse
 import math
 import sys
 
-from botlab.cli.commands._common import add_view_arguments, load_robot, view_session
+from botlab.cli.commands._common import add_view_arguments, declare_output, load_robot, view_session
 
 NAME = "serve"
 HELP = "serve the simulated robot as an MBot board (serial pseudo-terminal or LCM)"
+
+#: --rate's range (docs/mbot.md, "Arguments"). Lowest: a board pass (1/220 s of
+#: sim time) then takes 45 ms of wall time, so a host's 0.2 s encoder timeout
+#: (botlab.mbot.link.ENCODER_TIMEOUT_S) still spans 4 passes; below 0.023 it spans
+#: none and no host can run.  Highest: the board's 1 s watchdog lasts 10 ms of
+#: wall time, and serve itself runs about 30x real time flat out on the project's
+#: 2-core machine, so a higher rate is not kept, only pretended.
+RATE_RANGE = (0.1, 100.0)
+#: The fastest rate a host was measured to follow over the serial link (docs/mbot.md).
+RATE_MEASURED_WITH_A_HOST = 10.0
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--serial-link", metavar="PATH",
-                       help="link a pseudo-terminal at PATH (a symlink) and speak the board's frames on it")
+                       help="link a pseudo-terminal at PATH (a symlink) and speak the board's frames on it; "
+                            "PATH must not exist, or be a stale link of a serve that was killed")
     where.add_argument("--lcm", metavar="URL",
                        help="serve on this LCM bus, e.g. memq:// or udpm://239.255.76.67:7667?ttl=0 (the MBot's)")
-    parser.add_argument("--rate", type=float, default=1.0,
-                        help="sim time runs X times faster than the wall clock, X > 0 (default 1: real time)")
+    parser.add_argument("--rate", type=float, default=1.0, metavar="X",
+                        help=f"sim time runs X times faster than the wall clock, {RATE_RANGE[0]:g} to "
+                             f"{RATE_RANGE[1]:g} (default 1: real time; a host over the link was measured up to "
+                             f"{RATE_MEASURED_WITH_A_HOST:g})")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="stop after S seconds of sim time (default: serve until Ctrl-C or SIGTERM)")
+                        help="stop after S seconds of sim time, at least one board pass (1/220 s) (default: "
+                             "serve until Ctrl-C or SIGTERM)")
     add_view_arguments(parser, rate=False)  # serving paces itself (--rate above)
+    declare_output(parser, "--serial-link", kind="link")
 
 
 def _check(args: argparse.Namespace) -> None:
-    if not args.rate > 0.0:  # NaN too
-        raise ValueError(f"--rate must be > 0, got {args.rate}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0.0):
-        raise ValueError(f"--duration must be a finite number of seconds > 0, got {args.duration}")
+    from botlab.mbot.board import BOARD_RATE_HZ
+
+    low, high = RATE_RANGE
+    if not low <= args.rate <= high:  # NaN and inf too
+        raise ValueError(f"--rate must be a finite number from {low:g} to {high:g} (docs/mbot.md), got {args.rate}")
+    pass_s = 1.0 / BOARD_RATE_HZ  # a shorter serve would serve nothing (the longest: botlab.cli.bounds)
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= pass_s):
+        raise ValueError(f"--duration must be a finite number of seconds, at least one board pass "
+                         f"({pass_s:.3g} s), got {args.duration}")
+    if args.lcm is not None and not args.lcm.strip():
+        raise ValueError("--lcm: the URL is empty; name the bus, e.g. memq:// (in this process) or "
+                         "udpm://239.255.76.67:7667?ttl=0 (the MBot's): serve has no default bus")
 
 
 def _open(args: argparse.Namespace, profile):
@@ -59,7 +85,14 @@ def _open(args: argparse.Namespace, profile):
             check_link_path(args.serial_link)
         except ValueError as error:
             raise ValueError(f"--serial-link {error}") from None
-        return serve_serial(args.serial_link, profile, args.seed), args.serial_link
+        try:
+            return serve_serial(args.serial_link, profile, args.seed), args.serial_link
+        except ValueError as error:  # claim_link: another serve's link, or a symlink that is not serve's
+            raise ValueError(f"--serial-link {error}") from None
+        except OSError as error:  # the OS names the link's hidden temporary, or nothing: name the user's path
+            reason = error.strerror if error.filename is not None and error.strerror else error
+            raise ValueError(f"--serial-link {args.serial_link}: cannot link the pseudo-terminal there: "
+                             f"{reason}") from None
     import lcm
 
     try:
@@ -75,7 +108,9 @@ def run(args: argparse.Namespace) -> dict:
         profile = load_robot(args.robot)
     except ValueError as error:
         raise ValueError(f"--robot: {error}") from None
-    view = view_session(args, paced=False)  # --mcap, --live: every pass the board publishes
+    # --mcap, --live: every pass the board publishes; serve runs until it is stopped,
+    # so a stop finishes the recording and keeps it
+    view = view_session(args, paced=False, keep_on_stop=True)
     served, where = _open(args, profile)
     try:
         if view is not None:
@@ -83,6 +118,7 @@ def run(args: argparse.Namespace) -> dict:
 
             watch_board(view, served.board)
         print(f"serving {profile.name} on {where}", file=sys.stderr, flush=True)
+        _print_notes(args, served)  # after the line a program waits for, which stays the first
         try:
             served.run(args.duration, rate=args.rate)
         except KeyboardInterrupt:
@@ -98,6 +134,14 @@ def run(args: argparse.Namespace) -> dict:
               f"{sum(summary['commands_received'].values())} commands, "
               f"{sum(summary['commands_refused'].values())} refused, {summary['watchdog_timeouts']} timeouts")
     return summary
+
+
+def _print_notes(args: argparse.Namespace, served) -> None:
+    for note in served.notes:  # a stale link replaced
+        print(f"botlab serve: note: {note}", file=sys.stderr, flush=True)
+    if args.serial_link is not None and args.rate > RATE_MEASURED_WITH_A_HOST:
+        print(f"botlab serve: note: --rate {args.rate:g} is faster than a host was measured to follow over the "
+              f"link (up to {RATE_MEASURED_WITH_A_HOST:g}, docs/mbot.md)", file=sys.stderr, flush=True)
 
 
 def _print_json(result: dict) -> None:

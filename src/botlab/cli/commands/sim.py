@@ -12,7 +12,7 @@ import argparse
 import math
 import sys
 
-from botlab.cli.commands._common import add_view_arguments, check_output_file, load_robot, view_session
+from botlab.cli.commands._common import add_view_arguments, check_output_file, declare_output, load_robot, view_session
 from botlab.core.enums import DRIVE_MODES, TERRAINS
 from botlab.names import add_choice_argument
 
@@ -31,6 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_choice_argument(parser, "--terrain", TERRAINS, default=None, help="base terrain (default: the profile's)")
     parser.add_argument("--maze", default=None, help="a shipped world name or a maze file: walls and start")
     parser.add_argument("--log", default=None, metavar="FILE.csv", help="write the log as CSV")
+    declare_output(parser, "--log")
     add_html_argument(parser)
     add_view_arguments(parser)
 

@@ -57,6 +57,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="use a --calibration made on another robot than --robot (refused otherwise)")
     parser.add_argument("--out", metavar="FILE",
                         help="calibration file to write (default: the --calibration file, in place)")
+    from botlab.cli.commands._common import declare_output
+    declare_output(parser, "--out", fallback="--calibration")
 
 
 def run(args: argparse.Namespace) -> dict:

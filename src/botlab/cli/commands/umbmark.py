@@ -41,6 +41,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"runs per direction (default {DEFAULT_RUNS})")
     parser.add_argument("--out", metavar="FILE",
                         help="calibration file to write (default: the --calibration file, extended in place)")
+    from botlab.cli.commands._common import declare_output
+    declare_output(parser, "--out", fallback="--calibration")
     parser.add_argument("--measured", metavar="FILE",
                         help="measured end positions (CSV direction,run,x_m,y_m; docs/umbmark.md) instead of truth")
     parser.add_argument("--measured-distance", type=float, metavar="M",

@@ -23,6 +23,8 @@ def calibration_metrics(run: CalibrationRun) -> dict:
 
 def calibration_section(experiment: Experiment, runs: dict[str, CalibrationRun],
                         truths: dict[str, MotorLines]) -> Section:
+    """truths: each simulated robot's true lines (a robot left out, a real one,
+    shows its fitted lines alone)."""
     rows, figures, metrics = [], [], {}
     for robot, run in runs.items():
         metrics[robot] = calibration_metrics(run)
@@ -31,10 +33,13 @@ def calibration_section(experiment: Experiment, runs: dict[str, CalibrationRun],
             points, lines = [], []
             for d in DIRECTIONS:
                 fit = run.calibration.lines[side][d]
-                true = getattr(truths[robot].wheel(side), d)
-                rows.append([robot, side, d, fit.slope, true.slope, 100 * (fit.slope - true.slope) / true.slope,
-                             fit.intercept, true.intercept, fit.intercept - true.intercept, f"{fit.r2:.6f}",
-                             fit.n_points, fit.n_rejected])
+                if robot in truths:
+                    true = getattr(truths[robot].wheel(side), d)
+                    known = [true.slope, 100 * (fit.slope - true.slope) / true.slope, fit.intercept, true.intercept,
+                             fit.intercept - true.intercept]
+                else:  # a real robot's true lines are not known: the fit alone
+                    known = [None, None, fit.intercept, None, None]
+                rows.append([robot, side, d, fit.slope, *known, f"{fit.r2:.6f}", fit.n_points, fit.n_rejected])
                 p = run.points[side][d]
                 points.append({"label": f"{d} (measured)", "speed": p.speed_m_s, "duty": p.duty})
                 moving = p.speed_m_s[np.abs(p.speed_m_s) > 1e-3]
