@@ -14,11 +14,19 @@ every <details> opened so the metrics lists are measured too.  A checker script 
 the page writes what it measured into the parent's <body data-result>, which
 --dump-dom prints.  Two controls show the probes can fail: the same page with number
 cells allowed to wrap, and with the table boxes not scrolling.
+
+What the browser lays out is the browser's: every failure names the Chromium it
+measured (`chromium --version`; the figures and the version they were measured in
+are in docs/report.md).  The boxes that scroll must hold their tables whatever
+their ancestors do, so the page is also measured inside layouts that size to their
+content (a grid, a flex column, an inline-block, a float): what a browser whose
+min-content rules differ, or a page that embeds the report, does to it.
 """
 
 from __future__ import annotations
 
 import html
+import functools
 import json
 import re
 import subprocess
@@ -117,6 +125,14 @@ def lab_sections_page() -> str:
     return render_html(RunData({"robot": profile.name}, sections))
 
 
+@functools.cache
+def chromium_version() -> str:
+    """`Chromium 156.0.8078.159 built on Debian ...` as the browser says it (its
+    wrapper script's shell noise goes to stderr)."""
+    done = subprocess.run([str(CHROMIUM), "--version"], capture_output=True, text=True, timeout=60)
+    return done.stdout.strip() or f"{CHROMIUM} (no version: {done.stderr.strip()[-200:]})"
+
+
 def measure(page: str, width: int, tmp_path: Path, extra_css: str = "") -> dict:
     if not CHROMIUM.exists():
         pytest.skip(f"{CHROMIUM} is not installed; `make chromium` installs Debian's chromium package")
@@ -139,18 +155,22 @@ def measure(page: str, width: int, tmp_path: Path, extra_css: str = "") -> dict:
     match = re.search(r'<body[^>]*\bdata-result="([^"]*)"', done.stdout)
     assert match, "the checker did not run: " + done.stdout[:500]
     result = json.loads(html.unescape(match.group(1)))
-    assert result["viewport"] == width
+    result["chromium"] = chromium_version()
+    assert result["viewport"] == width, result["chromium"]
     return result
 
 
 def check_layout(result: dict, width: int) -> None:
-    assert result["scrollWidth"] <= width, "the page scrolls sideways"
-    assert result["numberCells"] > 50
-    assert result["wrapped"] == [], "numbers (or one-word cells such as mbot-105) broken over two lines"
+    measured = f"at {width} px in {result['chromium']}"
+    assert result["scrollWidth"] <= width, (f"the page scrolls sideways: scrollWidth {result['scrollWidth']} > "
+                                            f"{width} {measured}; tables: {result['tables']}")
+    assert result["numberCells"] > 50, measured
+    assert result["wrapped"] == [], f"numbers (or one-word cells such as mbot-105) broken over two lines {measured}"
     for t in result["tables"]:
-        assert not t["captionInBox"], t
-        assert t["captionLeft"] >= 0 and t["captionRight"] <= width + 0.5, t  # the caption whole, in view
-        assert t["boxLeft"] >= 0 and t["boxRight"] <= width + 0.5, t          # the box fits the column
+        assert not t["captionInBox"], (measured, t)
+        # the caption whole, in view; the box fits the column
+        assert t["captionLeft"] >= 0 and t["captionRight"] <= width + 0.5, (measured, t)
+        assert t["boxLeft"] >= 0 and t["boxRight"] <= width + 0.5, (measured, t)
 
 
 @pytest.mark.parametrize("width", [DESKTOP_PX, PHONE_PX])
@@ -160,9 +180,29 @@ def test_the_page_fits_its_width_and_numbers_stay_whole(page, tmp_path, width):
     scrolling = [t["id"] for t in result["tables"] if t["boxScrolls"]]
     if width == PHONE_PX:
         # the wide tables are wider than a phone: they scroll inside their own box
-        assert {"table-3", "table-4"} <= set(scrolling)
+        assert {"table-3", "table-4"} <= set(scrolling), result["chromium"]
     else:
-        assert "table-3" not in scrolling  # the calibration table fits a desktop's column
+        assert "table-3" not in scrolling, result["chromium"]  # the calibration table fits a desktop's column
+
+
+# Ancestors that size to their content: without containment the box's min-content
+# width is its table's (949 px for the calibration's), and each of these grew the
+# page to the widest table's 1,155 px at 390 (Chromium 156.0.8078.159).
+CONTENT_SIZED = {
+    "grid body": "body { display: grid; }",
+    "grid main": "main { display: grid; }",
+    "flex column, items at their width": "main { display: flex; flex-direction: column; align-items: flex-start; }",
+    "inline-block sections": "section { display: inline-block; }",
+    "floated tables": "div.table { float: left; }",
+}
+
+
+@pytest.mark.parametrize("embedding", CONTENT_SIZED.values(), ids=CONTENT_SIZED.keys())
+def test_the_boxes_hold_their_tables_whatever_their_ancestors_do(page, tmp_path, embedding):
+    result = measure(page, PHONE_PX, tmp_path, embedding)
+    check_layout(result, PHONE_PX)
+    boxes = {t["id"]: t for t in result["tables"]}
+    assert boxes["table-3"]["boxScrolls"] and boxes["table-4"]["boxScrolls"], (result["chromium"], boxes)
 
 
 @pytest.mark.parametrize("width", [DESKTOP_PX, PHONE_PX])

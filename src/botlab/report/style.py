@@ -31,7 +31,13 @@ caption { caption-side: top; padding-bottom: .3rem; }
    table is wider than the column (so the page never does), then its notes. */
 div.table { margin: 1.2rem 0; break-inside: avoid; page-break-inside: avoid; }
 div.table > p.caption { margin: 0 0 .3rem; }
-.table-scroll { overflow-x: auto; max-width: 100%; }
+/* A box that scrolls must not hand its content's width to its ancestors: without size
+   containment its min-content width is the table's (CSS Sizing), and any ancestor that sizes
+   to its content (a grid or flex item's min-width: auto, a float, an inline-block, a page that
+   embeds this one) grows to the widest table, and the page scrolls sideways.  contain:
+   inline-size makes the box's own width the column's whatever it holds; min-width: 0 and
+   max-width: 100% say the same for a browser without containment. */
+.table-scroll, details pre { overflow-x: auto; min-width: 0; max-width: 100%; contain: inline-size; }
 .table-scroll:focus-visible { outline: 2px solid var(--accent); outline-offset: 2px; }
 table { border-collapse: collapse; font-size: .9rem; break-inside: avoid; }
 th, td { padding: .25rem .5rem; border-bottom: 1px solid var(--rule); vertical-align: top; }
@@ -42,14 +48,14 @@ td.num, td.word { white-space: nowrap; }
 p.table-notes { font-size: .88rem; color: var(--muted); margin-top: .2rem; }
 details { margin: .8rem 0; padding: .4rem .8rem; background: var(--panel); border-radius: 4px; }
 details summary { cursor: pointer; }
-details pre { overflow-x: auto; white-space: pre; margin: .6rem 0 .2rem; }
+details pre { white-space: pre; margin: .6rem 0 .2rem; }
 table.metrics td:first-child { font-family: ui-monospace, "DejaVu Sans Mono", monospace; font-size: .85rem;
                                overflow-wrap: anywhere; }
 footer { margin-top: 3rem; padding-top: .8rem; border-top: 1px solid var(--rule); color: var(--muted);
          font-size: .9rem; }
 @media print {
   body { max-width: none; padding: 0; font-size: 11pt; }
-  .table-scroll { overflow: visible; }
+  .table-scroll { overflow: visible; contain: none; }
   details { display: none; }
   h2 { break-after: avoid; page-break-after: avoid; }
   a { color: inherit; text-decoration: none; }
