@@ -14,9 +14,10 @@ import pytest
 
 def _start(tmp_path):
     out = tmp_path / "u.toml"
-    # 2,000 squares per direction: seconds of work even at the simulator's speed
-    process = subprocess.Popen([sys.executable, "-m", "botlab.cli", "umbmark", "--robot", "mbot-105", "--runs", "2000",
-                                "--out", str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    # 80 squares of 20 m per direction (within the bounds of --runs and --side, and under the
+    # 30 s that would print an estimate first): seconds of work even at the simulator's speed
+    process = subprocess.Popen([sys.executable, "-m", "botlab.cli", "umbmark", "--robot", "mbot-105", "--runs", "80",
+                                "--side", "20", "--out", str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, cwd=tmp_path)
     # wait until it drives (its first progress line), so the signal lands mid-run
     line = process.stderr.readline()

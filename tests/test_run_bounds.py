@@ -8,6 +8,8 @@ square of shorter legs and `umbmark --side 15` wrote a wrong E_d.
 
 import json
 import math
+import re
+from pathlib import Path
 
 import pytest
 
@@ -47,11 +49,27 @@ def test_the_longest_run_fills_the_bound_and_no_more():
     ["step", "--controller", "frame-advanced", "--vx", "0.5", "--duration", "1e9"],
 ])
 def test_a_run_too_long_to_hold_is_refused_before_it_starts(argv, capsys, tmp_path, monkeypatch):
+    # since issue 18 (defect 19) the flag's own bound (botlab.cli.bounds) refuses these first
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert "GiB, over the 1 GiB a run may hold in memory" in err and "Traceback" not in err
+    assert re.search(r"error: --[a-z-]+ 1e\+0[69]: must be at most", err) and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv", [
+    ["sim", "--duration", "3600", "--json"],
+    ["calibrate", "--step-time", "10", "--duty-step", "0.01", "--out", "never-written.toml"],
+])
+def test_a_run_within_its_flags_bounds_but_too_long_to_hold_is_refused(argv, capsys, tmp_path, monkeypatch):
+    # at the plausible maximum control rate, 1000 Hz, a log holds 2,097 s: the memory bound still refuses
+    monkeypatch.chdir(tmp_path)
+    text = Path(load_profile("mbot-105").path).read_text().replace("control_rate_hz = 50.0", "control_rate_hz = 1000.0")
+    (tmp_path / "fast.toml").write_text(text)
+    assert main([*argv, "--robot", str(tmp_path / "fast.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "GiB, over the 1 GiB a run may hold in memory" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.toml"]
 
 
 def test_the_simulator_refuses_an_advance_it_cannot_log():
