@@ -137,6 +137,13 @@ fuzz-smoke: fuzz-deps
 clean:
 	rm -rf build $(VENV) report
 
+# The README's two commands in a clean Debian bookworm root (debootstrap into
+# build/fresh, a clean clone of HEAD, as root): tools/fresh-check.sh,
+# docs/reliability.md "Fresh-machine check".  15-30 minutes; never part of `make test`.
+.PHONY: fresh-check
+fresh-check:
+	tools/fresh-check.sh
+
 # ---- mutation testing (issue 9; docs/reliability.md).  Never part of `make test`.
 # mutate-py: mutmut (pinned, into .venv) over the Python experiment/analysis layer
 # ([tool.mutmut] in pyproject.toml), in a scratch copy under build/mutate: the

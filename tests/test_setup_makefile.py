@@ -149,3 +149,51 @@ def test_every_install_target_goes_through_the_one_helper(box):
     assert result.stdout.count("tools/apt-install.sh") == len(targets)
     for package in ("libgtest-dev", "chromium", "gcc-arm-none-eabi", "clang", "libclang-rt-dev"):
         assert package in result.stdout, package
+
+
+# ---- make fresh-check (tools/fresh-check.sh): only that it is there, is valid shell
+# and unmounts on any exit; running it takes a root and 15-30 minutes, never in `make test`.
+FRESH_CHECK = ROOT / "tools" / "fresh-check.sh"
+
+
+def test_fresh_check_is_a_target_of_its_own_outside_make_test():
+    listed = subprocess.run([MAKE, "--no-print-directory", "-n", "fresh-check"], cwd=ROOT, capture_output=True,
+                            text=True, timeout=60)
+    assert listed.returncode == 0, listed.stderr
+    assert listed.stdout.split() == ["tools/fresh-check.sh"]
+    tree = subprocess.run([MAKE, "--no-print-directory", "-p", "-n", "-q", "test"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    test_rule = next(line for line in tree.stdout.splitlines() if line.startswith("test:"))
+    assert "fresh-check" not in test_rule
+
+
+def test_fresh_check_is_valid_shell_and_unmounts_in_a_trap():
+    assert os.access(FRESH_CHECK, os.X_OK)
+    parsed = subprocess.run(["bash", "-n", str(FRESH_CHECK)], capture_output=True, text=True, timeout=60)
+    assert parsed.returncode == 0, parsed.stderr
+    lines = FRESH_CHECK.read_text().splitlines()
+    body = lambda name: lines[lines.index(f"{name}() {{"):][:lines[lines.index(f"{name}() {{"):].index("}") + 1]
+    trap_at = lines.index("trap cleanup EXIT")
+    # SIGINT and SIGTERM exit, so the EXIT trap runs for them too
+    assert any(l.startswith("trap ") and l.endswith(" INT") and "exit 130" in l for l in lines)
+    assert any(l.startswith("trap ") and l.endswith(" TERM") and "exit 143" in l for l in lines)
+    assert any("unmount_all" in l for l in body("cleanup"))
+    assert any(l.strip().startswith("umount ") for l in body("unmount_all"))
+    # every mount is made after the trap is set (by mount_root, called after it)
+    mount_lines = [i for i, l in enumerate(lines) if l.strip().startswith("mount ")]
+    assert mount_lines and all(lines.index("mount_root() {") < i for i in mount_lines)
+    assert lines.index("mount_root") > trap_at
+
+
+def test_fresh_check_refuses_without_root_and_touches_nothing(tmp_path):
+    repo = tmp_path / "repo"
+    (repo / "tools").mkdir(parents=True)
+    shutil.copy(FRESH_CHECK, repo / "tools" / "fresh-check.sh")
+    stubs = tmp_path / "bin"
+    stubs.mkdir()
+    _stub(stubs, "id", "echo 1000\n")
+    done = subprocess.run([str(repo / "tools" / "fresh-check.sh")], env={"PATH": f"{stubs}:/usr/bin:/bin"},
+                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1
+    assert "needs root" in done.stderr
+    assert not (repo / "build").exists()
