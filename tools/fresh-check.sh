@@ -292,7 +292,7 @@ mapfile -t NET < <(network_env)
 # network settings; no terminal on stdin, as in CI.
 inside() {
   chroot "$CHROOT" /usr/bin/env -i PATH="$CHROOT_PATH" HOME=/root CI=true LANG=C.UTF-8 "${NET[@]}" \
-    /bin/sh -c "cd $CLONE && $1" < /dev/null
+    /bin/sh -c "cd $CLONE && $1" < /dev/null 9>&-   # the lock's descriptor stays outside
 }
 
 logged() { inside "$1" 2>&1 | tee "$2"; }   # pipefail: the command's status, not tee's
