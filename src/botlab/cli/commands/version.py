@@ -13,9 +13,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def version_line() -> str:
+    """What `botlab version` and `botlab --version` print."""
+    from botlab import __version__
+
+    return f"botlab {__version__}"
+
+
 def run(args: argparse.Namespace) -> dict:
     from botlab import __version__
 
     if not args.json:
-        print(f"botlab {__version__}")
+        print(version_line())
     return {"version": __version__}
