@@ -69,7 +69,7 @@ def test_serve_on_a_serial_link_a_client_connects_the_link_goes_at_exit(tmp_path
 
 
 def test_serve_on_lcm_supplies_its_own_timesync():
-    done = subprocess.run([sys.executable, "-m", "botlab.cli", "serve", "--lcm", "memq://", "--rate", "1e6",
+    done = subprocess.run([sys.executable, "-m", "botlab.cli", "serve", "--lcm", "memq://", "--rate", "100",
                            "--duration", "2", "--json"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stderr.splitlines()[0] == "serving mbot-105 on lcm memq://"

@@ -37,7 +37,11 @@ Two ends:
   terminal's buffer is full; when the watchdog takes the link down the frames
   not yet read are flushed, so a peer that opens the port later does not read
   stale ones.  Nothing is published before a TIMESYNC arrives over the port.
-  ``close()`` removes the symlink.
+  The path is claimed first (``claim_link``): a lock file beside it,
+  ``.NAME.botlab-serve.lock``, held while serving, says which serve made the
+  link, so a second serve is refused and a killed one's link replaced;
+  anything else at the path is never replaced.  ``close()`` removes the
+  symlink if it is still this serve's, and the lock file.
 
 Time: ``advance(seconds)`` runs that much sim time as fast as possible,
 handling the messages that arrived before each main-loop pass;
@@ -49,8 +53,10 @@ CLI raises for SIGTERM too: the caller closes in ``finally``).
 
 from __future__ import annotations
 
+import fcntl
 import math
 import os
+import re
 import sys
 import termios
 import time
@@ -60,7 +66,8 @@ from typing import Any
 
 from botlab.mbot import lcmtypes
 from botlab.mbot.board import BOARD_RATE_HZ, Board
-from botlab.mbot.transport import COMMAND_CHANNELS, LcmTransport, SerialTransport, configure_raw
+from botlab.mbot.transport import (COMMAND_CHANNELS, LcmTransport, SerialTransport, configure_raw, holders_of,
+                                   process_command)
 
 #: Who sends the board its TIMESYNC on an LCM bus (module docstring).
 TIMESYNC_MODES: tuple[str, ...] = ("bus", "bridge")
@@ -85,6 +92,18 @@ class BoardSerialTransport(SerialTransport):
         if not self.closed:
             termios.tcflush(self.slave_fd, termios.TCIFLUSH)
 
+    def on_link_down(self) -> None:
+        """The watchdog took the link down (no TIMESYNC for 1 s): no stale frames
+        for the next peer, and the port's exclusive mode cleared, which a host
+        killed while holding it leaves set (this end keeps the terminal open, so
+        the kernel never clears it; an advisory lock dies with its holder)."""
+        self.flush_unread()
+        if not self.closed:
+            try:
+                fcntl.ioctl(self.slave_fd, termios.TIOCNXCL)
+            except OSError:
+                pass
+
     def close(self) -> None:
         if not self.closed:
             os.close(self.slave_fd)
@@ -107,6 +126,7 @@ class Served:
         self._start_s = board.time_s
         self._host_epoch_us = int(time.time() * 1e6)  # the embedded bridge's clock at sim time 0
         self._last_bridge_sync_s: float | None = None
+        self.notes: list[str] = []  # what serving here replaced (a stale link), for the caller to say
         self.closed = False
 
     # --- one step of the loop --------------------------------------------------
@@ -235,14 +255,136 @@ def check_link_path(path: str | os.PathLike[str]) -> Path:
     return target
 
 
+#: A dangling link to a pseudo-terminal that no longer exists: a serve's, left
+#: by one that was killed (a device's name never points into /dev/pts).
+_PTS_LINK = re.compile(r"/dev/pts/[^/]+")
+
+
+def lock_path(link: Path) -> Path:
+    """The lock file beside a served link: held (flock) by the serve that made
+    the link for as long as it runs, and holding its pid and the link's target."""
+    return link.with_name(f".{link.name}.botlab-serve.lock")
+
+
+class LinkClaim:
+    """One serve's hold on its link path (``claim_link``): the lock file's fd,
+    locked; ``note``: what was replaced, if anything (a stale link), for stderr."""
+
+    def __init__(self, link: Path, lock_fd: int, note: str | None) -> None:
+        self.link = link
+        self.lock = lock_path(link)
+        self.lock_fd = lock_fd
+        self.note = note
+        self.target: str | None = None
+
+    def record(self, target: str) -> None:
+        """Writes who serves and what the link points to, for a later serve to judge."""
+        self.target = target
+        os.ftruncate(self.lock_fd, 0)
+        os.pwrite(self.lock_fd, f"pid {os.getpid()}\nlink {target}\n".encode(), 0)
+
+    def release(self) -> None:
+        """Removes the link if it is still this serve's, then the lock file."""
+        if self.lock_fd < 0:
+            return
+        try:
+            if self.target is not None and os.readlink(self.link) == self.target:
+                self.link.unlink()
+        except OSError:
+            pass
+        try:  # unlinked while still locked: a serve that opened it meanwhile sees a new file (claim_link)
+            if os.path.samestat(os.fstat(self.lock_fd), os.stat(self.lock, follow_symlinks=False)):
+                self.lock.unlink()
+        except OSError:
+            pass
+        os.close(self.lock_fd)
+        self.lock_fd = -1
+
+
+def claim_link(path: str | os.PathLike[str]) -> LinkClaim:
+    """Takes the path to serve at, or refuses it (ValueError naming the path).
+
+    Refused: a path that exists and is not a symlink; a path another live
+    serve holds (its lock file is locked: named with its pid); a symlink that
+    is not a serve's own (to a device, such as udev's /dev/mbot_lcm, to a
+    file, to a terminal another program holds).  Replaced, with a note: the
+    link a killed serve left (its lock file is free and names that target), or
+    a dangling link to a pseudo-terminal that no longer exists."""
+    link = check_link_path(path)
+    claim = LinkClaim(link, _lock(lock_path(link), link), None)
+    try:
+        previous = _read_record(claim.lock_fd)
+        if link.is_symlink():
+            target = os.readlink(link)
+            if previous.get("link") == target:
+                claim.note = (f"replacing the stale link {link} -> {target}: botlab serve pid "
+                              f"{previous.get('pid', '?')}, which made it, is no longer running")
+            elif _PTS_LINK.fullmatch(target) and not os.path.exists(target):
+                claim.note = (f"replacing the stale link {link} -> {target}: that pseudo-terminal no longer exists "
+                              f"(a serve that was killed)")
+            else:
+                raise ValueError(f"{link}: a symlink to {target}{_held_by(link)}, not a link botlab serve made; "
+                                 f"refusing to replace it (remove it yourself if it is stale, or serve at another "
+                                 f"path)")
+    except BaseException:
+        claim.release()  # the lock file goes too: it guarded nothing
+        raise
+    return claim
+
+
+def _lock(lock: Path, link: Path) -> int:
+    """The lock file, created if needed and locked; ValueError naming the live
+    serve that holds it."""
+    for _ in range(5):
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o644)
+        except OSError as error:
+            raise ValueError(f"{link}: cannot create its lock file {lock}: {os.strerror(error.errno)}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = _read_record(fd).get("pid")
+            os.close(fd)
+            who = f"pid {pid} ({process_command(int(pid))})" if pid and pid.isdigit() else "a serve starting"
+            raise ValueError(f"{link}: already served by botlab serve {who}; stop it first, or serve at another "
+                             f"path") from None
+        try:
+            if os.path.samestat(os.fstat(fd), os.stat(lock, follow_symlinks=False)):
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)  # the serve that held it removed it on its way out: take the new one
+    raise ValueError(f"{link}: its lock file {lock} keeps changing; is another serve starting and stopping?")
+
+
+def _read_record(fd: int) -> dict[str, str]:
+    try:
+        text = os.pread(fd, 4096, 0).decode(errors="replace")
+    except OSError:
+        return {}
+    return dict(line.split(" ", 1) for line in text.splitlines() if " " in line)
+
+
+def _held_by(link: Path) -> str:
+    """' (open in pid N (command))' when a process has the link's device open."""
+    holders = holders_of(str(link))
+    return "".join(f", open in pid {pid} ({command})" for pid, command in holders[:3])
+
+
 def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, *,
                  rate_hz: float = BOARD_RATE_HZ, record: bool = False) -> Served:
     """The simulated board on a pseudo-terminal linked at `path` (module
-    docstring).  An existing symlink at path is replaced (a previous serve
-    that was killed); any other file is refused."""
-    link = check_link_path(path)
-    board = Board(robot, seed, rate_hz=rate_hz, record=record)
-    master_fd, slave_fd = os.openpty()
+    docstring).  The path is claimed by ``claim_link`` (a stale link of a
+    killed serve replaced, with ``served.notes`` saying so; anything else that
+    exists refused); at close the link is removed if it is still this one."""
+    claim = claim_link(path)
+    link = claim.link
+    try:
+        board = Board(robot, seed, rate_hz=rate_hz, record=record)
+        master_fd, slave_fd = os.openpty()
+    except BaseException:
+        claim.release()
+        raise
     try:
         configure_raw(slave_fd)
         slave_name = os.ttyname(slave_fd)
@@ -250,22 +392,18 @@ def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, 
         if temporary.is_symlink():
             temporary.unlink()
         os.symlink(slave_name, temporary)
+        claim.record(slave_name)  # before the link: a serve killed from here on leaves a link its record names
         os.replace(temporary, link)
     except BaseException:
         os.close(master_fd)
         os.close(slave_fd)
+        claim.release()
         raise
     transport = BoardSerialTransport(master_fd, slave_fd, f"serial:{link}")
-    board.on_link_down = transport.flush_unread
-
-    def remove_link() -> None:
-        try:
-            if os.readlink(link) == slave_name:  # still ours: not replaced by another serve
-                link.unlink()
-        except OSError:
-            pass
-
-    return Served(board, transport, str(link), timesync="bus", cleanup=remove_link)
+    board.on_link_down = transport.on_link_down
+    served = Served(board, transport, str(link), timesync="bus", cleanup=claim.release)
+    served.notes = [claim.note] if claim.note else []
+    return served
 
 
 class _CallableModule(types.ModuleType):
@@ -278,5 +416,5 @@ class _CallableModule(types.ModuleType):
 
 sys.modules[__name__].__class__ = _CallableModule
 
-__all__ = ["BRIDGE_TIMESYNC_PERIOD_S", "BoardSerialTransport", "Served", "TIMESYNC_MODES", "check_link_path",
-           "lcmtypes", "serve", "serve_serial"]
+__all__ = ["BRIDGE_TIMESYNC_PERIOD_S", "BoardSerialTransport", "LinkClaim", "Served", "TIMESYNC_MODES",
+           "check_link_path", "claim_link", "lcmtypes", "lock_path", "serve", "serve_serial"]

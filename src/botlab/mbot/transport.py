@@ -7,7 +7,7 @@ dict keyed by its ``mbot_lcm_msgs`` type's field names, arrays as lists (the sha
 - ``SerialTransport(fd)``: frames on a file descriptor, the board's end (a
   pseudo-terminal's master, ``botlab serve --serial-link``) or the host's (the
   board's port opened by ``open_serial``, as ``lcm_serial_server`` opens
-  ``/dev/mbot_lcm``).
+  ``/dev/mbot_lcm``; one program at a time: ``claim_port``).
 - ``LcmTransport(lc, receive=CHANNELS)``: messages on an ``lcm.LCM`` bus, received
   on the channels given (the board subscribes to the commands, the host to the
   board's channels) and published on any.
@@ -20,8 +20,11 @@ survive garbage.  Only the loss of the link itself raises ``LinkClosed``.
 from __future__ import annotations
 
 import errno
+import fcntl
 import os
+import re
 import select
+import stat
 import termios
 import time
 import tty
@@ -147,23 +150,163 @@ class SerialTransport:
         self.closed = True
 
 
-def open_serial(path: str) -> SerialTransport:
+class PortTransport(SerialTransport):
+    """The host's end of the board's port, held exclusively (``open_serial``):
+    closing it clears the terminal's exclusive mode before the fd goes (the
+    advisory lock goes with the fd), so a port that outlives this end, as a
+    served pseudo-terminal does, can be opened again by a user who is not root."""
+
+    def close(self) -> None:
+        if not self.closed and self.owns_fd:
+            try:
+                fcntl.ioctl(self.fd, termios.TIOCNXCL)
+            except OSError:
+                pass
+        super().close()
+
+
+def open_serial(path: str) -> PortTransport:
     """The board's port opened as the stock bridge opens it: raw, 115200 baud (the
-    rate is nominal on USB), reads non-blocking.  A missing path or a device that
-    is not a terminal is refused naming the path."""
+    rate is nominal on USB), reads non-blocking, and held by one program only
+    (``claim_port``).  A missing path, a device that is not a terminal, and a
+    port another program holds are refused naming the path."""
     try:
-        fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK | os.O_CLOEXEC)
     except FileNotFoundError:
         raise LinkClosed(f"serial:{path}: no such device (is the MBot plugged in, or `botlab serve "
                          f"--serial-link {path}` running?)") from None
     except OSError as error:
+        if error.errno == errno.EBUSY:  # another opener set TIOCEXCL, and we are not root
+            raise LinkClosed(_busy_message(path, holders_of(path))) from None
         raise LinkClosed(f"serial:{path}: cannot open: {os.strerror(error.errno)}") from None
     try:
+        if not os.isatty(fd):
+            raise LinkClosed(f"serial:{path}: not a serial port (a terminal device is needed)")
+        claim_port(fd, path)  # before configure_raw: never touch the settings of a port someone else holds
         configure_raw(fd)
     except termios.error:
         os.close(fd)
         raise LinkClosed(f"serial:{path}: not a serial port (a terminal device is needed)") from None
-    return SerialTransport(fd, f"serial:{path}")
+    except BaseException:
+        os.close(fd)
+        raise
+    return PortTransport(fd, f"serial:{path}")
+
+
+def claim_port(fd: int, path: str) -> None:
+    """Makes this open of the port the only one, or refuses it (LinkClosed,
+    naming the port and the process that holds it).
+
+    Two frames' writers on one port interleave their bytes and both drive the
+    robot, so:
+    1. an advisory lock, ``flock(LOCK_EX | LOCK_NB)`` on the device: refuses a
+       second botlab (or pyserial's ``exclusive=True``) even as root, and
+       goes with the holder's fd, so a killed holder leaves no stale lock;
+    2. any other process that has the device open, locked or not (the stock
+       ``lcm_serial_server`` takes no lock), found in ``/proc/*/fd``: refused
+       too; a pseudo-terminal's other end (``botlab serve``, which holds both)
+       is the board, not a competitor;
+    3. ``TIOCEXCL``: the kernel refuses later opens (EBUSY) of programs that
+       take no lock, unless they are root, which it does not stop."""
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise LinkClosed(_busy_message(path, holders_of(path, exclude_fd=fd))) from None
+    others = holders_of(path, exclude_fd=fd)
+    if others:
+        raise LinkClosed(_busy_message(path, others))
+    fcntl.ioctl(fd, termios.TIOCEXCL)
+
+
+def _busy_message(path: str, holders: list[tuple[int, str]]) -> str:
+    if holders:
+        who = "; ".join(f"pid {pid} ({command})" for pid, command in holders)
+        return (f"serial:{path}: busy: already open in {who}; only one program may drive the board at a time: "
+                f"stop it first (the stock bridge: docs/mbot.md)")
+    return (f"serial:{path}: busy: another open of it holds its lock or exclusive mode (not one of the processes "
+            f"this user can see: another user's or container's, or an earlier open in this same program); "
+            f"close it first")
+
+
+def process_command(pid: int) -> str:
+    """A process's command line, for messages ('?' when it cannot be read)."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as file:
+            words = file.read().split(b"\0")
+        text = " ".join(w.decode(errors="replace") for w in words if w)
+        if not text:
+            with open(f"/proc/{pid}/comm", "rb") as file:
+                text = f"[{file.read().decode(errors='replace').strip()}]"
+    except OSError:
+        return "?"
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+_PTMX = ("/dev/ptmx", "/dev/pts/ptmx")
+
+
+def holders_of(path: str, exclude_fd: int | None = None) -> list[tuple[int, str]]:
+    """The processes (pid, command line) that have the character device at
+    path open, by ``/proc/*/fd``, except this process's exclude_fd and the
+    board's end of a pseudo-terminal (a process holding its master).  Only
+    the processes this user may inspect are seen: root sees all."""
+    try:
+        status = os.stat(path)
+    except OSError:
+        return []
+    if not stat.S_ISCHR(status.st_mode):
+        return []
+    device = status.st_rdev
+    pts = re.fullmatch(r"/dev/pts/(\d+)", os.path.realpath(path))
+    openers: set[int] = set()
+    board_ends: set[int] = set()
+    me = os.getpid()
+    for pid, fd, target in _open_files():
+        if pid == me and fd == exclude_fd:
+            continue
+        if target in _PTMX:
+            if pts is not None and _pty_index(pid, fd) == int(pts.group(1)):
+                board_ends.add(pid)
+        elif target.startswith("/dev/") and _rdev(pid, fd) == device:
+            openers.add(pid)
+    return [(pid, process_command(pid)) for pid in sorted(openers - board_ends)]
+
+
+def _open_files():
+    """(pid, fd, what the fd links to) of every process this user may inspect."""
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            fds = os.listdir(f"/proc/{entry.name}/fd")
+        except OSError:  # gone, or another user's
+            continue
+        for name in fds:
+            try:
+                yield int(entry.name), int(name), os.readlink(f"/proc/{entry.name}/fd/{name}")
+            except OSError:
+                continue
+
+
+def _rdev(pid: int, fd: int) -> int | None:
+    try:
+        status = os.stat(f"/proc/{pid}/fd/{fd}")
+    except OSError:
+        return None
+    return status.st_rdev if stat.S_ISCHR(status.st_mode) else None
+
+
+def _pty_index(pid: int, fd: int) -> int | None:
+    """The pseudo-terminal a /dev/ptmx fd is the master of (Linux's fdinfo
+    ``tty-index``), None where the kernel does not say."""
+    try:
+        with open(f"/proc/{pid}/fdinfo/{fd}") as file:
+            for line in file:
+                if line.startswith("tty-index:"):
+                    return int(line.split(":", 1)[1])
+    except (OSError, ValueError):
+        pass
+    return None
 
 
 def configure_raw(fd: int) -> None:
@@ -246,3 +389,51 @@ def lcm_message(channel: str, fields: Mapping[str, Any]):
     for name, value in fields.items():
         setattr(message, name, list(value) if isinstance(value, (list, tuple)) else value)
     return message
+
+
+class LossyTransport:
+    """A transport that loses every ``every``-th message it receives on
+    ``channels`` (all when None), as a congested port loses frames: for tests
+    and measurements of what losses do (docs/mbot.md, "Lost frames").  What it
+    loses is counted in ``lost``; everything else is the wrapped transport's.
+
+        >>> import lcm
+        >>> lossy = LossyTransport(LcmTransport(lcm.LCM("memq://"), ["MBOT_ENCODERS"]), every=20,
+        ...                        channels=("MBOT_ENCODERS",))
+        >>> lossy.lost
+        0
+    """
+
+    def __init__(self, inner: Transport, every: int, channels: Iterable[str] | None = None) -> None:
+        if not (isinstance(every, int) and every >= 2):
+            raise ValueError(f"every must be an int >= 2 (lose 1 message in `every`), got {every!r}")
+        self.inner = inner
+        self.name = inner.name
+        self.every = every
+        self.channels = None if channels is None else frozenset(channels)
+        self.seen = 0
+        self.lost = 0
+
+    @property
+    def dropped(self) -> Counter:
+        return self.inner.dropped
+
+    def __getattr__(self, name: str) -> Any:  # last_read_s, counters, fd: the wrapped transport's
+        return getattr(self.inner, name)
+
+    def send(self, channel: str, fields: Mapping[str, Any]) -> None:
+        self.inner.send(channel, fields)
+
+    def receive(self, timeout_s: float = 0.0) -> list[Message]:
+        out = []
+        for message in self.inner.receive(timeout_s):
+            if self.channels is None or message[0] in self.channels:
+                self.seen += 1
+                if self.seen % self.every == 0:
+                    self.lost += 1
+                    continue
+            out.append(message)
+        return out
+
+    def close(self) -> None:
+        self.inner.close()
