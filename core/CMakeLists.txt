@@ -4,10 +4,12 @@ file(GLOB BOTLAB_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 add_library(botlab_core STATIC ${BOTLAB_CORE_SOURCES})
 target_include_directories(botlab_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 set_target_properties(botlab_core PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-# The flags of ARCHITECTURE.md: warnings are errors, float never silently
-# becomes double.  -fno-math-errno lets sqrtf and friends inline, as on the M0+.
+# Warnings are errors, float never silently becomes double (docs/architecture.md).
+# -fno-math-errno lets sqrtf and friends inline, as on the M0+.  -ffp-contract=off:
+# no a*b+c fused into one FMA where the CPU has one (aarch64, or clang's default), so
+# the results are the same bits on every machine (docs/architecture.md, "The guard").
 target_compile_options(botlab_core PRIVATE
-  -Wall -Wextra -Wpedantic -Wdouble-promotion -Werror -fno-math-errno)
+  -Wall -Wextra -Wpedantic -Wdouble-promotion -Werror -fno-math-errno -ffp-contract=off)
 find_library(BOTLAB_LIBM m)
 if(BOTLAB_LIBM)
   target_link_libraries(botlab_core PUBLIC ${BOTLAB_LIBM})

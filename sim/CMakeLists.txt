@@ -6,8 +6,9 @@ if(BOTLAB_SIM_SOURCES)
   target_include_directories(botlab_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(botlab_sim PUBLIC botlab_core)
   set_target_properties(botlab_sim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-  # -fno-math-errno: sqrt and friends inline (nothing here reads errno).
-  target_compile_options(botlab_sim PRIVATE -Wall -Wextra -Wpedantic -Werror -fno-math-errno)
+  # -fno-math-errno: sqrt and friends inline (nothing here reads errno);
+  # -ffp-contract=off: the same bits on every machine, as core (core/CMakeLists.txt).
+  target_compile_options(botlab_sim PRIVATE -Wall -Wextra -Wpedantic -Werror -fno-math-errno -ffp-contract=off)
 
   # The speed benchmark (run by `make bench`, never by ctest).
   if(NOT SKBUILD AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_sim.c)

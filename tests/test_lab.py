@@ -1,13 +1,19 @@
 """The lab end to end: every section in the report's order, metrics.json, and no
 half-written report when interrupted."""
 
+import ast
 import json
+import os
 import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+import botlab
+import golden
 
 from botlab.experiments import lab as lab_module
 from botlab.experiments.registry import CALIBRATE, EXPERIMENTS
@@ -25,10 +31,7 @@ def test_the_registry_follows_the_reports_order():
 @pytest.fixture(scope="module")
 def lab_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("lab") / "report"
-    done = subprocess.run([sys.executable, "-m", "botlab.cli", "lab", "--robot", "mbot-105", "--seed", "1",
-                           "--out", str(out), "--json"], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    return out, json.loads(done.stdout)
+    return out, golden.run_lab(out)
 
 
 def test_lab_writes_every_section(lab_run):
@@ -42,31 +45,46 @@ def test_lab_writes_every_section(lab_run):
     assert "calibration.toml" in {p.name for p in out.iterdir()}
 
 
-GOLDEN = Path(__file__).parent / "data" / "golden-lab-mbot-105-seed-1.json"
-# what legitimately differs between two runs of the same lab: wall time and paths
-UNSTABLE_META = ("profile_path", "date_utc", "command_line", "durations_s")
-
-
-def differences(expected, got, path=""):
-    """Every leaf path where two JSON values differ (floats compared exactly)."""
-    if isinstance(expected, dict) and isinstance(got, dict):
-        found = [f"{path}.{k}: missing" for k in expected.keys() - got.keys()]
-        found += [f"{path}.{k}: unexpected" for k in got.keys() - expected.keys()]
-        for key in expected.keys() & got.keys():
-            found += differences(expected[key], got[key], f"{path}.{key}")
-        return found
-    if isinstance(expected, list) and isinstance(got, list) and len(expected) == len(got):
-        return [d for i, (e, g) in enumerate(zip(expected, got)) for d in differences(e, g, f"{path}[{i}]")]
-    return [] if expected == got and type(expected) is type(got) else [f"{path}: {expected!r} -> {got!r}"]
-
-
 def test_lab_reproduces_the_golden_metrics(lab_run):
     """The guard of the results (docs/architecture.md): the lab's metrics for
-    mbot-105, seed 1, as recorded (tools/golden_lab.py), reproduced to the last bit."""
-    metrics = json.loads(json.dumps(lab_run[1]))  # a copy: the fixture is shared
-    for key in UNSTABLE_META:
-        metrics["meta"].pop(key)
-    assert differences(json.loads(GOLDEN.read_text()), metrics) == []
+    mbot-105, seed 1, as recorded (tools/golden_lab.py), within golden.REL_TOL."""
+    assert golden.differences(json.loads(golden.GOLDEN.read_text()), golden.stable(lab_run[1])) == []
+
+
+def test_the_guard_holds_with_numpys_cpu_features_switched_off(tmp_path):
+    """numpy's kernels without every CPU feature it dispatches to here (AVX2, FMA3,
+    AVX512 on x86-64): the sums come out in another order, the guard still holds."""
+    features = golden.numpy_dispatch_features()
+    env = {"NPY_DISABLE_CPU_FEATURES": " ".join(features)}
+    probe = subprocess.run([sys.executable, "-c", "from numpy._core import _multiarray_umath as u; "
+                            "print(sorted(k for k, v in u.__cpu_features__.items() if v))"],
+                           capture_output=True, text=True, env={**os.environ, **env}, check=True)
+    assert not set(features) & set(ast.literal_eval(probe.stdout)), "the features were not switched off"
+    metrics = golden.run_lab(tmp_path / "report", env=env)
+    assert golden.differences(json.loads(golden.GOLDEN.read_text()), golden.stable(metrics)) == []
+
+
+def test_the_guard_sees_one_float32_ulp_of_the_plant(tmp_path):
+    """No real change hides under the tolerance: the smallest change the simulator can
+    see (its left wheel radius one float32 ulp larger) moves hundreds of numbers."""
+    profile = (Path(botlab.__file__).parent / "robots" / "mbot-105.toml").read_text(encoding="utf-8")
+    line, radius = "left_wheel_radius_m = 0.04205\n", np.float32(0.04205)
+    assert profile.count(line) == 1
+    nudged = tmp_path / "mbot-105.toml"
+    nudged.write_text(profile.replace(line, f"left_wheel_radius_m = {float(np.nextafter(radius, np.float32(1)))!r}\n"))
+    metrics = golden.run_lab(tmp_path / "report", robot=str(nudged))
+    moved = golden.differences(json.loads(golden.GOLDEN.read_text()), golden.stable(metrics))
+    assert len(moved) >= 100  # 217 of 957 leaves when measured (docs/architecture.md)
+
+
+def test_the_tolerance_tells_reordered_sums_from_float32_changes():
+    golden_value = -0.09315219071669184  # the calibration intercept another CPU's BLAS gives as ...147
+    assert golden.differences(golden_value, -0.09315219071669147) == []
+    one_float32_ulp = float(np.spacing(np.float32(golden_value)))
+    assert golden.differences(golden_value, golden_value + one_float32_ulp) != []
+    assert golden.differences(0.0, 5e-11) == [] and golden.differences(0.0, 2e-10) != []
+    assert golden.differences(3, 3.0) != [] and golden.differences(882, 879) != []
+    assert golden.differences({"a": [1.0]}, {"a": [1.0], "b": 2}) == [".b: unexpected"]
 
 
 def test_lab_meets_the_issue_targets(lab_run):

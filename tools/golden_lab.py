@@ -1,7 +1,7 @@
 """Re-records tests/data/golden-lab-mbot-105-seed-1.json: the lab's metrics for
 `--robot mbot-105 --seed 1`, timings and paths aside, that
 tests/test_lab.py::test_lab_reproduces_the_golden_metrics holds every later
-run to, bit for bit.  Run it only for a deliberate change of results, and say
+run to, within the tolerance of tests/golden.py.  Run it only for a deliberate change of results, and say
 why in the commit (docs/architecture.md, "The guard of the results").
 
     .venv/bin/python tools/golden_lab.py
@@ -17,7 +17,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "data" / "golden-lab-mbot-105-seed-1.json"
-UNSTABLE_META = ("profile_path", "date_utc", "command_line", "durations_s")  # as tests/test_lab.py
+sys.path.insert(0, str(ROOT / "tests"))
+from golden import UNSTABLE_META  # noqa: E402  (one list, the test's)
 
 
 def main() -> int:
