@@ -235,6 +235,10 @@ def test_a_long_run_on_a_robot_says_how_long_first(capsys):
     assert bounds.announce(_parsed(["step", "--controller", "open-loop", "--vx", "0.3", "--duration", "40"])) == \
         pytest.approx(81.0 / bounds.SIM_SPEEDUP)
     assert capsys.readouterr().err == ""
+    # shown live, paced at real time (--live without --rate): the robot's time again
+    assert bounds.announce(_parsed(["step", "--controller", "open-loop", "--vx", "0.3", "--duration", "40",
+                                    "--live", "0"])) == pytest.approx(81.0)
+    assert "about 81 s paced for --live" in capsys.readouterr().err
 
 
 def test_the_longest_umbmark_in_the_simulator_says_how_long_first(capsys):

@@ -108,7 +108,8 @@ def announce(args: argparse.Namespace) -> float | None:
     except (TypeError, ValueError, ArithmeticError):
         return None  # an argument the command itself refuses, with its own message
     if seconds is not None and math.isfinite(seconds) and seconds > NOTICE_S:
-        where = "on the robot" if _on_link(args) else "in the simulator"
+        where = "on the robot" if _on_link(args) else \
+            "paced for --live" if getattr(args, "live", None) is not None else "in the simulator"
         print(f"botlab {args.command}: this will take about {_duration(seconds)} {where}", file=sys.stderr,
               flush=True)
     return seconds
@@ -127,8 +128,14 @@ def _on_link(args: argparse.Namespace) -> bool:
 
 
 def _wall(args: argparse.Namespace, robot_s: float) -> float:
-    """A robot over a link runs in real time; the simulator SIM_SPEEDUP faster."""
-    return robot_s if _on_link(args) else robot_s / SIM_SPEEDUP
+    """A robot over a link runs in real time; the simulator SIM_SPEEDUP
+    faster, or paced at --rate (default 1) when --live shows it."""
+    if _on_link(args):
+        return robot_s
+    if getattr(args, "live", None) is not None:
+        rate = getattr(args, "rate", None) or 1.0
+        return robot_s / min(rate, SIM_SPEEDUP)
+    return robot_s / SIM_SPEEDUP
 
 
 def _calibration_s(args: argparse.Namespace, duty_step: float = 0.05, step_s: float = 0.5) -> float:
