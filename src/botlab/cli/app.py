@@ -111,16 +111,33 @@ class _Stop(KeyboardInterrupt):
     """SIGTERM, handled like Ctrl-C: the same clean-up, another exit status."""
 
 
+# How long the clean-up after a signal may take before the process exits
+# anyway (docs/reliability.md, "Signals"): it takes under 0.5 s here (worker
+# pools are killed, not waited for); past this, something is stuck.
+STOP_DEADLINE_S = 5.0
+
+
 def _install_stop_handlers() -> None:
     """The first Ctrl-C or SIGTERM stops the command; any later one is
     ignored, so that the clean-up it started (temporary files removed, the
-    old report left in place) is never cut short by a traceback."""
+    old report left in place) is never cut short by a traceback.  If the
+    clean-up has not ended STOP_DEADLINE_S later, the process exits then
+    with the same status (SIGALRM: every blocking call in Python wakes for it)."""
     def stop(signum: int, _frame) -> None:
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, signal.SIG_IGN)
+        status = 130 if signum == signal.SIGINT else 143
+        signal.signal(signal.SIGALRM, lambda _s, _f: _give_up(status))
+        signal.setitimer(signal.ITIMER_REAL, STOP_DEADLINE_S)
         raise (KeyboardInterrupt if signum == signal.SIGINT else _Stop)()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
+
+
+def _give_up(status: int) -> None:
+    # no Python-level clean-up is safe any more: one write, then out
+    os.write(2, f"botlab: the clean-up took over {STOP_DEADLINE_S:g} s; exiting now\n".encode())
+    os._exit(status)
 
 
 def _print_json(result: Any) -> None:
@@ -142,8 +159,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_outputs(args)  # every output path of the command, before it runs (before a robot moves)
             bounds.check(args)     # a count or duration past its bound: refused before anything runs
             bounds.announce(args)  # a long run says how long first
-            result = args._module.run(args)
+            result = _link_report(args._module.run(args))
         except ExperimentFailed as failure:
+            failure.result = _link_report(failure.result)
             if getattr(args, "json", False):
                 _print_json(failure.result)
             print(f"botlab {args.command}: {failure}", file=sys.stderr)
@@ -170,6 +188,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if link is not None:
             link.close_open_links()
         _close_views(keep=True)
+
+
+def _link_report(result: Any) -> Any:
+    """A command that drove a robot over the MBot link says what the link lost
+    (a warning past a stated fraction, the `link` object of --json: docs/mbot.md,
+    "Lost frames").  A no-op unless a link was opened."""
+    link = sys.modules.get("botlab.mbot.link")
+    return result if link is None else link.report_losses(result)
 
 
 def _close_views(keep: bool) -> list:

@@ -32,7 +32,8 @@ import atexit
 import math
 import time
 import weakref
-from collections import Counter
+from collections import Counter, deque
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -51,19 +52,96 @@ DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 ENCODER_TIMEOUT_S = 0.2
 #: A board (or a bus with a robot) that says nothing this long is not there.
 CONNECT_TIMEOUT_S = 3.0
+#: The board stops its motors and its publishing this long (its clock) after
+#: the last TIMESYNC (the stock firmware's MBOT_TIMEOUT_US).
+BOARD_WATCHDOG_S = 1.0
 #: TIMESYNC period: 4 per second of the board's clock, against its 1 s watchdog
 #: (the stock bridge sends one a second, with no margin).
 TIMESYNC_PERIOD_S = 0.25
-#: After a TIMESYNC, this many ENCODERS messages may straddle the board's re-set
-#: clock: their interval is taken from delta_time, not from the utimes.
-RESYNC_MESSAGES = 3
+#: A lost ENCODERS message shows as a utime step longer than the delta_time of
+#: the next one received: between two TIMESYNCs the two agree to the
+#: microsecond, and a lost message took a whole pass of the board's loop with
+#: it, at least half a period (the loop's jitter is at most a quarter period
+#: either way).  So an excess above this fraction of the period is messages
+#: lost; a smaller one is the clock re-set by a bridge's TIMESYNC (the host's
+#: own only ever set it back: Link.utime).
+LOSS_MIN_PERIODS = 0.25
+#: An excess longer than this is the board's clock re-set (a bridge's first
+#: TIMESYNC), not a loss: on the serial link the board stops publishing 1 s of
+#: its clock after the last TIMESYNC, and the host sends one every
+#: TIMESYNC_PERIOD_S of what it receives, so no run of lost messages is longer.
+MAX_LOSS_S = BOARD_WATCHDOG_S
+#: Losses a run is warned about, and failed for (docs/mbot.md, "Lost frames"):
+#: a fraction of the board's ENCODERS messages, or one stretch of lost ones
+#: (the host's controller ran blind through it, its duties held).
+LOSS_WARN_FRACTION = 0.01
+LOSS_FAIL_FRACTION = 0.25
+LOSS_FAIL_GAP_S = 0.1
+#: The fraction is judged once this many messages were sent (half a second at 220 Hz).
+LOSS_MIN_SAMPLE = 110
+#: ENCODERS intervals kept for the board's nominal period (their median).
+PERIOD_WINDOW = 15
+#: Counts a wheel must make in two messages for its rate to time a loss (a
+#: count's quantisation is then at most a twentieth of their interval).
+MIN_COUNTS_FOR_RATE = 20
 #: The held command is re-issued to the host core this often (its own timeout).
 RESEND_S = 0.1
 COUNTER_MASK = 0xFFFFFFFF
 
 
 class LinkError(RuntimeError):
-    """The link failed (no board, encoder messages stopped): the robot was stopped."""
+    """The link failed (no board, encoder messages stopped, too many of them
+    lost): the robot was stopped."""
+
+
+@dataclass
+class LinkLosses:
+    """The board's ENCODERS messages the host received, and those lost on the
+    way (seen as gaps in the board's clock: Link._interval_us)."""
+
+    received: int = 0
+    lost: int = 0
+    gaps: int = 0                 # stretches of consecutive lost messages
+    lost_s: float = 0.0           # board time they covered
+    longest_gap_s: float = 0.0
+
+    def add_gap(self, messages: int, span_s: float) -> None:
+        self.lost += messages
+        self.gaps += 1
+        self.lost_s += span_s
+        self.longest_gap_s = max(self.longest_gap_s, span_s)
+
+    @property
+    def fraction(self) -> float:
+        """Lost over sent (0 when nothing was sent)."""
+        sent = self.received + self.lost
+        return self.lost / sent if sent else 0.0
+
+    def since(self, before: "LinkLosses") -> "LinkLosses":
+        """The losses counted after `before` (a copy taken earlier); the
+        longest gap is this one's (a gap is never split)."""
+        return LinkLosses(self.received - before.received, self.lost - before.lost, self.gaps - before.gaps,
+                          self.lost_s - before.lost_s, self.longest_gap_s if self.gaps > before.gaps else 0.0)
+
+    def copy(self) -> "LinkLosses":
+        return LinkLosses(self.received, self.lost, self.gaps, self.lost_s, self.longest_gap_s)
+
+    def meaningless(self) -> str | None:
+        """Why a run with these losses measured nothing worth keeping, or None."""
+        if self.received + self.lost >= LOSS_MIN_SAMPLE and self.fraction > LOSS_FAIL_FRACTION:
+            return (f"{self.lost} of {self.received + self.lost} MBOT_ENCODERS messages were lost on the way "
+                    f"({100 * self.fraction:.1f} %, more than {100 * LOSS_FAIL_FRACTION:g} %)")
+        if self.longest_gap_s > LOSS_FAIL_GAP_S:
+            return (f"MBOT_ENCODERS messages covering {self.longest_gap_s:.3f} s of the board's clock were lost "
+                    f"in a row (more than {LOSS_FAIL_GAP_S:g} s: the controller ran blind)")
+        return None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The ``link`` object of a command's --json."""
+        return {"frames_received": self.received, "frames_lost": self.lost, "loss_fraction": self.fraction,
+                "gaps": self.gaps, "lost_s": self.lost_s, "longest_gap_s": self.longest_gap_s,
+                "warn_fraction": LOSS_WARN_FRACTION, "fail_fraction": LOSS_FAIL_FRACTION,
+                "fail_gap_s": LOSS_FAIL_GAP_S}
 
 
 def parse_link(spec: str) -> tuple[str, str | None]:
@@ -81,6 +159,31 @@ def parse_link(spec: str) -> tuple[str, str | None]:
 
 
 _OPEN_LINKS: "weakref.WeakSet[Link]" = weakref.WeakSet()
+#: The losses of each link Link.open opened, until report_losses takes them.
+_OPENED_LOSSES: list[tuple[str, "LinkLosses"]] = []
+
+
+def report_losses(result: Any) -> Any:
+    """What the links this command opened lost: a warning on stderr past
+    LOSS_WARN_FRACTION, and the ``link`` object added to a dict result (its
+    --json).  The CLI calls it when a command ends (botlab.cli.app)."""
+    import sys
+
+    taken = list(_OPENED_LOSSES)
+    _OPENED_LOSSES.clear()
+    if not taken:
+        return result
+    for name, losses in taken:
+        if losses.fraction > LOSS_WARN_FRACTION:
+            print(f"botlab: warning: {name} lost {losses.lost} of {losses.received + losses.lost} MBOT_ENCODERS "
+                  f"messages on the way ({100 * losses.fraction:.1f} %, more than {100 * LOSS_WARN_FRACTION:g} %; "
+                  f"longest gap {1000 * losses.longest_gap_s:.1f} ms): the speeds count the time they covered, "
+                  f"but the controller saw fewer samples (docs/mbot.md, \"Lost frames\")",
+                  file=sys.stderr, flush=True)
+    if isinstance(result, dict):
+        name, losses = taken[-1]
+        result = {**result, "link": {"name": name, **losses.as_dict()}}
+    return result
 
 
 def close_open_links() -> None:
@@ -90,6 +193,27 @@ def close_open_links() -> None:
 
 
 atexit.register(close_open_links)
+
+
+def _lost_by_counts(before: dict | None, after: dict) -> float:
+    """The board time (µs) of the ENCODERS messages lost between two received
+    ones, from the counts they carried away: the absolute ticks moved by more
+    than the later message's delta_ticks, at the two messages' rate, averaged
+    over the wheels that moved at least MIN_COUNTS_FOR_RATE counts in them
+    (0 when none did: a still wheel tells no time)."""
+    if before is None:
+        return 0.0
+    try:
+        estimates = []
+        for wheel in (0, 1):
+            counts = after["delta_ticks"][wheel] + before["delta_ticks"][wheel]
+            if abs(counts) < MIN_COUNTS_FOR_RATE:
+                continue
+            missing = after["ticks"][wheel] - before["ticks"][wheel] - after["delta_ticks"][wheel]
+            estimates.append(missing / counts * (after["delta_time"] + before["delta_time"]))
+    except (KeyError, IndexError, TypeError):
+        return 0.0
+    return max(0.0, sum(estimates) / len(estimates)) if estimates else 0.0
 
 
 class Link:
@@ -110,9 +234,13 @@ class Link:
         self.closed = False
         self.board_time_s = 0.0            # the board's clock, from the ENCODERS' times
         self._timesync_at_s: float | None = None
+        self._timesync_wall_s: float | None = None  # monotonic time of the last TIMESYNC sent
+        self._first_encoders_wall_s: float | None = None
         self._last_utime: int | None = None
-        self._last_dt_us = 0
-        self._messages_since_sync = 0
+        self._last_encoders: dict | None = None    # the previous ENCODERS received
+        self._sync_sent_utime: int | None = None   # a TIMESYNC's value not yet seen taking effect
+        self._recent_deltas_us: deque[int] = deque(maxlen=PERIOD_WINDOW)
+        self.losses = LinkLosses()           # ENCODERS messages received and lost on the way
         self._utime_origin = int(time.time() * 1e6)
         self.last_command: dict[str, dict] = {}
         self.received: Counter = Counter()   # messages by channel
@@ -141,6 +269,7 @@ class Link:
                        f"is lcm_serial_server, or `botlab serve --lcm`, running?)")
         else:
             raise ValueError("--link sim is the simulator, not a link")
+        _OPENED_LOSSES.append((link.name, link.losses))
         try:
             link.wait_for_board(connect_timeout_s, missing)
         except BaseException:
@@ -170,32 +299,89 @@ class Link:
         for channel, fields in messages:
             self.received[channel] += 1
             if channel == "MBOT_ENCODERS":
-                fields["board_dt_us"] = self._board_dt_us(fields)
-                if fields["board_dt_us"] > 0:
-                    self.board_time_s += fields["board_dt_us"] * 1e-6
+                if self._first_encoders_wall_s is None:
+                    self._first_encoders_wall_s = self.read_at_s
+                interval_us = self._interval_us(fields)
+                fields["interval_us"] = interval_us
+                if interval_us is not None:
+                    self.board_time_s += interval_us * 1e-6
                 self._sync()
         return messages
 
-    def _board_dt_us(self, fields: dict) -> int:
-        """The board time (µs) since the previous ENCODERS message received.
+    def _interval_us(self, fields: dict) -> int | None:
+        """The board time (µs) this ENCODERS message covers since the previous
+        one received, lost ones included; None for the first, or after the
+        board's timer restarted (no interval known).  Losses are counted in
+        ``losses``.
 
-        delta_time says how long since the board's previous ENCODERS message, so
-        a message lost on the way (a host too slow to read: the board drops
-        what its port will not take) would lose that much time; the utimes of
-        two messages differ by the true interval, lost ones included, as long
-        as no TIMESYNC re-set the board's clock in between, which the host
-        knows, since it sends them: for the few messages that may have been
-        sent on either side of the board taking a TIMESYNC, delta_time is used."""
-        utime, delta = fields.get("utime"), fields.get("delta_time", 0)
-        previous, self._last_utime = self._last_utime, utime if isinstance(utime, int) else None
-        self._messages_since_sync += 1
-        settled = self._messages_since_sync > RESYNC_MESSAGES
-        if settled and isinstance(utime, int) and previous is not None and 0 < utime - previous < 1_000_000:
-            dt_us = utime - previous
+        delta_time is the board's µs timer since the previous message it sent,
+        which TIMESYNC never moves, so it is the interval when nothing was lost.
+        A message lost on the way (a host too slow to read: the board drops what
+        its port will not take) makes the utime step exceed delta_time by the
+        lost messages' time, exactly, between two TIMESYNCs.  Across one the
+        board's clock was set back by an unknown amount (the time the host took
+        to answer: utime), so there the lost time comes from the counts the
+        lost messages carried away (_lost_by_counts)."""
+        utime, delta = fields.get("utime"), fields.get("delta_time")
+        previous, before = self._last_utime, self._last_encoders
+        self._last_utime = utime if isinstance(utime, int) else None
+        self._last_encoders = fields
+        if not isinstance(delta, int) or not 0 < delta <= MAX_LOSS_S * 1e6:
+            return None  # the first since boot, or since the watchdog stopped the board
+        self.losses.received += 1
+        if previous is None or self._last_utime is None:
+            self._recent_deltas_us.append(delta)
+            return None
+        period_us = float(np.median(self._recent_deltas_us)) if self._recent_deltas_us else float(delta)
+        excess_us = self._last_utime - previous - delta
+        # a TIMESYNC sent may have set the board's clock back (by the host's
+        # answer time) between the two: then excess_us is the lost time less
+        # that, a lower bound; the counts the lost messages carried give it
+        sync_pending = self._sync_sent_utime is not None
+        first_on_new_clock = sync_pending and 0 <= self._last_utime - self._sync_sent_utime < delta
+        if first_on_new_clock or (sync_pending and excess_us < 0):
+            # the first message on the board's new clock (an older one is at
+            # least delta_time past the value sent), or one after it, the first lost
+            self._sync_sent_utime = None
+            lost_us = max(float(excess_us), _lost_by_counts(before, fields))
+            if not first_on_new_clock:
+                lost_us = max(lost_us, 2 * LOSS_MIN_PERIODS * period_us)
+        elif LOSS_MIN_PERIODS * period_us < excess_us <= MAX_LOSS_S * 1e6:
+            lost_us = float(excess_us)
+            if sync_pending:  # lost across the new clock, perhaps
+                lost_us = max(lost_us, _lost_by_counts(before, fields))
         else:
-            dt_us = delta if isinstance(delta, int) and 0 < delta < 10_000_000 else 0
-        self._last_dt_us = dt_us
-        return dt_us
+            lost_us = 0.0
+        if lost_us > LOSS_MIN_PERIODS * period_us:
+            # the received messages sit on the loop's grid, each within a
+            # quarter period of it: the span counts whole periods
+            self.losses.add_gap(max(1, round((delta + lost_us) / period_us) - 1), lost_us * 1e-6)
+            return delta + int(round(lost_us))
+        self._recent_deltas_us.append(delta)
+        return delta
+
+    def board_rate(self) -> float | None:
+        """How fast the board's clock has run against the wall clock (1 for a
+        real board, `serve --rate X`'s X when the host keeps up), or None."""
+        if self._first_encoders_wall_s is None:
+            return None
+        wall_s = time.monotonic() - self._first_encoders_wall_s
+        return self.board_time_s / wall_s if wall_s > 1.0 else None
+
+    def silence_cause(self) -> str:
+        """Why the board may have fallen silent, as far as the host can tell:
+        its watchdog, when the host's last TIMESYNC is more than the board's
+        1 s old on the board's clock (a host that was not scheduled, against a
+        board whose clock runs fast)."""
+        rate = self.board_rate()
+        if not self.send_timesync or self._timesync_wall_s is None or rate is None:
+            return ""
+        since_s = (time.monotonic() - self._timesync_wall_s) * rate
+        if since_s <= BOARD_WATCHDOG_S:
+            return ""
+        return (f": the board's watchdog stopped it (the last TIMESYNC is {since_s:.1f} s old on the board's clock, "
+                f"which runs {rate:.1f} times the wall clock, more than its {BOARD_WATCHDOG_S:g} s); this host "
+                f"could not keep up: serve at a lower --rate")
 
     def send(self, channel: str, fields: dict[str, Any]) -> None:
         if self.closed:
@@ -208,12 +394,13 @@ class Link:
             self.last_command[channel] = dict(fields)
 
     def utime(self) -> int:
-        """The board's clock now, as well as the host knows it (µs): the last
-        ENCODERS' utime plus one pass (what a TIMESYNC arriving now should
-        say, so that it re-sets the board's clock by no more than the jitter);
-        before any, the wall clock when the link opened plus the board time."""
+        """The board's clock as the host last saw it (µs): the last ENCODERS'
+        utime; before any, the wall clock when the link opened plus the board
+        time.  A TIMESYNC carries it, so it sets the board's clock back by the
+        time the message took to come and the TIMESYNC to go, never forward: a
+        forward step would look like lost messages (_interval_us)."""
         if self._last_utime is not None:
-            return self._last_utime + self._last_dt_us
+            return self._last_utime
         return self._utime_origin + int(self.board_time_s * 1e6)
 
     def _sync(self, force: bool = False) -> None:
@@ -221,9 +408,12 @@ class Link:
             return
         if force or self._timesync_at_s is None or self.board_time_s - self._timesync_at_s >= TIMESYNC_PERIOD_S:
             self._timesync_at_s = self.board_time_s
-            self._messages_since_sync = 0
+            self._timesync_wall_s = time.monotonic()
+            utime = self.utime()
+            if self._last_utime is not None:
+                self._sync_sent_utime = utime
             try:
-                self.transport.send("MBOT_TIMESYNC", {"utime": self.utime()})
+                self.transport.send("MBOT_TIMESYNC", {"utime": utime})
             except LinkClosed:
                 pass
 
@@ -320,11 +510,10 @@ class LinkRobot:
         self._last_encoders_wall = time.monotonic()
         try:
             while len(rows) < ticks:
+                # what arrived is read before the silence is judged: a host
+                # that was not scheduled for a while finds the messages waiting
                 waited = time.monotonic() - self._last_encoders_wall
-                if waited > self.link.encoder_timeout_s:
-                    raise LinkError(f"{self.link.name}: MBOT_ENCODERS stopped for {waited:.2f} s (more than "
-                                    f"{self.link.encoder_timeout_s:g} s); the robot was stopped")
-                batch = self._backlog or self.link.receive(self.link.encoder_timeout_s - waited)
+                batch = self._backlog or self.link.receive(max(0.0, self.link.encoder_timeout_s - waited))
                 self._backlog = []
                 for k, (channel, fields) in enumerate(batch):
                     row = self._on_message(channel, fields)
@@ -333,6 +522,15 @@ class LinkRobot:
                         if len(rows) == ticks:
                             self._backlog = batch[k + 1:]
                             break
+                waited = time.monotonic() - self._last_encoders_wall
+                if len(rows) < ticks and waited > self.link.encoder_timeout_s:
+                    raise LinkError(f"{self.link.name}: MBOT_ENCODERS stopped for {waited:.2f} s (more than "
+                                    f"{self.link.encoder_timeout_s:g} s){self.link.silence_cause()}; "
+                                    f"the robot was stopped")
+            why = self.link.losses.meaningless()
+            if why is not None:
+                raise LinkError(f"{self.link.name}: {why}; the run's measurements are not the robot's; "
+                                f"the robot was stopped")
         except BaseException:
             self.link.stop_motors()
             raise
@@ -356,11 +554,14 @@ class LinkRobot:
         return None
 
     def _on_encoders(self, fields: dict) -> dict[str, float] | None:
-        delta_s = fields.get("board_dt_us", fields["delta_time"]) * 1e-6
-        if not (0.0 < delta_s < 1.0):  # the first message after a reset, or nonsense
-            self._counts = (fields["ticks"][0], fields["ticks"][1])
-            return None
+        # the board time since the previous message received, lost ones
+        # included: the counts are absolute, so the speed over a control period
+        # is its counts over the whole time they took (Link._interval_us)
+        interval_us = fields.get("interval_us")
         self._counts = (fields["ticks"][0], fields["ticks"][1])
+        if interval_us is None:  # the first message, or after the board's clock was re-set
+            return None
+        delta_s = interval_us * 1e-6
         self._pending_dt_s += delta_s
         # step when the messages cover the control period, to within half of one of them
         if self._pending_dt_s + 0.5 * delta_s < self._dt_s:

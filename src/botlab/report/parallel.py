@@ -11,7 +11,9 @@ matplotlib already imported.  Forking is only done when this process runs a
 single thread (a thread holding a lock at the fork would leave that lock held
 in the child) and where the platform forks safely; otherwise, or for a handful
 of figures, or if the pool cannot be started, the figures are drawn here,
-one after the other.
+one after the other.  The pool is botlab.workerpool's: on Ctrl-C or SIGTERM
+its workers are killed and reaped within its TEARDOWN_S, whatever they were
+doing (issue 18: a ProcessPoolExecutor could hang there for ever).
 """
 
 from __future__ import annotations
@@ -20,15 +22,13 @@ import gc
 import multiprocessing
 import os
 import pickle
-import signal
 import sys
 import threading
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from typing import Sequence
 
 from botlab.report.model import Figure
 from botlab.report.plots import render_png
+from botlab.workerpool import WorkerLost, WorkerPool
 
 __all__ = ["MIN_FIGURES_PER_WORKER", "default_workers", "render_pngs"]
 
@@ -59,49 +59,56 @@ def default_workers(n_figures: int) -> int:
     return max(1, min(_cpus(), n_figures // MIN_FIGURES_PER_WORKER))
 
 
-def _quiet_worker() -> None:
-    # Ctrl-C and SIGTERM reach the whole process group: the parent alone
-    # handles them (it cancels what is queued and cleans up); a worker that
-    # raised too would only print a traceback.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 def render_pngs(figures: Sequence[Figure], workers: int | None = None) -> list[bytes]:
     """The PNG of each figure, in order; `workers` None picks ``default_workers``.
 
     The first bad figure (in order) raises its ``render_png`` ValueError, as
-    when drawn one by one."""
+    when drawn one by one.  On Ctrl-C or SIGTERM the workers are killed and
+    reaped at once (botlab.workerpool: no signal can hang the pool)."""
     figures = list(figures)
     count = default_workers(len(figures)) if workers is None else max(1, min(int(workers), len(figures)))
     if count <= 1 or not _can_fork():
         return _render_here(figures)
-    try:
-        pool = ProcessPoolExecutor(count, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker)
-    except (OSError, ValueError):  # no processes to be had (a sandbox, a process limit)
+    blobs = _pickled(figures)
+    if blobs is None:  # a figure does not pickle: drawn here, with its error
         return _render_here(figures)
+    # The heaviest first (a stable sort: ties keep the page's order), so that
+    # the last figures to finish are short ones and the workers end together.
+    order = sorted(range(len(figures)), key=lambda i: -_weight(figures[i]))
+    # The workers fork now.  Frozen, this process's objects are left alone by
+    # the workers' garbage collector, which would otherwise write to (and so
+    # copy) many of the pages that hold them: a tenth of their time.
+    gc.freeze()
     try:
-        futures = _submit_all(pool, figures)
-        if futures is None:  # a figure does not pickle, or the workers could not be forked
-            return _render_here(figures)
-        pngs = []
-        for index, future in enumerate(futures):
-            try:
-                pngs.append(future.result())
-            except BrokenProcessPool:  # a worker died (killed, out of memory): draw the rest here
-                pngs.extend(_render_here(figures[index:]))
-                break
-        return pngs
+        pool = WorkerPool(count, multiprocessing.get_context("fork"))
+    except OSError:  # no processes to be had (a sandbox, a process limit)
+        return _render_here(figures)
     finally:
-        # on an error or Ctrl-C, what is queued is dropped; what runs ends in a figure's time
-        pool.shutdown(wait=True, cancel_futures=True)
+        gc.unfreeze()
+    with pool:
+        try:
+            outcomes = pool.map_outcomes(_render_pickled, [(blobs[i],) for i in order])
+        except WorkerLost as lost:  # a worker died (killed, out of memory): the rest are drawn here
+            outcomes = lost.results
+    by_figure: list[tuple[bool, object] | None] = [None] * len(figures)
+    for position, i in enumerate(order):
+        by_figure[i] = outcomes[position]
+    pngs = []
+    for i, outcome in enumerate(by_figure):
+        if outcome is None:
+            outcome = (True, render_png(figures[i]))
+        ok, value = outcome
+        if not ok:
+            raise value
+        pngs.append(value)
+    return pngs
 
 
 def _render_here(figures: list[Figure]) -> list[bytes]:
     # The objects that exist already are frozen while the figures are drawn:
     # the garbage collector then visits only the figures' own, which saves a
     # twentieth of the time in a process holding a whole run (the workers
-    # inherit the freeze made before they fork, see _submit_all).
+    # inherit the freeze made before they fork, see render_pngs).
     gc.freeze()
     try:
         return [render_png(f) for f in figures]
@@ -120,28 +127,10 @@ def _weight(figure: Figure) -> int:
     return 1
 
 
-def _submit_all(pool: ProcessPoolExecutor, figures: list[Figure]) -> list[Future[bytes]] | None:
-    """One future per figure, in the figures' order; None when they cannot go to the pool."""
-    # Pickled here, not by the pool's feeder thread: a figure that does not
-    # pickle is drawn here then, and the pool, which can hang on its shutdown
-    # after a pickling error, never sees it.
+def _pickled(figures: list[Figure]) -> list[bytes] | None:
+    """Each figure pickled here, or None if one does not pickle (it is drawn
+    here then, and raises its own error)."""
     try:
-        blobs = [pickle.dumps(f, pickle.HIGHEST_PROTOCOL) for f in figures]
+        return [pickle.dumps(f, pickle.HIGHEST_PROTOCOL) for f in figures]
     except (pickle.PicklingError, TypeError, AttributeError):
         return None
-    # The heaviest first (a stable sort: ties keep the page's order), so that
-    # the last figures to finish are short ones and the workers end together.
-    order = sorted(range(len(figures)), key=lambda i: -_weight(figures[i]))
-    futures: dict[int, Future[bytes]] = {}
-    # The workers fork at the first submit.  Frozen, this process's objects are
-    # left alone by the workers' garbage collector, which would otherwise write
-    # to (and so copy) many of the pages that hold them: a tenth of their time.
-    gc.freeze()
-    try:
-        for i in order:
-            futures[i] = pool.submit(_render_pickled, blobs[i])
-    except OSError:
-        return None
-    finally:
-        gc.unfreeze()
-    return [futures[i] for i in range(len(figures))]

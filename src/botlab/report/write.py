@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from botlab.atomic import atomic_directory, atomic_write_text
+from botlab.atomic import atomic_directory, atomic_write_bytes, atomic_write_text
 from botlab.report.model import RunData, Section
 from botlab.report.render import render_html
 from botlab.report.store import RUN_JSON, jsonable, load_run, save_run
@@ -84,8 +84,8 @@ def write_report(run: RunData, out_dir: str | os.PathLike[str],
         saved = load_run(tmp)
         for name, content in extra.items():
             data = content.encode("utf-8") if isinstance(content, str) else content
-            (tmp / name).write_bytes(data)
-        (tmp / METRICS_JSON).write_bytes(_metrics_text(saved).encode("utf-8"))
+            atomic_write_bytes(tmp / name, data)
+        atomic_write_text(tmp / METRICS_JSON, _metrics_text(saved))
         write_page(tmp / INDEX_HTML, saved.sections, saved.meta, workers=workers)
     return final / INDEX_HTML
 

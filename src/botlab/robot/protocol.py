@@ -72,6 +72,42 @@ def check_run_fits(duration_s: float, control_rate_hz: float, what: str, row_byt
                          f"{longest_s:.0f} s ({longest_s / 3600:.1f} h)")
 
 
+# The fewest control ticks a timed argument may span (a step's --duration,
+# a calibration's --step-time, a simulated run): below it a step response
+# has nothing to measure (its metrics need at least two rows) and a sweep
+# step no steady window.  5 ticks is 0.1 s at the MBot's 50 Hz.
+MIN_RUN_TICKS = 5
+
+
+def check_run_ticks(duration_s: float, control_rate_hz: float, what: str, ticks: int = MIN_RUN_TICKS) -> None:
+    """Refuses a duration that is not finite or spans fewer than `ticks`
+    control ticks; what names it (a flag: "--duration")."""
+    shortest_s = ticks / control_rate_hz
+    if not (math.isfinite(duration_s) and duration_s >= shortest_s - 1e-12):
+        raise ValueError(f"{what} must be a finite number of seconds, at least {ticks} control ticks "
+                         f"({shortest_s:g} s at {control_rate_hz:g} Hz), got {duration_s:g}")
+
+
+#: A wheel whose encoder moves fewer counts than this while its motor is
+#: driven does not respond (tune's identification steps, calibrate's polarity
+#: check): the counts of a few millimetres of rim, far above an encoder's
+#: jitter of a count or two, far below what a working wheel makes in 0.4 s.
+MIN_RESPONSE_COUNTS = 10
+
+
+def wheel_silent(counts: int) -> bool:
+    """A wheel that made these counts while driven did not respond."""
+    return abs(counts) < MIN_RESPONSE_COUNTS
+
+
+def no_response(wheel: str, counts: int, during: str, cause: str | None = None) -> str:
+    """The one sentence botlab says of a wheel that does not respond (tune,
+    calibrate): its encoder's counts while it was driven, and what can cause
+    it (cause: what the data showed, when it tells; otherwise the candidates)."""
+    cause = cause or "is its motor unplugged, its encoder disconnected or the wheel stalled?"
+    return f"the {wheel} wheel does not respond: {counts} encoder counts over {during}; {cause}"
+
+
 class Telemetry:
     """Columns of equal length, one row per control tick; attribute access by name."""
 

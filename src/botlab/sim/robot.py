@@ -74,10 +74,14 @@ class SimRobot:
         check_run_fits(duration_s, self.profile.control_rate_hz, "the robot's advance")
         logs = []
         end = self.sim.time_s + duration_s
-        while end - self.sim.time_s > 1e-9:
+        # The simulator advances whole physics steps (a chunk rounded to the
+        # nearest): a rest under half a step is no step, and waiting for it
+        # to shrink would never end (advance(0.0104) at 1 kHz did not).
+        half_step_s = 0.5 / self.sim.plant.physics_rate_hz
+        while end - self.sim.time_s >= half_step_s:
             chunk = min(self.resend_s, end - self.sim.time_s)
             logs.append(self.sim.advance(chunk))
-            if self._command is not None and end - self.sim.time_s > 1e-9:
+            if self._command is not None and end - self.sim.time_s >= half_step_s:
                 self.sim.command(self._command)
         log = logs[0].concat(logs) if logs else self.sim.advance(0.0)
         return Telemetry({name: log[name] for name in log.columns})

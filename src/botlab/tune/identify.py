@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from botlab.core.drive import DriveCommand
-from botlab.robot.protocol import Robot, Telemetry, count_delta
+from botlab.robot.protocol import Robot, Telemetry, count_delta, no_response, wheel_silent
 
 WHEELS = ("left", "right")
 DIRECTIONS = ("forward", "reverse")
@@ -46,8 +46,6 @@ STEP_TO_DUTY = 0.7
 SETTLE_S = 1.0       # at the first level before the step
 STEP_S = 1.5         # after the step: about 10 time constants
 REST_S = 0.5
-# counts a wheel must make during its step to count as moving
-MIN_COUNTS = 10
 
 
 class NoResponse(RuntimeError):
@@ -194,10 +192,9 @@ def _check_moved(log: Telemetry, wheel: str, direction: str, t_step: float) -> N
     after = log.window(t_step, math.inf).columns[f"count_{wheel}"]
     moved = abs(count_delta(after[0], after[-1])) if len(after) >= 2 else 0
     total = abs(count_delta(counts[0], counts[-1])) if len(counts) >= 2 else 0
-    if moved < MIN_COUNTS:
-        raise NoResponse(f"the {wheel} wheel does not respond: {total} encoder counts over the {direction} "
-                         f"identification steps (duty {STEP_FROM_DUTY:g} then {STEP_TO_DUTY:g}); is its motor "
-                         "unplugged, its encoder disconnected or the wheel stalled? Not tuned")
+    if wheel_silent(moved):
+        raise NoResponse(no_response(wheel, total, f"the {direction} identification steps (duty {STEP_FROM_DUTY:g} "
+                                                   f"then {STEP_TO_DUTY:g})") + " Not tuned")
 
 
 def mean_model(models: WheelModels, wheel: str) -> Fopdt:

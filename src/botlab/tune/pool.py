@@ -7,9 +7,11 @@ spec), so a tune gives identical results whatever the backend and the
 number of workers.
 
 - serial: workers = 1, in this process.
-- local (default for workers > 1): concurrent.futures.ProcessPoolExecutor
-  with the forkserver start method (spawn where there is none); each worker
-  receives the context once, at start-up, and then only gains and indices.
+- local (default for workers > 1): a botlab.workerpool.WorkerPool with the
+  forkserver start method (spawn where there is none); each worker receives
+  the context once, at start-up, and then only gains and indices.  On Ctrl-C
+  or SIGTERM its workers are killed and reaped at once (issue 18: a
+  ProcessPoolExecutor could hang there).
 - Ray: ``ray_address="local"`` starts a Ray instance on this machine;
   anything else ("HOST:PORT" of a running head, "ray://HOST:PORT" of a Ray
   client server, "auto") joins that cluster.  The context goes to Ray's
@@ -28,11 +30,11 @@ import multiprocessing
 import os
 import socket
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from typing import Sequence
 
 from botlab.core.drive import DriveGains, LoopGains
 from botlab.tune.objective import EvalContext, PlantScore, evaluate_indices
+from botlab.workerpool import WorkerPool
 
 
 # The gains' dataclasses are made from the C tables under their C names
@@ -93,7 +95,7 @@ class Evaluator:
         self.context = context
         self.workers = workers
         self.calls = 0
-        self._pool: ProcessPoolExecutor | None = None
+        self._pool: WorkerPool | None = None
         self._ray = None
         if ray_address is not None:
             self.backend = "ray"
@@ -103,8 +105,8 @@ class Evaluator:
         else:
             self.backend = "process-pool"
             method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-            self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
-                                             initializer=_init_worker, initargs=(context,))
+            self._pool = WorkerPool(workers, multiprocessing.get_context(method),
+                                    initializer=_init_worker, initargs=(context,))
         self._chunks = chunks(len(context.plants), workers * CHUNKS_PER_WORKER)
 
     def _start_ray(self, address: str) -> None:
@@ -139,7 +141,7 @@ class Evaluator:
             return evaluate_indices(self.context, gains, range(len(self.context.plants)))
         if self.backend == "process-pool":
             assert self._pool is not None
-            parts = list(self._pool.map(_pool_task, [gains] * len(self._chunks), self._chunks))
+            parts = self._pool.map(_pool_task, [(gains, chunk) for chunk in self._chunks])
         else:
             refs = [self._ray_remote.remote(self._ray_context, gains, chunk) for chunk in self._chunks]
             parts = self._ray.get(refs)
@@ -148,9 +150,10 @@ class Evaluator:
     def evaluate_many(self, gain_sets: Sequence[DriveGains]) -> list[list[PlantScore]]:
         return [self.evaluate(g) for g in gain_sets]
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
+        """kill: end the workers at once (an exception, a signal), not after their task."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.kill() if kill else self._pool.close()
             self._pool = None
         if self._ray is not None:
             self._ray.shutdown()
@@ -159,8 +162,8 @@ class Evaluator:
     def __enter__(self) -> "Evaluator":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(kill=exc_type is not None)
 
 
 def check_reachable(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:

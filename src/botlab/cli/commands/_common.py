@@ -282,7 +282,10 @@ def write_html_page(args: argparse.Namespace, profile: "RobotProfile", sections:
     durations = {} if started is None or not sections else {sections[0].key: round(time.perf_counter() - started, 3)}
     meta = new_meta(profile.name, profile.path, args.seed, ["botlab", *sys.argv[1:]], durations)
     meta["title"] = f"botlab {args.command}: {profile.name}"
-    path = write_page(args.html, sections, meta, standalone=True)
+    try:
+        path = write_page(args.html, sections, meta, standalone=True)
+    except OSError as error:  # checked before the run, but the disk may have filled or the folder gone since
+        raise ValueError(f"--html {args.html}: {error.strerror or error}") from None
     print(f"wrote {path}", file=sys.stderr)
 
 

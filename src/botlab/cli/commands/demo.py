@@ -52,12 +52,13 @@ def simulate_wheel_step(mode: str, speed_m_s: float, duration_s: float, tau_s: f
 
 
 def run(args: argparse.Namespace) -> dict:
-    from botlab.robot.protocol import check_run_fits
+    from botlab.robot.protocol import check_run_fits, check_run_ticks
 
     if not args.speed > 0 or not args.duration > 0 or not args.tau > 0:
         raise ValueError("--speed, --duration and --tau must be > 0")
     profile = load_robot(args.robot)
     check_run_fits(args.duration, profile.control_rate_hz, "the demo")
+    check_run_ticks(args.duration, profile.control_rate_hz, "--duration")  # a step needs ticks to measure
     # JSON keys are identifiers (snake_case, as in metrics.json); the values name the modes
     result = {mode.replace("-", "_"): simulate_wheel_step(mode, args.speed, args.duration, args.tau, profile)
               for mode in ("open-loop", "wheel-pid")}

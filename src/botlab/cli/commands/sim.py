@@ -39,7 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from botlab.experiments.maze.run import check_robot_fits
     from botlab.experiments.maze.world import load_maze
-    from botlab.robot.protocol import check_run_fits
+    from botlab.robot.protocol import check_run_fits, check_run_ticks
     from botlab.core.drive import DriveCommand
     from botlab.sim import Schedule, Simulator
     from botlab.cli.commands._common import check_html_argument, write_html_page
@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> dict:
     profile = load_robot(args.robot)
     # before the schedule: a held command is one event every 0.1 s
     check_run_fits(args.duration, profile.control_rate_hz, "--duration")
+    check_run_ticks(args.duration, profile.control_rate_hz, "--duration")  # the result reads the last rows
     maze = load_maze(args.maze) if args.maze else None
     if maze is not None:
         check_robot_fits(maze, profile)

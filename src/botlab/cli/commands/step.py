@@ -38,11 +38,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from botlab.cli.commands._common import check_html_argument, write_html_page
     from botlab.experiments.step.run import run_step
+    from botlab.robot.protocol import check_run_ticks
 
     check_html_argument(args)  # a bad --html path is refused before the robot moves
     if (args.vx == 0.0) == (args.wz == 0.0):
         raise ValueError("give exactly one non-zero set-point: --vx or --wz")
     profile, calibration = robot_and_calibration(args)
+    check_run_ticks(args.duration, profile.control_rate_hz, "--duration")  # a step needs ticks to measure
     result = run_step(factory_for(profile, args), profile, args.controller, vx_m_s=args.vx, wz_rad_s=args.wz,
                       duration_s=args.duration, seed=args.seed, terrain=args.terrain, calibration=calibration)
     out = result.metrics.as_dict()

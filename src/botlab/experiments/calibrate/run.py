@@ -32,12 +32,24 @@ from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import DIRECTIONS, WHEELS, RobotProfile
-from botlab.robot.protocol import Robot, RobotFactory, Telemetry, check_run_fits, count_delta
+from botlab.robot.protocol import (Robot, RobotFactory, Telemetry, check_run_fits, check_run_ticks, count_delta,
+                                   no_response, wheel_silent)
 
 POLARITY_DUTY = 0.4
 POLARITY_STEP_S = 0.4
 POLARITY_REST_S = 0.3
 SWEEP_REST_S = 1.0
+# The gyro saw the robot turn when a trial's mean rate passes this: above a
+# MEMS gyro's zero-rate offset at rest (a few deg/s, under 0.09 rad/s) twice
+# over, a sixth of the slowest turn one working wheel gives at duty 0.4
+# (1.17 rad/s on mbot-105 pivoting about a dead wheel).
+TURNED_RAD_S = 0.2
+# One wheel silent, the other turning: the robot's turn over the other
+# wheel's arc, times the wheel base, is 1 when the silent wheel stood still
+# (the robot pivots about it: its motor does not drive it) and 2 when it
+# turned as fast the other way (a spin: only its encoder is silent).  Between
+# the two: the geometry is nominal and the wheels may slip, so the midpoint.
+PIVOT_SPIN_SPLIT = 1.5
 
 
 @dataclass(frozen=True)
@@ -66,16 +78,20 @@ def detect_polarity(robot: Robot) -> tuple[Polarity, list[dict[str, float]]]:
             robot.command(DriveCommand.pwm(left, right))
             log = robot.advance(POLARITY_STEP_S)
             half = log.window(log.time_s[0] + POLARITY_STEP_S / 2, math.inf)
+            gyro, t = np.asarray(log.gyro_z_rad_s, dtype=float), np.asarray(log.time_s, dtype=float)
             trials.append({"duty_left": left, "duty_right": right,
                            "gyro_z_rad_s": float(np.mean(half.gyro_z_rad_s)),
+                           # the heading the gyro saw turn over the rows the counts span
+                           "turn_rad": float(0.5 * np.sum((gyro[1:] + gyro[:-1]) * np.diff(t))),
                            "counts_left": count_delta(log.count_left[0], log.count_left[-1]),
                            "counts_right": count_delta(log.count_right[0], log.count_right[-1])})
             robot.command(DriveCommand.pwm(0.0, 0.0))
             robot.advance(POLARITY_REST_S)
     ccw = max(trials, key=lambda t: t["gyro_z_rad_s"])
-    if not ccw["gyro_z_rad_s"] > 0.0 or ccw["counts_left"] == 0 or ccw["counts_right"] == 0:
-        raise RuntimeError("polarity check failed: no duty combination turned the robot "
-                           f"(gyro z {ccw['gyro_z_rad_s']:.3g} rad/s, counts {ccw['counts_left']}, {ccw['counts_right']})")
+    if not ccw["gyro_z_rad_s"] > 0.0 or wheel_silent(ccw["counts_left"]) or wheel_silent(ccw["counts_right"]):
+        raise RuntimeError(f"polarity check failed: {polarity_failure(trials, robot.profile)} (gyro z "
+                           f"{ccw['gyro_z_rad_s']:.3g} rad/s, counts {ccw['counts_left']}, {ccw['counts_right']} in "
+                           "the most counter-clockwise combination)")
     # In the CCW combination the left wheel went backward and the right forward.
     polarity = Polarity(
         left_encoder=-int(np.sign(ccw["counts_left"])),
@@ -84,6 +100,49 @@ def detect_polarity(robot: Robot) -> tuple[Polarity, list[dict[str, float]]]:
         right_motor=int(np.sign(ccw["duty_right"])),
     )
     return polarity, trials
+
+
+def polarity_failure(trials: list[dict[str, float]], profile: RobotProfile) -> str:
+    """Why the polarity check found no counter-clockwise turn with both
+    encoders counting, in the words tune uses (botlab.robot.protocol.no_response),
+    telling a motor from an encoder where the gyro and the other wheel allow."""
+    during = f"the four {POLARITY_DUTY:g}-duty polarity trials"
+    most = {side: max((int(t[f"counts_{side}"]) for t in trials), key=abs) for side in WHEELS}
+    silent = [side for side in WHEELS if wheel_silent(most[side])]
+    turned = max(trials, key=lambda t: abs(t["gyro_z_rad_s"]))
+    gyro_saw = abs(turned["gyro_z_rad_s"]) >= TURNED_RAD_S
+    if len(silent) == 2:
+        if gyro_saw:
+            return (f"neither encoder counts ({most['left']}, {most['right']}) over {during}, yet the gyro saw the "
+                    f"robot turn at {turned['gyro_z_rad_s']:.3g} rad/s: are both encoders unplugged?")
+        return (f"neither wheel responds: {most['left']}, {most['right']} encoder counts and gyro z at most "
+                f"{turned['gyro_z_rad_s']:.3g} rad/s over {during}; are the motors powered (battery, motor switch)?")
+    if len(silent) == 1:
+        (dead,) = silent
+        other = "right" if dead == "left" else "left"
+        if not gyro_saw:
+            saw = f"{turned['gyro_z_rad_s']:.3g} rad/s at most"
+            return no_response(dead, most[dead], during) + f" (and the gyro saw no turn: {saw})"
+        g = profile.geometry
+        arc_m = abs(turned[f"counts_{other}"]) * 2.0 * math.pi * g.wheel_radius_m / g.counts_per_wheel_rev
+        ratio = abs(turned["turn_rad"]) * g.wheel_base_m / arc_m if arc_m > 0.0 else math.inf
+        turn = f"{abs(turned['turn_rad']):.3g} rad for the {other} wheel's {arc_m:.3g} m: {ratio:.2f} times a pivot"
+        if ratio < PIVOT_SPIN_SPLIT:
+            cause = (f"the robot pivoted about it ({turn}; a spin is 2), so the {dead} wheel did not turn: its motor "
+                     "does not drive it (unplugged, its motor driver, or the wheel jammed)")
+        else:
+            cause = (f"the robot spun ({turn} about a still wheel), so the {dead} wheel turned: its encoder reads "
+                     "nothing (unplugged or broken)")
+        return no_response(dead, most[dead], during, cause)
+    ccw = max(trials, key=lambda t: t["gyro_z_rad_s"])
+    quiet = [side for side in WHEELS if wheel_silent(ccw[f"counts_{side}"])]
+    if ccw["gyro_z_rad_s"] > 0.0 and quiet:  # both wheels count, but one not in the turn that fixes the polarity
+        side = quiet[0]
+        return no_response(side, int(ccw[f"counts_{side}"]), f"the combination that turned the robot counter-"
+                           f"clockwise (duty {ccw['duty_left']:+g}, {ccw['duty_right']:+g}), though it counted in "
+                           "others", "does its motor or its driver work in one direction only?")
+    return (f"both wheels turn ({most['left']}, {most['right']} encoder counts) but no combination turned the robot "
+            f"counter-clockwise on the gyro: is the IMU working and mounted flat?")
 
 
 def fastest_of(repeats: list[dict[str, dict[str, SweepPoints]]]) -> dict[str, dict[str, SweepPoints]]:
@@ -146,6 +205,7 @@ def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, 
         raise ValueError(f"duty_step must be in (0, 0.5], got {duty_step}")
     if not step_s > 0.0 or not 0.0 <= settle_fraction < 1.0:
         raise ValueError("step_s must be > 0 and settle_fraction in [0, 1)")
+    check_run_ticks(step_s, profile.control_rate_hz, "step_s")  # a duty step needs a steady window
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     # the sweeps' logs are kept until the fit: refuse a procedure they would not fit

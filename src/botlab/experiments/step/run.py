@@ -22,7 +22,7 @@ from botlab.names import parse_choice
 from botlab.robot.config import firmware_config
 from botlab.robot.plan import Hold, Wait
 from botlab.robot.profile import RobotProfile
-from botlab.robot.protocol import RobotFactory, Telemetry
+from botlab.robot.protocol import RobotFactory, Telemetry, check_run_ticks
 
 # CLI name -> (drive mode, gain preset)
 # Set-points beyond these are no step a small robot can answer (a typo such
@@ -94,6 +94,7 @@ def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, v
         raise ValueError("give exactly one non-zero set-point: vx_m_s or wz_rad_s")
     if not all(math.isfinite(x) for x in (vx_m_s, wz_rad_s)) or not duration_s > 0.0:
         raise ValueError("set-points must be finite and the duration > 0")
+    check_run_ticks(duration_s, profile.control_rate_hz, "the step's duration_s")  # its metrics need rows
     if abs(vx_m_s) > MAX_STEP_V_M_S or abs(wz_rad_s) > MAX_STEP_W_RAD_S:
         raise ValueError(f"a step set-point must be within {MAX_STEP_V_M_S:g} m/s and {MAX_STEP_W_RAD_S:g} rad/s, "
                          f"got vx {vx_m_s:g} m/s, wz {wz_rad_s:g} rad/s")
