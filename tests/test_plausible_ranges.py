@@ -203,6 +203,17 @@ def test_a_count_or_duration_past_its_bound_is_refused_before_any_work(command, 
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["sim", "--duration", "inf"], "--duration inf: must be at most 3600 s"),
+    (["calibrate", "--duty-step=-inf", "--out", "c.toml"], "--duty-step -inf: must be at least 0.01"),
+])
+def test_an_infinite_value_is_past_the_bound(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("command, bound", FLAG_BOUNDS, ids=[f"{c} {b.flag}" for c, b in FLAG_BOUNDS])
 def test_the_bound_itself_is_accepted_and_shown_in_the_help(command, bound, tmp_path):
     parser = build_parser()

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from dataclasses import dataclass
 from typing import Callable
@@ -53,8 +54,8 @@ class Bound:
         return f"{side} {self.limit:g}{' ' + self.unit if self.unit else ''}"
 
     def refusal(self, value: float) -> str | None:
-        if value is None or isinstance(value, str) or not math.isfinite(value):
-            return None  # a missing value, a word, NaN or inf: the command's own check says what is wrong
+        if value is None or isinstance(value, str) or math.isnan(value):
+            return None  # a missing value, a word or NaN: the command's own check says what is wrong
         if (value < self.limit) if self.lower else (value > self.limit):
             return f"{self.flag} {value:g}: must be {self.text} ({self.why})"
         return None
@@ -175,7 +176,8 @@ def _calibrate(args) -> float:
 def _tune(args) -> float:
     if not args.robust:
         return TUNE_NOMINAL_EVALUATION_S * args.max_evaluations
-    workers = max(1, min(args.workers or 2, 2))  # this machine's 2 cores at most
+    cores = os.cpu_count() or 1
+    workers = max(1, min(args.workers or cores, cores))  # more workers than cores run no faster
     return (args.plants + 1) * args.max_evaluations / (TUNE_PLANTS_PER_S * workers)
 
 
