@@ -106,13 +106,15 @@ class Key:
             value = table.int(name, fallback, choices=self.choices)
         else:
             value = table.float(name, fallback)
-        reason = row.refusal(value)
-        if reason is None and self.positive and value <= 0:
-            reason = "must be > 0"
-        if reason is None and self.minimum is not None and value < self.minimum:
+        # the file's own, narrower rule first (it is the one the message's range shows), then the row's
+        reason = None
+        if self.minimum is not None and value < self.minimum:
             reason = f"must be >= {params._number(self.minimum)}"
-        if reason is None and self.maximum is not None and value > self.maximum:
+        elif self.positive and value <= 0:
+            reason = "must be > 0"
+        elif self.maximum is not None and value > self.maximum:
             reason = f"must be <= {params._number(self.maximum)}"
+        reason = reason or row.refusal(value)
         if reason is not None:
             # the whole range, not only the side that refused: the reader sees what would pass
             raise table.error(name, f"{reason}, got {value} (valid: {self.valid})")
