@@ -264,3 +264,36 @@ def test_the_longest_umbmark_in_the_simulator_says_how_long_first(capsys):
 def test_serve_estimates_its_wall_time_from_the_rate(capsys):
     assert bounds.announce(_parsed(["serve", "--lcm", "memq://", "--duration", "3600", "--rate", "10"])) == 360.0
     assert "this will take about 6 min" in capsys.readouterr().err
+
+
+def test_gains_outside_their_range_are_never_written(tmp_path):
+    from dataclasses import replace
+
+    from botlab.calibration.store import write_calibration
+
+    fits = {side: {"forward": LineFit(1.5, 0.1, 0.999, 20, 0.1, 0), "reverse": LineFit(1.5, -0.1, 0.999, 20, -0.1, 0)}
+            for side in ("left", "right")}
+    gains = preset_gains("frame-advanced")
+    wild = replace(gains, left_wheel=replace(gains.left_wheel, kp=2000.0))  # the refinement's e^8 of a start
+    path = tmp_path / "c.toml"
+    with pytest.raises(ConfigFileError) as info:
+        write_calibration(path, Calibration(lines=fits, gains=wild))
+    assert info.value.key == "gains.left_wheel.kp" and "plausible range >= 0, <= 1000" in str(info.value)
+    assert not path.exists()
+    write_calibration(path, Calibration(lines=fits, gains=gains))
+    assert load_calibration(path).gains == gains
+
+
+def test_the_tunes_monte_carlo_plants_lie_inside_the_ranges():
+    # the set perturbs what a profile holds (terrain, battery charge, motor time constant) without
+    # reading it again: each perturbed value must still be one a profile could hold
+    from botlab.sim.plant import BATTERY, MOTOR
+    from botlab.tune.plants import build_plant, monte_carlo_plants
+
+    tau_low, _, tau_high = _limits(MOTOR["tau_s"])
+    charge_low, _, charge_high = _limits(BATTERY["initial_charge"])
+    for spec in monte_carlo_plants(("mbot-105", "mbot-26"), size=200, seed=1):
+        plant = build_plant(spec)
+        for motor in (plant.left_motor, plant.right_motor):
+            assert tau_low <= motor.tau_s <= tau_high, spec
+        assert charge_low <= plant.battery.initial_charge <= charge_high, spec
