@@ -118,7 +118,7 @@ def test_every_numeric_key_has_a_plausible_range_refused_outside_and_accepted_in
 # Written from the physics of a small differential-drive robot, not read
 # from the declarations: wheels of 5 mm-25 cm radius, a base of 3 cm-1 m,
 # 0.1-10 kg, gearboxes of 1-1000, top speeds 0.05-10 m/s (slopes 0.1-20
-# duty per m/s), 1S-12S batteries, MEMS gyros.
+# duty per m/s), batteries of 1-50 V, MEMS gyros.
 EXPECTED = {
     "geometry.wheel_radius_m": ">= 0.005, <= 0.25",
     "plant.left_wheel_radius_m": ">= 0.005, <= 0.25",

@@ -126,7 +126,7 @@ def _struct_keys(prefix: str, c_class: type, plausible: dict[str, tuple[float | 
 
 RUB = _struct_keys("plant.rub.{left,right}", _core.SimRubConfigC, {
     "force_n": (None, 50.0), "mean_interval_s": (None, 3600.0), "mean_duration_s": (None, 60.0)})
-BATTERY = _struct_keys("plant.battery", _core.SimBatteryConfigC, {  # 1S to 12S packs
+BATTERY = _struct_keys("plant.battery", _core.SimBatteryConfigC, {  # packs of 1-50 V (1S to 11S Li-ion)
     "full_voltage_v": (1.0, 50.0), "empty_voltage_v": (1.0, 50.0), "nominal_voltage_v": (1.0, 50.0),
     "internal_resistance_ohm": (None, 10.0), "capacity_ah": (None, 100.0), "initial_charge": (None, None),
     "idle_current_a": (None, 20.0)})
