@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""Deliberate bugs in the C core, one at a time, against the core's GoogleTests.
+"""Deliberate bugs in the C core and the simulator, one at a time, against their GoogleTests.
 
 Usage: python3 tools/mutate_c.py [--work DIR] [--only SUBSTRING] [--list]
 
-The core (core/) is copied into a scratch directory (default build/mutate-c),
-built there once with a minimal CMake project (core only, tests on), and its
+The core and the simulator (core/, sim/, and the tests' shared header in
+tests/c/) are copied into a scratch directory (default build/mutate-c), built
+there once with a minimal CMake project (core and sim, tests on), and their
 ctest run must pass.  Then each mutation of MUTATIONS below is applied to the
 scratch copy -- never to the working tree --, the core and its tests rebuilt,
 and `ctest` run: a failing test kills the mutant, a passing suite lets it
@@ -35,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @dataclass(frozen=True)
 class Mutation:
     name: str
-    file: str      # under core/src
+    file: str      # from the repository's root
     old: str
     new: str
     why: str       # the deliberate bug, in words
@@ -43,102 +44,167 @@ class Mutation:
 
 MUTATIONS = [
     # odometry.c
-    Mutation("odometry-distance-sign", "odometry.c", "*distance_m = 0.5f * s_right_m + 0.5f * s_left_m;",
+    Mutation("odometry-distance-sign", "core/src/odometry.c", "*distance_m = 0.5f * s_right_m + 0.5f * s_left_m;",
              "*distance_m = 0.5f * s_right_m - 0.5f * s_left_m;", "dd = (sR - sL)/2: sign of a term"),
-    Mutation("odometry-dtheta-sign", "odometry.c", "*dtheta_rad = (s_right_m - s_left_m) / odo->effective_base_m;",
+    Mutation("odometry-dtheta-sign", "core/src/odometry.c", "*dtheta_rad = (s_right_m - s_left_m) / odo->effective_base_m;",
              "*dtheta_rad = (s_left_m - s_right_m) / odo->effective_base_m;", "heading increment sign flipped"),
-    Mutation("odometry-left-factor-dropped", "odometry.c", "s_left_m = odo->cfg.left_radius_factor * arc_left_m;",
+    Mutation("odometry-left-factor-dropped", "core/src/odometry.c", "s_left_m = odo->cfg.left_radius_factor * arc_left_m;",
              "s_left_m = arc_left_m;", "UMBmark's left radius factor ignored"),
-    Mutation("odometry-midpoint-as-euler", "odometry.c", "direction_rad = theta_rad + 0.5f * dtheta_rad;\n        length_m = distance_m;\n        break;\n    case BOTLAB_ODOMETRY_EXACT_ARC:",
+    Mutation("odometry-midpoint-as-euler", "core/src/odometry.c", "direction_rad = theta_rad + 0.5f * dtheta_rad;\n        length_m = distance_m;\n        break;\n    case BOTLAB_ODOMETRY_EXACT_ARC:",
              "direction_rad = theta_rad;\n        length_m = distance_m;\n        break;\n    case BOTLAB_ODOMETRY_EXACT_ARC:",
              "midpoint integrator uses the start heading"),
-    Mutation("odometry-arc-chord-dropped", "odometry.c", ": distance_m * (sinf(half_rad) / half_rad);",
+    Mutation("odometry-arc-chord-dropped", "core/src/odometry.c", ": distance_m * (sinf(half_rad) / half_rad);",
              ": distance_m * 1.0f;", "exact arc without its chord factor (= midpoint)"),
-    Mutation("odometry-wrap-dropped", "odometry.c", "odo->pose.heading_rad = botlab_wrap_angle(theta_rad + dtheta_rad);",
+    Mutation("odometry-wrap-dropped", "core/src/odometry.c", "odo->pose.heading_rad = botlab_wrap_angle(theta_rad + dtheta_rad);",
              "odo->pose.heading_rad = theta_rad + dtheta_rad;", "heading never wrapped"),
-    Mutation("odometry-overflow-check-y", "odometry.c", "if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(unwrapped_rad)) {",
+    Mutation("odometry-overflow-check-y", "core/src/odometry.c", "if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(unwrapped_rad)) {",
              "if (!isfinite(x_m) || !isfinite(unwrapped_rad)) {", "overflow of y not caught"),
     # pid.c
-    Mutation("pid-lower-clamp-dropped", "pid.c", "return (x < lo) ? lo : ((x > hi) ? hi : x);",
-             "return (x < lo) ? x : ((x > hi) ? hi : x);", "clamp ignores its lower limit"),
-    Mutation("pid-output-clamp-dropped", "pid.c", "const float o = clampf(u, c->out_min, c->out_max);",
+    Mutation("clamp-lower-limit-dropped", "core/src/internal.h", "return (x < lo) ? lo : ((x > hi) ? hi : x);",
+             "return (x < lo) ? x : ((x > hi) ? hi : x);", "every clamp ignores its lower limit"),
+    Mutation("pid-output-clamp-dropped", "core/src/pid.c", "const float o = botlab_clampf(u, c->out_min, c->out_max);",
              "const float o = u + 0.0f * c->out_min;", "output not saturated"),
-    Mutation("pid-integral-band-flipped", "pid.c", "fabsf(e) > c->integral_band;", "fabsf(e) < c->integral_band;",
+    Mutation("pid-integral-band-flipped", "core/src/pid.c", "fabsf(e) > c->integral_band;", "fabsf(e) < c->integral_band;",
              "integral separation inverted"),
-    Mutation("pid-integral-dt-dropped", "pid.c", "const float increment = separated ? 0.0f : c->ki * e * c->dt_s;",
+    Mutation("pid-integral-dt-dropped", "core/src/pid.c", "const float increment = separated ? 0.0f : c->ki * e * c->dt_s;",
              "const float increment = separated ? 0.0f : c->ki * e;", "integral gain not scaled by dt"),
-    Mutation("pid-derivative-sign", "pid.c", "const float slope = (signal - pid->prev_signal) / c->dt_s;",
+    Mutation("pid-derivative-sign", "core/src/pid.c", "const float slope = (signal - pid->prev_signal) / c->dt_s;",
              "const float slope = (pid->prev_signal - signal) / c->dt_s;", "derivative sign flipped"),
-    Mutation("pid-back-calculation-sign", "pid.c", "pid->tracking_gain * (o - u)", "pid->tracking_gain * (u - o)",
+    Mutation("pid-back-calculation-sign", "core/src/pid.c", "pid->tracking_gain * (o - u)", "pid->tracking_gain * (u - o)",
              "back-calculation winds up instead of down"),
-    Mutation("pid-conditional-direction", "pid.c", "(u0 >= c->out_max && increment > 0.0f)",
+    Mutation("pid-conditional-direction", "core/src/pid.c", "(u0 >= c->out_max && increment > 0.0f)",
              "(u0 >= c->out_max && increment < 0.0f)", "conditional integration stops the wrong way"),
-    Mutation("pid-tracking-time-inverted", "pid.c", "tt = c->kp / c->ki; /* Ti */", "tt = c->ki / c->kp; /* Ti */",
+    Mutation("pid-tracking-time-inverted", "core/src/pid.c", "tt = c->kp / c->ki; /* Ti */", "tt = c->ki / c->kp; /* Ti */",
              "tracking time Ti = ki/kp"),
-    Mutation("pid-zero-gain-gate", "pid.c", "return (gain < 0.0f) ? BOTLAB_ERR_GAIN : BOTLAB_OK;",
-             "return (gain <= 0.0f) ? BOTLAB_ERR_GAIN : BOTLAB_OK;", "a zero gain refused (boundary)"),
+    Mutation("nonnegative-zero-refused", "core/src/internal.h", "return (value < 0.0f) ? st_negative : BOTLAB_OK;",
+             "return (value <= 0.0f) ? st_negative : BOTLAB_OK;", "a zero gain or time constant refused (boundary)"),
     # lowpass.c
-    Mutation("lowpass-alpha-half-cutoff", "lowpass.c", "-expm1f(-k_two_pi * cfg->cutoff_hz * cfg->dt_s)",
+    Mutation("lowpass-alpha-half-cutoff", "core/src/lowpass.c", "-expm1f(-k_two_pi * cfg->cutoff_hz * cfg->dt_s)",
              "-expm1f(-0.5f * k_two_pi * cfg->cutoff_hz * cfg->dt_s)", "cutoff halved"),
-    Mutation("lowpass-update-sign", "lowpass.c", "lp->output + lp->alpha * (x - lp->output)",
+    Mutation("lowpass-update-sign", "core/src/lowpass.c", "lp->output + lp->alpha * (x - lp->output)",
              "lp->output + lp->alpha * (lp->output - x)", "filter runs away from the input"),
-    Mutation("lowpass-nyquist-boundary", "lowpass.c", "cfg->cutoff_hz >= 0.5f / cfg->dt_s", "cfg->cutoff_hz > 0.5f / cfg->dt_s",
+    Mutation("lowpass-nyquist-boundary", "core/src/lowpass.c", "cfg->cutoff_hz >= 0.5f / cfg->dt_s", "cfg->cutoff_hz > 0.5f / cfg->dt_s",
              "the Nyquist frequency itself accepted (boundary)"),
     # encoder.c
-    Mutation("encoder-wrap-off-by-one", "encoder.c", "return -(int32_t)(UINT32_MAX - diff) - 1;",
+    Mutation("encoder-wrap-off-by-one", "core/src/encoder.c", "return -(int32_t)(UINT32_MAX - diff) - 1;",
              "return -(int32_t)(UINT32_MAX - diff);", "counter wrap one count off"),
-    Mutation("encoder-plausible-slack-dropped", "encoder.c", "enc->cfg.max_speed_m_s * span_s / enc->m_per_count + 1.0f;",
+    Mutation("encoder-plausible-slack-dropped", "core/src/encoder.c", "enc->cfg.max_speed_m_s * span_s / enc->m_per_count + 1.0f;",
              "enc->cfg.max_speed_m_s * span_s / enc->m_per_count + 0.0f;", "no one-count slack in the jump guard"),
-    Mutation("encoder-held-span-dropped", "encoder.c", "const float span_s = enc->rejected ? enc->held_dt_s + measured_dt_s : measured_dt_s;",
+    Mutation("encoder-held-span-dropped", "core/src/encoder.c", "const float span_s = enc->rejected ? enc->held_dt_s + measured_dt_s : measured_dt_s;",
              "const float span_s = enc->rejected ? measured_dt_s : measured_dt_s;", "a rejected sample's period forgotten"),
-    Mutation("encoder-radius-dropped", "encoder.c", "arc_m = enc->cfg.wheel_radius_m * dphi_rad;", "arc_m = dphi_rad;",
+    Mutation("encoder-radius-dropped", "core/src/encoder.c", "arc_m = enc->cfg.wheel_radius_m * dphi_rad;", "arc_m = dphi_rad;",
              "arc without the wheel radius"),
     # wheel_calibration.c
-    Mutation("calibration-direction-flipped", "wheel_calibration.c",
+    Mutation("calibration-direction-flipped", "core/src/wheel_calibration.c",
              "line = rim_speed_m_s > 0.0f ? &cal->cfg.forward : &cal->cfg.reverse;",
              "line = rim_speed_m_s < 0.0f ? &cal->cfg.forward : &cal->cfg.reverse;", "forward line used in reverse"),
-    Mutation("calibration-deadband-boundary", "wheel_calibration.c", "if (duty > cal->cfg.forward.intercept) {",
+    Mutation("calibration-deadband-boundary", "core/src/wheel_calibration.c", "if (duty > cal->cfg.forward.intercept) {",
              "if (duty >= cal->cfg.forward.intercept) {", "duty equal to the intercept (boundary)"),
-    Mutation("calibration-zero-intercept-refused", "wheel_calibration.c", "cfg->forward.intercept >= 0.0f, \"forward.intercept\"",
-             "cfg->forward.intercept > 0.0f, \"forward.intercept\"", "a zero forward intercept refused (boundary)"),
+    Mutation("calibration-zero-intercept-refused", "core/src/wheel_calibration.c", "if (!(cfg->forward.intercept >= 0.0f)) {",
+             "if (!(cfg->forward.intercept > 0.0f)) {", "a zero forward intercept refused (boundary)"),
     # gyrodometry.c
-    Mutation("gyrodometry-threshold-flipped", "gyrodometry.c", "if (!(fabsf(difference) <= g->threshold_rad)) {",
+    Mutation("gyrodometry-threshold-flipped", "core/src/gyrodometry.c", "if (!(fabsf(difference) <= g->threshold_rad)) {",
              "if (!(fabsf(difference) >= g->threshold_rad)) {", "gyro used when it agrees, odometry when not"),
-    Mutation("gyrodometry-pending-sign", "gyrodometry.c", "dtheta += g->pending_rad;", "dtheta -= g->pending_rad;",
+    Mutation("gyrodometry-pending-sign", "core/src/gyrodometry.c", "dtheta += g->pending_rad;", "dtheta -= g->pending_rad;",
              "held provisional ticks subtracted"),
     # imu_health.c
-    Mutation("imu-frozen-off-by-one", "imu_health.c", "if (mon->identical_count >= mon->cfg.frozen_count) enter_fault",
+    Mutation("imu-frozen-off-by-one", "core/src/imu_health.c", "if (mon->identical_count >= mon->cfg.frozen_count) enter_fault",
              "if (mon->identical_count > mon->cfg.frozen_count) enter_fault", "frozen declared one sample late"),
-    Mutation("imu-rate-abs-dropped", "imu_health.c", "if (fabsf(gyro_z_rad_s) > mon->cfg.max_abs_rate_rad_s) {",
+    Mutation("imu-rate-abs-dropped", "core/src/imu_health.c", "if (fabsf(gyro_z_rad_s) > mon->cfg.max_abs_rate_rad_s) {",
              "if (gyro_z_rad_s > mon->cfg.max_abs_rate_rad_s) {", "large negative rates accepted"),
-    Mutation("imu-recover-off-by-one", "imu_health.c", "if (mon->good_count >= mon->cfg.recover_count) mon->state",
+    Mutation("imu-recover-off-by-one", "core/src/imu_health.c", "if (mon->good_count >= mon->cfg.recover_count) mon->state",
              "if (mon->good_count > mon->cfg.recover_count) mon->state", "recovery one sample late"),
     # gyro_bias.c
-    Mutation("gyro-bias-settle-boundary", "gyro_bias.c", "if (b->still_ticks <= b->settle_ticks) return b->bias_rad_s;",
+    Mutation("gyro-bias-settle-boundary", "core/src/gyro_bias.c", "if (b->still_ticks <= b->settle_ticks) return b->bias_rad_s;",
              "if (b->still_ticks < b->settle_ticks) return b->bias_rad_s;", "one settling tick too few"),
-    Mutation("gyro-bias-update-sign", "gyro_bias.c", "b->bias_rad_s += a * (gyro_z_rad_s - b->bias_rad_s);",
+    Mutation("gyro-bias-update-sign", "core/src/gyro_bias.c", "b->bias_rad_s += a * (gyro_z_rad_s - b->bias_rad_s);",
              "b->bias_rad_s -= a * (gyro_z_rad_s - b->bias_rad_s);", "bias estimate runs away"),
     # drive.c
-    Mutation("drive-duty-clamp-dropped", "drive.c", "if (duty > 1.0f) return 1.0f;", "if (duty > 2.0f) return 1.0f;",
-             "duty above 1 reaches the motors"),
-    Mutation("drive-wheel-split-sign", "drive.c", "sp_left = v_cmd - w_cmd * half_base;", "sp_left = v_cmd + w_cmd * half_base;",
-             "frame controller's left wheel set-point turns the wrong way"),
-    Mutation("drive-measured-turn-sign", "drive.c", "w_meas = (speed_right_m_s - speed_left_m_s) / drive->cfg.wheel_base_m;",
-             "w_meas = (speed_left_m_s - speed_right_m_s) / drive->cfg.wheel_base_m;", "measured turn rate sign"),
+    Mutation("drive-duty-clamp-dropped", "core/src/drive.c", "botlab_clampf(duty, -1.0f, 1.0f) : 0.0f;",
+             "botlab_clampf(duty, -1.0f, 2.0f) : 0.0f;", "duty above 1 reaches the motors"),
+    Mutation("drive-wheel-split-sign", "core/src/drive.c", "*left_m_s = v_m_s - w_rad_s * half_base_m;",
+             "*left_m_s = v_m_s + w_rad_s * half_base_m;", "a body command's left wheel turns the wrong way"),
+    Mutation("drive-turn-rate-sign", "core/src/drive.c", "*w_rad_s = (right_m_s - left_m_s) / wheel_base_m;",
+             "*w_rad_s = (left_m_s - right_m_s) / wheel_base_m;", "turn rate from the wheels' speeds: sign"),
     # path_follower.c
-    Mutation("follower-ramp-doubled", "path_follower.c", "return prev + clampf(target - prev, -rate * dt_s, rate * dt_s);",
-             "return prev + clampf(target - prev, -rate * dt_s, 2.0f * rate * dt_s);", "acceleration limit doubled"),
-    Mutation("follower-brake-sign", "path_follower.c", "return sqrtf(h * h + 2.0f * rate * dist) - h;",
+    Mutation("follower-ramp-doubled", "core/src/path_follower.c",
+             "return prev + botlab_clampf(target - prev, -rate * dt_s, rate * dt_s);",
+             "return prev + botlab_clampf(target - prev, -rate * dt_s, 2.0f * rate * dt_s);", "acceleration limit doubled"),
+    Mutation("follower-brake-sign", "core/src/path_follower.c", "return sqrtf(h * h + 2.0f * rate * dist) - h;",
              "return sqrtf(h * h + 2.0f * rate * dist) + h;", "braking speed one step too high"),
-    Mutation("follower-goal-tolerance-doubled", "path_follower.c", "goal->x_m, goal->y_m) <= cfg->goal_tolerance_m) {",
+    Mutation("follower-goal-tolerance-doubled", "core/src/path_follower.c", "goal->x_m, goal->y_m) <= cfg->goal_tolerance_m) {",
              "goal->x_m, goal->y_m) <= 2.0f * cfg->goal_tolerance_m) {", "goal declared reached twice as far"),
-    Mutation("follower-lookahead-max-dropped", "path_follower.c",
+    Mutation("follower-lookahead-max-dropped", "core/src/path_follower.c",
              "cfg->min_lookahead_m, cfg->max_lookahead_m)\n", "cfg->min_lookahead_m, 1e9f)\n",
              "pursuit's lookahead unbounded"),
+    # maneuver.c
+    Mutation("maneuver-progress-projection-sign", "core/src/maneuver.c",
+             "m->progress = (x_m - m->x0_m) * m->cos0 + (y_m - m->y0_m) * m->sin0;",
+             "m->progress = (x_m - m->x0_m) * m->cos0 - (y_m - m->y0_m) * m->sin0;", "progress off the leg's line"),
+    Mutation("maneuver-tolerance-doubled", "core/src/maneuver.c", "if (remaining < m->cfg.tolerance) {",
+             "if (remaining < 2.0f * m->cfg.tolerance) {", "a leg declared done twice as early"),
+    Mutation("maneuver-give-up-swapped", "core/src/maneuver.c",
+             "m->cfg.give_up ? BOTLAB_MANEUVER_GAVE_UP : BOTLAB_MANEUVER_TIMED_OUT",
+             "m->cfg.give_up ? BOTLAB_MANEUVER_TIMED_OUT : BOTLAB_MANEUVER_GAVE_UP", "give-up and time-out swapped"),
+    Mutation("maneuver-heading-hold-sign", "core/src/maneuver.c",
+             "botlab_wrap_angle(m->heading0_rad - heading_unwrapped_rad)",
+             "botlab_wrap_angle(heading_unwrapped_rad - m->heading0_rad)", "heading hold turns away"),
+    Mutation("maneuver-floor-dropped", "core/src/maneuver.c",
+             "clampf_to(cfg->gain_per_s * remaining, floor_speed, cfg->top)",
+             "clampf_to(cfg->gain_per_s * remaining, 0.0f * floor_speed, cfg->top)", "no floor speed near the end"),
+    Mutation("maneuver-turn-sign-dropped", "core/src/maneuver.c", "out->wz_rad_s = sign * leg_speed(&m->cfg, remaining);",
+             "out->wz_rad_s = leg_speed(&m->cfg, remaining);", "clockwise turns turn counter-clockwise"),
+    # mbot_serial.c
+    Mutation("mbot-header-checksum-off-by-one", "core/src/mbot_serial.c",
+             "return (uint8_t)(255u - ((unsigned)len_lo + len_hi) % 256u);",
+             "return (uint8_t)(254u - ((unsigned)len_lo + len_hi) % 256u);", "header checksum one off"),
+    Mutation("mbot-payload-checksum-topic-dropped", "core/src/mbot_serial.c", "unsigned sum = (unsigned)topic_lo + topic_hi;",
+             "unsigned sum = (unsigned)topic_lo;", "topic's high byte outside the checksum"),
+    Mutation("mbot-int32-negative-off-by-one", "core/src/mbot_serial.c", "(int32_t)u : -(int32_t)(~u) - 1;",
+             "(int32_t)u : -(int32_t)(~u);", "negative int32 one off"),
+    Mutation("mbot-big-endian", "core/src/mbot_serial.c", "p[i] = (uint8_t)(v >> (8u * i));",
+             "p[n_bytes - 1u - i] = (uint8_t)(v >> (8u * i));", "payload written big-endian"),
+    Mutation("mbot-oversize-boundary", "core/src/mbot_serial.c", "if (len > max_payload) {",
+             "if (len >= max_payload) {", "a frame filling the buffer refused (boundary)"),
+    Mutation("mbot-compaction-dropped", "core/src/mbot_serial.c", "if (dec->capacity - dec->end < n && dec->start > 0) {",
+             "if (dec->capacity - dec->end < n && dec->start > 0 && 0) {", "held bytes never moved to the front"),
+    Mutation("mbot-topic-id-boundary", "core/src/mbot_serial.c",
+             "if (topic_id > BOTLAB_MBOT_MAX_TOPIC_ID || payload_bytes > BOTLAB_MBOT_MAX_PAYLOAD_BYTES) {",
+             "if (topic_id >= BOTLAB_MBOT_MAX_TOPIC_ID || payload_bytes > BOTLAB_MBOT_MAX_PAYLOAD_BYTES) {",
+             "the highest topic id refused (boundary)"),
+    Mutation("mbot-wrong-size-accepted", "core/src/mbot_serial.c",
+             "} else if (frame->payload_bytes != topic->payload_bytes) {",
+             "} else if (frame->payload_bytes > topic->payload_bytes) {", "a short payload accepted for its topic"),
+    Mutation("mbot-resync-skips-a-byte", "core/src/mbot_serial.c", "    ++*counter;\n    ++dec->start;",
+             "    ++*counter;\n    dec->start += 2;", "resynchronisation skips the byte after a bad FF"),
+    # sim_plan.c (the simulator's plan runner)
+    Mutation("plan-phase-ticks-off-by-one", "sim/src/sim_plan.c", "return plan->phase_ticks >= plan->phase_length;",
+             "return plan->phase_ticks > plan->phase_length;", "every hold, lead and settle one tick long"),
+    Mutation("plan-hold-not-streamed", "sim/src/sim_plan.c",
+             "} else if (s->kind == BOTLAB_SIM_PLAN_HOLD) {\n            send(sim, &s->command);",
+             "} else if (s->kind == BOTLAB_SIM_PLAN_HOLD) {\n            (void)s;", "a hold's command sent once only"),
+    Mutation("plan-wait-not-streamed", "sim/src/sim_plan.c", "} else if (sim->fw.drive.has_command) {",
+             "} else if (sim->fw.drive.has_command && 0) {", "a wait lets the command time out"),
+    Mutation("plan-time-out-no-fault-stop", "sim/src/sim_plan.c",
+             "if (s->kind == BOTLAB_SIM_PLAN_MANEUVER && outcome == BOTLAB_SIM_PLAN_TIMED_OUT) {",
+             "if (s->kind == BOTLAB_SIM_PLAN_MANEUVER && outcome == BOTLAB_SIM_PLAN_GAVE_UP) {",
+             "a timed-out leg goes on to the next step"),
+    Mutation("plan-gave-up-as-timed-out", "sim/src/sim_plan.c", "case BOTLAB_MANEUVER_GAVE_UP: return BOTLAB_SIM_PLAN_GAVE_UP;",
+             "case BOTLAB_MANEUVER_GAVE_UP: return BOTLAB_SIM_PLAN_TIMED_OUT;", "a give-up reported as a time-out"),
+    Mutation("plan-abort-as-completed", "sim/src/sim_plan.c", "end_leg(sim, plan, BOTLAB_SIM_PLAN_ABORTED);",
+             "end_leg(sim, plan, BOTLAB_SIM_PLAN_COMPLETED);", "an aborted path reported completed"),
+    Mutation("plan-settle-stop-dropped", "sim/src/sim_plan.c",
+             "body_command(s->command.mode, 0.0f, 0.0f);\n            send(sim, &stop);",
+             "body_command(s->command.mode, 0.0f, 0.0f);\n            (void)stop;", "settling not commanded to a stop"),
+    Mutation("plan-duration-lead-dropped", "sim/src/sim_plan.c",
+             "total += ((double)s->lead_ticks + 2.0) * period_s + limit_s + s->settle_s;",
+             "total += limit_s + s->settle_s;", "the log sized without a leg's lead ticks"),
+
 ]
 
+COPIED = ("core", "sim", "tests/c")  # what the scratch project builds and includes
 CMAKE_PROJECT = """cmake_minimum_required(VERSION 3.20)
-project(botlab_core_mutate C CXX)
+project(botlab_mutate C CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(BOTLAB_BUILD_TESTS ON)
@@ -146,6 +212,7 @@ enable_testing()
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(core)
+add_subdirectory(sim)
 """
 
 
@@ -175,23 +242,24 @@ def main() -> int:
     mutations = [m for m in MUTATIONS if args.only in m.name]
     if args.list:
         for m in mutations:
-            print(f"{m.name:38s} core/src/{m.file}: {m.why}")
+            print(f"{m.name:38s} {m.file}: {m.why}")
         return 0
 
     work = Path(args.work).resolve()
     if work in (ROOT, ROOT / "core", ROOT / "build"):
         print(f"refusing to use {work} as scratch", file=sys.stderr)
         return 1
-    if (work / "core").exists():
-        shutil.rmtree(work / "core")
     work.mkdir(parents=True, exist_ok=True)
-    shutil.copytree(ROOT / "core", work / "core")
+    for tree in COPIED:
+        if (work / tree).exists():
+            shutil.rmtree(work / tree)
+        shutil.copytree(ROOT / tree, work / tree, ignore=shutil.ignore_patterns("bench"))
     (work / "CMakeLists.txt").write_text(CMAKE_PROJECT)
 
     # Every mutation must still match its source exactly once.
     stale = []
     for m in mutations:
-        count = (work / "core" / "src" / m.file).read_text().count(m.old)
+        count = (work / m.file).read_text().count(m.old)
         if count != 1:
             stale.append(f"{m.name}: {m.file} has the text {count} times")
     if stale:
@@ -205,13 +273,13 @@ def main() -> int:
     start = time.monotonic()
     status, tail = build_and_test(work, args.jobs)
     if status != "ok":
-        print(f"the unmutated core does not pass ({status}):\n{tail}", file=sys.stderr)
+        print(f"the unmutated sources do not pass ({status}):\n{tail}", file=sys.stderr)
         return 1
     print(f"clean build and tests: {time.monotonic() - start:.1f} s; {len(mutations)} mutations", flush=True)
 
     results = {"killed": [], "survived": [], "not viable": []}
     for m in mutations:
-        path = work / "core" / "src" / m.file
+        path = work / m.file
         original = path.read_text()
         path.write_text(original.replace(m.old, m.new))
         t0 = time.monotonic()
@@ -231,9 +299,9 @@ def main() -> int:
           + (f" ({100.0 * killed / viable:.0f} %)" if viable else "")
           + f"; {len(results['not viable'])} not viable (did not compile)")
     for m in results["survived"]:
-        print(f"  survived: {m.name} (core/src/{m.file}): {m.why}")
+        print(f"  survived: {m.name} ({m.file}): {m.why}")
     for m in results["not viable"]:
-        print(f"  not viable: {m.name} (core/src/{m.file})")
+        print(f"  not viable: {m.name} ({m.file})")
     # Leave the scratch copy as the source is, built.
     build_and_test(work, args.jobs)
     return 0
