@@ -523,7 +523,8 @@ class LinkRobot:
                             self._backlog = batch[k + 1:]
                             break
                 waited = time.monotonic() - self._last_encoders_wall
-                if len(rows) < ticks and waited > self.link.encoder_timeout_s:
+                heard = any(channel == "MBOT_ENCODERS" for channel, _ in batch)
+                if len(rows) < ticks and not heard and waited > self.link.encoder_timeout_s:
                     raise LinkError(f"{self.link.name}: MBOT_ENCODERS stopped for {waited:.2f} s (more than "
                                     f"{self.link.encoder_timeout_s:g} s){self.link.silence_cause()}; "
                                     f"the robot was stopped")

@@ -165,6 +165,11 @@ class PortTransport(SerialTransport):
         super().close()
 
 
+#: An open of the port by another process that lasts less than this is not a
+#: holder: a second botlab that lost the lock to this one and is closing.
+TRANSIENT_OPEN_S = 0.05
+
+
 def open_serial(path: str) -> PortTransport:
     """The board's port opened as the stock bridge opens it: raw, 115200 baud (the
     rate is nominal on USB), reads non-blocking, and held by one program only
@@ -213,6 +218,9 @@ def claim_port(fd: int, path: str) -> None:
     except BlockingIOError:
         raise LinkClosed(_busy_message(path, holders_of(path, exclude_fd=fd))) from None
     others = holders_of(path, exclude_fd=fd)
+    if others:  # once more a moment later: another botlab that lost the lock race is closing its fd
+        time.sleep(TRANSIENT_OPEN_S)
+        others = holders_of(path, exclude_fd=fd)
     if others:
         raise LinkClosed(_busy_message(path, others))
     fcntl.ioctl(fd, termios.TIOCEXCL)
@@ -265,7 +273,9 @@ def holders_of(path: str, exclude_fd: int | None = None) -> list[tuple[int, str]
         if pid == me and fd == exclude_fd:
             continue
         if target in _PTMX:
-            if pts is not None and _pty_index(pid, fd) == int(pts.group(1)):
+            # the master of this terminal; a kernel that does not say which
+            # (before tty-index in fdinfo) gets the benefit of the doubt
+            if pts is not None and _pty_index(pid, fd) in (int(pts.group(1)), None):
                 board_ends.add(pid)
         elif target.startswith("/dev/") and _rdev(pid, fd) == device:
             openers.add(pid)
@@ -273,8 +283,13 @@ def holders_of(path: str, exclude_fd: int | None = None) -> list[tuple[int, str]
 
 
 def _open_files():
-    """(pid, fd, what the fd links to) of every process this user may inspect."""
-    for entry in os.scandir("/proc"):
+    """(pid, fd, what the fd links to) of every process this user may inspect
+    (none without Linux's /proc)."""
+    try:
+        entries = list(os.scandir("/proc"))
+    except OSError:
+        return
+    for entry in entries:
         if not entry.name.isdigit():
             continue
         try:

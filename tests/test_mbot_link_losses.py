@@ -1,0 +1,182 @@
+"""What the host makes of the board's frames when some are lost on the way
+(botlab.mbot.link; docs/mbot.md, "Lost frames"), and the host's commands with
+--board-control.
+
+The board is `botlab serve`'s Board on an in-process memq:// bus, stepped one
+pass at a time by the host's own reads (the link's pump), so every run here is
+the same whatever the machine's load: the board's clock advances only when the
+host reads, and the losses are chosen, not suffered (LossyTransport drops every
+n-th MBOT_ENCODERS message the host would have received)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import lcm
+import pytest
+
+from botlab.core.drive import DriveCommand
+from botlab.experiments.step.run import run_step
+from botlab.mbot import serve
+from botlab.mbot.link import (LOSS_FAIL_FRACTION, LOSS_FAIL_GAP_S, LOSS_WARN_FRACTION, Link, LinkError, LinkLosses,
+                              LinkRobot, link_robot_factory, report_losses)
+from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport, LossyTransport
+from botlab.robot.config import firmware_config
+from botlab.robot.profile import load_profile
+
+PASS_S = 1.0 / 220.0
+PROFILE = load_profile("mbot-105")
+
+
+def _served(seed: int = 1, lose_every: int | None = None, encoder_timeout_s: float = 5.0):
+    """(served board, host link, the lossy transport or None), on one memq bus."""
+    lc = lcm.LCM("memq://")
+    served = serve(lc, robot="mbot-105", seed=seed, record=True)
+    transport = LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://")
+    lossy = None
+    if lose_every is not None:
+        transport = lossy = LossyTransport(transport, every=lose_every, channels=("MBOT_ENCODERS",))
+    host = Link(transport, send_timesync=True, pump=lambda: served.advance(PASS_S),
+                encoder_timeout_s=encoder_timeout_s)
+    host.wait_for_board(3.0, "no board")
+    return served, host, lossy
+
+
+def _open_loop_step(seed: int, lose_every: int | None):
+    served, host, lossy = _served(seed, lose_every)
+    start_s = served.board.time_s
+    try:
+        result = run_step(link_robot_factory(host, PROFILE), PROFILE, "open-loop", vx_m_s=0.5, wz_rad_s=0.0,
+                          duration_s=2.0, seed=seed, terrain="mat", calibration=None)
+        board_s = served.board.time_s - start_s
+    finally:
+        host.close()
+        served.close()
+    return result, host.losses, lossy, board_s
+
+
+def test_lost_encoder_messages_lose_no_time_and_leave_the_step_as_it_was():
+    """1 MBOT_ENCODERS message in 20 lost (5 %), the open-loop step of 0.5 m/s.
+
+    Open loop, the board drives the same duties whatever the host samples, so
+    the robot's motion is the same with and without losses; only the host's
+    sampling windows differ.  With the lost messages' time counted, each
+    window's speed is its counts over its true span, so the overshoot can move
+    by the quantisation of one window's speed only: one count on one wheel in
+    the shortest window (4 passes, 18.2 ms) moves the body speed (the wheels'
+    mean) by 2 pi r / 1560 / 0.0182 s / 2 = 4.6 mm/s, 0.93 % of the set-point.
+    Measured over seeds 1-8: at most 0.58 points (seed 1: 1.15 % -> 1.72 %).
+    Before the fix (the lost messages' time dropped), seed 1 went to 21 %.
+    The losses are counted exactly: the host's count is the filter's."""
+    quantum_pct = 2 * math.pi * 0.042 / 1560 / (4 * PASS_S) / 2 / 0.5 * 100
+    for seed in (1, 2):
+        clean, clean_losses, _, _ = _open_loop_step(seed, None)
+        lossy, losses, filter_, board_s = _open_loop_step(seed, 20)
+        assert clean_losses.lost == 0 and clean_losses.gaps == 0
+        assert losses.lost == filter_.lost > 0
+        assert losses.fraction == pytest.approx(1 / 20, abs=0.002)
+        assert abs(lossy.metrics.overshoot_pct - clean.metrics.overshoot_pct) <= quantum_pct, seed
+        assert lossy.metrics.iae == pytest.approx(clean.metrics.iae, rel=0.05)
+        # the time axis lost nothing: the host's clock ran with the board's, to a pass
+        assert lossy.telemetry.time_s[-1] == pytest.approx(board_s, abs=PASS_S)
+
+
+def test_the_host_clock_follows_the_board_through_losses():
+    """Every 3rd ENCODERS lost (33 %, past the failing fraction, so the robot
+    is driven by hand here): the host's time still is the board's, to a pass."""
+    served, host, lossy = _served(lose_every=3)
+    robot = LinkRobot(host, PROFILE, firmware_config(PROFILE))
+    robot.command(DriveCommand.pwm(0.4, 0.4))
+    start_s = served.board.time_s
+    with pytest.raises(LinkError, match=r"MBOT_ENCODERS messages were lost on the way \(33\.\d %, more than 25 %\)"):
+        robot.advance(1.0)
+    elapsed_board_s = served.board.time_s - start_s
+    assert robot.time_s == pytest.approx(elapsed_board_s, abs=2 * PASS_S)
+    # each loss is one message alone here: every gap is seen; a gap's message
+    # count is its span in nominal periods, which the loop's jitter (a quarter
+    # period either way at each end) can round to one more now and then
+    assert host.losses.gaps == lossy.lost
+    assert lossy.lost <= host.losses.lost <= lossy.lost + 2
+    # the failure stopped the robot: the board's last command (handled at its
+    # next pass) is zero duty
+    served.advance(PASS_S)
+    assert served.board.held_command.duty_left == 0.0 and served.board.held_command.duty_right == 0.0
+    host.close()
+    served.close()
+
+
+def test_a_long_gap_makes_the_run_meaningless_and_a_short_one_does_not():
+    losses = LinkLosses(received=1000)
+    losses.add_gap(5, 5 * PASS_S)
+    assert losses.meaningless() is None
+    losses.add_gap(23, LOSS_FAIL_GAP_S + 0.001)
+    assert "0.101 s of the board's clock were lost in a row" in losses.meaningless()
+    few = LinkLosses(received=50)
+    few.add_gap(40, 0.09)  # 44 % of a sample too small to judge a fraction on
+    assert few.meaningless() is None
+
+
+def test_losses_are_warned_about_past_the_stated_fraction_and_reported_in_json(capsys, monkeypatch):
+    from botlab.mbot import link as link_module
+
+    quiet, noisy = LinkLosses(received=1000), LinkLosses(received=950)
+    quiet.add_gap(1, PASS_S)          # 0.1 %: under the 1 % warning
+    noisy.add_gap(50, 50 * PASS_S)    # 5 %
+    for losses, warned in ((quiet, False), (noisy, True)):
+        monkeypatch.setattr(link_module, "_OPENED_LOSSES", [("serial:/tmp/p", losses)])
+        result = report_losses({"overshoot_pct": 1.0})
+        err = capsys.readouterr().err
+        assert ("warning: serial:/tmp/p lost 50 of 1000 MBOT_ENCODERS messages" in err) is warned
+        assert result["link"]["frames_lost"] == losses.lost
+        assert result["link"]["frames_received"] == losses.received
+        assert result["link"]["loss_fraction"] == pytest.approx(losses.lost / (losses.lost + losses.received))
+        assert result["link"]["warn_fraction"] == LOSS_WARN_FRACTION
+        assert result["link"]["fail_fraction"] == LOSS_FAIL_FRACTION
+    assert report_losses({"x": 1}) == {"x": 1}  # taken once: no link, no key
+
+
+def test_a_host_that_was_not_scheduled_for_a_while_reads_what_waited_before_judging_the_silence():
+    """The encoder timeout is about the board: a host that did not run for
+    longer than it (a loaded machine) finds the messages waiting and goes on."""
+    served, host, _ = _served(encoder_timeout_s=0.2)
+    robot = LinkRobot(host, PROFILE, firmware_config(PROFILE))
+    robot.command(DriveCommand.pwm(0.3, 0.3))
+    real_on_message = robot._on_message
+    stalled = []
+
+    def on_message(channel, fields):
+        if channel == "MBOT_MOTOR_PWM" and not stalled and robot.time_s > 0.2:  # after a pass's ENCODERS
+            stalled.append(True)
+            time.sleep(0.3)  # the host is not scheduled: past the 0.2 s timeout
+        return real_on_message(channel, fields)
+
+    robot._on_message = on_message
+    log = robot.advance(0.6)
+    assert stalled and len(log) == 30
+    host.close()
+    served.close()
+
+
+def test_board_control_pwm_commands_are_in_each_wheels_own_sense():
+    """--board-control with a duty command: MBOT_MOTOR_PWM_CMD carries the
+    H-bridge duties, the right wheel's mirrored (polarity -1), so both wheels
+    of the served board drive the robot forward."""
+    served, host, _ = _served()
+    sent = []
+    real_send = host.transport.send
+
+    def send(channel, fields):
+        sent.append((channel, dict(fields)))
+        real_send(channel, fields)
+
+    host.transport.send = send
+    robot = LinkRobot(host, PROFILE, firmware_config(PROFILE), board_control=True)
+    robot.command(DriveCommand.pwm(0.3, 0.3))
+    robot.advance(0.5)
+    truth = served.board.truth
+    host.close()
+    served.close()
+    pwm = [fields["pwm"] for channel, fields in sent if channel == "MBOT_MOTOR_PWM_CMD"]
+    assert pwm[0] == pytest.approx([0.3, -0.3, 0.0])
+    assert truth["rim_left_m_s"] > 0.1 and truth["rim_right_m_s"] > 0.1
