@@ -27,7 +27,6 @@ import signal
 import struct
 import subprocess
 import sys
-import termios
 import threading
 import time
 

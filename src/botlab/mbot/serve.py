@@ -345,9 +345,9 @@ def _lock(lock: Path, link: Path) -> int:
         except BlockingIOError:
             pid = _read_record(fd).get("pid")
             os.close(fd)
-            who = f"pid {pid} ({process_command(int(pid))})" if pid and pid.isdigit() else "a serve starting"
-            raise ValueError(f"{link}: already served by botlab serve {who}; stop it first, or serve at another "
-                             f"path") from None
+            who = (f"botlab serve pid {pid} ({process_command(int(pid))})" if pid and pid.isdigit()
+                   else "a botlab serve that is starting (no pid recorded yet)")
+            raise ValueError(f"{link}: already served by {who}; stop it first, or serve at another path") from None
         try:
             if os.path.samestat(os.fstat(fd), os.stat(lock, follow_symlinks=False)):
                 return fd
@@ -385,10 +385,10 @@ def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, 
     except BaseException:
         claim.release()
         raise
+    temporary = link.with_name(f".{link.name}.{os.getpid()}.tmp")
     try:
         configure_raw(slave_fd)
         slave_name = os.ttyname(slave_fd)
-        temporary = link.with_name(f".{link.name}.{os.getpid()}.tmp")
         if temporary.is_symlink():
             temporary.unlink()
         os.symlink(slave_name, temporary)
@@ -397,6 +397,8 @@ def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, 
     except BaseException:
         os.close(master_fd)
         os.close(slave_fd)
+        if temporary.is_symlink():
+            temporary.unlink()
         claim.release()
         raise
     transport = BoardSerialTransport(master_fd, slave_fd, f"serial:{link}")

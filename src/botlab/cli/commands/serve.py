@@ -33,7 +33,7 @@ from botlab.cli.commands._common import add_view_arguments, declare_output, load
 NAME = "serve"
 HELP = "serve the simulated robot as an MBot board (serial pseudo-terminal or LCM)"
 
-#: --rate's range (docs/mbot.md, "Arguments"). Lowest: a board pass (1/220 s of
+#: --rate's range (docs/mbot.md, "One program per port": serve's numbers). Lowest: a board pass (1/220 s of
 #: sim time) then takes 45 ms of wall time, so a host's 0.2 s encoder timeout
 #: (botlab.mbot.link.ENCODER_TIMEOUT_S) still spans 4 passes; below 0.023 it spans
 #: none and no host can run.  Highest: the board's 1 s watchdog lasts 10 ms of
