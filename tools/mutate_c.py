@@ -220,6 +220,12 @@ def run(cmd: list[str], cwd: Path, timeout: float = 600) -> subprocess.Completed
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
 
 
+def stale_mutations(root: Path, mutations: list[Mutation]) -> list[str]:
+    """Every mutation must still match its source exactly once."""
+    counts = ((m, (root / m.file).read_text().count(m.old)) for m in mutations)
+    return [f"{m.name}: {m.file} has the text {count} times" for m, count in counts if count != 1]
+
+
 def build_and_test(work: Path, jobs: int) -> tuple[str, str]:
     """('ok' | 'build' | 'tests', output tail)."""
     built = run(["cmake", "--build", "build", "-j", str(jobs)], work)
@@ -238,12 +244,18 @@ def main() -> int:
     parser.add_argument("--only", default="", help="run the mutations whose name contains this")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--list", action="store_true", help="list the mutations and exit")
+    parser.add_argument("--check", action="store_true",
+                        help="only check that every mutation matches its source once (pytest runs this)")
     args = parser.parse_args()
     mutations = [m for m in MUTATIONS if args.only in m.name]
     if args.list:
         for m in mutations:
             print(f"{m.name:38s} {m.file}: {m.why}")
         return 0
+    if args.check:
+        stale = stale_mutations(ROOT, mutations)
+        print("\n".join(stale) or f"{len(mutations)} mutations, none stale", file=sys.stderr if stale else sys.stdout)
+        return 1 if stale else 0
 
     work = Path(args.work).resolve()
     if work in (ROOT, ROOT / "core", ROOT / "build"):
@@ -256,12 +268,7 @@ def main() -> int:
         shutil.copytree(ROOT / tree, work / tree, ignore=shutil.ignore_patterns("bench"))
     (work / "CMakeLists.txt").write_text(CMAKE_PROJECT)
 
-    # Every mutation must still match its source exactly once.
-    stale = []
-    for m in mutations:
-        count = (work / m.file).read_text().count(m.old)
-        if count != 1:
-            stale.append(f"{m.name}: {m.file} has the text {count} times")
+    stale = stale_mutations(work, mutations)
     if stale:
         print("stale mutations (update tools/mutate_c.py):\n  " + "\n  ".join(stale), file=sys.stderr)
         return 1
