@@ -131,12 +131,12 @@ def sim_step(rec: Recording, column: str, start_s: float, hold_s: float, before:
 # ---------------------------------------------------------------- reading
 
 def test_every_event_is_read_and_the_mbot_channels_decoded(rec, log):
-    assert len(log.events) == len(rec.events)
+    assert log.event_count == len(rec.events)
     # the board's own counters: every message it published is decoded, no more
     for channel, count in rec.published.items():
-        assert len(log.messages[channel]) == count, channel
-    assert len(log.messages["MBOT_VEL_CMD"]) == 40 and len(log.messages["MBOT_MOTOR_VEL_CMD"]) == 20
-    assert len(log.messages["MBOT_TIMESYNC"]) == 12
+        assert log.decoded[channel] == count, channel
+    assert log.decoded["MBOT_VEL_CMD"] == 40 and log.decoded["MBOT_MOTOR_VEL_CMD"] == 20
+    assert log.decoded["MBOT_TIMESYNC"] == 12
     # the garbled message and the foreign channel are counted and skipped
     assert dict(log.undecodable) == {"MBOT_VEL": 1}
     assert dict(log.other_channels) == {"LIDAR": 1}
@@ -146,7 +146,7 @@ def test_every_event_is_read_and_the_mbot_channels_decoded(rec, log):
 
 def test_wheel_speeds_are_in_botlabs_forward_sense(rec, log):
     traces = lcmlog_traces(log, load_profile("mbot-105"))
-    raw_right = np.array([m.velocity[1] for _, m in log.messages["MBOT_MOTOR_VEL"]])
+    raw_right = log.columns["MBOT_MOTOR_VEL"]["velocity"][:, 1]
     forward = traces.wheel_speed["right"]
     driving = forward > 0.1
     assert driving.sum() > 100
@@ -209,7 +209,7 @@ def test_sections_hold_the_figures_and_metrics(log):
     assert [f.name for f in by["motion"].figures] == ["body-velocity", "path", "imu"]
     assert by["steps"].metrics["count"] == 4 and len(by["steps"].figures) == 4
     assert by["log"].metrics["undecodable"] == {"MBOT_VEL": 1}
-    assert by["log"].metrics["events"] == len(log.events)
+    assert by["log"].metrics["events"] == log.event_count
 
 
 # ---------------------------------------------------------------- refused logs

@@ -293,7 +293,7 @@ class _Channel:
         self.data = bytearray()
         self.utimes = array("q")
         self.indices = array("q")
-        self._chunks: dict[str, list[np.ndarray]] = {name: [] for name in ("utime", "index", *self.kept)}
+        self._chunks: dict[str, list[np.ndarray]] = {name: [] for name in ("t_s", "index", *self.kept)}
 
     def bad(self, data: bytes) -> None:
         from botlab.mbot import lcmtypes
@@ -320,8 +320,9 @@ class _Channel:
         self.first_utime = utime if self.first_utime is None else self.first_utime
         self.last_utime = utime
 
-    def flush(self) -> None:
-        """Decodes the pending messages (all of this type's length and fingerprint) into the columns."""
+    def flush(self, start_utime: int) -> None:
+        """Decodes the pending messages (all of this type's length and fingerprint)
+        into the columns; times in s from start_utime, the file's first event's."""
         n = len(self.utimes)
         if not n:
             return
@@ -336,21 +337,19 @@ class _Channel:
                     column = records[name]
                     self._chunks[name].append(column.astype(column.dtype.newbyteorder("="), copy=True))
                 del records, column
-            self._chunks["utime"].append(np.array(self.utimes, dtype=np.int64))
+            self._chunks["t_s"].append((np.array(self.utimes, dtype=np.int64) - start_utime) / 1e6)
             self._chunks["index"].append(np.array(self.indices, dtype=np.int64))
         self.data, self.utimes, self.indices = bytearray(), array("q"), array("q")
 
     def columns(self, start_utime: int) -> dict[str, np.ndarray]:
         """t_s (from the first event of the file), index (the event's number), the kept fields."""
-        self.flush()
+        self.flush(start_utime)
         out = {}
         for name in list(self._chunks):  # one column at a time, its chunks let go as it is joined
             parts = self._chunks.pop(name)
             out[name] = np.concatenate(parts) if parts else np.zeros(0)
             del parts
         self._chunks = {name: [] for name in out}
-        out["t_s"] = (out.pop("utime").astype(np.int64) - start_utime) / 1e6
-        out["index"] = out["index"].astype(np.int64)
         return out
 
 
@@ -429,7 +428,7 @@ class LogBuilder:
                 target.utimes.append(shifted)
                 target.indices.append(count)
                 if len(target.utimes) >= CHUNK_MESSAGES:
-                    target.flush()
+                    target.flush(start)
             else:
                 target.bad(data)
             count += 1
@@ -444,7 +443,7 @@ class LogBuilder:
         log = LcmLog(self.path, self.size_bytes, self.count, start, self.last_utime, other_channels=self.other,
                      time_jumps=self.jumps)
         for name, channel in self.channels.items():
-            channel.flush()
+            channel.flush(start)
             if channel.keeps and channel.decoded:
                 log.columns[name] = channel.columns(start)
             if channel.decoded:
