@@ -173,3 +173,14 @@ def test_serve_into_a_read_only_folder_names_the_flag_and_the_path(tmp_path, cap
     assert f"error: --serial-link {path}: cannot link the pseudo-terminal there: Read-only file system" in err
     assert ".tmp" not in err and "/dev/pts" not in err
     assert os.listdir(tmp_path) == []
+
+
+def test_an_lcmlog_recording_inside_the_default_report_directory_is_refused(tmp_path, capsys, monkeypatch):
+    """report --from-lcmlog writes --mcap first, then swaps in the report
+    directory (default: report): a recording inside it would be swapped away."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "run.json").write_text("{}")
+    err = refused(capsys, ["report", "--from-lcmlog", "run.lcm", "--mcap", "report/run.mcap"])
+    assert "--mcap report/run.mcap: is inside --out report, which is replaced whole" in err
+    assert sorted(os.listdir(tmp_path / "report")) == ["run.json"]

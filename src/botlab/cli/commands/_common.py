@@ -136,7 +136,7 @@ def check_outputs(args: argparse.Namespace) -> None:
             path, flag)
     for i, (flag, path, kind, _) in enumerate(given):
         for other_flag, other_path, other_kind, _ in given[:i]:
-            _check_apart((other_flag, other_path, other_kind), (flag, path, kind))
+            check_apart((other_flag, other_path, other_kind), (flag, path, kind))
     for dest, input_flag in INPUT_FLAGS:
         value = getattr(args, dest, None)
         if not isinstance(value, str) or not value or not os.path.isfile(value):
@@ -168,8 +168,8 @@ def _same_file(a: str, b: str) -> bool:
         return False
 
 
-def _check_apart(first: tuple[str, str, str], second: tuple[str, str, str]) -> None:
-    """Two outputs of one command may not land on one file, nor one inside a
+def check_apart(first: tuple[str, str, str], second: tuple[str, str, str]) -> None:
+    """(flag, path, kind) twice: two outputs of one command may not land on one file, nor one inside a
     directory output that is replaced whole (it would be swapped away)."""
     (flag_a, path_a, kind_a), (flag_b, path_b, kind_b) = first, second
     if _same_file(path_a, path_b):

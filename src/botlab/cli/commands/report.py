@@ -81,7 +81,7 @@ def _from_lcmlog(args: argparse.Namespace) -> tuple:
     from datetime import datetime, timezone
     from pathlib import Path
 
-    from botlab.cli.commands._common import check_output_directory, check_output_file, load_robot
+    from botlab.cli.commands._common import check_apart, check_output_directory, check_output_file, load_robot
     from botlab.report import RunData, new_meta, write_report
     from botlab.report.lcmlog import lcmlog_sections, read_lcmlog
     from botlab.report.write import check_replaceable
@@ -93,6 +93,9 @@ def _from_lcmlog(args: argparse.Namespace) -> tuple:
     if args.mcap:
         write_mcap = _mcap_writer()
         check_output_file(args.mcap, "--mcap")
+        # --out's default (report) is not seen by the CLI's check: the MCAP, written
+        # first, must not be inside the directory swapped in after it
+        check_apart(("--out", out, "directory"), ("--mcap", args.mcap, "file"))
     profile = load_robot(args.robot or "mbot-105")
     log = read_lcmlog(args.lcmlog)  # a truncated or corrupt log is refused here, before anything is written
     _warn_time_jumps(log)
