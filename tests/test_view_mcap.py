@@ -363,7 +363,7 @@ def test_rate_without_live_is_refused(tmp_path, capsys):
 def test_parsing_view_flags_imports_no_foxglove():
     code = ("import sys; from botlab.cli.app import build_parser; "
             "a = build_parser().parse_args(['step', '--controller', 'wheel-pid', '--vx', '0.5', '--mcap', 'x.mcap', "
-            "'--live', '--rate', '2']); assert a.live == 8765 and a.live_host == '127.0.0.1' and a.rate == 2.0; "
+            "'--live', '--rate', '2']); assert a.live == 8765 and a.live_host is None and a.rate == 2.0; "
             "assert 'foxglove' not in sys.modules, 'foxglove imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
 

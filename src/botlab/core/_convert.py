@@ -7,11 +7,13 @@ serves every module and C's own validation stays the single source of truth.
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import functools
 import enum
 import typing
-from typing import Any
+import weakref
+from typing import Any, Callable
 
 from botlab.names import spelling
 
@@ -73,3 +75,39 @@ def from_c(config_type: type, c_struct: Any) -> Any:
 def _nested_types(config_type: type) -> dict[str, type]:
     hints = typing.get_type_hints(config_type)
     return {name: hint for name, hint in hints.items() if dataclasses.is_dataclass(hint)}
+
+
+# --- the C objects at interpreter exit --------------------------------------
+# An lcm.LCM is invisible to Python's garbage collector, so a script's own
+# subscription (a function: its globals hold the LCM and whatever the script
+# made, a botlab.mbot.serve board, a LinkRobot) keeps all of that alive past
+# the interpreter's end, and nanobind reports the C objects still held, their
+# types and functions as leaked.  So every Python object that owns a C object
+# says so (owns_c), each module-level cache of C objects registers its clear
+# (clear_at_exit), and at exit botlab lets go of them all.
+_OWNERS: "weakref.WeakSet[Any]" = weakref.WeakSet()
+_CACHES: list[Callable[[], None]] = []
+
+
+def owns_c(owner: Any, c_object: Any) -> Any:
+    """c_object, to be held as owner._c: released at interpreter exit."""
+    _OWNERS.add(owner)
+    return c_object
+
+
+def clear_at_exit(clear: Callable[[], None]) -> None:
+    """Registers a module-level cache of C objects to be emptied at exit."""
+    _CACHES.append(clear)
+
+
+@atexit.register
+def release_c_objects() -> None:
+    """Drops every C object botlab holds (run at interpreter exit: no botlab
+    object is usable after it)."""
+    for owner in list(_OWNERS):
+        owner._c = None
+    for clear in _CACHES:
+        clear()
+
+
+clear_at_exit(to_c_cached.cache_clear)

@@ -10,7 +10,7 @@ Example:
 from __future__ import annotations
 
 from botlab import _core
-from botlab.core._convert import to_c
+from botlab.core._convert import owns_c, to_c
 from botlab.core.params import config_dataclass
 
 
@@ -22,7 +22,7 @@ class Lowpass:
 
     def __init__(self, config: LowpassConfig) -> None:
         self.config = config
-        self._c = _core.LowpassC(to_c(config))
+        self._c = owns_c(self, _core.LowpassC(to_c(config)))
 
     @property
     def alpha(self) -> float:
@@ -48,7 +48,7 @@ class Pid:
 
     def __init__(self, config: PidConfig) -> None:
         self.config = config
-        self._c = _core.PidC(to_c(config))
+        self._c = owns_c(self, _core.PidC(to_c(config)))
 
     def step(self, setpoint: float, measurement: float, feedforward: float = 0.0) -> float:
         return self._c.step(setpoint, measurement, feedforward)

@@ -6,7 +6,7 @@ import functools
 
 from botlab import _core
 from botlab.core.params import config_dataclass
-from botlab.core._convert import enum_value, from_c, to_c
+from botlab.core._convert import enum_value, from_c, owns_c, to_c
 from botlab.core.enums import DRIVE_MODES, GAINS_PRESETS  # re-exported
 
 
@@ -49,7 +49,7 @@ class Drive:
 
     def __init__(self, config: DriveConfig) -> None:
         self.config = config
-        self._c = _core.DriveC(to_c(config))
+        self._c = owns_c(self, _core.DriveC(to_c(config)))
 
     def command(self, command: DriveCommand) -> _core.Status:
         return self._c.command(to_c(command))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from botlab import _core
 from botlab.core.params import config_dataclass
-from botlab.core._convert import to_c
+from botlab.core._convert import owns_c, to_c
 from botlab.core.drive import DriveCommand
 # imported for their dataclasses too: each names the nested configs' classes
 # (botlab.core.params.config_dataclass) before FirmwareConfig holds them
@@ -17,7 +17,7 @@ FirmwareConfig = config_dataclass(_core.FirmwareConfigC, __name__)  # the C tabl
 class Firmware:
     def __init__(self, config: FirmwareConfig) -> None:
         self.config = config
-        self._c = _core.FirmwareC(to_c(config))
+        self._c = owns_c(self, _core.FirmwareC(to_c(config)))
 
     def command(self, command: DriveCommand) -> _core.Status:
         return self._c.command(to_c(command))

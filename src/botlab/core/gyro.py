@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from botlab import _core
-from botlab.core._convert import to_c
+from botlab.core._convert import owns_c, to_c
 from botlab.core.params import config_dataclass
 
 # fields, defaults, units and docs: the C field tables (imu_health.h, gyro_bias.h, gyrodometry.h)
@@ -16,7 +16,7 @@ GyrodometryConfig = config_dataclass(_core.GyrodometryConfigC, __name__)
 class ImuHealth:
     def __init__(self, config: ImuHealthConfig) -> None:
         self.config = config
-        self._c = _core.ImuHealthC(to_c(config))
+        self._c = owns_c(self, _core.ImuHealthC(to_c(config)))
 
     def step(self, new_sample: bool, gyro_z_rad_s: float, dt_s: float) -> _core.ImuState:
         return self._c.step(new_sample, gyro_z_rad_s, dt_s)
@@ -33,7 +33,7 @@ class ImuHealth:
 class Gyrodometry:
     def __init__(self, config: GyrodometryConfig) -> None:
         self.config = config
-        self._c = _core.GyrodometryC(to_c(config))
+        self._c = owns_c(self, _core.GyrodometryC(to_c(config)))
 
     def step(self, dtheta_odometry_rad: float, dtheta_gyro_rad: float, imu_trusted: bool) -> float:
         return self._c.step(dtheta_odometry_rad, dtheta_gyro_rad, imu_trusted)
@@ -50,7 +50,7 @@ class Gyrodometry:
 class GyroBias:
     def __init__(self, config: GyroBiasConfig) -> None:
         self.config = config
-        self._c = _core.GyroBiasC(to_c(config))
+        self._c = owns_c(self, _core.GyroBiasC(to_c(config)))
 
     def step(self, gyro_z_rad_s: float, sample_trusted: bool, wheels_still: bool) -> float:
         return self._c.step(gyro_z_rad_s, sample_trusted, wheels_still)

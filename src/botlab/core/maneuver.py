@@ -5,7 +5,7 @@ steps once per control tick."""
 from __future__ import annotations
 
 from botlab import _core
-from botlab.core._convert import to_c
+from botlab.core._convert import owns_c, to_c
 from botlab.core.params import config_dataclass
 
 # fields, defaults, units and docs: the C field table (maneuver.h)
@@ -15,7 +15,7 @@ ManeuverConfig = config_dataclass(_core.ManeuverConfigC, __name__)
 class Maneuver:
     def __init__(self, config: ManeuverConfig) -> None:
         self.config = config
-        self._c = _core.ManeuverC(to_c(config))  # refuses a bad config (ValueError naming the field)
+        self._c = owns_c(self, _core.ManeuverC(to_c(config)))  # refuses a bad config (ValueError naming the field)
 
     def start(self, x_m: float, y_m: float, heading_unwrapped_rad: float) -> None:
         self._c.start(x_m, y_m, heading_unwrapped_rad)

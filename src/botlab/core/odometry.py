@@ -14,7 +14,7 @@ from typing import Literal, NamedTuple
 
 from botlab import _core
 from botlab.core.params import config_dataclass
-from botlab.core._convert import to_c
+from botlab.core._convert import owns_c, to_c
 
 Integrator = Literal["euler", "midpoint", "exact-arc"]
 
@@ -33,7 +33,7 @@ class Encoder:
 
     def __init__(self, config: EncoderConfig) -> None:
         self.config = config
-        self._c = _core.EncoderC(to_c(config))
+        self._c = owns_c(self, _core.EncoderC(to_c(config)))
 
     def step(self, raw_count: int, measured_dt_s: float):
         """Returns (status, sample) with sample.delta_counts, .arc_m, .speed_m_s."""
@@ -62,7 +62,7 @@ class Odometry:
 
     def __init__(self, config: OdometryConfig) -> None:
         self.config = config
-        self._c = _core.OdometryC(to_c(config))
+        self._c = owns_c(self, _core.OdometryC(to_c(config)))
 
     def step(self, arc_left_m: float, arc_right_m: float) -> _core.Status:
         return self._c.step(arc_left_m, arc_right_m)

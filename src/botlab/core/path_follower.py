@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from botlab import _core
-from botlab.core._convert import enum_value, from_c, to_c
+from botlab.core._convert import enum_value, from_c, owns_c, to_c
 from botlab.core.enums import PATH_CONTROLLER_SHORT_NAMES, PATH_SPEEDS
 from botlab.core.params import config_dataclass
 
@@ -32,7 +32,7 @@ def preset(controller: str, speed: str) -> PathFollowerConfig:
 class PathFollower:
     def __init__(self, config: PathFollowerConfig, path: Sequence[tuple[float, float, float]]) -> None:
         self.config = config
-        self._c = _core.PathFollowerC(to_c(config), [tuple(map(float, p)) for p in path])
+        self._c = owns_c(self, _core.PathFollowerC(to_c(config), [tuple(map(float, p)) for p in path]))
 
     def step(self, x_m: float, y_m: float, heading_rad: float, dt_s: float):
         """Returns (status, output) with output.v_m_s, .w_rad_s, .status, .cross_track_m, ..."""

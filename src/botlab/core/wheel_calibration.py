@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from botlab import _core
 from botlab.core.params import config_dataclass
-from botlab.core._convert import to_c
+from botlab.core._convert import owns_c, to_c
 
 
 CalibrationLine = config_dataclass(_core.CalibrationLineC, __name__)  # the C table: wheel_calibration.h
@@ -16,7 +16,7 @@ class WheelCalibration:
 
     def __init__(self, config: WheelCalibrationConfig) -> None:
         self.config = config
-        self._c = _core.WheelCalibrationC(to_c(config))
+        self._c = owns_c(self, _core.WheelCalibrationC(to_c(config)))
 
     def duty(self, rim_speed_m_s: float) -> float:
         return self._c.duty(rim_speed_m_s)

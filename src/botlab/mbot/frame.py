@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from botlab import _core
+from botlab.core._convert import owns_c
 from botlab.names import spelling
 
 #: The largest topic id and payload a frame can carry as the stock sender
@@ -127,7 +128,7 @@ class FrameDecoder:
     """
 
     def __init__(self, max_payload_bytes: int = MAX_PAYLOAD_BYTES) -> None:
-        self._c = _core.MbotFrameDecoderC(max_payload_bytes)
+        self._c = owns_c(self, _core.MbotFrameDecoderC(max_payload_bytes))
 
     def feed(self, data: bytes) -> list[tuple[str, dict[str, Any]]]:
         """The messages completed by ``data`` (with the bytes held from before),

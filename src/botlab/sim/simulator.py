@@ -8,7 +8,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from botlab import _core
-from botlab.core._convert import to_c, to_c_cached
+from botlab.core._convert import clear_at_exit, owns_c, to_c, to_c_cached
 from botlab.core.params import config_dataclass
 from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
@@ -69,6 +69,7 @@ def to_sim_c(config: SimConfig, plant: PlantConfig, seed: int):
 # thousands of times (UMBmark's squares, a tuning sweep) converts once.  The
 # profile and plant are kept so their ids are not reused.
 _CONFIGS: dict[tuple, tuple] = {}
+clear_at_exit(_CONFIGS.clear)  # its C structs are let go at exit (botlab.core._convert.release_c_objects)
 
 
 def _configs(profile: RobotProfile, plant: PlantConfig, firmware: FirmwareConfig, start: tuple[float, float, float]):
@@ -120,7 +121,7 @@ class Simulator:
         c_config.seed = self.seed  # the shared struct: SimC copies it now
         walls = np.ascontiguousarray(maze.wall_grid(), dtype=np.uint8) if maze is not None else None
         cell_m = float(maze.cell_m) if maze is not None else 0.5
-        self._c = _core.SimC(c_config, walls, cell_m, 0.0, 0.0, [r.c_tuple() for r in self.regions])
+        self._c = owns_c(self, _core.SimC(c_config, walls, cell_m, 0.0, 0.0, [r.c_tuple() for r in self.regions]))
         self._restart()
 
     def _restart(self) -> None:

@@ -164,6 +164,12 @@ def drive_steps(robot: Robot) -> list:
         t_step = robot.time_s
         robot.command(DriveCommand.pwm(u1, u1))
         parts.append(robot.advance(STEP_S))
+        # Over the MBot link the duties reach the motors the link's latency
+        # after the host sent them (board time: LinkRobot.duty_latency_s),
+        # and that latency grows with the machines' load; the step is timed
+        # from there, so the dead time is the robot's, as in the simulator
+        # (duties one control tick after the command), not the scheduling's.
+        t_step += getattr(robot, "duty_latency_s", None) or 0.0
         robot.command(DriveCommand.pwm(0.0, 0.0))
         robot.advance(REST_S)
         runs.append((direction, u0, u1, t_step, Telemetry.concat(parts)))

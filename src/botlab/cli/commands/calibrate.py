@@ -33,16 +33,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> dict:
     from botlab.calibration.store import write_calibration
-    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.errors import ExperimentFailed
+    from botlab.experiments.calibrate.run import PoorFit, check_step_time, run_calibration
     from botlab.experiments.calibrate.section import calibration_metrics
-    from botlab.robot.protocol import check_run_ticks
 
     check_output_file(args.out, "--out")
     check_html_argument(args)  # a bad --html path is refused before the robot moves
     profile = load_robot(args.robot)
-    check_run_ticks(args.step_time, profile.control_rate_hz, "--step-time")  # each duty step needs a steady window
-    result = run_calibration(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,
-                             duty_step=args.duty_step, step_s=args.step_time)
+    check_step_time(args.step_time, profile.control_rate_hz, "--step-time")  # before the robot moves
+    try:
+        result = run_calibration(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,
+                                 duty_step=args.duty_step, step_s=args.step_time)
+    except PoorFit as poor:  # exit 1, the lines in --json, no file (docs/calibration.md, "Fit quality")
+        raise ExperimentFailed(str(poor), calibration_metrics(poor.run)) from None
     path = write_calibration(args.out, result.calibration)
     metrics = calibration_metrics(result)
     if not args.json:

@@ -26,14 +26,14 @@ from typing import Any
 import numpy as np
 
 from botlab import __version__
-from botlab.calibration.fit import fit_line
+from botlab.calibration.fit import MIN_R2, fit_line
 from botlab.calibration.store import Calibration, Polarity
 from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import DIRECTIONS, WHEELS, RobotProfile
-from botlab.robot.protocol import (Robot, RobotFactory, Telemetry, check_run_fits, check_run_ticks, count_delta,
-                                   no_response, wheel_silent)
+from botlab.robot.protocol import (MIN_RUN_TICKS, Robot, RobotFactory, Telemetry, check_run_fits, check_run_ticks,
+                                   count_delta, no_response, wheel_silent)
 
 POLARITY_DUTY = 0.4
 POLARITY_STEP_S = 0.4
@@ -64,6 +64,28 @@ class CalibrationRun:
     points: dict[str, dict[str, SweepPoints]]  # wheel -> direction -> points
     polarity_trials: list[dict[str, float]]    # per duty combination: duties, gyro, counts
     telemetry: Telemetry = field(repr=False)
+
+
+class PoorFit(RuntimeError):
+    """A line fitted below the quality a sweep gives (calibration.fit.MIN_R2):
+    the calibration is refused, never written.  ``run`` is the whole run, for
+    the figures."""
+
+    def __init__(self, message: str, run: CalibrationRun) -> None:
+        super().__init__(message)
+        self.run = run
+
+
+def check_fit_quality(run: CalibrationRun) -> None:
+    """Raises PoorFit naming every wheel and direction whose line is poor."""
+    lines = run.calibration.lines
+    poor = [f"{side} {direction}: r2 {lines[side][direction].r2:.4f} (slope {lines[side][direction].slope:.4g}, "
+            f"intercept {lines[side][direction].intercept:+.4g})"
+            for side in WHEELS for direction in DIRECTIONS if lines[side][direction].poor]
+    if poor:
+        raise PoorFit(f"calibration refused, nothing written: {'; '.join(poor)}; a sweep's line fits with r2 >= "
+                      f"{MIN_R2:g} (docs/calibration.md, \"Fit quality\"): the measurement went wrong (a link "
+                      f"losing frames, a wheel blocked or slipping); run it again", run)
 
 
 def _raw_polarity_config(profile: RobotProfile) -> FirmwareConfig:
@@ -182,6 +204,13 @@ def sweep(robot: Robot, profile: RobotProfile, duty_step: float, step_s: float,
                  for d in DIRECTIONS} for s in WHEELS}, Telemetry.concat(logs))
 
 
+def check_step_time(step_s: float, control_rate_hz: float, what: str, settle_fraction: float = 0.5) -> None:
+    """Refuses a duty step whose steady part (after settle_fraction of it)
+    spans fewer than MIN_RUN_TICKS control ticks: its speed is counts over that
+    span (at 50 Hz and the default half: at least 0.2 s)."""
+    check_run_ticks(step_s, control_rate_hz, what, ticks=math.ceil(MIN_RUN_TICKS / (1.0 - settle_fraction) - 1e-9))
+
+
 def duty_levels(duty_step: float) -> np.ndarray:
     return np.round(np.arange(0.0, 1.0 + duty_step / 2, duty_step), 10)
 
@@ -205,7 +234,7 @@ def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, 
         raise ValueError(f"duty_step must be in (0, 0.5], got {duty_step}")
     if not step_s > 0.0 or not 0.0 <= settle_fraction < 1.0:
         raise ValueError("step_s must be > 0 and settle_fraction in [0, 1)")
-    check_run_ticks(step_s, profile.control_rate_hz, "step_s")  # a duty step needs a steady window
+    check_step_time(step_s, profile.control_rate_hz, "step_s", settle_fraction)
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     # the sweeps' logs are kept until the fit: refuse a procedure they would not fit
@@ -225,4 +254,6 @@ def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, 
             "duty_step": duty_step, "step_s": step_s, "repeats": repeats}
     info.update(meta or {})
     calibration = Calibration(lines=lines, polarity=polarity, meta=info)
-    return CalibrationRun(calibration, points, trials, log)
+    run = CalibrationRun(calibration, points, trials, log)
+    check_fit_quality(run)
+    return run
