@@ -17,8 +17,20 @@ number of workers.
   client server, "auto") joins that cluster.  The context goes to Ray's
   object store once; each chunk is a task.  Ray is an optional extra
   (``pip install botlab[ray]``); every node needs botlab installed.  A
-  cluster address that does not accept a connection within
-  CONNECT_TIMEOUT_S fails at once with a message.
+  cluster address is probed first (``check_reachable``, no Ray needed):
+  a TCP connection and an HTTP/2 connection preface, which Ray's GCS and
+  its client server (gRPC, HTTP/2 in clear text) answer with their SETTINGS
+  frame at once.  Nothing listening, or something that is not gRPC (a web
+  server), fails within CONNECT_TIMEOUT_S with a message naming the address,
+  before ray.init, which would wait on such an address for minutes and hold
+  off SIGTERM meanwhile.  With RAY_USE_TLS set the probe stops at the TCP
+  connection (the preface would go inside TLS).
+
+Workers: at most MAX_WORKERS (refused above), and never more than the
+plants (a worker's share is whole plants); ``plan_workers`` also caps them
+at the cores this process may run on for a local pool or a local Ray (the
+command does, with a note): more processes than cores only share them.
+``Evaluator.workers`` is the number used.
 """
 
 from __future__ import annotations
@@ -30,6 +42,7 @@ import multiprocessing
 import os
 import socket
 import sys
+import time
 from typing import Sequence
 
 from botlab.core.drive import DriveGains, LoopGains
@@ -61,6 +74,14 @@ copyreg.pickle(DriveGains, _reduce_drive_gains)
 
 CONNECT_TIMEOUT_S = 3.0
 CHUNKS_PER_WORKER = 2
+#: Evaluator refuses more workers: a process each, far more than any
+#: machine botlab runs on has cores (a cluster's tasks are chunks of plants).
+MAX_WORKERS = 64
+# The HTTP/2 client connection preface and an empty SETTINGS frame (RFC 9113,
+# 3.4); a server's first frame is its SETTINGS: 9 bytes of frame header,
+# type 0x4, stream 0.
+HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+HTTP2_SETTINGS = 0x4
 
 _CONTEXT: EvalContext | None = None  # a pool worker's context
 
@@ -90,9 +111,10 @@ class Evaluator:
     """evaluate(gains) -> the scores of context.plants, in order."""
 
     def __init__(self, context: EvalContext, workers: int = 1, ray_address: str | None = None) -> None:
-        if not (isinstance(workers, int) and workers >= 1):
-            raise ValueError(f"workers must be a whole number >= 1, got {workers!r}")
+        if not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
+            raise ValueError(f"workers must be a whole number in [1, {MAX_WORKERS}], got {workers!r}")
         self.context = context
+        workers = min(workers, max(1, len(context.plants)))  # a worker's share is whole plants
         self.workers = workers
         self.calls = 0
         self._pool: WorkerPool | None = None
@@ -100,7 +122,7 @@ class Evaluator:
         if ray_address is not None:
             self.backend = "ray"
             self._start_ray(ray_address)
-        elif workers == 1 or len(context.plants) == 1:
+        elif workers == 1:
             self.backend = "serial"
         else:
             self.backend = "process-pool"
@@ -178,16 +200,67 @@ def check_reachable(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     except ValueError:
         raise ValueError(f"--ray {address}: expected local, auto, HOST:PORT or ray://HOST:PORT") from None
     host = host.strip("[]") or "127.0.0.1"
+    deadline = time.monotonic() + timeout_s
+    start_one = "start one with `ray start --head` and pass the address it prints"
     try:
-        with socket.create_connection((host, port), timeout=timeout_s):
-            pass
+        with socket.create_connection((host, port), timeout=timeout_s) as connection:
+            if os.environ.get("RAY_USE_TLS", "0").lower() in ("1", "true"):
+                return  # the preface would have to go inside TLS
+            connection.sendall(HTTP2_PREFACE)
+            answer = _first_bytes(connection, 9, deadline)
     except OSError as error:
         raise RuntimeError(f"--ray {address}: no Ray cluster answers there within {timeout_s:g} s ({error}); "
-                           "start one with `ray start --head` and pass the address it prints") from None
+                           f"{start_one}") from None
+    if len(answer) == 9 and answer[3] == HTTP2_SETTINGS and answer[5:9] == bytes(4):
+        return
+    said = f"did not answer within {timeout_s:g} s" if not answer else f"answered {answer[:40]!r}"
+    raise RuntimeError(f"--ray {address}: something listens there, but not Ray: it {said} to an HTTP/2 connection "
+                       "preface, which Ray's GCS (gRPC) answers at once with its SETTINGS frame; give the address "
+                       "`ray start --head` prints (the GCS port, 6379 by default)")
+
+
+def _first_bytes(connection: socket.socket, n: int, deadline: float) -> bytes:
+    """Up to n bytes from the connection, until it closes or the deadline passes."""
+    answer = b""
+    while len(answer) < n:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0.0:
+            break
+        connection.settimeout(remaining)
+        try:
+            part = connection.recv(n - len(answer))
+        except socket.timeout:
+            break
+        except OSError:  # reset by a server that does not like the preface
+            break
+        if not part:
+            break
+        answer += part
+    return answer
+
+
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def plan_workers(requested: int, plants: int, ray_address: str | None = None) -> tuple[int, str | None]:
+    """(workers to use, why fewer than requested or None): at most one per
+    plant, and for a local pool or a local Ray at most this machine's cores."""
+    cap, why = max(1, plants), f"the tune has {plants} plant{'s' if plants != 1 else ''}, a worker's share is whole plants"
+    if ray_address in (None, "local"):
+        cores = available_cores()
+        if cores < cap:
+            cap, why = cores, f"this machine has {cores} core{'s' if cores != 1 else ''} for botlab"
+    return (requested, None) if requested <= cap else (cap, f"using {cap} ({why})")
 
 
 def default_workers() -> int:
-    return max(1, min(os.cpu_count() or 1, 8))
+    return max(1, min(available_cores(), 8))
 
 
-__all__ = ["CONNECT_TIMEOUT_S", "Evaluator", "check_reachable", "chunks", "default_workers"]
+__all__ = ["CONNECT_TIMEOUT_S", "Evaluator", "MAX_WORKERS", "available_cores", "check_reachable", "chunks",
+           "default_workers", "plan_workers"]

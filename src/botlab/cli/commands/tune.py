@@ -46,7 +46,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-evaluations", type=int, default=60, metavar="N",
                         help="budget of the refinement: gain sets evaluated (default 60)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
-                        help="evaluation processes (default: this machine's cores, at most 8; 1: in this process)")
+                        help="evaluation processes, 1 to 64 (default: this machine's cores, at most 8; 1: in this "
+                             "process); never more than the plants, nor, locally, than the cores (with a note)")
     parser.add_argument("--ray", metavar="ADDRESS",
                         help="evaluate on Ray: local (a Ray instance on this machine) or a cluster's address "
                              "(HOST:PORT, ray://HOST:PORT); needs pip install 'botlab[ray]'")
@@ -65,18 +66,20 @@ def run(args: argparse.Namespace) -> dict:
     from botlab.calibration.store import write_calibration
     from botlab.cli.commands._common import robot_and_calibration
     from botlab.tune import TuneFailed, tune
-    from botlab.tune.pool import default_workers
+    from botlab.tune.pool import MAX_WORKERS, check_reachable, default_workers, plan_workers
 
     out = args.out or args.calibration
     if not out:
         raise ValueError("give --out FILE (the calibration file to write) or --calibration FILE to update")
     check_output_file(out, "--out" if args.out else "--calibration")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be in [1, {MAX_WORKERS}], got {args.workers}")
     if args.plants < 1:
         raise ValueError(f"--plants must be >= 1, got {args.plants}")
     if args.max_evaluations < 1:
         raise ValueError(f"--max-evaluations must be >= 1, got {args.max_evaluations}")
+    if args.ray not in (None, "local"):
+        check_reachable(args.ray)  # before anything runs: a wrong address fails in seconds, naming it
     profile, calibration = robot_and_calibration(args)
     if args.robust:
         from botlab.robot.profile import resolve_profile_path
@@ -87,7 +90,10 @@ def run(args: argparse.Namespace) -> dict:
     if calibration is None:
         calibration = _fresh_calibration(args, profile, on_link)
     factory = factory_for(profile, args)
-    workers = args.workers or (1 if not args.robust else default_workers())
+    requested = args.workers or (1 if not args.robust else default_workers())
+    workers, fewer = plan_workers(requested, 1 + (args.plants if args.robust else 0), args.ray)
+    if fewer and args.workers is not None:
+        print(f"botlab tune: note: --workers {args.workers}: {fewer}", file=sys.stderr)
     with progress(f"tuning the {args.loop} loop of {profile.name}") as update:
         try:
             result = tune(profile, args.loop, calibration=calibration, terrain=args.terrain,
@@ -98,6 +104,7 @@ def run(args: argparse.Namespace) -> dict:
             raise RuntimeError(f"{error}; {out} is unchanged") from None
     path = write_calibration(out, calibration.with_gains(result.gains, **tune_meta(args, result, on_link)))
     report = result.as_dict()
+    report["workers_requested"] = args.workers
     report["calibration"] = str(path)
     if not args.json:
         print_summary(report)
