@@ -159,9 +159,12 @@ def test_a_live_view_on_ipv6_loopback_prints_a_url_that_works():
                              "--duration", "1", "--live", "0", "--live-host", "::1"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        line = proc.stderr.readline()
-        match = re.search(r"live view on (ws://\S+) ", line)
-        assert match and match[1].startswith("ws://[::1]:"), line
+        line, match = "", None
+        while match is None:
+            line = proc.stderr.readline()
+            assert line, "the command ended without announcing its live view"
+            match = re.search(r"live view on (ws://\S+) ", line)
+        assert match[1].startswith("ws://[::1]:"), line
         with connect(match[1], subprotocols=[SUBPROTOCOL], open_timeout=10) as ws:
             assert ws.subprotocol == SUBPROTOCOL
         rest = proc.stderr.read()
