@@ -15,7 +15,9 @@ botlab.mbot.lcmtypes.decode), then `botlab report --from-lcmlog FILE --out DIR
 
 - peak RSS of that process (ru_maxrss of RUSAGE_CHILDREN; target: under
   300 MB for the 30-minute log);
-- events per second over its wall time (target: at least 100,000).
+- events per second over its wall time (target: at least 100,000), and per
+  second of its CPU time (the command's and its drawing workers': the
+  steadier figure when other work shares the machine).
 
 Before (the whole log held in memory as lcm.Event and message objects, until
 issue 18): a 30-minute log of 2.4 M events took 55 s and 2.6 GB peak RSS.
@@ -185,16 +187,19 @@ def run_report(log: Path, out: Path, mcap: Path | None) -> dict:
     argv = [botlab_executable(), "report", "--from-lcmlog", str(log), "--out", str(out), "--json"]
     if mcap is not None:
         argv += ["--mcap", str(mcap)]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run(argv, capture_output=True, text=True)
     wall_s = time.perf_counter() - start
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(argv)} exited {done.returncode}: {done.stderr}")
-    peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss  # the largest child so far
-    if peak_kib <= before:
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if after.ru_maxrss <= before.ru_maxrss:  # ru_maxrss: the largest child so far
         raise RuntimeError("a child before the report had a larger peak RSS; run this benchmark on its own")
-    return {"wall_s": wall_s, "peak_rss_mb": peak_kib / 1024.0, "result": json.loads(done.stdout)}
+    # CPU time (the command and the page's drawing workers): the steadier figure on a shared machine
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return {"wall_s": wall_s, "cpu_s": cpu_s, "peak_rss_mb": after.ru_maxrss / 1024.0,
+            "result": json.loads(done.stdout)}
 
 
 def main() -> int:
@@ -214,9 +219,11 @@ def main() -> int:
         check_sample(log)
         measured = run_report(log, folder / "report", None if args.no_mcap else folder / "run.mcap")
     rate = shape["events"] / measured["wall_s"]
+    cpu_rate = shape["events"] / measured["cpu_s"]
     met = measured["peak_rss_mb"] < RSS_GOAL_MB and rate >= RATE_GOAL_EVENTS_S
     figures = {"minutes": args.minutes, "events": shape["events"], "bytes": shape["bytes"],
                "mcap": not args.no_mcap, "wall_s": measured["wall_s"], "events_per_s": rate,
+               "cpu_s": measured["cpu_s"], "events_per_cpu_s": cpu_rate,
                "peak_rss_mb": measured["peak_rss_mb"], "rss_goal_mb": RSS_GOAL_MB,
                "rate_goal_events_per_s": RATE_GOAL_EVENTS_S, "log_written_s": written}
     if args.json:
@@ -224,7 +231,8 @@ def main() -> int:
     else:
         print(f"botlab report --from-lcmlog{'' if args.no_mcap else ' --mcap'}: a {args.minutes:g}-minute log, "
               f"{shape['events']:,} events, {shape['bytes'] / 1e6:.0f} MB (written in {written:.1f} s)")
-        print(f"  wall {measured['wall_s']:.1f} s: {rate:,.0f} events/s (goal >= {RATE_GOAL_EVENTS_S:,.0f})")
+        print(f"  wall {measured['wall_s']:.1f} s: {rate:,.0f} events/s (goal >= {RATE_GOAL_EVENTS_S:,.0f}); "
+              f"CPU {measured['cpu_s']:.1f} s: {cpu_rate:,.0f} events per CPU-second")
         print(f"  peak RSS {measured['peak_rss_mb']:.0f} MB (goal < {RSS_GOAL_MB:g} MB): "
               f"goal {'met' if met else 'MISSED'}")
     return 0 if met else 1
