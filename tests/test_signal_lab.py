@@ -16,6 +16,7 @@ machine's speed; a busy loop keeps one core loaded meanwhile.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -104,17 +105,24 @@ def _send(process: subprocess.Popen, signum: int, group: bool) -> float:
 
 
 def _check_stopped(process: subprocess.Popen, sent: float, signum: int, mark: str, err_so_far: str = "") -> str:
+    """The process ended within BOUND_S of the signal, with its status, no
+    process of it left, no traceback, and without its watchdog; its stderr."""
     try:
-        _, err = process.communicate(timeout=BOUND_S)
+        process.wait(timeout=BOUND_S)
     except subprocess.TimeoutExpired:
+        left = _marked(mark)
         os.killpg(process.pid, signal.SIGKILL)
         process.communicate()
-        pytest.fail(f"still running {BOUND_S:g} s after {signal.Signals(signum).name}; marked: {_marked(mark)}")
+        pytest.fail(f"still running {BOUND_S:g} s after {signal.Signals(signum).name}; its processes: {left}")
     took_s = time.monotonic() - sent
-    err = err_so_far + err
+    try:
+        _assert_nothing_left(mark)  # before reading stderr: a process left holds it open
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)  # what is left of its group, if anything
+    err = err_so_far + process.communicate()[1]
     assert process.returncode == STATUS[signum], (took_s, err)
     assert "Traceback" not in err and "clean-up took over" not in err, err  # the watchdog had nothing to do
-    _assert_nothing_left(mark)
     return err
 
 
@@ -140,7 +148,10 @@ figures = [f for s in sample_run().sections for f in s.figures] * 2
 
 def die_halfway(blob):
     # a reply that announces 1 MB and stops after 10 bytes, as from a worker
-    # killed while it writes a PNG (larger than a pipe's 64 KB)
+    # killed while it writes a PNG (larger than a pipe's 64 KB); on every
+    # channel it has, the pool's ones among them (frozen by the fork, hence
+    # out of gc.get_objects() until unfrozen)
+    gc.unfreeze()
     for c in [o for o in gc.get_objects() if isinstance(o, multiprocessing.connection.Connection)]:
         if not c.closed and c.writable:
             try:
@@ -265,7 +276,8 @@ def lab_run(tmp_path_factory, loaded):
     while process.poll() is None:
         total_s = max(total_s, _workers_cpu_s(process.pid)[1])
         time.sleep(0.005)
-    assert process.wait() in (0, 1), process.stderr.read()
+    _, err = process.communicate()
+    assert process.returncode in (0, 1), err
     assert total_s > 0, "the figures were not drawn by workers"
     return where / "saved", total_s
 
@@ -294,7 +306,7 @@ def test_redrawing_the_page_stops_cleanly_while_the_figures_are_drawn(tmp_path, 
         count, used_s = _workers_cpu_s(process.pid)
         if count and used_s >= fraction * total_s:
             break
-        assert process.poll() is None, f"finished before {fraction:.0%} of the figures: {process.stderr.read()}"
+        assert process.poll() is None, f"finished before {fraction:.0%} of the figures: {process.communicate()[1]}"
         time.sleep(0.002)
     sent = _send(process, signum, group)
     err = _check_stopped(process, sent, signum, mark)

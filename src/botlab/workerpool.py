@@ -157,12 +157,13 @@ class WorkerPool:
         try:
             process = context.Process(target=_worker_main, args=(child_end, forked_from, initializer, initargs),
                                       name="botlab-worker", daemon=True)
+            _PARENT_ENDS.add(parent_end)  # before the fork: the worker closes its copy too
             with _stop_signals_blocked():
                 process.start()
                 self._workers.append(_Worker(process, parent_end))
-                _PARENT_ENDS.add(parent_end)
         except BaseException:
             if not any(w.conn is parent_end for w in self._workers):
+                _PARENT_ENDS.discard(parent_end)
                 parent_end.close()
             raise
         finally:

@@ -11,6 +11,7 @@ terminated (SIGTERM): nothing half-written is kept.
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import importlib
 import json
@@ -18,6 +19,7 @@ import math
 import os
 import signal
 import sys
+import time
 from types import ModuleType
 from typing import Any, Sequence
 
@@ -122,21 +124,24 @@ def _install_stop_handlers() -> None:
     ignored, so that the clean-up it started (temporary files removed, the
     old report left in place) is never cut short by a traceback.  If the
     clean-up has not ended STOP_DEADLINE_S later, the process exits then
-    with the same status (SIGALRM: every blocking call in Python wakes for it)."""
+    with the same status."""
     def stop(signum: int, _frame) -> None:
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, signal.SIG_IGN)
         status = 130 if signum == signal.SIGINT else 143
-        signal.signal(signal.SIGALRM, lambda _s, _f: _give_up(status))
-        signal.setitimer(signal.ITIMER_REAL, STOP_DEADLINE_S)
+        # A thread of its own, not a timer signal (which any thread may take,
+        # leaving the main one asleep), and started by _thread, not threading,
+        # whose locks this handler may have interrupted the main thread holding.
+        _thread.start_new_thread(_give_up_after, (STOP_DEADLINE_S, status))
         raise (KeyboardInterrupt if signum == signal.SIGINT else _Stop)()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
 
 
-def _give_up(status: int) -> None:
-    # no Python-level clean-up is safe any more: one write, then out
-    os.write(2, f"botlab: the clean-up took over {STOP_DEADLINE_S:g} s; exiting now\n".encode())
+def _give_up_after(deadline_s: float, status: int) -> None:
+    time.sleep(deadline_s)
+    # something is stuck: no Python-level clean-up is safe any more; one write, then out
+    os.write(2, f"botlab: the clean-up took over {deadline_s:g} s; exiting now\n".encode())
     os._exit(status)
 
 
