@@ -385,8 +385,9 @@ class LcmLog:
 
 
 class LogBuilder:
-    """Builds an LcmLog from events fed in file order (``add``), holding only
-    the kept columns and a chunk of pending messages per channel."""
+    """Builds an LcmLog from events fed in file order (``feed``, any number of
+    times), holding only the kept columns and a chunk of pending messages per
+    channel."""
 
     def __init__(self, path: str | os.PathLike[str] = "", size_bytes: int = 0) -> None:
         from botlab.mbot import lcmtypes
