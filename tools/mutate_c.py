@@ -159,7 +159,7 @@ MUTATIONS = [
              "return (uint8_t)(255u - ((unsigned)len_lo + len_hi) % 256u);",
              "return (uint8_t)(254u - ((unsigned)len_lo + len_hi) % 256u);", "header checksum one off"),
     Mutation("mbot-payload-checksum-topic-dropped", "core/src/mbot_serial.c", "unsigned sum = (unsigned)topic_lo + topic_hi;",
-             "unsigned sum = (unsigned)topic_lo;", "topic's high byte outside the checksum"),
+             "unsigned sum = (unsigned)topic_lo + 0u * topic_hi;", "topic's high byte outside the checksum"),
     Mutation("mbot-int32-negative-off-by-one", "core/src/mbot_serial.c", "(int32_t)u : -(int32_t)(~u) - 1;",
              "(int32_t)u : -(int32_t)(~u);", "negative int32 one off"),
     Mutation("mbot-big-endian", "core/src/mbot_serial.c", "p[i] = (uint8_t)(v >> (8u * i));",

@@ -280,3 +280,62 @@ TEST(SimPlan, AnEmptyPlanRunsNoTime)
     EXPECT_TRUE(p.rows.empty());
     EXPECT_EQ(botlab_sim_time_s(p.sim.get()), 0.0);
 }
+
+// Tests that kill the plan's mutants of issue 18 (tools/mutate_c.py, plan-*).
+
+TEST(SimPlan, AHoldStreamsItsCommandPastTheFirmwaresTimeout)
+{
+    auto cfg = fixture_config();
+    cfg.firmware.drive.command_timeout_s = 0.2f;
+    PlanRun p;
+    run_plan(p, cfg, {hold(fixture_pwm(0.3, 0.35), 1.0)});
+    ASSERT_EQ(p.rows.size(), 50u);
+    for (const auto &row : p.rows) {
+        ASSERT_EQ(row.timed_out, 0.0) << "t " << row.time_s;
+    }
+    EXPECT_GT(p.rows.back().duty_left, 0.0);
+}
+
+TEST(SimPlan, ASettleStreamsTheStopSoTheFirmwareNeverTimesOut)
+{
+    auto cfg = fixture_config();
+    cfg.firmware.drive.command_timeout_s = 0.2f;
+    auto d = drive_leg(0.2f);
+    d.settle_s = 1.0;  // five timeouts long
+    PlanRun p;
+    run_plan(p, cfg, {d});
+    ASSERT_EQ(p.results[0].outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(p.rows.back().timed_out, 0.0);
+    EXPECT_EQ(p.rows.back().v_target_m_s, 0.0);
+}
+
+TEST(SimPlan, AFollowOnABadPoseIsAbortedAndThePlanGoesOn)
+{
+    botlab_path_follower_config_t cfg = botlab_path_follower_preset(BOTLAB_PATH_PURE_PURSUIT, BOTLAB_PATH_SPEED_SLOW);
+    // a pose "jump" of 1 mm: the robot's first ticks at speed move it farther than that
+    cfg.max_pose_jump_m = 0.001f;
+    const botlab_waypoint_t path[] = {{1.0f, 0.0f, 0.0f}};
+    botlab_path_follower_t follower{};
+    ASSERT_EQ(botlab_path_follower_init(&follower, &cfg, path, 1), BOTLAB_OK);
+    PlanRun p;
+    run_plan(p, fixture_config(), {follow(&follower, 20.0, 0.0), hold(fixture_pwm(0.0, 0.0), 0.1)});
+    EXPECT_EQ(p.results[0].outcome, BOTLAB_SIM_PLAN_ABORTED);
+    EXPECT_LT(p.results[0].reached_s, 0.0);
+    EXPECT_EQ(p.results[1].outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_LT(p.results[0].end_s - p.results[0].leg_start_s, 5.0);
+}
+
+TEST(SimPlan, TheDurationBoundIsEachStepsLongestTimePlusATick)
+{
+    // closed form (sim_plan.h): a hold its duration; a leg its lead ticks, two more,
+    // its time limit and its settle; every step one tick more
+    auto d = leg(BOTLAB_MANEUVER_DRIVE, 1.0f, 0.25f, 0.03f, 2.0f, 0.002f, 4.0f);
+    d.lead_ticks = 3;
+    d.settle_s = 0.5;
+    std::vector<botlab_sim_plan_step_t> steps = {hold(fixture_pwm(0.1, 0.1), 1.5), d};
+    std::vector<botlab_sim_plan_result_t> results(steps.size());
+    botlab_sim_plan_t plan{};
+    ASSERT_EQ(botlab_sim_plan_init(&plan, steps.data(), 2, results.data(), nullptr, 0), BOTLAB_OK);
+    const double expected_s = (1.5 + kT) + ((3 + 2) * kT + 4.0 + 0.5 + kT);
+    EXPECT_NEAR(botlab_sim_plan_max_duration_s(&plan, kT), expected_s, 1e-12);
+}
