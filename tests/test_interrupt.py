@@ -11,6 +11,9 @@ import time
 
 import pytest
 
+# the helpers that watch a signalled command (tests/ is on the path: no package)
+from test_signal_lab import BOUND_S, check_stopped, read_until, send_signal, start_marked
+
 
 def _start(tmp_path):
     out = tmp_path / "u.toml"
@@ -42,3 +45,42 @@ def test_a_burst_of_signals_stops_cleanly(tmp_path, signum, status, word):
     assert f"botlab: {word}; no partial output was kept" in err
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir()] == []  # no temporary left beside it
+
+
+# Issue 18, defect 18: every command ends within a bounded time on SIGINT and
+# SIGTERM, sent to it or to its process group, with 130 or 143, no process of
+# it left and nothing written.  Each runs paced at real time (--live on the
+# loopback, port 0: any free one), so the signal lands in its run, right after
+# the line that says the run started.  The pools (tune, the lab's and report's
+# figures) at many more points: tests/test_signal_lab.py.
+LIVE = "live view on"
+EVERY_COMMAND = [
+    ("lab", ["--out", "report"], LIVE),
+    ("step", ["--controller", "frame-advanced", "--vx", "0.3", "--duration", "30", "--html", "s.html"], LIVE),
+    ("maze", [], LIVE),
+    ("tune", ["--loop", "wheel", "--out", "tuned.toml"], LIVE),
+    ("calibrate", ["--out", "c.toml"], LIVE),
+    ("umbmark", ["--runs", "100", "--out", "u.toml"], LIVE),
+    ("square", [], LIVE),
+    ("odometry-check", [], LIVE),
+    ("sim", ["--duration", "3600"], LIVE),
+    ("serve", ["--serial-link", "link"], "serving"),
+]
+
+
+@pytest.mark.parametrize("k, command, args, started", [(k, *case) for k, case in enumerate(EVERY_COMMAND)],
+                         ids=[case[0] for case in EVERY_COMMAND])
+def test_every_command_stops_within_its_bound(tmp_path, k, command, args, started):
+    signum = (signal.SIGINT, signal.SIGTERM)[k % 2]
+    group = k % 4 >= 2  # the process alone, or its group (a terminal's Ctrl-C, `timeout`)
+    live = [] if command == "serve" else ["--live", "0"]
+    mark = f"interrupt-{command}-{os.getpid()}"
+    process = start_marked([sys.executable, "-m", "botlab.cli", command, *live, *args], tmp_path, mark)
+    err = read_until(process, started)
+    sent = send_signal(process, signum, group)
+    err = check_stopped(process, sent, signum, mark, err)
+    assert time.monotonic() - sent < BOUND_S
+    word = "interrupted" if signum == signal.SIGINT else "terminated"
+    if command != "serve":  # serve's own line says it stopped (docs/mbot.md)
+        assert f"botlab: {word}; no partial output was kept" in err, err
+    assert [p.name for p in tmp_path.iterdir()] == []  # no output, no temporary, serve's link removed

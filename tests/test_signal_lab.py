@@ -93,18 +93,18 @@ def _workers_cpu_s(pid: int) -> tuple[int, float]:
     return len(kids), sum(_cpu_s(k) for k in kids)
 
 
-def _start(args: list[str], cwd: Path, mark: str) -> subprocess.Popen:
+def start_marked(args: list[str], cwd: Path, mark: str) -> subprocess.Popen:
     env = dict(os.environ, **{MARK: mark})
     return subprocess.Popen(args, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
-def _send(process: subprocess.Popen, signum: int, group: bool) -> float:
+def send_signal(process: subprocess.Popen, signum: int, group: bool) -> float:
     (os.killpg if group else os.kill)(process.pid, signum)
     return time.monotonic()
 
 
-def _check_stopped(process: subprocess.Popen, sent: float, signum: int, mark: str, err_so_far: str = "") -> str:
+def check_stopped(process: subprocess.Popen, sent: float, signum: int, mark: str, err_so_far: str = "") -> str:
     """The process ended within BOUND_S of the signal, with its status, no
     process of it left, no traceback, and without its watchdog; its stderr."""
     try:
@@ -212,7 +212,7 @@ def _script(tmp_path: Path, text: str) -> Path:
 def test_a_worker_dying_halfway_through_its_reply_hangs_nothing(tmp_path):
     """The hang itself: with concurrent.futures the parent waited for ever."""
     mark = uuid.uuid4().hex
-    process = _start([sys.executable, str(_script(tmp_path, PNG_SCRIPT)), "die-halfway"], tmp_path, mark)
+    process = start_marked([sys.executable, str(_script(tmp_path, PNG_SCRIPT)), "die-halfway"], tmp_path, mark)
     try:
         _, err = process.communicate(timeout=60 + BOUND_S)  # 20 figures drawn here: a few seconds
     except subprocess.TimeoutExpired:
@@ -230,7 +230,7 @@ def test_a_signal_while_workers_run_kills_them_at_once(tmp_path, script, line, s
     """Each worker is in a 60 s task: concurrent.futures' shutdown waited for
     it; the pool now kills it, and the process ends at once."""
     mark = uuid.uuid4().hex
-    process = _start([sys.executable, str(_script(tmp_path, script)), "slow"], tmp_path, mark)
+    process = start_marked([sys.executable, str(_script(tmp_path, script)), "slow"], tmp_path, mark)
     seen = 0
     err = ""
     while seen < 2:  # both workers in their task
@@ -238,9 +238,43 @@ def test_a_signal_while_workers_run_kills_them_at_once(tmp_path, script, line, s
         assert text, f"ended before both workers started: {err}"
         err += text
         seen += text.count(line)  # two workers' lines may come interleaved
-    sent = _send(process, signum, group)
-    _check_stopped(process, sent, signum, mark, err)
+    sent = send_signal(process, signum, group)
+    check_stopped(process, sent, signum, mark, err)
     assert time.monotonic() - sent < BOUND_S
+
+
+STUCK_SCRIPT = """
+import sys, threading, time
+from botlab.cli import app
+
+threading.Thread(target=time.sleep, args=(60,), daemon=True).start()  # another thread a signal may go to
+app._install_stop_handlers()
+try:
+    print("running", file=sys.stderr, flush=True)
+    time.sleep(60)
+finally:
+    threading.Event().wait()  # a clean-up stuck for good (the pool's join was one)
+"""
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stuck_clean_up_ends_at_the_deadline_with_the_status(tmp_path, signum):
+    """The last resort: STOP_DEADLINE_S after the signal the process exits
+    with its status, whatever its threads are doing."""
+    mark = uuid.uuid4().hex
+    process = start_marked([sys.executable, str(_script(tmp_path, STUCK_SCRIPT))], tmp_path, mark)
+    read_until(process, "running")
+    sent = send_signal(process, signum, group=False)
+    try:
+        _, err = process.communicate(timeout=BOUND_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        pytest.fail(f"a stuck clean-up still ran {BOUND_S:g} s after the signal")
+    took_s = time.monotonic() - sent
+    assert process.returncode == STATUS[signum], err
+    assert f"the clean-up took over {STOP_DEADLINE_S:g} s; exiting now" in err
+    assert STOP_DEADLINE_S <= took_s < BOUND_S
 
 
 # --- the commands, signalled at points spread over their run ----------------
@@ -249,7 +283,7 @@ def _botlab(*args: str) -> list[str]:
     return [sys.executable, "-m", "botlab.cli", *args]
 
 
-def _read_until(process: subprocess.Popen, text: str) -> str:
+def read_until(process: subprocess.Popen, text: str) -> str:
     err = ""
     while True:
         line = process.stderr.readline()
@@ -270,8 +304,8 @@ def lab_run(tmp_path_factory, loaded):
     the CPU time its figure workers take (the points of the figure phase)."""
     where = tmp_path_factory.mktemp("lab")
     mark = uuid.uuid4().hex
-    process = _start(_botlab("lab", "--out", "saved"), where, mark)
-    _read_until(process, "[10/10] done")
+    process = start_marked(_botlab("lab", "--out", "saved"), where, mark)
+    read_until(process, "[10/10] done")
     total_s = 0.0
     while process.poll() is None:
         total_s = max(total_s, _workers_cpu_s(process.pid)[1])
@@ -286,10 +320,10 @@ def lab_run(tmp_path_factory, loaded):
 def test_the_lab_stops_cleanly_at_each_step(tmp_path, loaded, k, after):
     signum, group = _alternate(k)
     mark = uuid.uuid4().hex
-    process = _start(_botlab("lab", "--out", "report"), tmp_path, mark)
-    err = _read_until(process, after)
-    sent = _send(process, signum, group)
-    err = _check_stopped(process, sent, signum, mark, err)
+    process = start_marked(_botlab("lab", "--out", "report"), tmp_path, mark)
+    err = read_until(process, after)
+    sent = send_signal(process, signum, group)
+    err = check_stopped(process, sent, signum, mark, err)
     assert "no partial output was kept" in err
     assert [p.name for p in tmp_path.iterdir()] == []  # no report, no temporary beside it
 
@@ -301,15 +335,15 @@ def test_redrawing_the_page_stops_cleanly_while_the_figures_are_drawn(tmp_path, 
     saved, total_s = lab_run
     signum, group = _alternate(k + 1)
     mark = uuid.uuid4().hex
-    process = _start(_botlab("report", "--from", str(saved), "--out", "page"), tmp_path, mark)
+    process = start_marked(_botlab("report", "--from", str(saved), "--out", "page"), tmp_path, mark)
     while True:
         count, used_s = _workers_cpu_s(process.pid)
         if count and used_s >= fraction * total_s:
             break
         assert process.poll() is None, f"finished before {fraction:.0%} of the figures: {process.communicate()[1]}"
         time.sleep(0.002)
-    sent = _send(process, signum, group)
-    err = _check_stopped(process, sent, signum, mark)
+    sent = send_signal(process, signum, group)
+    err = check_stopped(process, sent, signum, mark)
     assert "no partial output was kept" in err
     assert [p.name for p in tmp_path.iterdir()] == []
 
@@ -319,10 +353,10 @@ def test_tune_stops_cleanly_with_its_pool(tmp_path, loaded, k, after):
     """When the pool starts (its forkserver and workers), and in the search."""
     signum, group = _alternate(k + 2)
     mark = uuid.uuid4().hex
-    process = _start(_botlab("tune", "--loop", "wheel", "--robust", "mbot-105", "mbot-26", "--plants", "20",
+    process = start_marked(_botlab("tune", "--loop", "wheel", "--robust", "mbot-105", "mbot-26", "--plants", "20",
                              "--workers", "2", "--max-evaluations", "40", "--out", "tuned.toml"), tmp_path, mark)
-    err = _read_until(process, after)
-    sent = _send(process, signum, group)
-    err = _check_stopped(process, sent, signum, mark, err)
+    err = read_until(process, after)
+    sent = send_signal(process, signum, group)
+    err = check_stopped(process, sent, signum, mark, err)
     assert "no partial output was kept" in err
     assert [p.name for p in tmp_path.iterdir()] == []
