@@ -108,3 +108,89 @@ def test_the_schedule_refuses_bad_fault_arguments(build, match):
 def test_the_c_sim_refuses_bad_fault_values_naming_the_field(sim, build, field):
     with pytest.raises(ValueError, match=rf"Schedule\.events\[0\]\.{field}"):
         sim.run(0.1, build(Schedule()))
+
+
+# --- the fault table (sim.h's BOTLAB_SIM_FAULT_ROWS; sim/src/sim_faults.c) ---
+ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
+NOT_FAULTS = {"COMMAND", "IMU_FAULT", "TERRAIN"}  # the event kinds before the fault table
+
+
+def test_every_fault_row_has_its_schedule_method_and_its_docs_row():
+    """The C table is the one list: each event kind past the three that are
+    not faults is a row, each row a Schedule method made from it (none
+    written by hand), and the docs' table is the generated one."""
+    from botlab import _core
+    from botlab.sim import schedule
+
+    kinds = {name: member.value for name, member in _core.SimEventKind.__members__.items()}
+    assert {f.name.upper(): f.kind for f in schedule.FAULTS} == \
+        {name: kind for name, kind in kinds.items() if name not in NOT_FAULTS}
+    made = schedule._fault_method(schedule.FAULTS[0]).__code__
+    for fault in schedule.FAULTS:
+        method = Schedule.__dict__[fault.name]
+        assert method.__code__ is made, f"Schedule.{fault.name} is written by hand"
+        assert list(__import__("inspect").signature(method).parameters) == \
+            ["self", "t_s"] + [p.name for p in fault.params]
+    opening = "<!-- faults: botlab.sim.schedule:fault_table -->"
+    text = (ROOT / "docs" / "simulator.md").read_text()
+    assert opening in text
+    shown = text.split(opening, 1)[1].split("<!-- /faults -->", 1)[0].strip()
+    assert shown == schedule.fault_table(), "docs/simulator.md: stale fault table; run python -m botlab.core.params --write"
+    for fault in schedule.FAULTS:
+        assert f"| {fault.name.replace('_', ' ')} | `{fault.call}` |" in shown
+
+
+def test_a_fault_by_name_is_the_same_event_as_its_method():
+    by_method = Schedule().stall(1.0, "left", 0.5).loop_overrun(2.0).stuck_encoder(3.0, "right", 0.25)
+    by_name = (Schedule().fault(1.0, "stall", wheels="left", duration_s=0.5).fault(2.0, "loop_overrun")
+               .fault(3.0, "stuck_encoder", wheel="right", duration_s=0.25))
+    assert by_method.c_events() == by_name.c_events()
+    assert by_method.c_events()[1][2] == 2  # the row's default: missed_ticks=2
+    with pytest.raises(ValueError, match="unknown fault"):
+        Schedule().fault(0.0, "gremlin")
+    with pytest.raises(TypeError, match="needs duration_s"):
+        Schedule().fault(0.0, "stuck_encoder", wheel="left")
+    with pytest.raises(TypeError, match="takes no counts"):
+        Schedule().fault(0.0, "stuck_encoder", wheel="left", duration_s=1.0, counts=3)
+    with pytest.raises(ValueError, match="unknown wheel"):
+        Schedule().stuck_encoder(0.0, "middle", 1.0)
+
+
+@pytest.mark.parametrize("build, field", [
+    (lambda s: s.stuck_encoder(0.0, "left", 0.0), "duration_s"),
+    (lambda s: s.stuck_encoder(0.0, "left", math.nan), "duration_s"),
+])
+def test_the_c_sim_refuses_a_bad_stuck_encoder_naming_the_field(sim, build, field):
+    with pytest.raises(ValueError, match=rf"Schedule\.events\[0\]\.{field}"):
+        sim.run(0.1, build(Schedule()))
+
+
+def test_a_stuck_left_encoder_costs_the_odometry_v_T_over_the_wheel_base(sim):
+    """A 0.5 s freeze of the left counter in a 0.3 m/s straight drive.  Open
+    loop (the calibration's feed-forward), so the duties, and the robot, do
+    not depend on the reads: the truth is the run without the fault, and the
+    odometry's heading error is the left wheel's travel meanwhile over the
+    wheel base, v T / b, as the odometry measures distance (its radius)."""
+    cmd = DriveCommand.body("open-loop", 0.3, 0.0)
+    t0_s, freeze_s = 3.0, 0.5
+    clean = sim.run(6.0, Schedule().hold(0.0, 6.0, cmd))
+    stuck = sim.run(6.0, Schedule().hold(0.0, 6.0, cmd).stuck_encoder(t0_s, "left", freeze_s))
+    assert sim.core_state()["left_implausible_samples"] == 0  # no jump at the resume: nothing to refuse
+    assert np.array_equal(stuck.heading_unwrapped_rad, clean.heading_unwrapped_rad)  # the same robot
+    assert np.array_equal(stuck.count_right, clean.count_right)
+    fw = sim.firmware
+    counts_per_rev = fw.encoder_resolution * fw.gear_ratio
+    m_per_count = 2 * math.pi * fw.wheel_radius_m / counts_per_rev  # as the odometry counts
+    heading_error = stuck.odo_heading_unwrapped_rad[-1] - clean.odo_heading_unwrapped_rad[-1]
+    lost = (int(clean.count_left[-1]) - int(stuck.count_left[-1])) % 2**32  # for good, after the resume
+    # 1. The odometry is short by exactly the counts lost (its float32 sums: < 1e-4 rad over 300 ticks).
+    assert heading_error == pytest.approx(lost * m_per_count / fw.wheel_base_m, abs=1e-4)
+    # 2. The closed form: the wheel's true travel in the freeze, v T (angle from the truth, interpolated
+    #    between ticks at the freeze's physics boundaries), in the odometry's counts; the counter
+    #    floors at both ends, so the counts lost are within one count of it.
+    angle = np.interp([t0_s, t0_s + freeze_s], clean.time_s, clean.wheel_angle_left_rad)
+    v_m_s = (angle[1] - angle[0]) * sim.config.left_wheel_radius_m / freeze_s
+    closed_form = v_m_s * freeze_s * (fw.wheel_radius_m / sim.config.left_wheel_radius_m) / fw.wheel_base_m
+    assert heading_error == pytest.approx(closed_form, abs=m_per_count / fw.wheel_base_m + 1e-4)
+    print(f"[figure] stuck left encoder {freeze_s} s at v = {v_m_s:.4f} m/s (open loop): {lost} counts lost, "
+          f"odometry heading error {heading_error:.4f} rad, closed form v T / b {closed_form:.4f} rad")

@@ -210,11 +210,6 @@ void botlab_sim_reset(botlab_sim_t *sim)
     sim->event_count = 0;
     sim->next_event = 0;
     sim->hand_turn_rad_s = 0.0;
-    sim->glitch_counts[LEFT] = sim->glitch_counts[RIGHT] = 0u;
-    sim->overrun_ticks = 0;
-    sim->brownout_v = 0.0;
-    sim->brownout_end_s = -1.0;
+    botlab_sim_faults_reset(sim);
     sim->supply_v = sim->battery.terminal_v;
-    sim->stall_mask = 0;
-    sim->stall_end_s = 0.0;
 }

@@ -1,5 +1,6 @@
 /* The schedule and the immediate actions: commands, IMU faults, terrain,
- * and the hardware faults of sim.h (glitch, overrun, brownout, stall). */
+ * and the hardware faults (their checks and starts through the fault
+ * table: sim_faults.c). */
 #include "sim_internal.h"
 
 #include <math.h>
@@ -9,45 +10,6 @@ bool botlab_sim_command_finite(const botlab_drive_command_t *c)
 {
     return isfinite(c->vx_m_s) && isfinite(c->wz_rad_s) && isfinite(c->left_m_s) &&
            isfinite(c->right_m_s) && isfinite(c->duty_left) && isfinite(c->duty_right);
-}
-
-/* A duration fault (BROWNOUT, STALL): its own value or amount, then the
- * duration. */
-static botlab_status_t check_duration_fault(const botlab_sim_event_t *e, botlab_field_path_t *where)
-{
-    if (e->kind == BOTLAB_SIM_EVENT_BROWNOUT) {
-        if (!isfinite(e->amount)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "amount");
-        if (e->amount < 0.0) return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "amount");
-    } else if (e->value < 1 || e->value > 3) {
-        return botlab_field_path_set(where, BOTLAB_ERR_MODE, "value");
-    }
-    if (!isfinite(e->duration_s)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "duration_s");
-    if (e->duration_s <= 0.0) return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "duration_s");
-    return BOTLAB_OK;
-}
-
-/* The rules of the fault kinds (sim.h). */
-static botlab_status_t check_fault(const botlab_sim_event_t *e, botlab_field_path_t *where)
-{
-    switch (e->kind) {
-    case BOTLAB_SIM_EVENT_ENCODER_GLITCH:
-        if (e->value < 0 || e->value > 1) return botlab_field_path_set(where, BOTLAB_ERR_MODE, "value");
-        if (!isfinite(e->amount)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "amount");
-        if (e->amount != floor(e->amount) || e->amount == 0.0 || fabs(e->amount) > 2147483647.0) {
-            return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "amount");
-        }
-        return BOTLAB_OK;
-    case BOTLAB_SIM_EVENT_LOOP_OVERRUN:
-        if (e->value < 1 || e->value > BOTLAB_SIM_MAX_OVERRUN_TICKS) {
-            return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "value");
-        }
-        return BOTLAB_OK;
-    case BOTLAB_SIM_EVENT_BROWNOUT:
-    case BOTLAB_SIM_EVENT_STALL:
-        return check_duration_fault(e, where);
-    default:
-        return BOTLAB_OK;
-    }
 }
 
 /* One event, after one at last_s; the path is the event's field. */
@@ -73,7 +35,7 @@ static botlab_status_t check_event(const botlab_sim_event_t *e, double last_s, b
             return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "command");
         }
     }
-    return check_fault(e, where);
+    return botlab_sim_fault_validate(e, where);
 }
 
 botlab_status_t botlab_sim_validate_events(const botlab_sim_event_t *events, uint32_t count,
@@ -119,22 +81,8 @@ static void apply_event(botlab_sim_t *sim, const botlab_sim_event_t *e)
     case BOTLAB_SIM_EVENT_TERRAIN:
         sim->base_terrain = e->value;
         break;
-    case BOTLAB_SIM_EVENT_ENCODER_GLITCH:
-        /* The two's complement of a negative amount: mod 2^32 as the counter. */
-        sim->glitch_counts[e->value] += (uint32_t)(int64_t)e->amount;
-        break;
-    case BOTLAB_SIM_EVENT_LOOP_OVERRUN:
-        sim->overrun_ticks += e->value;
-        break;
-    case BOTLAB_SIM_EVENT_BROWNOUT:
-        sim->brownout_v = e->amount;
-        sim->brownout_end_s = e->time_s + e->duration_s;
-        break;
-    case BOTLAB_SIM_EVENT_STALL:
-        sim->stall_mask = e->value;
-        sim->stall_end_s = e->time_s + e->duration_s;
-        break;
     default:
+        botlab_sim_fault_start(sim, e);
         break;
     }
 }

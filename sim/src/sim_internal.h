@@ -1,7 +1,7 @@
 /* Helpers shared by the sim's own files (private to sim/src): the wheel
  * indices, the time tolerance, the error paths, and the functions by which
- * the sim's parts (sim_config.c, sim_events.c, sim_kernel.c, sim_tick.c,
- * sim_log.c) call one another. */
+ * the sim's parts (sim_config.c, sim_events.c, sim_faults.c, sim_kernel.c,
+ * sim_tick.c, sim_log.c) call one another. */
 #ifndef BOTLAB_SIM_INTERNAL_H
 #define BOTLAB_SIM_INTERNAL_H
 
@@ -24,6 +24,26 @@ botlab_status_t botlab_sim_path_prefix_index(botlab_field_path_t *where, botlab_
 void botlab_sim_apply_events(botlab_sim_t *sim, double t_s);
 /* Every set-point of the command finite (a plan's or a schedule's). */
 bool botlab_sim_command_finite(const botlab_drive_command_t *c);
+
+/* sim_faults.c: the fault table (sim.h's BOTLAB_SIM_FAULT_ROWS), through
+ * which the sim calls each fault's hooks, in row order. */
+bool botlab_sim_is_fault(int32_t kind);
+/* The event's own fields by its row (OK for a kind that is not a fault). */
+botlab_status_t botlab_sim_fault_validate(const botlab_sim_event_t *e, botlab_field_path_t *where);
+/* The fault starts (nothing for a kind that is not a fault). */
+void botlab_sim_fault_start(botlab_sim_t *sim, const botlab_sim_event_t *e);
+/* At a control tick, first: false when a fault takes the tick away. */
+bool botlab_sim_faults_tick(botlab_sim_t *sim);
+/* At a tick, after the battery step: the supply the motors see. */
+double botlab_sim_faults_supply(botlab_sim_t *sim, double t_s, double supply_v);
+/* The counts the firmware reads at a tick, from the counters' raw values. */
+void botlab_sim_faults_sensors(botlab_sim_t *sim, uint32_t counts[2]);
+/* At the start of each general physics step at t_s: the faults' ends. */
+void botlab_sim_faults_step(botlab_sim_t *sim, double t_s);
+/* True while a fault needs every physics step to be a general one. */
+bool botlab_sim_faults_general(const botlab_sim_t *sim);
+/* Every fault's state back to none. */
+void botlab_sim_faults_reset(botlab_sim_t *sim);
 
 /* sim_plan.c: the plan's host step after the tick at t_s, whose row (the
  * sim's last_row) is row_index of the call's log; start enters its first step. */

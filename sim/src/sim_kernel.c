@@ -148,7 +148,7 @@ static void held_wheel(botlab_sim_wheel_t *wheel, const botlab_sim_motor_t *moto
 }
 
 /* What is due at the start of a general step: events, rub toggles, the
- * terrain under the wheels, the end of a stall. */
+ * terrain under the wheels, the faults' ends (sim_faults.c). */
 static void discrete_updates(botlab_sim_t *sim, double t_s)
 {
     int w;
@@ -161,9 +161,7 @@ static void discrete_updates(botlab_sim_t *sim, double t_s)
         }
     }
     botlab_sim_update_terrain(sim);
-    if (sim->stall_mask != 0 && t_s >= sim->stall_end_s - BOTLAB_SIM_TIME_EPS_S) {
-        sim->stall_mask = 0;
-    }
+    botlab_sim_faults_step(sim, t_s);
 }
 
 void botlab_sim_physics_step(botlab_sim_t *sim, double t_s, const botlab_sim_wheel_factors_t *f)
@@ -178,7 +176,7 @@ void botlab_sim_physics_step(botlab_sim_t *sim, double t_s, const botlab_sim_whe
     discrete_updates(sim, t_s);
     plant_load(sim, &p);
     for (w = 0; w < 2; ++w) {
-        if (sim->stall_mask & (1 << w)) {
+        if (sim->held_mask & (1 << w)) {
             held_wheel(&p.wheel[w], &sim->motor[w], sim->duty[w] * scale, &ws[w]);
         } else {
             botlab_sim_wheel_step_inline(&p.wheel[w], &sim->motor[w], &f[w], sim->duty[w] * scale,

@@ -17,14 +17,7 @@ static void battery_tick(botlab_sim_t *sim, double t_s)
     }
     sim->battery_as = 0.0;
     sim->battery_s = 0.0;
-    sim->supply_v = sim->battery.terminal_v;
-    if (sim->brownout_end_s >= 0.0) {
-        if (t_s < sim->brownout_end_s - BOTLAB_SIM_TIME_EPS_S) {
-            sim->supply_v = fmin(sim->supply_v, sim->brownout_v);
-        } else {
-            sim->brownout_end_s = -1.0;
-        }
-    }
+    sim->supply_v = botlab_sim_faults_supply(sim, t_s, sim->battery.terminal_v);
     sim->battery_scale = sim->supply_v * sim->battery.inv_nominal_v;
 }
 
@@ -39,8 +32,8 @@ static double clamp_duty(float duty)
     return d > 1.0 ? 1.0 : (d < -1.0 ? -1.0 : d);
 }
 
-/* What the board hands the firmware at a tick at t_s: counters (with any
- * glitch, once), the measured dt, the gyro. */
+/* What the board hands the firmware at a tick at t_s: the counters as the
+ * faults let them be read, the measured dt, the gyro. */
 static void firmware_input(botlab_sim_t *sim, double t_s, const botlab_sim_imu_reading_t *gyro,
                            botlab_firmware_input_t *in)
 {
@@ -49,16 +42,19 @@ static void firmware_input(botlab_sim_t *sim, double t_s, const botlab_sim_imu_r
     if (cfg->timer_resolution_s > 0.0) {
         dt_s = cfg->timer_resolution_s * nearbyint(dt_s / cfg->timer_resolution_s);
     }
+    uint32_t counts[2];
+    counts[LEFT] = botlab_sim_encoder_raw(&sim->encoder[LEFT]);
+    counts[RIGHT] = botlab_sim_encoder_raw(&sim->encoder[RIGHT]);
+    botlab_sim_faults_sensors(sim, counts);
     memset(in, 0, sizeof(*in));
-    in->left_count = botlab_sim_encoder_raw(&sim->encoder[LEFT]) + sim->glitch_counts[LEFT];
-    in->right_count = botlab_sim_encoder_raw(&sim->encoder[RIGHT]) + sim->glitch_counts[RIGHT];
-    sim->glitch_counts[LEFT] = sim->glitch_counts[RIGHT] = 0u;
+    in->left_count = counts[LEFT];
+    in->right_count = counts[RIGHT];
     in->measured_dt_s = (float)dt_s;
     in->gyro_new_sample = gyro->new_samples > 0;
     in->gyro_z_rad_s = (float)gyro->gyro_z_rad_s;
 }
 
-/* Returns false for a tick missed by a loop overrun (no firmware step, no row). */
+/* Returns false for a tick a fault took away (no firmware step, no row). */
 static bool control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *row)
 {
     botlab_firmware_input_t in;
@@ -68,11 +64,8 @@ static bool control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *ro
     if (sim->next_event < sim->event_count) {
         botlab_sim_apply_events(sim, t_s);
     }
-    if (sim->overrun_ticks > 0) {
-        /* Still on the timer's grid: the tick after is where it would have been. */
-        sim->overrun_ticks -= 1;
-        sim->next_tick_s = botlab_sim_jitter_next_s(&sim->jitter);
-        return false;
+    if (!botlab_sim_faults_tick(sim)) {
+        return false; /* a tick a fault took away (a loop overrun) */
     }
     botlab_sim_body_resync(&sim->body);
     battery_tick(sim, t_s);
@@ -172,8 +165,9 @@ static void general_step(botlab_sim_t *sim, sim_log_sink_t *sink)
 static int64_t fast_steps(botlab_sim_t *sim, int64_t remaining)
 {
     int64_t free;
-    /* The fast path knows neither regions, a hand turn nor a held wheel. */
-    if (sim->cfg.region_count != 0 || sim->hand_turn_rad_s != 0.0 || sim->stall_mask != 0) {
+    /* The fast path knows neither regions, a hand turn nor a fault acting
+     * between the ticks (a held wheel, a frozen counter). */
+    if (sim->cfg.region_count != 0 || sim->hand_turn_rad_s != 0.0 || botlab_sim_faults_general(sim)) {
         return 0;
     }
     free = botlab_sim_free_steps(sim, (double)sim->step * sim->h_s);

@@ -13,7 +13,8 @@
  * from the host would.  The core never learns that it is simulated.
  *
  * Each physics (sub)step of length h, with the duties held:
- *   1. events due (time <= t) are applied: commands, IMU faults, terrain;
+ *   1. events due (time <= t) are applied: commands, IMU faults, terrain,
+ *      faults (the fault table below), and the faults' ends;
  *   2. rubbing (sim_rub.h) and the terrain under each wheel (sim_terrain.h);
  *   3. duty_eff = duty * V_t / V_nominal (sim_battery.h; the battery is
  *      stepped at each tick with the mean current of the period before);
@@ -63,45 +64,56 @@ extern "C" {
 
 #define BOTLAB_SIM_GRAVITY_M_S2 9.80665
 
-/* Faults (kinds 3-6) are what the hardware does to the loop, never what
- * the core is told: the core sees only their consequences (a wrong count, a
- * late tick, less voltage, a wheel that does not turn).
- *
- *   ENCODER_GLITCH  value: wheel (0 left, 1 right); amount: counts, an
- *                   integer, 0 < |amount| <= 2^31 - 1.  The next counter read
- *                   of that wheel (the next tick) is off by amount counts,
- *                   mod 2^32; the counter itself is untouched, so the read
- *                   after is right again (a corrupted transfer, not a lost
- *                   count).
- *   LOOP_OVERRUN    value: ticks missed, 1 .. 1000.  The next value ticks do
- *                   not happen (the loop is busy elsewhere): the duties are
- *                   held and the first tick after sees a measured dt of
- *                   (value + 1) T (plus jitter).  The jitter grid is kept,
- *                   so the loop is back on its schedule afterwards and the
- *                   jitter stream is not shifted.
- *   BROWNOUT        amount: supply voltage, V, finite, >= 0; duration_s > 0.
- *                   The voltage the motors see is min(V_t, amount) from the
- *                   first tick at or after the event until the first tick at
- *                   or after time_s + duration_s (the battery is stepped at
- *                   the ticks: sim_battery.h).  The battery's own charge and
- *                   sag go on underneath.  The board is assumed to stay up
- *                   (its regulator holds the logic supply).
- *   STALL           value: wheels held, a mask (1 left, 2 right, 3 both);
- *                   duration_s > 0.  The held wheels' rims and contact points
- *                   do not move (a jammed gearbox, a wheel pressed into an
- *                   obstacle): speed 0, the motor at stall current, the
- *                   encoder still.  Released at the first physics boundary
- *                   at or after time_s + duration_s, from rest.
- * A second BROWNOUT or STALL replaces the first (its end time too).
- */
+/* The fault table: what the hardware does to the loop, never what the core
+ * is told (the core sees only the consequences: a wrong count, a late tick,
+ * less voltage, a wheel that does not turn).  One row per fault kind:
+ *     FAULT(V, NAME, kind, value param, amount param, duration param, doc)
+ * Each param says what the event's field means, for botlab.sim.Schedule,
+ * whose method .name_in_lower_case(t_s, params...) is made from the row:
+ * "name:type" or "name:type=default", "" when the field is unused; type is
+ * wheel (0 left, 1 right), wheels (a mask: 1 left, 2 right, 3 both),
+ * integer or number.  The doc is what happens (docs/simulator.md's fault
+ * table is generated from it).  What each row does (validate, start, its
+ * effect on the sensors, the loop or the plant, its end) is its entry in
+ * sim_faults.c; a row without one does not compile.  Times: events are
+ * applied at the first physics boundary or tick at or after time_s. */
+#define BOTLAB_SIM_FAULT_ROWS(FAULT, V) \
+    FAULT(V, ENCODER_GLITCH, 3, "wheel:wheel", "counts:integer", "", \
+          "the next counter read of `wheel` is off by `counts` (an integer, 0 < |counts| < 2^31), " \
+          "mod 2^32; the counter itself is untouched, so the read after is right (a corrupted transfer, " \
+          "not lost counts)") \
+    FAULT(V, LOOP_OVERRUN, 4, "missed_ticks:integer=2", "", "", \
+          "the next `missed_ticks` (1-1000) ticks do not happen (the loop is busy elsewhere): the duties " \
+          "are held, no row is logged, and the tick after measures dt = (missed + 1) T (2: three periods), " \
+          "plus jitter; the timer grid and the jitter stream are kept") \
+    FAULT(V, BROWNOUT, 5, "", "voltage_v:number", "duration_s:number", \
+          "the motors see min(V_t, `voltage_v`) (finite, >= 0) from the first tick at or after t until " \
+          "the first tick at or after t + `duration_s` (> 0; the battery is stepped at the ticks); its own " \
+          "charge and sag go on; the board is assumed to stay up; the log's `battery_v` is the capped " \
+          "supply; a second one replaces the first") \
+    FAULT(V, STALL, 6, "wheels:wheels", "", "duration_s:number", \
+          "`wheels` (left, right, both) held still: rim and contact point do not move, the motor draws its " \
+          "stall current, the encoder stops; released from rest at the first physics boundary at or after " \
+          "t + `duration_s` (> 0); a jammed gearbox, a wheel pressed into an obstacle (a real wall is the " \
+          "world's); a second one replaces the first; no fast path while held") \
+    FAULT(V, STUCK_ENCODER, 7, "wheel:wheel", "", "duration_s:number", \
+          "the counter of `wheel` counts no edges from the first physics boundary at or after t until the " \
+          "first at or after t + `duration_s` (> 0): every read in between is the count at the start " \
+          "(a loose connector, a fouled code wheel); after, it counts on from that frozen value: the edges " \
+          "missed are lost for good, as a quadrature counter cannot know them (no jump at the resume; the " \
+          "odometry stays short by the wheel's travel meanwhile); a second one on a frozen wheel replaces " \
+          "its end; no fast path while frozen")
+
+/* A fault row as a value of the event-kind table. */
+#define BOTLAB_SIM_FAULT_AS_KIND(V, name_, value_, value_param_, amount_param_, duration_param_, doc_) \
+    V(BOTLAB_SIM_EVENT_, name_, value_, doc_)
+
+/* Every event kind: the three that are not faults, then the fault table. */
 #define BOTLAB_SIM_EVENT_KIND_VALUES(V) \
     V(BOTLAB_SIM_EVENT_, COMMAND, 0, "command: handed to botlab_firmware_command()") \
     V(BOTLAB_SIM_EVENT_, IMU_FAULT, 1, "value: a botlab_sim_imu_fault_t") \
     V(BOTLAB_SIM_EVENT_, TERRAIN, 2, "value: the base terrain from now on") \
-    V(BOTLAB_SIM_EVENT_, ENCODER_GLITCH, 3, "value: wheel; amount: counts added to its next read") \
-    V(BOTLAB_SIM_EVENT_, LOOP_OVERRUN, 4, "value: control ticks missed") \
-    V(BOTLAB_SIM_EVENT_, BROWNOUT, 5, "amount: supply cap, V, for duration_s") \
-    V(BOTLAB_SIM_EVENT_, STALL, 6, "value: wheels held (1 left, 2 right, 3 both) for duration_s")
+    BOTLAB_SIM_FAULT_ROWS(BOTLAB_SIM_FAULT_AS_KIND, V)
 
 typedef enum {
     BOTLAB_SIM_EVENT_KIND_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
@@ -113,11 +125,24 @@ typedef enum {
 typedef struct {
     double time_s;   /* sim time (since init/reset), >= 0; non-decreasing in a schedule */
     int32_t kind;    /* botlab_sim_event_kind_t */
-    int32_t value;   /* IMU fault, terrain id, wheel, ticks missed or wheel mask */
+    int32_t value;   /* IMU fault, terrain id, or a fault's value param */
     botlab_drive_command_t command;
-    double amount;     /* ENCODER_GLITCH counts, BROWNOUT volts; else unused */
-    double duration_s; /* BROWNOUT, STALL; else unused */
+    double amount;     /* a fault's amount param; else unused */
+    double duration_s; /* a fault's duration param; else unused */
 } botlab_sim_event_t;
+
+/* What a fault keeps, one per kind, zero at reset; sim_faults.c gives each
+ * field its meaning for its kind (so a new fault needs no new field). */
+typedef struct {
+    bool active;           /* acting (a brown-out, a stall) */
+    int32_t value;         /* the event's value: ticks still to miss, wheels held */
+    double amount;         /* the event's amount: a supply cap */
+    double end_s;          /* when it ends: time_s + duration_s */
+    bool wheel_active[2];  /* per wheel: acting (a frozen counter) */
+    double wheel_end_s[2]; /* per wheel: when it ends */
+    uint32_t counts[2];    /* per wheel, mod 2^32: counts pending for the next read, a frozen count */
+    uint32_t offset[2];    /* per wheel, mod 2^32: added to every read from now on (counts lost) */
+} botlab_sim_fault_state_t;
 
 /* Rules by hand, after the table (botlab_sim_validate):
  *   control_rate_hz agrees with firmware.dt_s (a float) to 1e-6  (PERIOD);
@@ -135,12 +160,12 @@ typedef struct {
     F(double, timer_resolution_s, 1e-6, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
       "resolution of the measured dt; 0 = exact") \
     S(botlab_firmware_config_t, firmware, firmware, "the core, as the robot's software is configured") \
-    F(double, left_wheel_radius_m, 0.042, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
-      "true radius of the left wheel") \
-    F(double, right_wheel_radius_m, 0.042, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
-      "true radius of the right wheel") \
-    F(double, wheel_base_m, 0.15, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
-      "true wheel base") \
+    F(double, left_wheel_radius_m, BOTLAB_NOMINAL_WHEEL_RADIUS_M, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, \
+      BOTLAB_ERR_RADIUS, "m", "true radius of the left wheel (plant truth; the nominal radius is the firmware's)") \
+    F(double, right_wheel_radius_m, BOTLAB_NOMINAL_WHEEL_RADIUS_M, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, \
+      BOTLAB_ERR_RADIUS, "m", "true radius of the right wheel (plant truth; the nominal radius is the firmware's)") \
+    F(double, wheel_base_m, BOTLAB_NOMINAL_WHEEL_BASE_M, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, \
+      "m", "true wheel base (plant truth; the nominal base is the firmware's)") \
     F(double, body_radius_m, 0.1, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
       "the body as a circle, for walls") \
     F(double, mass_kg, 1.5, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RANGE, "kg", \
@@ -206,14 +231,10 @@ typedef struct {
     uint32_t event_count, next_event;
     double hand_turn_rad_s;        /* botlab_sim_set_hand_turn; 0 = not carried */
 
-    /* faults (botlab_sim_event_kind_t) */
-    uint32_t glitch_counts[2];     /* added to the next read, mod 2^32 (0 = none) */
-    int32_t overrun_ticks;         /* ticks still to be missed */
-    double brownout_v;             /* supply cap while t < brownout_end_s */
-    double brownout_end_s;         /* -1: none */
+    /* faults (the fault table; sim_faults.c), by botlab_sim_event_kind_t */
+    botlab_sim_fault_state_t fault[BOTLAB_SIM_EVENT_KIND_COUNT];
     double supply_v;               /* what the motors see until the next tick */
-    int32_t stall_mask;            /* wheels held while t < stall_end_s (1 left, 2 right) */
-    double stall_end_s;
+    int32_t held_mask;             /* wheels the plant holds still (1 left, 2 right): a fault's doing */
     botlab_sim_plan_t *plan;       /* while botlab_sim_run_plan runs; else NULL */
 } botlab_sim_t;
 
@@ -230,7 +251,8 @@ botlab_status_t botlab_sim_init(botlab_sim_t *sim, const botlab_sim_config_t *cf
 void botlab_sim_reset(botlab_sim_t *sim);
 
 /* Checks a schedule: finite non-negative non-decreasing times, known kinds
- * and values, finite commands, the faults' amounts and durations as above.
+ * and values, finite commands, the faults' values, amounts and durations
+ * (each fault row's validate, sim_faults.c).
  * The path names the first bad event and its field: "events[3].time_s",
  * "events[0].command.mode", "events[2].amount"; "events" for a NULL array
  * with count > 0. */

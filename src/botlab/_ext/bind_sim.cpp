@@ -352,6 +352,21 @@ void bind_handle(nb::module_ &m)
 #define BOTLAB_SIM_EVENT_ATTR(prefix_, name_, value_, doc_) m.attr("SIM_EVENT_" #name_) = static_cast<int>(prefix_##name_);
     BOTLAB_SIM_EVENT_KIND_VALUES(BOTLAB_SIM_EVENT_ATTR)
 #undef BOTLAB_SIM_EVENT_ATTR
+    // The fault table (sim.h), row by row, for botlab.sim.schedule's methods
+    // and the docs' fault table: name, kind, the three fields' params, doc.
+    nb::list fault_rows;
+#define BOTLAB_SIM_FAULT_ROW_DICT(V_, name_, value_, value_param_, amount_param_, duration_param_, doc_) \
+    {                                                                                                  \
+        nb::dict row;                                                                                  \
+        row["name"] = lower_name(#name_);                                                              \
+        row["kind"] = static_cast<int>(BOTLAB_SIM_EVENT_##name_);                                      \
+        row["params"] = nb::make_tuple(value_param_, amount_param_, duration_param_);                 \
+        row["doc"] = doc_;                                                                             \
+        fault_rows.append(row);                                                                        \
+    }
+    BOTLAB_SIM_FAULT_ROWS(BOTLAB_SIM_FAULT_ROW_DICT, unused)
+#undef BOTLAB_SIM_FAULT_ROW_DICT
+    m.attr("SIM_FAULTS") = fault_rows;
     m.attr("SIM_MAX_OVERRUN_TICKS") = static_cast<int>(BOTLAB_SIM_MAX_OVERRUN_TICKS);
     // From the value tables, in value order (the tables are contiguous from 0).
     const std::vector<std::string> faults = {BOTLAB_SIM_IMU_FAULT_VALUES(BOTLAB_SIM_NAME_OF_VALUE)};

@@ -203,10 +203,12 @@ def markdown_table(c_class: type) -> str:
     return "\n".join(lines)
 
 
-# <!-- params: PidConfigC --> (a C struct's table) or <!-- keys: module:NAME -->
-# (a file's keys, botlab.core.keys), closed by <!-- /params --> or <!-- /keys -->
-MARKER = re.compile(r"(<!-- (?P<kind>params|keys): (?P<name>[\w.:]+) -->\n)(?P<table>.*?)(\n<!-- /(?P=kind) -->)",
-                    re.S)
+# <!-- params: PidConfigC --> (a C struct's table), <!-- keys: module:NAME -->
+# (a file's keys, botlab.core.keys) or <!-- faults: module:function --> (the
+# sim's fault table, botlab.sim.schedule:fault_table), closed by
+# <!-- /params -->, <!-- /keys --> or <!-- /faults -->
+MARKER = re.compile(r"(<!-- (?P<kind>params|keys|faults): (?P<name>[\w.:]+) -->\n)(?P<table>.*?)"
+                    r"(\n<!-- /(?P=kind) -->)", re.S)
 
 
 def marked_table(kind: str, name: str) -> str:
@@ -217,10 +219,13 @@ def marked_table(kind: str, name: str) -> str:
         from botlab import _core
 
         return markdown_table(getattr(_core, name))
+    module, attribute = name.split(":")
+    found = getattr(importlib.import_module(module), attribute)
+    if kind == "faults":
+        return found()
     from botlab.core.keys import key_table
 
-    module, attribute = name.split(":")
-    return key_table(getattr(importlib.import_module(module), attribute))
+    return key_table(found)
 
 
 def refresh_tables(text: str) -> str:

@@ -1,11 +1,13 @@
 """What happens during a run, and when: drive commands, IMU faults, terrain
-changes, and the hardware's faults (an encoder glitch, a loop overrun, a
-brown-out, a stalled wheel; sim/include/botlab/sim.h, docs/simulator.md).
+changes, and the hardware's faults.  The fault methods (``encoder_glitch``,
+``stall``, ...) and the docs' fault table are made from the C fault table
+(sim/include/botlab/sim.h, BOTLAB_SIM_FAULT_ROWS; docs/simulator.md, Faults).
 Times are seconds of sim time; events at the same time keep the order they
 were added in."""
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 
@@ -16,8 +18,66 @@ from botlab.names import parse_choice
 from botlab.sim.plant import IMU_FAULTS, TERRAINS
 
 
-WHEELS = ("left", "right")          # ENCODER_GLITCH value 0, 1
-STALL_WHEELS = ("left", "right", "both")
+WHEELS = ("left", "right")               # a fault param of type wheel: 0, 1
+STALL_WHEELS = ("left", "right", "both")  # of type wheels: the mask 1, 2, 3
+_EVENT_FIELDS = ("value", "amount", "duration_s")  # botlab_sim_event_t's, in a fault row's order
+
+
+@dataclass(frozen=True)
+class FaultParam:
+    """One event field of a fault row, as its Schedule method takes it."""
+
+    field: str            # "value", "amount" or "duration_s"
+    name: str             # the method's argument
+    type: str             # "wheel", "wheels", "integer" or "number"
+    default: float | None = None
+
+    def convert(self, fault: str, given: object) -> float:
+        """The field's value for C (which checks the ranges: sim.h)."""
+        if self.type == "wheel":
+            return WHEELS.index(parse_choice(given, WHEELS, "wheel"))
+        if self.type == "wheels":
+            return STALL_WHEELS.index(parse_choice(given, STALL_WHEELS, "wheels")) + 1
+        if self.type == "integer" and (isinstance(given, bool) or not float(given).is_integer()):
+            raise ValueError(f"{fault} {self.name} must be an integer, got {given!r}")
+        return float(given)
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A row of the C fault table (sim.h's BOTLAB_SIM_FAULT_ROWS)."""
+
+    name: str             # the Schedule method: encoder_glitch
+    kind: int             # botlab_sim_event_kind_t
+    params: tuple[FaultParam, ...]
+    doc: str              # what happens
+
+    @property
+    def call(self) -> str:
+        """How it is scheduled: .loop_overrun(t, missed_ticks=2)"""
+        args = ["t"] + [p.name if p.default is None else f"{p.name}={p.default:g}" for p in self.params]
+        return f".{self.name}({', '.join(args)})"
+
+
+def _param(event_field: str, spec: str) -> FaultParam:
+    name, _, rest = spec.partition(":")
+    kind, _, default = rest.partition("=")
+    return FaultParam(event_field, name, kind, float(default) if default else None)
+
+
+FAULTS: tuple[Fault, ...] = tuple(
+    Fault(row["name"], row["kind"],
+          tuple(_param(f, spec) for f, spec in zip(_EVENT_FIELDS, row["params"]) if spec), row["doc"])
+    for row in _core.SIM_FAULTS)
+
+
+def fault_table() -> str:
+    """The docs' fault table (docs/simulator.md; python -m botlab.core.params --write)."""
+    lines = ["| fault | `Schedule` | what happens |", "|---|---|---|"]
+    for fault in FAULTS:
+        cells = [fault.name.replace("_", " "), f"`{fault.call}`", fault.doc]
+        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
+    return "\n".join(lines)
 
 
 def _index(name: str, names: tuple[str, ...], what: str) -> int:
@@ -69,38 +129,23 @@ class Schedule:
                              0.0, 0.0))
         return self
 
-    # --- faults (the C simulator checks the values: sim.h) -------------------
-    def encoder_glitch(self, t_s: float, wheel: str, counts: int) -> "Schedule":
-        """The next counter read of wheel ("left" or "right") after t_s is off
-        by counts (an integer, 0 < |counts| < 2^31), mod 2^32; the read after
-        is right again: one corrupted sample, not lost counts."""
-        if isinstance(counts, bool) or not float(counts).is_integer():
-            raise ValueError(f"encoder glitch counts must be an integer, got {counts!r}")
-        self._events.append((_time(t_s), _core.SIM_EVENT_ENCODER_GLITCH, _index(wheel, WHEELS, "wheel"), None,
-                             float(counts), 0.0))
-        return self
-
-    def loop_overrun(self, t_s: float, missed_ticks: int = 2) -> "Schedule":
-        """The next missed_ticks control ticks after t_s do not happen: the
-        duties are held and the tick after measures dt = (missed_ticks + 1) T
-        (2, the default: three times the period)."""
-        if isinstance(missed_ticks, bool) or int(missed_ticks) != missed_ticks:
-            raise ValueError(f"missed_ticks must be an integer, got {missed_ticks!r}")
-        self._events.append((_time(t_s), _core.SIM_EVENT_LOOP_OVERRUN, int(missed_ticks), None, 0.0, 0.0))
-        return self
-
-    def brownout(self, t_s: float, voltage_v: float, duration_s: float) -> "Schedule":
-        """The motors' supply is at most voltage_v from the first tick at or
-        after t_s for duration_s (the battery's own state goes on)."""
-        self._events.append((_time(t_s), _core.SIM_EVENT_BROWNOUT, 0, None, float(voltage_v), float(duration_s)))
-        return self
-
-    def stall(self, t_s: float, wheels: str, duration_s: float) -> "Schedule":
-        """wheels ("left", "right" or "both") held still from t_s for
-        duration_s: the rim and the contact point do not move, the motor
-        draws its stall current; released from rest."""
-        mask = {"left": 1, "right": 2, "both": 3}[parse_choice(wheels, STALL_WHEELS, "wheels")]
-        self._events.append((_time(t_s), _core.SIM_EVENT_STALL, mask, None, 0.0, float(duration_s)))
+    # --- faults: one method per row of the C fault table, added below -------
+    def fault(self, t_s: float, name: str, **params: object) -> "Schedule":
+        """The fault `name` (a row of FAULTS) from t_s, with its params by
+        name; the C simulator checks their values (sim.h)."""
+        by_name = {f.name: f for f in FAULTS}
+        if name not in by_name:
+            raise ValueError(f"unknown fault {name!r}; valid: {', '.join(by_name)}")
+        fault = by_name[name]
+        fields = {"value": 0.0, "amount": 0.0, "duration_s": 0.0}
+        for p in fault.params:
+            if p.name not in params and p.default is None:
+                raise TypeError(f"{name} needs {p.name}")
+            fields[p.field] = p.convert(name, params.pop(p.name, p.default))
+        if params:
+            raise TypeError(f"{name} takes no {', '.join(params)}")
+        self._events.append((_time(t_s), fault.kind, int(fields["value"]), None, fields["amount"],
+                             fields["duration_s"]))
         return self
 
     def __len__(self) -> int:
@@ -127,4 +172,34 @@ class Schedule:
         return events
 
 
-__all__ = ["Schedule"]
+def _fault_method(fault: Fault):
+    """Schedule.<fault.name>(t_s, *params): fault() with the row's signature."""
+    signature = inspect.Signature(
+        [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+         inspect.Parameter("t_s", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=float)]
+        + [inspect.Parameter(p.name, inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                             default=inspect.Parameter.empty if p.default is None else p.default)
+           for p in fault.params], return_annotation="Schedule")
+
+    def method(self: Schedule, *args: object, **kwargs: object) -> Schedule:
+        bound = signature.bind(self, *args, **kwargs)
+        bound.apply_defaults()
+        given = dict(bound.arguments)
+        del given["self"]
+        return self.fault(given.pop("t_s"), fault.name, **given)
+
+    method.__signature__ = signature  # type: ignore[attr-defined]
+    method.__name__ = fault.name
+    method.__qualname__ = f"Schedule.{fault.name}"
+    method.__doc__ = f"{fault.call[1:]}: {fault.doc} (sim.h's fault table)."
+    return method
+
+
+for _fault in FAULTS:
+    if hasattr(Schedule, _fault.name):
+        raise RuntimeError(f"the fault {_fault.name!r} would hide Schedule.{_fault.name}")
+    setattr(Schedule, _fault.name, _fault_method(_fault))
+del _fault
+
+
+__all__ = ["FAULTS", "Fault", "FaultParam", "Schedule", "fault_table"]
