@@ -107,8 +107,11 @@ chromium:
 arm-toolchain:
 	@$(APT_INSTALL) $(ARM_DEBS)
 
-firmware: arm-toolchain
-	$(MAKE) -C firmware
+# The image's config is generated from ROBOT (a profile's name or path, default
+# mbot-105) and CALIBRATION (optional) by the venv's botlab:
+#   make firmware ROBOT=mbot-26 CALIBRATION=cal.toml
+firmware: arm-toolchain install
+	$(MAKE) -C firmware PYTHON=$(abspath $(PY))
 
 # clang and libFuzzer, for the fuzz harnesses only.
 clang:

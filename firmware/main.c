@@ -1,32 +1,35 @@
 /* botlab's bare-metal bring-up image for the RP2040: the control loop that
  * the board runs, on synthetic encoder counts instead of the PIO counters.
  *
- * It initialises a botlab_firmware_t like MBot #105 (the report's robot:
- * 50 Hz, wheel radius 0.042 m, base 0.15 m, 20 x 78 counts per wheel
- * revolution, the report's calibration lines, eqs. 5-8, and the
- * FRAME_ADVANCED gains of table 4), then runs BOTLAB_FW_TICKS control ticks
- * in FRAME_ADVANCED mode against a crude wheel model, and returns.  There
- * are no peripherals: no timer paces the loop, no PWM takes the duties, no
- * UART brings the commands.  bench/bench_firmware.py runs this image on an
- * emulated Cortex-M0 and counts the instructions of every
- * botlab_firmware_step call; the globals below are what it reads back.
- *
- * The numbers mirror src/botlab/robots/mbot-105.toml (geometry, polarities,
- * timeout, integrator) but with the report's measured lines as the
- * firmware's calibration: this image has no profile loader, and it is a
- * measurement fixture, not a second source of the robot's parameters.
+ * It initialises a botlab_firmware_t with the config generated from a robot
+ * profile and, optionally, a calibration (botlab_config.h, written by
+ * `python -m botlab.robot.firmware_config`, which firmware/Makefile runs:
+ * `make firmware ROBOT=NAME|PATH [CALIBRATION=FILE]`, default mbot-105), then
+ * runs BOTLAB_FW_TICKS control ticks in FRAME_ADVANCED mode against a crude
+ * wheel model, and returns.  No number of the robot is written here: the
+ * period, the geometry, the polarities and the calibration lines of the
+ * wheel model are the config's.  There are no peripherals: no timer paces
+ * the loop, no PWM takes the duties, no UART brings the commands.
+ * bench/bench_firmware.py runs this image on an emulated Cortex-M0 and
+ * counts the instructions of every botlab_firmware_step call; the globals
+ * below are what it reads back, and tests/test_firmware_build.py reads
+ * botlab_fw_config out of the image and compares it with the profile's.
  */
 #include <stdint.h>
 
 #include "botlab/drive.h"
 #include "botlab/firmware.h"
 #include "botlab/wheel_calibration.h"
+#include "botlab_config.h"
 
 #define BOTLAB_FW_TICKS 300u
-#define BOTLAB_FW_DT_S 0.02f
 /* Upstream commands arrive every 10 ticks (5 Hz), well inside the 1 s
  * command timeout, as a planner on the Pi would send them. */
 #define BOTLAB_FW_COMMAND_EVERY 10u
+
+/* The image's config, in flash: the profile's (and calibration's), field by
+ * field (botlab_config.h). */
+const botlab_firmware_config_t botlab_fw_config = BOTLAB_FW_CONFIG_INIT;
 
 /* What the emulator reads back after the run. */
 botlab_firmware_t botlab_fw_state;
@@ -48,16 +51,21 @@ typedef struct {
 
 #define FW_PLANT_GAIN 0.95f   /* true speed / calibrated speed */
 #define FW_PLANT_ALPHA 0.18f  /* dt / tau, tau ~ 0.11 s */
-/* counts per metre of rim travel: 20 * 78 / (2 pi 0.042 m) */
-#define FW_COUNTS_PER_M (1560.0f / (2.0f * 3.14159265f * 0.042f))
 
-static void fw_wheel_step(fw_wheel_t *w, float duty_to_bridge, float dt_s)
+/* Counts per metre of rim travel, from the config's geometry (encoder.h:
+ * encoder_resolution * gear_ratio counts per revolution of 2 pi r). */
+static float fw_counts_per_m(const botlab_firmware_config_t *cfg)
+{
+    return (float)cfg->encoder_resolution * cfg->gear_ratio / (2.0f * BOTLAB_PI_F * cfg->wheel_radius_m);
+}
+
+static void fw_wheel_step(fw_wheel_t *w, float duty_to_bridge, float dt_s, float counts_per_m)
 {
     /* Undo the motor polarity: the bridge sees the wire-level duty. */
     const float duty_forward = (float)w->motor_polarity * duty_to_bridge;
     const float target = FW_PLANT_GAIN * botlab_wheel_calibration_speed(&w->line, duty_forward);
     w->speed_m_s += FW_PLANT_ALPHA * (target - w->speed_m_s);
-    w->position_counts += w->speed_m_s * dt_s * FW_COUNTS_PER_M;
+    w->position_counts += w->speed_m_s * dt_s * counts_per_m;
 }
 
 static uint32_t fw_wheel_raw(const fw_wheel_t *w)
@@ -66,30 +74,15 @@ static uint32_t fw_wheel_raw(const fw_wheel_t *w)
     return w->raw_start + (uint32_t)((int32_t)w->encoder_polarity * counts);
 }
 
-static botlab_firmware_config_t fw_config(void)
+/* A wheel wired as the config believes, starting at raw_start, its speed
+ * following the calibration line the firmware holds. */
+static fw_wheel_t fw_wheel(const botlab_wheel_calibration_config_t *line, int8_t encoder_polarity,
+                           int8_t motor_polarity, uint32_t raw_start)
 {
-    /* The defaults of the field tables, then MBot #105: the period and the
-     * geometry are set once, on the firmware, which hands them down. */
-    botlab_firmware_config_t cfg = botlab_firmware_default_config();
-    cfg.dt_s = BOTLAB_FW_DT_S;
-    cfg.wheel_base_m = 0.15f;
-    cfg.wheel_radius_m = 0.042f;
-    cfg.gear_ratio = 78.0f;
-    cfg.encoder_resolution = 20;
-    cfg.left_encoder.polarity = 1;
-    cfg.right_encoder.polarity = -1;
-    cfg.left_motor_polarity = 1;
-    cfg.right_motor_polarity = -1;
-    cfg.odometry.integrator = BOTLAB_ODOMETRY_MIDPOINT;
-    /* Report eqs. 5-8, MBot #105 on the rubber mat. */
-    cfg.drive.left_calibration.forward = (botlab_calibration_line_t){1.449f, 0.0922f};
-    cfg.drive.left_calibration.reverse = (botlab_calibration_line_t){1.5149f, -0.0924f};
-    cfg.drive.right_calibration.forward = (botlab_calibration_line_t){1.5339f, 0.1102f};
-    cfg.drive.right_calibration.reverse = (botlab_calibration_line_t){1.5583f, -0.0975f};
-    cfg.drive.wheel_feedforward = true;
-    cfg.drive.command_timeout_s = 1.0f;
-    cfg.drive.gains = botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED);
-    return cfg;
+    fw_wheel_t w = {.speed_m_s = 0.0f, .position_counts = 0.0f, .encoder_polarity = encoder_polarity,
+                    .motor_polarity = motor_polarity, .raw_start = raw_start};
+    (void)botlab_wheel_calibration_init(&w.line, line);
+    return w;
 }
 
 /* Forward, an arc, reverse, stop: every branch of FRAME_ADVANCED's
@@ -110,24 +103,24 @@ static botlab_drive_command_t fw_command_at(uint32_t tick)
 
 int main(void)
 {
-    /* Measured periods jitter around the nominal 20 ms, as a timer read
+    /* Measured periods jitter around the nominal period, as a timer read
      * in a busy main loop would. */
     static const float jitter_s[3] = {0.0f, 0.0001f, -0.0001f};
-    const botlab_firmware_config_t cfg = fw_config();
-    fw_wheel_t left = {.speed_m_s = 0.0f, .position_counts = 0.0f,
-                       .encoder_polarity = 1, .motor_polarity = 1, .raw_start = 0xFFFFFF00u};
-    fw_wheel_t right = {.speed_m_s = 0.0f, .position_counts = 0.0f,
-                        .encoder_polarity = -1, .motor_polarity = -1, .raw_start = 0x00000080u};
+    const botlab_firmware_config_t *cfg = &botlab_fw_config;
+    const float counts_per_m = fw_counts_per_m(cfg);
+    /* Raw counters near 2^32 and near 0, so both wrap during the run. */
+    fw_wheel_t left = fw_wheel(&cfg->drive.left_calibration, cfg->left_encoder.polarity,
+                               cfg->left_motor_polarity, 0xFFFFFF00u);
+    fw_wheel_t right = fw_wheel(&cfg->drive.right_calibration, cfg->right_encoder.polarity,
+                                cfg->right_motor_polarity, 0x00000080u);
     botlab_firmware_output_t out = {0};
 
-    (void)botlab_wheel_calibration_init(&left.line, &cfg.drive.left_calibration);
-    (void)botlab_wheel_calibration_init(&right.line, &cfg.drive.right_calibration);
-    botlab_fw_init_status = (uint32_t)botlab_firmware_init(&botlab_fw_state, &cfg);
+    botlab_fw_init_status = (uint32_t)botlab_firmware_init(&botlab_fw_state, cfg);
     if (botlab_fw_init_status != (uint32_t)BOTLAB_OK) {
         return 1;
     }
     for (uint32_t tick = 0u; tick < BOTLAB_FW_TICKS; ++tick) {
-        const float dt_s = BOTLAB_FW_DT_S + jitter_s[tick % 3u];
+        const float dt_s = cfg->dt_s + jitter_s[tick % 3u];
         botlab_firmware_input_t in;
         if (tick % BOTLAB_FW_COMMAND_EVERY == 0u) {
             const botlab_drive_command_t cmd = fw_command_at(tick);
@@ -138,11 +131,13 @@ int main(void)
         in.left_count = fw_wheel_raw(&left);
         in.right_count = fw_wheel_raw(&right);
         in.measured_dt_s = dt_s;
+        in.gyro_new_sample = false; /* no IMU here: a gyrodometry profile sees a silent gyro */
+        in.gyro_z_rad_s = 0.0f;
         if (botlab_firmware_step(&botlab_fw_state, &in, &out) != BOTLAB_OK) {
             ++botlab_fw_step_errors;
         }
-        fw_wheel_step(&left, out.duty_left, dt_s);
-        fw_wheel_step(&right, out.duty_right, dt_s);
+        fw_wheel_step(&left, out.duty_left, dt_s, counts_per_m);
+        fw_wheel_step(&right, out.duty_right, dt_s, counts_per_m);
         botlab_fw_ticks_done = tick + 1u;
     }
     botlab_fw_final_pose = out.pose;

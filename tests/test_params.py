@@ -190,6 +190,62 @@ def test_the_firmware_rows_handed_down_are_the_firmwares_own():
         assert firmware[source].c_type == sub_row.c_type, (target, source)
 
 
+# One declaration per fact (core/include/botlab/geometry.h): the robot's
+# nominal geometry is shared by several modules, each fact one row there.
+GEOMETRY_HEADER = ROOT / "core" / "include" / "botlab" / "geometry.h"
+SHARED_GEOMETRY = {"wheel_base_m", "wheel_radius_m", "gear_ratio", "encoder_resolution"}
+# Rows of the same name that are another fact, and why (geometry.h): the
+# simulated plant's truth, which the nominal geometry is a belief about.
+OTHER_FACT_OF_THE_SAME_NAME = {
+    ("BOTLAB_SIM_CONFIG_FIELDS", "wheel_base_m"): "the plant's true wheel base (sim.h)",
+}
+
+
+def declared_rows() -> dict[str, tuple[Path, list[str]]]:
+    """Every table -> (its header, the names of the rows it writes itself),
+    leaving out the rows it includes from another table."""
+    found = {}
+    for header in HEADERS:
+        for match in TABLE_DEF.finditer(_without_comments(header.read_text())):
+            rows = ROW.finditer(match.group("rows").replace("\\\n", " "))
+            found[match.group("table")] = (header, [m["name"] for m in rows if not m["include"]])
+    return found
+
+
+def test_each_shared_geometry_fact_is_declared_by_one_row():
+    """The wheel base, wheel radius, gear ratio and encoder resolution are
+    each one row of geometry.h; no other C table writes a row of that name
+    (the sim's plant truth excepted, by name, above): the drive, odometry,
+    encoder and firmware tables include the geometry's rows instead."""
+    tables = declared_rows()
+    in_geometry = [name for header, names in tables.values() if header == GEOMETRY_HEADER for name in names]
+    assert SHARED_GEOMETRY <= set(in_geometry), "geometry.h must declare each shared geometry fact"
+    assert len(in_geometry) == len(set(in_geometry)), "a geometry fact declared twice in geometry.h"
+    again = sorted(f"{table}.{name}" for table, (header, names) in tables.items() if header != GEOMETRY_HEADER
+                   for name in names if name in in_geometry and (table, name) not in OTHER_FACT_OF_THE_SAME_NAME)
+    assert again == [], f"rows restating a geometry fact (include its geometry.h group instead): {again}"
+    expanded = c_tables()
+    for table in ("BOTLAB_DRIVE_CONFIG_FIELDS", "BOTLAB_ODOMETRY_CONFIG_FIELDS", "BOTLAB_ENCODER_CONFIG_FIELDS"):
+        assert {name for _, _, name in expanded[table]} & SHARED_GEOMETRY, f"{table} holds no geometry"
+    assert SHARED_GEOMETRY <= {name for _, _, name in expanded["BOTLAB_FIRMWARE_CONFIG_FIELDS"]}
+
+
+def test_every_geometry_copy_in_a_firmware_config_is_handed_down():
+    """Each sub-config of the firmware that holds a geometry row gets the
+    firmware's value of it (the generated hand-down, firmware.h), so no copy
+    is left unread-but-different; and the binding's __geometry__ lists the
+    geometry rows as geometry.h declares them."""
+    geometry = _core.FirmwareConfigC.__geometry__
+    header_rows = [name for header, names in declared_rows().values() if header == GEOMETRY_HEADER
+                   for name in names]
+    assert sorted(geometry) == sorted(header_rows)
+    handed = set(_core.FirmwareConfigC.__handed_down__)
+    missing = [f"{row.name}.{name}" for row in params.fields(_core.FirmwareConfigC) if row.kind == "struct"
+               for name in geometry if name in {r.name for r in params.fields(row.type)}
+               and (f"{row.name}.{name}", name) not in handed]
+    assert missing == []
+
+
 # The keys of the profile (botlab.core.keys): declared once, read through
 # their declaration, shown in the docs from it.
 def _declared_keys():

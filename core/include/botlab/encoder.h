@@ -49,23 +49,21 @@
 #include <stdint.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/geometry.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* Field table (params.h), the MBot's numbers as defaults.  By hand in
+/* Field table (params.h), the MBot's numbers as defaults: the wheel's
+ * geometry is the geometry's rows (geometry.h: encoder_resolution,
+ * gear_ratio, wheel_radius_m), then the encoder's own.  By hand in
  * validate, after the table: polarity 0 (POLARITY); the product
  * encoder_resolution * gear_ratio and the angle of 2^31 counts overflowing
  * float (NONFINITE "gear_ratio"), the arc of 2^31 counts overflowing
  * (RANGE "wheel_radius_m"). */
 #define BOTLAB_ENCODER_CONFIG_FIELDS(F, E, S) \
-    F(int32_t, encoder_resolution, 20, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, \
-      "counts/rev", "counts per motor-shaft revolution") \
-    F(float, gear_ratio, 78.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "", \
-      "motor revolutions per wheel revolution") \
-    F(float, wheel_radius_m, 0.042f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
-      "nominal wheel radius") \
+    BOTLAB_GEOMETRY_WHEEL_FIELDS(F, E, S) \
     F(int8_t, polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
       "+1 or -1: the sign that makes forward positive") \
     F(float, max_speed_m_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m/s", \

@@ -54,6 +54,7 @@
 #include <stdint.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/geometry.h"
 #include "botlab/encoder.h"
 #include "botlab/odometry.h"
 #include "botlab/drive.h"
@@ -77,15 +78,16 @@ typedef enum {
 
 /* Field table of the firmware config (params.h), in three parts:
  *
- * SHARED: the robot's physical parameters, declared once here and handed
- *   down into the sub-configs that also hold them (BOTLAB_FIRMWARE_HANDED_DOWN
- *   below).  In a firmware config the sub-configs' own copies of these
- *   fields are IGNORED: validate and init work on a copy of the config in
- *   which each handed-down field has been overwritten with the firmware
- *   field (botlab_firmware_used_config), and a handed-down value that a
- *   sub-config refuses is reported at the firmware field ("wheel_base_m",
- *   not "drive.wheel_base_m").  The standalone configs (drive, odometry,
- *   encoder) keep their fields for standalone use.
+ * SHARED: the control period and the robot's nominal geometry (geometry.h,
+ *   BOTLAB_GEOMETRY_FIELDS: each fact one row there), set once here and
+ *   handed down into the sub-configs whose tables include the same rows
+ *   (BOTLAB_FIRMWARE_HANDED_DOWN below).  In a firmware config the
+ *   sub-configs' own copies of these fields are IGNORED: validate and init
+ *   work on a copy of the config in which each handed-down field has been
+ *   overwritten with the firmware field (botlab_firmware_used_config), and a
+ *   handed-down value that a sub-config refuses is reported at the firmware
+ *   field ("wheel_base_m", not "drive.wheel_base_m").  The standalone
+ *   configs (drive, odometry, encoder) keep their fields for standalone use.
  * WHEELS: always validated, in row order; nested paths are full
  *   ("drive.gains.left_wheel.kp", "left_encoder.polarity").
  * GYRO: validated and used only with heading_source GYRODOMETRY.
@@ -93,14 +95,7 @@ typedef enum {
 #define BOTLAB_FIRMWARE_SHARED_FIELDS(F, E, S) \
     F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
       "nominal control period (50 Hz), handed down to the drive and the gyro modules") \
-    F(float, wheel_base_m, 0.15f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
-      "nominal wheel base, handed down to the odometry and the drive") \
-    F(float, wheel_radius_m, 0.042f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RADIUS, "m", \
-      "nominal wheel radius, handed down to both encoders") \
-    F(float, gear_ratio, 78.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "", \
-      "motor revolutions per wheel revolution, handed down to both encoders") \
-    F(int32_t, encoder_resolution, 20, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, \
-      "counts/rev", "counts per motor-shaft revolution, handed down to both encoders")
+    BOTLAB_GEOMETRY_FIELDS(F, E, S)
 
 #define BOTLAB_FIRMWARE_WHEEL_FIELDS(F, E, S) \
     S(botlab_encoder_config_t, left_encoder, encoder, "left wheel's encoder (geometry handed down)") \
@@ -126,19 +121,17 @@ typedef enum {
 
 /* The handed-down fields: H(sub_config, sub_field, firmware_field) sets
  * cfg.sub_config.sub_field = cfg.firmware_field (the same type, so the same
- * value reaches the same place as when the caller set each copy). */
+ * value reaches the same place as when the caller set each copy).  The
+ * geometry's pairs are generated from its groups (geometry.h), one line per
+ * sub-config that includes a group: a new geometry row needs no line here. */
 #define BOTLAB_FIRMWARE_HANDED_DOWN(H) \
     H(drive, dt_s, dt_s) \
     H(gyro_bias, dt_s, dt_s) \
     H(gyrodometry, dt_s, dt_s) \
-    H(odometry, wheel_base_m, wheel_base_m) \
-    H(drive, wheel_base_m, wheel_base_m) \
-    H(left_encoder, wheel_radius_m, wheel_radius_m) \
-    H(right_encoder, wheel_radius_m, wheel_radius_m) \
-    H(left_encoder, gear_ratio, gear_ratio) \
-    H(right_encoder, gear_ratio, gear_ratio) \
-    H(left_encoder, encoder_resolution, encoder_resolution) \
-    H(right_encoder, encoder_resolution, encoder_resolution)
+    BOTLAB_GEOMETRY_HAND_DOWN(H, odometry, BOTLAB_GEOMETRY_BODY_FIELDS) \
+    BOTLAB_GEOMETRY_HAND_DOWN(H, drive, BOTLAB_GEOMETRY_BODY_FIELDS) \
+    BOTLAB_GEOMETRY_HAND_DOWN(H, left_encoder, BOTLAB_GEOMETRY_WHEEL_FIELDS) \
+    BOTLAB_GEOMETRY_HAND_DOWN(H, right_encoder, BOTLAB_GEOMETRY_WHEEL_FIELDS)
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_FIRMWARE_CONFIG_FIELDS)

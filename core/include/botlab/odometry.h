@@ -27,6 +27,7 @@
 
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/geometry.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -41,12 +42,12 @@ typedef enum {
     BOTLAB_ODOMETRY_INTEGRATOR_COUNT
 } botlab_odometry_integrator_t;
 
-/* Field table (params.h).  By hand in validate, after the table: the
- * effective base wheel_base_factor * wheel_base_m must neither overflow
- * (NONFINITE) nor underflow to 0 (BASE), both named "wheel_base_factor". */
+/* Field table (params.h); wheel_base_m is the geometry's row (geometry.h).
+ * By hand in validate, after the table: the effective base
+ * wheel_base_factor * wheel_base_m must neither overflow (NONFINITE) nor
+ * underflow to 0 (BASE), both named "wheel_base_factor". */
 #define BOTLAB_ODOMETRY_CONFIG_FIELDS(F, E, S) \
-    F(float, wheel_base_m, 0.15f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_BASE, "m", \
-      "nominal wheel base (track width)") \
+    BOTLAB_GEOMETRY_BODY_FIELDS(F, E, S) \
     F(float, left_radius_factor, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_FACTOR, "", \
       "UMBmark correction of the left arc; 1 = nominal") \
     F(float, right_radius_factor, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_FACTOR, "", \

@@ -35,6 +35,22 @@ nb::tuple handed_down()
 }
 #undef BOTLAB_BIND_HANDED_DOWN
 
+// ("wheel_base_m", ...): the firmware rows that are the robot's nominal
+// geometry (geometry.h), in row order; the profile -> firmware builder sets
+// each from the profile's [geometry] key of the same name.
+#define BOTLAB_BIND_GEOMETRY_F(type, name, dflt, lo, hi, bounds, status, unit, doc) names.append(#name);
+#define BOTLAB_BIND_GEOMETRY_E(type, name, dflt, count, doc) names.append(#name);
+#define BOTLAB_BIND_GEOMETRY_S(type, name, prefix, doc) names.append(#name);
+nb::tuple geometry_rows()
+{
+    nb::list names;
+    BOTLAB_GEOMETRY_FIELDS(BOTLAB_BIND_GEOMETRY_F, BOTLAB_BIND_GEOMETRY_E, BOTLAB_BIND_GEOMETRY_S)
+    return nb::tuple(names);
+}
+#undef BOTLAB_BIND_GEOMETRY_F
+#undef BOTLAB_BIND_GEOMETRY_E
+#undef BOTLAB_BIND_GEOMETRY_S
+
 } // namespace
 
 void bind_firmware(nb::module_ &m)
@@ -46,6 +62,7 @@ void bind_firmware(nb::module_ &m)
         "fields in __handed_down__ are ignored: the firmware-level field is used");
     BOTLAB_BIND_FIELDS(cfg, botlab_firmware_config_t, BOTLAB_FIRMWARE_CONFIG_FIELDS);
     cfg.attr("__handed_down__") = handed_down();
+    cfg.attr("__geometry__") = geometry_rows();
     cfg.def("used", [](const botlab_firmware_config_t &c) { return botlab_firmware_used_config(&c); },
             "this config with the handed-down fields copied into the sub-configs, as the firmware uses it");
     nb::class_<botlab_firmware_output_t>(m, "FirmwareOutputC")

@@ -4,14 +4,25 @@ profile and a calibration become a FirmwareConfig (and its DriveConfig)."""
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
+from typing import Any
 
+from botlab import _core
 from botlab.calibration.store import Calibration, Polarity
 from botlab.core.drive import DriveConfig, DriveGains, preset_gains
 from botlab.core.firmware import FirmwareConfig
 from botlab.core.gyro import GyrodometryConfig
 from botlab.core.odometry import EncoderConfig, OdometryConfig
 from botlab.robot.profile import RobotProfile
+
+
+def nominal_geometry(profile: RobotProfile, config_type: type = FirmwareConfig) -> dict[str, Any]:
+    """The profile's [geometry] value of each geometry row (core geometry.h,
+    FirmwareConfigC.__geometry__) that `config_type` holds, by the row's
+    name: a new geometry row is read with no change here."""
+    held = {f.name for f in fields(config_type)}
+    return {name: getattr(profile.geometry, name) for name in _core.FirmwareConfigC.__geometry__
+            if name in held}
 
 
 def drive_config(profile: RobotProfile, calibration: Calibration | None = None,
@@ -26,7 +37,7 @@ def drive_config(profile: RobotProfile, calibration: Calibration | None = None,
     elif gains is None:
         gains = calibration.gains if calibration is not None and calibration.gains is not None \
             else preset_gains(profile.control.gains_preset)
-    return DriveConfig(dt_s=profile.dt_s, wheel_base_m=profile.geometry.wheel_base_m,
+    return DriveConfig(dt_s=profile.dt_s, **nominal_geometry(profile, DriveConfig),
                        left_calibration=lines.left, right_calibration=lines.right, gains=gains,
                        wheel_feedforward=True,
                        max_accel_m_s2=profile.control.max_accel_m_s2,
@@ -60,8 +71,7 @@ def firmware_config(profile: RobotProfile, calibration: Calibration | None = Non
                            right_radius_factor=factors.right_radius_factor * factors.distance_scale,
                            wheel_base_factor=factors.wheel_base_factor)
     return FirmwareConfig(
-        dt_s=profile.dt_s, wheel_base_m=g.wheel_base_m, wheel_radius_m=g.wheel_radius_m,
-        gear_ratio=g.gear_ratio, encoder_resolution=g.encoder_resolution,
+        dt_s=profile.dt_s, **nominal_geometry(profile),
         left_encoder=encoder(polarity.left_encoder if polarity else g.left_encoder_polarity),
         right_encoder=encoder(polarity.right_encoder if polarity else g.right_encoder_polarity),
         odometry=odometry,
