@@ -147,12 +147,13 @@ def _peak_bytes(path: Path) -> tuple[int, int]:
 def test_reading_holds_no_more_per_event_than_the_kept_columns(tmp_path, monkeypatch):
     """Doubling the log adds to the reader's peak memory no more than its
     kept columns grow (numpy: 8-byte times and event numbers and the fields'
-    float32s, 16 to 40 bytes a message), plus a quarter for the one column
-    being joined from its chunks at the end (a column is at most 12 bytes a
-    message of the 27 kept on average): not the Python objects of every
-    event (lcm.Event, its bytes, the decoded message: several hundred bytes
-    each, as the reader held before).  The read buffer and the chunks are
-    made small, so that these logs span many of each."""
+    float32s, 16 to 40 bytes a message), plus a quarter: a column's spare
+    capacity (at most an eighth) and the copy of one column as it grows (a
+    column is at most 12 bytes a message of the 27 kept on average): not
+    the Python objects of every event (lcm.Event, its bytes, the decoded
+    message: several hundred bytes each, as the reader held before).  The
+    read buffer and the chunks are made small, so that these logs span many
+    of each."""
     monkeypatch.setattr(lcmlog, "READ_BYTES", 1 << 16)
     monkeypatch.setattr(lcmlog, "CHUNK_MESSAGES", 512)
     short, long = tmp_path / "short.lcm", tmp_path / "long.lcm"
