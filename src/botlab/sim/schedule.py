@@ -59,9 +59,15 @@ class Fault:
         return f".{self.name}({', '.join(args)})"
 
 
+_PARAM_TYPES = ("wheel", "wheels", "integer", "number")
+
+
 def _param(event_field: str, spec: str) -> FaultParam:
+    """A row's "name:type[=default]" (sim.h)."""
     name, _, rest = spec.partition(":")
     kind, _, default = rest.partition("=")
+    if not name.isidentifier() or kind not in _PARAM_TYPES:
+        raise RuntimeError(f"sim.h's fault table: bad param {spec!r} (name:type, type one of {_PARAM_TYPES})")
     return FaultParam(event_field, name, kind, float(default) if default else None)
 
 
