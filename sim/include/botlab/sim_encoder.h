@@ -14,15 +14,18 @@
 
 #include <stdint.h>
 #include "botlab/params.h"
+#include "botlab/geometry.h"
 #include "botlab/status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* Rule by hand: polarity is +1 or -1 (0 is BOTLAB_ERR_POLARITY). */
+/* The plant's truth; counts_per_rev defaults to the nominal geometry's
+ * (geometry.h).  Rule by hand: polarity is +1 or -1 (0 is BOTLAB_ERR_POLARITY). */
 #define BOTLAB_SIM_ENCODER_CONFIG_FIELDS(F, E, S) \
-    F(double, counts_per_rev, 1560.0, 0.0, BOTLAB_INF_D, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "counts", \
+    F(double, counts_per_rev, BOTLAB_NOMINAL_ENCODER_RESOLUTION * BOTLAB_NOMINAL_GEAR_RATIO, 0.0, BOTLAB_INF_D, \
+      BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_RESOLUTION, "counts", \
       "counts per wheel revolution (encoder resolution x gear ratio)") \
     F(int32_t, polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
       "sign of the raw count for forward rotation, +1 or -1") \
