@@ -110,8 +110,11 @@ arm-toolchain:
 # The image's config is generated from ROBOT (a profile's name or path, default
 # mbot-105) and CALIBRATION (optional) by the venv's botlab:
 #   make firmware ROBOT=mbot-26 CALIBRATION=cal.toml
+# A path is made absolute here, since firmware/Makefile runs in firmware/.
+fw_path = $(if $(wildcard $(1)),$(abspath $(1)),$(1))
 firmware: arm-toolchain install
-	$(MAKE) -C firmware PYTHON=$(abspath $(PY))
+	$(MAKE) -C firmware PYTHON=$(abspath $(PY)) $(if $(ROBOT),ROBOT='$(call fw_path,$(ROBOT))') \
+	  $(if $(CALIBRATION),CALIBRATION='$(call fw_path,$(CALIBRATION))')
 
 # clang and libFuzzer, for the fuzz harnesses only.
 clang:

@@ -8,7 +8,9 @@
 # shipped name or a TOML path; default mbot-105) and the calibration file
 # CALIBRATION (optional) by botlab itself, through the same declarations
 # as every other use of the profile: python -m botlab.robot.firmware_config
-# (docs/firmware.md).  It runs on every make and rewrites the header only
+# (docs/firmware.md).  A relative path is relative to firmware/ here (the
+# top-level `make firmware` makes paths absolute, relative to the top).  It
+# runs on every make and rewrites the header only
 # when its text changed, so a new ROBOT, CALIBRATION, profile or calibration
 # rebuilds main.c, and nothing else does.
 #
