@@ -82,22 +82,26 @@ def test_lost_encoder_messages_lose_no_time_and_leave_the_step_as_it_was():
         assert lossy.telemetry.time_s[-1] == pytest.approx(board_s, abs=PASS_S)
 
 
-def test_the_host_clock_follows_the_board_through_losses():
-    """Every 3rd ENCODERS lost (33 %, past the failing fraction, so the robot
-    is driven by hand here): the host's time still is the board's, to a pass."""
+def test_the_host_clock_follows_the_board_through_losses_and_a_closed_loop_fails_past_the_bound():
+    """Every 3rd ENCODERS lost (33 %, past the 25 % a run fails at).  With
+    duties given the counts and their time stay exact and nothing waited on
+    the lost samples: the run goes on, the host's time is the board's to a
+    pass.  With the host's wheel PIDs in the loop it fails, robot stopped."""
     served, host, lossy = _served(lose_every=3)
     robot = LinkRobot(host, PROFILE, firmware_config(PROFILE))
     robot.command(DriveCommand.pwm(0.4, 0.4))
     start_s = served.board.time_s
-    with pytest.raises(LinkError, match=r"MBOT_ENCODERS messages were lost on the way \(33\.\d %, more than 25 %\)"):
-        robot.advance(1.0)
-    elapsed_board_s = served.board.time_s - start_s
-    assert robot.time_s == pytest.approx(elapsed_board_s, abs=2 * PASS_S)
+    log = robot.advance(1.0)
+    assert robot.time_s == pytest.approx(served.board.time_s - start_s, abs=2 * PASS_S)
+    assert log.measured_left_m_s[-10:].mean() == pytest.approx(served.board.truth["rim_left_m_s"], rel=0.05)
     # each loss is one message alone here: every gap is seen; a gap's message
     # count is its span in nominal periods, which the loop's jitter (a quarter
     # period either way at each end) can round to one more now and then
     assert host.losses.gaps == lossy.lost
     assert lossy.lost <= host.losses.lost <= lossy.lost + 2
+    robot.command(DriveCommand.wheels("wheel-pid", 0.2, 0.2))
+    with pytest.raises(LinkError, match=r"MBOT_ENCODERS messages were lost on the way \(33\.\d %, more than 25 %\)"):
+        robot.advance(2.0)
     # the failure stopped the robot: the board's last command (handled at its
     # next pass) is zero duty
     served.advance(PASS_S)

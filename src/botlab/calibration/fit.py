@@ -23,6 +23,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 
+#: The least r2 a calibration line is kept with (docs/calibration.md, "Fit
+#: quality").  A sweep's points lie on the motor's line: on the simulator the
+#: worst of 80 lines (mbot-105 and mbot-26, whose wheels rub, seeds 1-10) has
+#: r2 0.99997, a residual RMS of about 0.0005 duty.  Over a sweep of duty
+#: 0.1-1 (variance 0.075) r2 = 0.99 is a residual RMS of sqrt(0.01 * 0.075) =
+#: 0.027 duty, 50 times that: room for a real robot's noisier encoders, and far
+#: above a line the measurement broke (a link that lost its frames fitted r2
+#: 0.728, slope 0.86 for 1.52).
+MIN_R2 = 0.99
+
+
 @dataclass(frozen=True)
 class LineFit:
     slope: float          # duty per m/s
@@ -31,6 +42,11 @@ class LineFit:
     n_points: int         # points where the wheel moved (and that the fit kept)
     deadband_duty: float  # smallest |duty| at which the wheel moved (signed like the direction)
     n_rejected: int = 0   # outliers dropped
+
+    @property
+    def poor(self) -> bool:
+        """A line below the quality a sweep gives (MIN_R2): not to be used."""
+        return not self.r2 >= MIN_R2
 
 
 def fit_line(speed_m_s: ArrayLike, duty: ArrayLike, min_speed_m_s: float = 1e-3,

@@ -84,6 +84,9 @@ PERIOD_WINDOW = 15
 #: Counts a wheel must make in two messages for its rate to time a loss (a
 #: count's quantisation is then at most a twentieth of their interval).
 MIN_COUNTS_FOR_RATE = 20
+#: A duty the board reports is the one sent when within this (the frames
+#: carry float32: 6e-8 at 1).
+DUTY_MATCH = 1e-6
 #: The held command is re-issued to the host core this often (its own timeout).
 RESEND_S = 0.1
 COUNTER_MASK = 0xFFFFFFFF
@@ -117,17 +120,9 @@ class LinkLosses:
         sent = self.received + self.lost
         return self.lost / sent if sent else 0.0
 
-    def since(self, before: "LinkLosses") -> "LinkLosses":
-        """The losses counted after `before` (a copy taken earlier); the
-        longest gap is this one's (a gap is never split)."""
-        return LinkLosses(self.received - before.received, self.lost - before.lost, self.gaps - before.gaps,
-                          self.lost_s - before.lost_s, self.longest_gap_s if self.gaps > before.gaps else 0.0)
-
-    def copy(self) -> "LinkLosses":
-        return LinkLosses(self.received, self.lost, self.gaps, self.lost_s, self.longest_gap_s)
-
     def meaningless(self) -> str | None:
-        """Why a run with these losses measured nothing worth keeping, or None."""
+        """Why a run with these losses in its control loop measured nothing
+        worth keeping, or None."""
         if self.received + self.lost >= LOSS_MIN_SAMPLE and self.fraction > LOSS_FAIL_FRACTION:
             return (f"{self.lost} of {self.received + self.lost} MBOT_ENCODERS messages were lost on the way "
                     f"({100 * self.fraction:.1f} %, more than {100 * LOSS_FAIL_FRACTION:g} %)")
@@ -355,7 +350,9 @@ class Link:
         if lost_us > LOSS_MIN_PERIODS * period_us:
             # the received messages sit on the loop's grid, each within a
             # quarter period of it: the span counts whole periods
-            self.losses.add_gap(max(1, round((delta + lost_us) / period_us) - 1), lost_us * 1e-6)
+            lost = max(1, round((delta + lost_us) / period_us) - 1)
+            self.losses.add_gap(lost, lost_us * 1e-6)
+            fields["lost"] = (lost, lost_us * 1e-6)
             return delta + int(round(lost_us))
         self._recent_deltas_us.append(delta)
         return delta
@@ -474,6 +471,17 @@ class LinkRobot:
         # period to writing the duties it gave (make bench's latency), when a list
         self.latencies_s: list[float] | None = None
         self._backlog: list[tuple[str, dict]] = []  # read, not yet stepped on (an advance ended mid-batch)
+        # the last change of the duties sent: (duties, host time sent), until
+        # the board reports driving them (MBOT_MOTOR_PWM)
+        # what the link lost while the host's controller was in the loop
+        # (_host_closes_the_loop): the losses a run fails for
+        self._loop_losses = LinkLosses()
+        self._duties_sent: tuple[float, float] | None = None
+        self._duty_change: tuple[tuple[float, float], float] | None = None
+        #: board time (s) from sending the last new duties to the board's
+        #: reporting them applied: the link's latency, which grows with the
+        #: host's and the board's scheduling (botlab.tune.identify removes it)
+        self.duty_latency_s: float | None = None
 
     @property
     def time_s(self) -> float:
@@ -528,7 +536,7 @@ class LinkRobot:
                     raise LinkError(f"{self.link.name}: MBOT_ENCODERS stopped for {waited:.2f} s (more than "
                                     f"{self.link.encoder_timeout_s:g} s){self.link.silence_cause()}; "
                                     f"the robot was stopped")
-            why = self.link.losses.meaningless()
+            why = self._loop_losses.meaningless()
             if why is not None:
                 raise LinkError(f"{self.link.name}: {why}; the run's measurements are not the robot's; "
                                 f"the robot was stopped")
@@ -549,6 +557,11 @@ class LinkRobot:
         elif channel == "MBOT_MOTOR_PWM":
             pwm = fields.get("pwm", [0.0, 0.0, 0.0])
             self._board_duty = (float(pwm[0]), float(pwm[1]))
+            if self._duty_change is not None and all(abs(a - b) <= DUTY_MATCH for a, b in
+                                                     zip(self._board_duty, self._duty_change[0])):
+                # this pass drove the new duties: its time is its ENCODERS', received just before
+                self.duty_latency_s = self._time_s + self._pending_dt_s - self._duty_change[1]
+                self._duty_change = None
         elif channel == "MBOT_ENCODERS":
             self._last_encoders_wall = time.monotonic()
             return self._on_encoders(fields)
@@ -560,6 +573,10 @@ class LinkRobot:
         # is its counts over the whole time they took (Link._interval_us)
         interval_us = fields.get("interval_us")
         self._counts = (fields["ticks"][0], fields["ticks"][1])
+        if self._host_closes_the_loop():
+            self._loop_losses.received += 1
+            if "lost" in fields:
+                self._loop_losses.add_gap(*fields["lost"])
         if interval_us is None:  # the first message, or after the board's clock was re-set
             return None
         delta_s = interval_us * 1e-6
@@ -568,6 +585,12 @@ class LinkRobot:
         if self._pending_dt_s + 0.5 * delta_s < self._dt_s:
             return None
         return self._step()
+
+    def _host_closes_the_loop(self) -> bool:
+        """The host's controller is in the loop: a lost message is a sample it
+        went without (with duties given, or the board controlling, the
+        counts and their time stay exact, and nothing waited on them)."""
+        return not self.board_control and self._command is not None and self._command.mode != "pwm"
 
     def _step(self) -> dict[str, float]:
         dt_s, self._pending_dt_s = self._pending_dt_s, 0.0
@@ -586,6 +609,9 @@ class LinkRobot:
         else:
             duty_left, duty_right = float(out.duty_left), float(out.duty_right)
             self.link.send("MBOT_MOTOR_PWM_CMD", {"utime": self.link.utime(), "pwm": [duty_left, duty_right, 0.0]})
+            if (duty_left, duty_right) != self._duties_sent:
+                self._duties_sent = (duty_left, duty_right)
+                self._duty_change = ((duty_left, duty_right), self._time_s + dt_s)
             if self.latencies_s is not None:
                 self.latencies_s.append(time.monotonic() - self.link.read_at_s)
         self._time_s += dt_s
