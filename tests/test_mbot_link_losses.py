@@ -184,3 +184,45 @@ def test_board_control_pwm_commands_are_in_each_wheels_own_sense():
     pwm = [fields["pwm"] for channel, fields in sent if channel == "MBOT_MOTOR_PWM_CMD"]
     assert pwm[0] == pytest.approx([0.3, -0.3, 0.0])
     assert truth["rim_left_m_s"] > 0.1 and truth["rim_right_m_s"] > 0.1
+
+
+class _UntimedLinkRobot(LinkRobot):
+    """A LinkRobot that does not report its duties' latency (as before issue 18)."""
+
+    duty_latency_s = property(lambda self: None, lambda self, value: None)
+
+
+def _identified_dead_times(lag_passes: int, robot_class=LinkRobot):
+    """identify() over the memq link, the board running 1 + lag_passes passes
+    for each host read: the host's duties reach the motors that much later."""
+    from botlab.tune.identify import identify
+
+    lc = lcm.LCM("memq://")
+    served = serve(lc, robot="mbot-105", seed=1)
+    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
+                pump=lambda: served.advance((1 + lag_passes) * PASS_S), encoder_timeout_s=5.0)
+    host.wait_for_board(3.0, "no board")
+    robot = robot_class(host, PROFILE, firmware_config(PROFILE))
+    try:
+        models = identify(robot, "link")
+    finally:
+        host.close()
+        served.close()
+    return {(w, d): models.model(w, d).dead_time_s for w in ("left", "right") for d in ("forward", "reverse")}
+
+
+def test_identification_times_the_step_from_the_board_so_the_links_latency_adds_no_dead_time():
+    """The tune's dead time over the link must not depend on how late the
+    host's duties arrive (a loaded machine: tests/test_tune_cli.py once measured
+    0.053 s against 0.049 s).  Here the lag is made, not suffered: 9 passes per
+    host read against 1, a latency of 10-30 ms of board time more.  The step is
+    timed from the board's report of driving the new duties, so the dead times
+    agree to within the report's granularity, a pass, and the sampling's phase
+    (measured: within 1.6 ms); the bound is 10 ms, half a control period.
+    Timed from the host's command instead (as before), the latency is in the
+    dead time: 0.035-0.037 s become 0.058-0.065 s, 21-29 ms more."""
+    prompt, late = _identified_dead_times(0), _identified_dead_times(8)
+    for key in prompt:
+        assert abs(late[key] - prompt[key]) < 0.010, key
+    untimed_prompt, untimed_late = _identified_dead_times(0, _UntimedLinkRobot), _identified_dead_times(8, _UntimedLinkRobot)
+    assert min(untimed_late[key] - untimed_prompt[key] for key in prompt) > 0.015

@@ -276,7 +276,11 @@ def test_identification_over_the_link_agrees_with_the_simulator(tmp_path, calibr
     over a pseudo-terminal, its clock at 5x), the tune in the simulator on the
     identified model.  The link's model agrees with the direct run's: gains
     within 2 %, time constants within 15 %; its dead time is longer by the
-    board's pass (4.5 ms) and the host's sampling, within 2 ticks."""
+    board's pass (4.5 ms) and the host's sampling, within 2 ticks.  Not by the
+    link's latency, which grows with the machine's load: the step is timed from
+    the board's report of driving it (LinkRobot.duty_latency_s; measured
+    0.027-0.033 s at load 2-7, latencies 4-27 ms; the latency's independence
+    is tested deterministically in tests/test_mbot_link_losses.py)."""
     import os
     import signal
 
