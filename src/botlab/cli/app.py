@@ -132,7 +132,10 @@ def _install_stop_handlers() -> None:
         # A thread of its own, not a timer signal (which any thread may take,
         # leaving the main one asleep), and started by _thread, not threading,
         # whose locks this handler may have interrupted the main thread holding.
-        _thread.start_new_thread(_give_up_after, (STOP_DEADLINE_S, status))
+        try:
+            _thread.start_new_thread(_give_up_after, (STOP_DEADLINE_S, status))
+        except RuntimeError:  # the interpreter is already shutting down: it ends anyway
+            pass
         raise (KeyboardInterrupt if signum == signal.SIGINT else _Stop)()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
