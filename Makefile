@@ -20,7 +20,11 @@ PYTHON_SOURCES := $(shell find src/botlab -name '*.py' -o -name '*.toml' -o -nam
 # `make run` needs neither GoogleTest nor Chromium nor a cross compiler.
 APT_INSTALL := tools/apt-install.sh
 PY_INCLUDE := $(shell $(PYTHON) -c "import sysconfig; print(sysconfig.get_paths()['include'])" 2>/dev/null)
-RUN_DEBS := cmake:cmake ninja-build:ninja g++:g++ python3-venv:py:ensurepip python3-dev:$(PY_INCLUDE)/Python.h
+# The lcm wheel's extension links the system's GLib (a clean bookworm root has none:
+# `make fresh-check`); probed where the dynamic linker finds it.
+GLIB_SO := $(or $(firstword $(filter %/libglib-2.0.so.0,$(shell /sbin/ldconfig -p 2>/dev/null))),/nonexistent/libglib-2.0.so.0)
+RUN_DEBS := cmake:cmake ninja-build:ninja g++:g++ python3-venv:py:ensurepip python3-dev:$(PY_INCLUDE)/Python.h \
+  libglib2.0-0:$(GLIB_SO)
 TEST_DEBS := libgtest-dev:/usr/include/gtest/gtest.h
 CHROMIUM_DEBS := chromium:/usr/bin/chromium
 ARM_DEBS := gcc-arm-none-eabi:arm-none-eabi-gcc libnewlib-arm-none-eabi:/usr/lib/arm-none-eabi/newlib/nano.specs

@@ -197,3 +197,17 @@ def test_fresh_check_refuses_without_root_and_touches_nothing(tmp_path):
     assert done.returncode == 1
     assert "needs root" in done.stderr
     assert not (repo / "build").exists()
+
+
+def test_make_run_installs_the_glib_that_the_lcm_wheel_links(box):
+    """The lcm wheel's extension is linked to the system's GLib (no copy inside the
+    wheel): on a clean bookworm root `make run` failed at `lcm-gen not found ...
+    libglib-2.0.so.0: cannot open shared object file` (make fresh-check)."""
+    import importlib.util
+    spec = importlib.util.find_spec("lcm")
+    extension = next(Path(spec.origin).parent.glob("_lcm*.so"))
+    linked = subprocess.run(["ldd", str(extension)], capture_output=True, text=True, timeout=60)
+    assert "libglib-2.0.so.0" in linked.stdout, linked.stdout
+    missing = box("system-deps", "GLIB_SO=/nonexistent/libglib-2.0.so.0", uid=0)
+    assert missing.returncode == 0, missing.stderr
+    assert "libglib2.0-0" in _installed(box.calls())
