@@ -226,3 +226,24 @@ def test_identification_times_the_step_from_the_board_so_the_links_latency_adds_
         assert abs(late[key] - prompt[key]) < 0.010, key
     untimed_prompt, untimed_late = _identified_dead_times(0, _UntimedLinkRobot), _identified_dead_times(8, _UntimedLinkRobot)
     assert min(untimed_late[key] - untimed_prompt[key] for key in prompt) > 0.015
+
+
+def test_a_board_that_stopped_the_motors_on_its_own_fails_the_run():
+    """The board's watchdog (no TIMESYNC for 1 s of its clock, a host that fell
+    behind a fast board) stops the motors; when TIMESYNC comes back the board
+    publishes again, motors at zero until the next command.  The host sees it
+    report zero duties against its own and fails the run, rather than measure
+    a robot that was stopped in the middle (a tune's gain 17 % off)."""
+    served, host, _ = _served()
+    robot = LinkRobot(host, PROFILE, firmware_config(PROFILE))
+    robot.command(DriveCommand.pwm(0.4, 0.4))
+    robot.advance(0.5)
+    host.send_timesync = False
+    served.advance(1.2)            # the host does not answer: the watchdog trips
+    assert served.board.timeouts == 1
+    host.send_timesync = True
+    host._sync(force=True)         # late, the host's TIMESYNC brings the board back up
+    with pytest.raises(LinkError, match=r"the board published nothing for 0\.\d\d s of its clock: its watchdog stopped the motors .*the robot was stopped"):
+        robot.advance(1.0)
+    host.close()
+    served.close()

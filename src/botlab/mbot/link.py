@@ -79,6 +79,9 @@ LOSS_FAIL_FRACTION = 0.25
 LOSS_FAIL_GAP_S = 0.1
 #: The fraction is judged once this many messages were sent (half a second at 220 Hz).
 LOSS_MIN_SAMPLE = 110
+#: A delta_time longer than this many periods: the board published nothing
+#: meanwhile (its loop's jitter is at most a quarter period either way).
+BOARD_SILENT_PERIODS = 3.0
 #: ENCODERS intervals kept for the board's nominal period (their median).
 PERIOD_WINDOW = 15
 #: Counts a wheel must make in two messages for its rate to time a loss (a
@@ -328,6 +331,10 @@ class Link:
             self._recent_deltas_us.append(delta)
             return None
         period_us = float(np.median(self._recent_deltas_us)) if self._recent_deltas_us else float(delta)
+        if delta > BOARD_SILENT_PERIODS * period_us:
+            # the board itself published nothing for that long: its watchdog had
+            # stopped it (or its loop stalled); the robot stood still meanwhile
+            fields["board_silent_s"] = delta * 1e-6
         excess_us = self._last_utime - previous - delta
         # a TIMESYNC sent may have set the board's clock back (by the host's
         # answer time) between the two: then excess_us is the lost time less
@@ -557,6 +564,7 @@ class LinkRobot:
         elif channel == "MBOT_MOTOR_PWM":
             pwm = fields.get("pwm", [0.0, 0.0, 0.0])
             self._board_duty = (float(pwm[0]), float(pwm[1]))
+            self._check_board_drives()
             if self._duty_change is not None and all(abs(a - b) <= DUTY_MATCH for a, b in
                                                      zip(self._board_duty, self._duty_change[0])):
                 # this pass drove the new duties: its time is its ENCODERS', received just before
@@ -572,6 +580,11 @@ class LinkRobot:
         # included: the counts are absolute, so the speed over a control period
         # is its counts over the whole time they took (Link._interval_us)
         interval_us = fields.get("interval_us")
+        if "board_silent_s" in fields and self._counts is not None:
+            raise LinkError(f"{self.link.name}: the board published nothing for {fields['board_silent_s']:.2f} s of "
+                            f"its clock: its watchdog stopped the motors ({BOARD_WATCHDOG_S:g} s of its clock after "
+                            f"the last TIMESYNC){self.link.silence_cause()}; the run's measurements are not the "
+                            f"robot's; the robot was stopped")
         self._counts = (fields["ticks"][0], fields["ticks"][1])
         if self._host_closes_the_loop():
             self._loop_losses.received += 1
@@ -585,6 +598,19 @@ class LinkRobot:
         if self._pending_dt_s + 0.5 * delta_s < self._dt_s:
             return None
         return self._step()
+
+    def _check_board_drives(self) -> None:
+        """Fails the run when the board reports zero duties although the host's
+        last duties, which it had reported driving, were not zero: the board
+        stopped the motors on its own (its watchdog: no TIMESYNC for 1 s of its
+        clock), so the run's measurements are not of the commanded robot."""
+        if self.board_control or self._duty_change is not None or self._duties_sent is None:
+            return
+        if all(abs(d) <= DUTY_MATCH for d in self._board_duty) and any(abs(d) > DUTY_MATCH
+                                                                        for d in self._duties_sent):
+            raise LinkError(f"{self.link.name}: the board stopped the motors on its own (its watchdog stops them "
+                            f"{BOARD_WATCHDOG_S:g} s of its clock after the last TIMESYNC){self.link.silence_cause()}; "
+                            f"the run's measurements are not the robot's; the robot was stopped")
 
     def _host_closes_the_loop(self) -> bool:
         """The host's controller is in the loop: a lost message is a sample it
