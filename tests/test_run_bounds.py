@@ -15,7 +15,7 @@ import pytest
 
 from botlab.cli import main
 from botlab.core.drive import DriveCommand
-from botlab.robot.plan import run_plan_stepwise
+from botlab.robot.plan import run_plan_per_tick
 from botlab.experiments.maneuvers import drive_distance, leg_time_limit_s, turn_angle
 from botlab.experiments.maze.world import parse_maze
 from botlab.robot.config import firmware_config
@@ -73,7 +73,7 @@ def test_a_run_within_its_flags_bounds_but_too_long_to_hold_is_refused(argv, cap
 
 
 def test_the_simulator_refuses_an_advance_it_cannot_log():
-    sim = Simulator("mbot-105")
+    sim = Simulator(load_profile("mbot-105"))
     row_bytes = 8 * len(LOG_COLUMNS)  # the simulator's own row: 52 columns
     longest = longest_run_s(50.0, row_bytes)
     with pytest.raises(ValueError, match="the simulated run"):
@@ -145,7 +145,7 @@ class _Stuck:
         return self._robot.advance(duration_s)
 
     def run_plan(self, steps):  # a robot with only command() and advance(): the plan tick by tick
-        return run_plan_stepwise(self, steps)
+        return run_plan_per_tick(self, steps)
 
 
 def test_umbmark_on_a_15_m_square_measures_the_true_e_d(tmp_path, capsys):

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from botlab.core.drive import DriveCommand
+from botlab.robot.profile import load_profile
 from botlab.sim import Schedule, Simulator
 
 MODE = "frame-advanced"
@@ -20,7 +21,7 @@ COUNT_M = 2 * math.pi * 0.042 / 1560  # nominal rim travel per count
 
 @pytest.fixture(scope="module")
 def sim() -> Simulator:
-    return Simulator("mbot-105", seed=3)
+    return Simulator(load_profile("mbot-105"), seed=3)
 
 
 def cruise(until_s: float = 6.0) -> Schedule:

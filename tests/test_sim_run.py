@@ -193,9 +193,9 @@ def test_a_frozen_gyro_repeats_its_value():
 
 def test_same_seed_same_bits_other_seed_other_noise():
     schedule = Schedule().hold(0.0, 5.0, DriveCommand.body("frame_advanced", 0.3, 0.4))
-    a = Simulator("mbot-26", seed=7).run(5.0, schedule)
-    b = Simulator("mbot-26", seed=7).run(5.0, schedule)
-    c = Simulator("mbot-26", seed=8).run(5.0, schedule)
+    a = Simulator(load_profile("mbot-26"), seed=7).run(5.0, schedule)
+    b = Simulator(load_profile("mbot-26"), seed=7).run(5.0, schedule)
+    c = Simulator(load_profile("mbot-26"), seed=8).run(5.0, schedule)
     assert a.data.tobytes() == b.data.tobytes()
     n = min(len(a), len(c))
     assert np.count_nonzero(a.gyro_z_rad_s[:n] != c.gyro_z_rad_s[:n]) > n // 2
@@ -204,8 +204,8 @@ def test_same_seed_same_bits_other_seed_other_noise():
 
 def test_incremental_advance_equals_one_run():
     cmd = DriveCommand.body("frame_advanced", 0.25, 0.3)
-    whole = Simulator("mbot-105", seed=3).run(2.0, Schedule().hold(0.0, 2.0, cmd))
-    sim = Simulator("mbot-105", seed=3)
+    whole = Simulator(load_profile("mbot-105"), seed=3).run(2.0, Schedule().hold(0.0, 2.0, cmd))
+    sim = Simulator(load_profile("mbot-105"), seed=3)
     parts = []
     for k in range(20):  # the host sends the command every 0.1 s
         sim.command(cmd)
@@ -232,7 +232,7 @@ def test_terrain_regions_and_events():
 
 
 def test_log_columns_and_csv_round_trip(tmp_path):
-    log = Simulator("mbot-105", seed=2).run(1.0, Schedule().hold(0.0, 1.0, DriveCommand.pwm(0.4, 0.4)))
+    log = Simulator(load_profile("mbot-105"), seed=2).run(1.0, Schedule().hold(0.0, 1.0, DriveCommand.pwm(0.4, 0.4)))
     for name in ("time_s", "x_m", "y_m", "heading_rad", "rim_left_m_s", "ground_right_m_s", "odo_x_m",
                  "measured_left_m_s", "duty_left", "count_left", "gyro_z_rad_s", "mode", "collisions"):
         assert name in LOG_COLUMNS
@@ -257,8 +257,8 @@ def test_cli_sim_writes_the_log(tmp_path, capsys):
 
 def test_mbot_26_rubs_sporadically_and_105_never():
     schedule = Schedule().hold(0.0, 30.0, DriveCommand.pwm(0.5, 0.5))
-    log26 = Simulator("mbot-26", seed=5).run(30.0, schedule)
-    log105 = Simulator("mbot-105", seed=5).run(30.0, schedule)
+    log26 = Simulator(load_profile("mbot-26"), seed=5).run(30.0, schedule)
+    log105 = Simulator(load_profile("mbot-105"), seed=5).run(30.0, schedule)
     rubbing = log26.rub_left_n > 0
     # left: episodes of ~0.4 s every ~4 s -> ~10 % of the time (3 episodes at least in 30 s)
     assert 0.02 < rubbing.mean() < 0.3
@@ -267,7 +267,7 @@ def test_mbot_26_rubs_sporadically_and_105_never():
 
 
 def test_the_battery_drains_over_a_run():
-    log = Simulator("mbot-105", seed=1).run(20.0, Schedule().hold(0.0, 20.0, DriveCommand.pwm(0.8, 0.8)))
+    log = Simulator(load_profile("mbot-105"), seed=1).run(20.0, Schedule().hold(0.0, 20.0, DriveCommand.pwm(0.8, 0.8)))
     assert log.battery_charge[-1] < log.battery_charge[0]
     # idle 0.8 A plus the motors for 20 s of a 6 Ah pack: at least 0.8 * 20 / 3600 / 6 = 7.4e-4
     assert log.battery_charge[0] - log.battery_charge[-1] > 7.4e-4

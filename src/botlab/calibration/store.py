@@ -30,7 +30,7 @@ from botlab.core.drive import DriveGains, LoopGains
 from botlab.core.wheel_calibration import WheelCalibrationConfig
 from botlab import _core
 from botlab.core.keys import Derived, Key, declared, row
-from botlab.robot.profile import DIRECTIONS, LINE, LINE_INTERCEPT, WHEELS, MotorLines, read_line
+from botlab.calibration.lines import DIRECTIONS, LINE, LINE_INTERCEPT, WHEELS, MotorLines, read_line
 from botlab.tomlkeys import ConfigFileError, Table, WrongFileKind, load_toml
 
 GAIN_LOOPS = ("left_wheel", "right_wheel", "forward", "turn")

@@ -15,6 +15,7 @@ rewrites or checks them between ``<!-- keys: module:NAME -->`` markers).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass, replace
@@ -167,3 +168,33 @@ def row(c_class: type, name: str) -> Field:
     """The C row `name` of a bound config class (params.field, re-exported
     for the key declarations)."""
     return params.field(c_class, name)
+
+
+def value_type(key: Key) -> type:
+    """The type of what `key.read` returns: an enum's or a text's spelling
+    is a str, a number is the row's int or float."""
+    return str if key.row.kind in ("enum", "text") else bool if key.row.kind == "bool" else key.row.type
+
+
+def key_dataclass(name: str, keys: dict[str, Key], module: str, doc: str, *,
+                  structs: tuple[tuple[str, Any], ...] = (), namespace: dict[str, Any] | None = None) -> type:
+    """The frozen dataclass of a file's keys, as config_dataclass makes one
+    from a C table: a field per Key (named by `keys`), of the type its reader
+    returns and with the Key's default (none where the Key is required or
+    derived).  `structs` are (name, type) fields that are whole C structs
+    (their own config_dataclass), not keys.  ``__keys__`` is the field-to-Key
+    map (tests/test_layers.py checks it against the fields)."""
+    spec: list[tuple[str, Any, Any]] = []
+    for field_name, key in keys.items():
+        default = key.default_value()
+        has_default = key.default is not REQUIRED and not isinstance(key.default, Derived)
+        spec.append((field_name, value_type(key), dataclasses.field(
+            **({"default": default} if has_default else {}), metadata={"key": key.path, "unit": key.row.unit})))
+    for field_name, field_type in structs:
+        spec.append((field_name, field_type, dataclasses.field(metadata={"struct": True})))
+    lines = [f"    {n}: {k.path} ({k.default_text}): {k.meaning}" for n, k in keys.items()]
+    body = {"__doc__": doc + "\n\nFields (from the keys):\n" + "\n".join(lines), "__keys__": dict(keys),
+            **(namespace or {})}
+    cls = dataclasses.make_dataclass(name, spec, frozen=True, kw_only=True, namespace=body)
+    cls.__module__ = module
+    return cls

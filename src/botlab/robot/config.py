@@ -13,7 +13,7 @@ from botlab.core.drive import DriveConfig, DriveGains, preset_gains
 from botlab.core.firmware import FirmwareConfig
 from botlab.core.gyro import GyrodometryConfig
 from botlab.core.odometry import EncoderConfig, OdometryConfig
-from botlab.robot.profile import RobotProfile
+from botlab.robot.description import RobotProfile
 
 
 def nominal_geometry(profile: RobotProfile, config_type: type = FirmwareConfig) -> dict[str, Any]:

@@ -29,7 +29,7 @@ import numpy as np
 from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
 from botlab.errors import RobotCapabilityError
-from botlab.robot.profile import RobotProfile
+from botlab.robot.description import RobotProfile
 
 if TYPE_CHECKING:
     from botlab.robot.plan import PlanRun

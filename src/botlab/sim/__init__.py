@@ -1,8 +1,9 @@
 """botlab.sim: the simulated MBot around the real core (sim/ in C).
 
     >>> from botlab.core.drive import DriveCommand
+    >>> from botlab.robot.profile import load_profile
     >>> from botlab.sim import Schedule, Simulator
-    >>> sim = Simulator("mbot-105", seed=1)
+    >>> sim = Simulator(load_profile("mbot-105"), seed=1)
     >>> log = sim.run(2.0, Schedule().hold(0.0, 2.0, DriveCommand.pwm(0.5, 0.5)))
     >>> 0.25 < float(log.rim_left_m_s[-1]) < 0.30
     True

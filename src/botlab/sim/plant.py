@@ -1,27 +1,23 @@
-"""The simulated robot's truth: the profile's ``[plant]`` table, read key by
-key with units in the names and the defaults of docs/simulator.md.
-
-Unknown keys in these tables are refused, like wrong types and values out of
-range: ``ConfigFileError: FILE: key 'plant.motor.tau_s': must be > 0, got 0``.
-"""
+"""The simulated robot's truth: every key of the profile's ``[plant]`` table,
+declared and read here (units in the names, the defaults of
+docs/simulator.md), and the ``PlantConfig`` made from those keys.  Unknown
+keys are refused like wrong types and values out of range:
+``ConfigFileError: FILE: key 'plant.motor.tau_s': must be > 0, got 0``."""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 
 from botlab import _core
+from botlab.calibration.lines import DIRECTIONS, LINE_INTERCEPT, LINE_SLOPE, WHEELS
 from botlab.core import params
 from botlab.core._convert import from_c
 from botlab.core.params import config_dataclass
-from botlab.core.keys import REQUIRED, ROW, Derived, Key, as_enum, declared, row
-from botlab.robot.profile import (ENCODER_RESOLUTION, GEAR_RATIO, LINE_INTERCEPT, LINE_SLOPE, PLANT_GEOMETRY,
-                                  RobotProfile, _within)
+from botlab.core.keys import REQUIRED, ROW, Derived, Key, as_enum, declared, key_dataclass, row
+from botlab.robot.description import (ENCODER_RESOLUTION, GEAR_RATIO, WHEEL_BASE_M, WHEEL_RADIUS_M, RobotProfile,
+                                      _within)
 from botlab.tomlkeys import Table
 from botlab.core.enums import IMU_FAULTS, TERRAINS  # in botlab's spelling (re-exported)
-
-WHEELS = ("left", "right")
-DIRECTIONS = ("forward", "reverse")
 
 
 # The parts of the truth: the C field tables of sim/include/botlab/*.h
@@ -38,35 +34,6 @@ DEFAULT_TERRAINS: dict[str, TerrainConfig] = {
     name: from_c(TerrainConfig, getattr(_core.SimConfigC(), name)) for name in TERRAINS}
 
 
-@dataclass(frozen=True)
-class PlantConfig:
-    """The profile's [plant] table as read: the simulator's truth beyond the
-    firmware's config.  Each value's default, range, unit and meaning are
-    those of the sim config's row of the same name (sim.h); read_plant
-    fills every field."""
-
-    left_wheel_radius_m: float
-    right_wheel_radius_m: float
-    wheel_base_m: float
-    left_motor: MotorConfig
-    right_motor: MotorConfig
-    left_encoder: EncoderTruth
-    right_encoder: EncoderTruth
-    mass_kg: float
-    drive_load_fraction: float
-    rim_mass_kg: float
-    physics_rate_hz: float
-    jitter_std_s: float
-    timer_resolution_s: float
-    initial_terrain: str
-    left_rub: RubConfig
-    right_rub: RubConfig
-    battery: BatteryConfig
-    imu: ImuConfig
-    imu_fault: str
-    terrains: dict[str, TerrainConfig]
-
-
 # The [plant] keys, each declared once (botlab.core.keys): the sim config row
 # it sets gives type, unit, range and default; a key adds the profile's own
 # rule only: the plausible range of an MBot-class robot where the row's is
@@ -74,6 +41,12 @@ class PlantConfig:
 # (docs/simulator.md) is made from PLANT_KEYS.
 _SIM, _MOTOR, _LINE, _ENC = _core.SimConfigC, _core.SimMotorConfigC, _core.SimMotorLineC, _core.SimEncoderConfigC
 _POLARITY = (1, -1)
+# What the simulated robot really is, beside the nominal geometry the firmware believes
+PLANT_GEOMETRY = {key.leaf: key for key in (
+    Key("plant.left_wheel_radius_m", row(_SIM, "left_wheel_radius_m"), REQUIRED, **_within(WHEEL_RADIUS_M)),
+    Key("plant.right_wheel_radius_m", row(_SIM, "right_wheel_radius_m"), REQUIRED, **_within(WHEEL_RADIUS_M)),
+    Key("plant.wheel_base_m", row(_SIM, "wheel_base_m"), REQUIRED, **_within(WHEEL_BASE_M)),
+)}
 TOP = {key.leaf: key for key in (
     Key("plant.mass_kg", row(_SIM, "mass_kg"), **_within((0.1, 10.0))),
     Key("plant.drive_load_fraction", row(_SIM, "drive_load_fraction"), minimum=0.1),
@@ -100,7 +73,8 @@ MOTOR = {key.leaf: key for key in (
 )}
 ENCODER = {key.leaf: key for key in (
     Key("plant.encoder.counts_per_rev", row(_ENC, "counts_per_rev"),
-        **_within((ENCODER_RESOLUTION[0] * GEAR_RATIO[0], ENCODER_RESOLUTION[1] * GEAR_RATIO[1])), default=Derived("`geometry.encoder_resolution` × `geometry.gear_ratio`")),
+        **_within((ENCODER_RESOLUTION[0] * GEAR_RATIO[0], ENCODER_RESOLUTION[1] * GEAR_RATIO[1])),
+        default=Derived("`geometry.encoder_resolution` × `geometry.gear_ratio`")),
     Key("plant.encoder.{left,right}_polarity", row(_ENC, "polarity"), Derived("`geometry.*_encoder_polarity`"),
         choices=_POLARITY),
     Key("plant.encoder.{left,right}_initial_count", row(_ENC, "initial_count"), minimum=0, maximum=0xFFFFFFFF),
@@ -136,6 +110,14 @@ IMU = _struct_keys("plant.imu", _core.SimImuConfigC, {  # a MEMS gyro, from a BM
 TERRAIN = _struct_keys("plant.terrain.{mat,sand,asphalt}", _core.SimTerrainC, {  # a floor's coefficients
     "rolling_resistance": (None, 1.0), "traction": (None, 2.0), "slip_stiffness": (None, 1000.0)},
     _TERRAIN_DEFAULT)
+# The profile's [plant] table as read: the simulator's truth beyond the
+# firmware's config, a field per scalar key and one per C struct read whole.
+PlantConfig = key_dataclass(
+    "PlantConfig", {**PLANT_GEOMETRY, **TOP, "imu_fault": IMU_FAULT}, __name__,
+    "The profile's [plant] table as read (botlab.sim.plant.read_plant fills every field).",
+    structs=(("left_motor", MotorConfig), ("right_motor", MotorConfig), ("left_encoder", EncoderTruth),
+             ("right_encoder", EncoderTruth), ("left_rub", RubConfig), ("right_rub", RubConfig),
+             ("battery", BatteryConfig), ("imu", ImuConfig), ("terrains", dict[str, TerrainConfig])))
 # docs/simulator.md's table
 PLANT_KEYS = (*PLANT_GEOMETRY.values(), *TOP.values(), *LINE.values(), *MOTOR.values(), *ENCODER.values(),
               *BATTERY.values(), *IMU.values(), IMU_FAULT, *RUB.values(), *TERRAIN.values())
@@ -246,6 +228,14 @@ def read_plant(profile: RobotProfile) -> PlantConfig:
     return result
 
 
+def with_truth(profile: RobotProfile) -> RobotProfile:
+    """The profile with its [plant] read (``profile.truth``), refused naming
+    the file and the key when invalid."""
+    loaded = dataclasses.replace(profile, truth=read_plant(profile))
+    _READ[id(loaded)] = (loaded, loaded.truth)
+    return loaded
+
+
 def _read_plant(profile: RobotProfile) -> PlantConfig:
     plant: Table = profile.plant
     plant.only({*PLANT_GEOMETRY, *TOP, *_TABLES})
@@ -271,5 +261,5 @@ def _read_plant(profile: RobotProfile) -> PlantConfig:
 
 __all__ = [
     "BatteryConfig", "DEFAULT_TERRAINS", "EncoderTruth", "IMU_FAULTS", "ImuConfig", "MotorConfig", "MotorLine",
-    "PLANT_KEYS", "PlantConfig", "RubConfig", "TERRAINS", "TerrainConfig", "read_plant",
+    "PLANT_GEOMETRY", "PLANT_KEYS", "PlantConfig", "RubConfig", "TERRAINS", "TerrainConfig", "read_plant", "with_truth",
 ]

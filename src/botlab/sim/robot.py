@@ -7,15 +7,13 @@ same, re-sending the current command every ``resend_s`` while it advances.
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
-from botlab.core._convert import to_c_cached
 from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
-from botlab.robot.profile import RobotProfile
-from botlab.robot.plan import (FOLLOW_TRACE_COLUMNS, KINDS, LEAD_TICKS, OUTCOMES, Follow, Hold, PlanRun, StepResult,
-                               Wait, check_plan, plan_duration_bound_s)
+from botlab.robot.description import RobotProfile
+from botlab.robot.plan import (Hold, PlanRun, Wait, c_steps, check_plan, plan_duration_bound_s, plan_run,
+                               trace_capacity)
 from botlab.robot.protocol import RobotFactory, Telemetry, check_run_fits
 from botlab.sim.plant import TERRAINS, PlantConfig
 from botlab.sim.log import LOG_COLUMNS
@@ -87,51 +85,24 @@ class SimRobot:
         return Telemetry({name: log[name] for name in log.columns})
 
     def run_plan(self, steps) -> PlanRun:
-        """The whole plan in the simulator's loop: one C call (sim_plan.h)."""
+        """The whole plan in the simulator's loop: one C call, the core's
+        runner at every control tick (plan.h, sim_plan.h)."""
         steps = check_plan(steps)
         dt_s = self.profile.dt_s
         check_run_fits(plan_duration_bound_s(steps, dt_s), self.profile.control_rate_hz, "the plan")
-        c_steps, trace_rows = [], 0
-        for step in steps:
-            c_steps.append(_c_step(step))
-            if isinstance(step, Follow):
-                trace_rows += int(math.ceil(step.timeout_s / dt_s)) + 2
-        data, results, trace, failed = self.sim._c.run_plan(c_steps, trace_rows)
-        log = Telemetry.of_rows(LOG_COLUMNS, data)
-        out = []
-        for step, (outcome, start_s, end_s, leg_start_s, reached_s, first_row, rows, progress) in zip(steps, results):
-            run = outcome != OUTCOMES.index("not_run")
-            out.append(StepResult(step, OUTCOMES[outcome], start_s if run else math.nan, end_s if run else math.nan,
-                                  leg_start_s if leg_start_s >= 0.0 else math.nan,
-                                  reached_s if reached_s >= 0.0 else None, float(progress),
-                                  slice(first_row, first_row + rows)))
-        executed = [s for s, r in zip(steps, out) if r.outcome != "not_run" and not isinstance(s, Wait)]
+        data, results, trace, failed = self.sim._c.run_plan(c_steps(steps), trace_capacity(steps, dt_s))
+        run = plan_run(steps, Telemetry.of_rows(LOG_COLUMNS, data), results, trace, failed)
+        executed = [s for s, r in zip(steps, run.steps) if r.outcome != "not_run" and not isinstance(s, Wait)]
         if executed:
             last = executed[-1]
             self._command = last.command if isinstance(last, Hold) else DriveCommand.body(last.mode, 0.0, 0.0)
-        return PlanRun(log, out, bool(failed), dict(zip(FOLLOW_TRACE_COLUMNS, trace.T)))
+        return run
 
     def reset_odometry(self) -> None:
         self.sim.reset_odometry(*self.sim.start)
 
     def set_terrain(self, terrain: str) -> None:
         self.sim.set_terrain(terrain)
-
-
-_KIND = {Hold: KINDS.index("hold"), Follow: KINDS.index("follow"), Wait: KINDS.index("wait")}
-_NO_COMMAND = DriveCommand.pwm(0.0, 0.0)  # a wait's: validated, never sent
-
-
-def _c_step(step) -> tuple:
-    """The binding's tuple of a plan step (bind_sim.cpp's run_plan)."""
-    if isinstance(step, (Hold, Wait)):
-        command = step.command if isinstance(step, Hold) else _NO_COMMAND
-        return (_KIND[type(step)], to_c_cached(command), float(step.duration_s), 0.0, 0, None, None)
-    stop = to_c_cached(DriveCommand.body(step.mode, 0.0, 0.0))
-    if isinstance(step, Follow):
-        return (_KIND[Follow], stop, float(step.timeout_s), float(step.settle_s), int(step.lead_ticks), None,
-                step.follower._c)
-    return (KINDS.index("maneuver"), stop, 0.0, float(step.settle_s), LEAD_TICKS, to_c_cached(step.maneuver()), None)
 
 
 def sim_robot_factory(profile: RobotProfile, **defaults) -> RobotFactory:

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from botlab import _core
 from botlab.core._convert import to_c_cached
 from botlab.core.drive import DriveCommand
+from botlab.calibration.lines import WHEELS  # a fault param of type wheel: 0, 1
 from botlab.names import parse_choice
 from botlab.sim.plant import IMU_FAULTS, TERRAINS
 
 
-WHEELS = ("left", "right")               # a fault param of type wheel: 0, 1
 STALL_WHEELS = ("left", "right", "both")  # of type wheels: the mask 1, 2, 3
 _EVENT_FIELDS = ("value", "amount", "duration_s")  # botlab_sim_event_t's, in a fault row's order
 

@@ -13,7 +13,7 @@ from botlab.core.params import config_dataclass
 from botlab.core.drive import DriveCommand
 from botlab.core.firmware import FirmwareConfig
 from botlab.robot.config import firmware_config
-from botlab.robot.profile import RobotProfile, load_profile
+from botlab.robot.description import RobotProfile
 from botlab.robot.protocol import check_run_fits
 from botlab.sim.log import LOG_COLUMNS, SimLog
 from botlab.sim.plant import IMU_FAULTS, TERRAINS, PlantConfig, read_plant
@@ -90,7 +90,7 @@ class Simulator:
     duration in one C call; ``command()`` / ``advance()`` drive it step by
     step from where it is.  Logs are SimLog (one row per control tick).
 
-    profile: a RobotProfile or a profile name/path.  firmware: the core's
+    profile: a loaded RobotProfile (botlab.robot.profile.load_profile).  firmware: the core's
     config (default: botlab.robot.config.firmware_config(profile,
     calibration, gains, heading_source)).  plant: the truth (default: the
     profile's [plant]).  maze: a botlab.experiments.maze.world.Maze for walls, and the start
@@ -100,11 +100,14 @@ class Simulator:
     frame.
     """
 
-    def __init__(self, profile: RobotProfile | str, seed: int = 1, *, calibration=None, gains=None,
+    def __init__(self, profile: RobotProfile, seed: int = 1, *, calibration=None, gains=None,
                  heading_source: str | None = None, firmware: FirmwareConfig | None = None,
                  plant: PlantConfig | None = None, maze=None, regions: Sequence[Region] = (),
                  start: tuple[float, float, float] | None = None, odometry_at_start: bool = True) -> None:
-        self.profile = profile if isinstance(profile, RobotProfile) else load_profile(profile)
+        if not isinstance(profile, RobotProfile):  # a name would need the loader, a layer above
+            raise TypeError(f"Simulator takes a loaded RobotProfile (botlab.robot.profile.load_profile), "
+                            f"got {profile!r}")
+        self.profile = profile
         self.plant = plant if plant is not None else read_plant(self.profile)
         self.firmware = firmware if firmware is not None else firmware_config(
             self.profile, calibration, gains=gains, heading_source=heading_source)
@@ -192,9 +195,9 @@ class Simulator:
         return SimLog(self._c.last_row())
 
 
-def run(profile: RobotProfile | str, duration_s: float, schedule: Schedule | Iterable = (), seed: int = 1,
+def run(profile: RobotProfile, duration_s: float, schedule: Schedule | Iterable = (), seed: int = 1,
         **kwargs) -> SimLog:
-    """One run: ``run("mbot-105", 10, Schedule().command(0, cmd), seed=3)``."""
+    """One run: ``run(load_profile("mbot-105"), 10, Schedule().command(0, cmd), seed=3)``."""
     if not isinstance(schedule, Schedule):
         built = Schedule()
         for t, cmd in schedule:

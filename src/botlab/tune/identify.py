@@ -32,11 +32,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from botlab.calibration.lines import DIRECTIONS, WHEELS
 from botlab.core.drive import DriveCommand
 from botlab.robot.protocol import Robot, Telemetry, count_delta, no_response, wheel_silent
 
-WHEELS = ("left", "right")
-DIRECTIONS = ("forward", "reverse")
 
 # The identification steps, in duty: from a level above every MBot's deadband
 # (about 0.1) to one below saturation, so the step sees the motor's line and

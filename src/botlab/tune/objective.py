@@ -56,8 +56,8 @@ from functools import lru_cache
 import numpy as np
 
 from botlab.core.drive import DriveCommand, DriveGains, LoopGains
-from botlab.experiments.step.run import REPORT_ANGULAR_STEPS, REPORT_LINEAR_STEPS
 from botlab.robot.config import firmware_config
+from botlab.robot.steps import REPORT_ANGULAR_STEPS, REPORT_LINEAR_STEPS
 from botlab.sim.log import SimLog
 from botlab.sim.schedule import Schedule
 from botlab.sim.simulator import Simulator

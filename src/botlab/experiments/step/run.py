@@ -23,15 +23,13 @@ from botlab.robot.config import firmware_config
 from botlab.robot.plan import Hold, Wait
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry, check_run_ticks
+from botlab.robot.steps import REPORT_ANGULAR_STEPS, REPORT_LINEAR_STEPS  # re-exported
 
 # CLI name -> (drive mode, gain preset)
 # Set-points beyond these are no step a small robot can answer (a typo such
 # as --vx 1e30): refused rather than reported as a response that never rose.
 MAX_STEP_V_M_S = 10.0
 MAX_STEP_W_RAD_S = 100.0
-# The report's set-points and durations.
-REPORT_LINEAR_STEPS = ((0.25, 2.0), (0.5, 2.0), (1.0, 1.0))
-REPORT_ANGULAR_STEPS = ((math.pi / 8, 2.0), (math.pi / 2, 2.0), (math.pi, 2.0))
 
 
 def check_controller(name: str) -> tuple[str, str]:

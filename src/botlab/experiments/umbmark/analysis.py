@@ -62,7 +62,7 @@ from botlab.tomlkeys import decode_utf8
 
 Direction = Literal["cw", "ccw"]
 Method = Literal["model", "borenstein"]
-DIRECTIONS: tuple[Direction, Direction] = ("cw", "ccw")
+TURN_DIRECTIONS: tuple[Direction, Direction] = ("cw", "ccw")
 
 #: Corrections outside this range are refused (issue 6: "say E_d outside 0.9-1.1").
 PLAUSIBLE_RANGE: tuple[float, float] = (0.9, 1.1)
@@ -180,7 +180,7 @@ def square_run(
     each true segment is an exact arc.  Wheel arcs are in units of the nominal
     radius times the wheel angle, so the nominal radius cancels.
     """
-    if direction not in DIRECTIONS:
+    if direction not in TURN_DIRECTIONS:
         raise ValueError(f"direction must be 'cw' or 'ccw', got {direction!r}")
     for name, value in (("side_m", side_m), ("wheel_base_m", wheel_base_m), ("e_d", e_d),
                         ("e_b", e_b), ("scale", scale), *asdict(factors).items()):
@@ -277,7 +277,7 @@ def _fit_model(target: FloatArray, side_m: float, wheel_base_m: float, start: tu
 
     def predict(params: FloatArray) -> FloatArray:
         e_d, e_b = float(params[0]), float(params[1])
-        return np.concatenate([model_return_error(d, side_m, wheel_base_m, e_d, e_b) for d in DIRECTIONS])
+        return np.concatenate([model_return_error(d, side_m, wheel_base_m, e_d, e_b) for d in TURN_DIRECTIONS])
 
     def cost(params: FloatArray) -> float:
         return float(np.sum((predict(params) - target) ** 2))
@@ -511,7 +511,7 @@ def read_measured_positions(path: str | PathLike[str], runs: int = 5) -> Measure
         if len(fields) != len(MEASURED_HEADER):
             raise ValueError(f"{where}: expected 4 fields direction,run,x_m,y_m, got {len(fields)}")
         direction = fields[0].lower()
-        if direction not in DIRECTIONS:
+        if direction not in TURN_DIRECTIONS:
             raise ValueError(f"{where}: direction must be cw or ccw, got {fields[0]!r}")
         try:
             run = int(fields[1])
@@ -535,7 +535,7 @@ def read_measured_positions(path: str | PathLike[str], runs: int = 5) -> Measure
     if not header_seen:
         raise ValueError(f"{file}: no header line {','.join(MEASURED_HEADER)}")
     arrays = {}
-    for direction in DIRECTIONS:
+    for direction in TURN_DIRECTIONS:
         seen = rows[direction]
         missing = [run for run in range(1, runs + 1) if run not in seen]
         if missing:
@@ -548,7 +548,7 @@ def read_measured_positions(path: str | PathLike[str], runs: int = 5) -> Measure
 
 
 __all__ = [
-    "DIRECTIONS",
+    "TURN_DIRECTIONS",
     "MEASURED_HEADER",
     "MISFIT_FLOOR_M",
     "MISFIT_RELATIVE",

@@ -48,8 +48,8 @@ from botlab.robot.config import firmware_config
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import RobotFactory, Telemetry
 
-DIRECTIONS = analysis.DIRECTIONS  # ("cw", "ccw")
 
+TURN_DIRECTIONS = analysis.TURN_DIRECTIONS  # ("cw", "ccw")
 Progress = Callable[[str, int, int], None]
 
 
@@ -79,7 +79,7 @@ class SquareTest:
 
     @property
     def errors_m(self) -> dict[str, np.ndarray]:
-        return {d: analysis.return_errors(self.true_end_m[d], self.odometry_end_m[d]) for d in DIRECTIONS}
+        return {d: analysis.return_errors(self.true_end_m[d], self.odometry_end_m[d]) for d in TURN_DIRECTIONS}
 
     @property
     def centroids_m(self) -> dict[str, tuple[float, float]]:
@@ -205,11 +205,11 @@ def square_test(factory: RobotFactory, profile: RobotProfile, calibration: Calib
                 progress_offset: int = 0, progress_total: int = 0, ask_end: AskEnd | None = None) -> SquareTest:
     """runs CW then runs CCW, each a fresh robot; true ends from `measured`,
     the truth, or (a robot without truth) asked for after each run."""
-    true_end: dict[str, list] = {d: [] for d in DIRECTIONS}
-    odometry_end: dict[str, list] = {d: [] for d in DIRECTIONS}
-    seeds: dict[str, list[int]] = {d: [] for d in DIRECTIONS}
+    true_end: dict[str, list] = {d: [] for d in TURN_DIRECTIONS}
+    odometry_end: dict[str, list] = {d: [] for d in TURN_DIRECTIONS}
+    seeds: dict[str, list[int]] = {d: [] for d in TURN_DIRECTIONS}
     asked = False
-    for k, (direction, run) in enumerate((d, i) for d in DIRECTIONS for i in range(runs)):
+    for k, (direction, run) in enumerate((d, i) for d in TURN_DIRECTIONS for i in range(runs)):
         if progress:
             progress(f"{direction.upper()} run {run + 1} of {runs}", progress_offset + k, progress_total)
         seed = first_seed + k
@@ -230,8 +230,8 @@ def square_test(factory: RobotFactory, profile: RobotProfile, calibration: Calib
         source = "measured"
     else:
         source = "measured" if asked else "truth"
-    return SquareTest(side_m, calibration.odometry, {d: np.array(true_end[d]) for d in DIRECTIONS},
-                      {d: np.array(odometry_end[d]) for d in DIRECTIONS}, source, seeds)
+    return SquareTest(side_m, calibration.odometry, {d: np.array(true_end[d]) for d in TURN_DIRECTIONS},
+                      {d: np.array(odometry_end[d]) for d in TURN_DIRECTIONS}, source, seeds)
 
 
 def arc_factor(result: analysis.UmbmarkResult, straight_m: float) -> float:
