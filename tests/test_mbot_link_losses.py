@@ -247,3 +247,32 @@ def test_a_board_that_stopped_the_motors_on_its_own_fails_the_run():
         robot.advance(1.0)
     host.close()
     served.close()
+
+
+def test_a_command_over_the_link_reports_its_losses_in_json(tmp_path):
+    """`botlab step --link serial:P --json` against `botlab serve`: the JSON
+    holds the `link` object (what was received and lost, and the bounds)."""
+    import json
+    import signal
+    import subprocess
+    import sys
+
+    port = tmp_path / "mbot_lcm"
+    board = subprocess.Popen([sys.executable, "-m", "botlab.cli", "serve", "--robot", "mbot-105", "--serial-link",
+                              str(port), "--rate", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert board.stderr.readline().strip() == f"serving mbot-105 on {port}"
+        host = subprocess.run([sys.executable, "-m", "botlab.cli", "step", "--controller", "open-loop", "--vx", "0.3",
+                               "--duration", "1", "--link", f"serial:{port}", "--json"],
+                              capture_output=True, text=True, timeout=120)
+    finally:
+        board.send_signal(signal.SIGTERM)
+        board.communicate(timeout=30)
+    assert host.returncode == 0, host.stderr
+    link = json.loads(host.stdout)["link"]
+    assert link["name"] == f"serial:{port}"
+    # the open-loop test drives 1 s forward and 1 s back, at 220 messages a second
+    assert link["frames_received"] + link["frames_lost"] > 400
+    assert link["loss_fraction"] == pytest.approx(link["frames_lost"] / (link["frames_received"] + link["frames_lost"]))
+    assert (link["warn_fraction"], link["fail_fraction"], link["fail_gap_s"]) == (LOSS_WARN_FRACTION,
+                                                                                  LOSS_FAIL_FRACTION, LOSS_FAIL_GAP_S)
