@@ -6,7 +6,7 @@ the plan run in C, the metrics), and the whole `botlab lab` under 5 s.
 
 "Before" is the code these replaced, run in the same process: the same
 experiments with the robot driven one control tick at a time from Python
-(``run_plan_stepwise`` on the simulator: what every experiment did before
+(``run_plan_per_tick`` on the simulator: what every experiment did before
 plans, and what a robot on the MBot link still does).  Each figure is the
 median of 5 repetitions of as many runs as fit in 0.5 s.
 
@@ -30,7 +30,7 @@ from botlab.experiments.maze.world import load_maze
 from botlab.experiments.square.run import run_square
 from botlab.experiments.step.run import run_step
 from botlab.experiments.umbmark.run import umbmark_calibration
-from botlab.robot.plan import run_plan_stepwise
+from botlab.robot.plan import run_plan_per_tick
 from botlab.robot.profile import load_profile
 from botlab.sim.robot import SimRobot, sim_robot_factory
 
@@ -42,7 +42,7 @@ class StepwiseSimRobot(SimRobot):
     """The simulator driven tick by tick from Python (the code before plans)."""
 
     def run_plan(self, steps):
-        return run_plan_stepwise(self, steps)
+        return run_plan_per_tick(self, steps)
 
 
 def stepwise_factory(profile, **defaults):

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from botlab.robot.plan import run_plan_stepwise
+from botlab.robot.plan import run_plan_per_tick
 from botlab.cli import main
 from botlab.core.path_follower import PathFollower, preset
 from botlab.experiments.calibrate.run import run_calibration
@@ -197,7 +197,7 @@ class JumpingOdometry:
         self._robot.reset_odometry()
 
     def run_plan(self, steps):  # the jump sits between robot and host: the plan tick by tick
-        return run_plan_stepwise(self, steps)
+        return run_plan_per_tick(self, steps)
 
 
 @pytest.mark.parametrize("jump_m", [0.3, math.nan])

@@ -1,7 +1,9 @@
-"""Plans (botlab.robot.plan): the simulator runs a whole plan in one C call
-(sim_plan.h); any other robot runs it tick by tick (run_plan_stepwise).
-The second method checks the first: on a robot that advances one control
-tick at a time, the stepwise loop must log exactly what the C loop logs."""
+"""Plans (botlab.robot.plan): one runner, the core's (plan.h), in two loops.
+The simulator steps it inside its own C loop (one call, sim_plan.h); any
+other robot is driven by the host's per-tick loop (run_plan_per_tick),
+which steps the same runner through the bindings.  On a robot that
+advances one control tick at a time the two loops must log exactly the
+same thing, and a loop that is one tick off must not."""
 
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from botlab.core.path_follower import PathFollower, preset
 from botlab.experiments.maneuvers import drive_distance
 from botlab.robot.config import firmware_config
 from botlab.robot.plan import (KINDS, OUTCOMES, Drive, Follow, Hold, Turn, Wait, plan_duration_bound_s,
-                               run_plan_stepwise)
+                               run_plan_per_tick)
 from botlab.robot.profile import load_profile
 from botlab.robot.protocol import Telemetry
 from botlab.sim.robot import SimRobot
@@ -71,26 +73,32 @@ class TickRobot:
         return Telemetry.of_rows(sim.last.columns, data)
 
     def run_plan(self, steps):
-        return run_plan_stepwise(self, steps)
+        return run_plan_per_tick(self, steps)
 
 
 def _follower():
     return PathFollower(preset("pure_pursuit", "slow"), [(0.6, 0.0, 0.0), (1.0, 0.5, 0.0)])
 
 
-def _plan():
+def _plan(follow_lead_ticks=1):
     mode = "frame-advanced"
     return [Wait(0.1), Hold(DriveCommand.body(mode, 0.2, 0.3), 0.6), Drive(0.6, speed_m_s=0.3),
-            Turn(-math.pi / 3), Follow(_follower(), timeout_s=20.0), Hold(DriveCommand.body(mode, 0.0, 0.0), 0.2)]
+            Turn(-math.pi / 3), Follow(_follower(), timeout_s=20.0, lead_ticks=follow_lead_ticks),
+            Hold(DriveCommand.body(mode, 0.0, 0.0), 0.2)]
 
 
 def test_the_tables_are_the_cores():
-    assert OUTCOMES == tuple(name.lower() for name in _core.SimPlanOutcome.__members__)
-    assert KINDS == tuple(name.lower() for name in _core.SimPlanKind.__members__)
+    assert OUTCOMES == tuple(name.lower() for name in _core.PlanOutcome.__members__)
+    assert KINDS == tuple(name.lower() for name in _core.PlanKind.__members__)
+
+
+def test_every_kind_of_step_is_in_the_plan_the_loops_compare():
+    kinds = {type(step) for step in _plan()}
+    assert kinds == {Wait, Hold, Drive, Turn, Follow}
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_the_c_loop_logs_exactly_what_the_stepwise_loop_logs(mbot105, seed):
+def test_the_sim_loop_and_the_host_loop_log_the_same_through_the_one_runner(mbot105, seed):
     plan = _plan()
     fast = _robot(mbot105, seed).run_plan(plan)
     slow = TickRobot(_robot(mbot105, seed)).run_plan(plan)
@@ -110,6 +118,20 @@ def test_the_c_loop_logs_exactly_what_the_stepwise_loop_logs(mbot105, seed):
             assert a.leg_start_s == b.leg_start_s
     for name in ("time_s", "v_m_s", "w_rad_s", "cross_track_m", "status"):
         np.testing.assert_array_equal(fast.follow_trace[name], slow.follow_trace[name], err_msg=name)
+
+
+def test_a_host_loop_one_tick_off_does_not_log_the_same(mbot105):
+    """The comparison above can see a one-tick shift: the host loop with the
+    path leg's lead one tick longer logs another run."""
+    fast = _robot(mbot105, 1).run_plan(_plan())
+    shifted = TickRobot(_robot(mbot105, 1)).run_plan(_plan(follow_lead_ticks=2))
+    a, b = fast.steps[4], shifted.steps[4]
+    assert [r.rows for r in fast.steps[:4]] == [r.rows for r in shifted.steps[:4]]  # the same up to the path
+    assert a.leg_start_s == fast.telemetry.time_s[a.rows.start]
+    assert b.leg_start_s == shifted.telemetry.time_s[b.rows.start + 1]  # one tick later
+    n = min(len(fast.telemetry), len(shifted.telemetry))
+    for name in ("odo_x_m", "v_target_m_s"):
+        assert not np.array_equal(fast.telemetry.columns[name][:n], shifted.telemetry.columns[name][:n]), name
 
 
 def test_the_legs_end_within_their_tolerances(mbot105):

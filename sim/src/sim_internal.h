@@ -45,10 +45,11 @@ bool botlab_sim_faults_general(const botlab_sim_t *sim);
 /* Every fault's state back to none. */
 void botlab_sim_faults_reset(botlab_sim_t *sim);
 
-/* sim_plan.c: the plan's host step after the tick at t_s, whose row (the
- * sim's last_row) is row_index of the call's log; start enters its first step. */
-void botlab_sim_plan_tick(botlab_sim_t *sim, double t_s, uint32_t row_index);
-void botlab_sim_plan_start(botlab_sim_t *sim, botlab_sim_plan_t *plan);
+/* sim_plan.c: the plan's host step after the tick at t_s, on the sim's
+ * last_row; start enters its first step (ERR_PERIOD: not at the sim's
+ * control period; ERR_RANGE: already started). */
+void botlab_sim_plan_tick(botlab_sim_t *sim, double t_s);
+botlab_status_t botlab_sim_plan_start(botlab_sim_t *sim, botlab_plan_t *plan);
 
 /* sim_kernel.c */
 /* The terrain under each wheel from the regions (or the base terrain). */

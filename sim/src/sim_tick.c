@@ -102,7 +102,7 @@ static void tick_into(botlab_sim_t *sim, double t_s, sim_log_sink_t *sink)
             sink->overflow = true;
         }
         if (sim->plan != NULL) {
-            botlab_sim_plan_tick(sim, t_s, sink->written - 1u);
+            botlab_sim_plan_tick(sim, t_s);
         }
     }
 }
@@ -231,7 +231,7 @@ botlab_status_t botlab_sim_run(botlab_sim_t *sim, const botlab_sim_event_t *even
     return botlab_sim_advance(sim, duration_s, log, capacity, rows);
 }
 
-botlab_status_t botlab_sim_run_plan(botlab_sim_t *sim, botlab_sim_plan_t *plan, botlab_sim_log_row_t *log,
+botlab_status_t botlab_sim_run_plan(botlab_sim_t *sim, botlab_plan_t *plan, botlab_sim_log_row_t *log,
                                     uint32_t capacity, uint32_t *rows)
 {
     botlab_status_t st;
@@ -241,8 +241,11 @@ botlab_status_t botlab_sim_run_plan(botlab_sim_t *sim, botlab_sim_plan_t *plan, 
     if (sim == NULL || plan == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    botlab_sim_plan_start(sim, plan);
-    st = botlab_sim_advance(sim, botlab_sim_plan_max_duration_s(plan, sim->period_s), log, capacity, rows);
+    st = botlab_sim_plan_start(sim, plan);
+    if (st != BOTLAB_OK) {
+        return st;
+    }
+    st = botlab_sim_advance(sim, botlab_plan_max_duration_s(plan), log, capacity, rows);
     sim->plan = NULL;
     return st;
 }

@@ -1,5 +1,5 @@
-// The plan (sim/include/botlab/sim_plan.h): a host program at the control
-// ticks.  Expected values: a schedule run of the same commands (a second
+// The plan in the simulator's loop (sim_plan.h: the core's runner, plan.h,
+// at the sim's control ticks); the sequencer alone is core/tests/test_plan.cpp.  Expected values: a schedule run of the same commands (a second
 // method), the maneuver's tolerance and the follower's goal tolerance, the
 // tick grid of the fixture (no jitter: ticks at k * 20 ms).
 #include <gtest/gtest.h>
@@ -16,22 +16,22 @@ namespace {
 
 constexpr double kT = 0.02;  // the fixture's control period
 
-botlab_sim_plan_step_t hold(const botlab_drive_command_t &c, double duration_s)
+botlab_plan_step_t hold(const botlab_drive_command_t &c, double duration_s)
 {
-    botlab_sim_plan_step_t s;
+    botlab_plan_step_t s;
     std::memset(&s, 0, sizeof(s));
-    s.kind = BOTLAB_SIM_PLAN_HOLD;
+    s.kind = BOTLAB_PLAN_HOLD;
     s.command = c;
     s.duration_s = duration_s;
     return s;
 }
 
-botlab_sim_plan_step_t leg(botlab_maneuver_kind_t kind, float amount, float top, float floor, float gain,
+botlab_plan_step_t leg(botlab_maneuver_kind_t kind, float amount, float top, float floor, float gain,
                            float tolerance, float limit_s)
 {
-    botlab_sim_plan_step_t s;
+    botlab_plan_step_t s;
     std::memset(&s, 0, sizeof(s));
-    s.kind = BOTLAB_SIM_PLAN_MANEUVER;
+    s.kind = BOTLAB_PLAN_MANEUVER;
     s.command = fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0, 0.0);
     s.settle_s = 0.5;
     s.lead_ticks = 2;
@@ -46,11 +46,11 @@ botlab_sim_plan_step_t leg(botlab_maneuver_kind_t kind, float amount, float top,
     return s;
 }
 
-botlab_sim_plan_step_t follow(botlab_path_follower_t *follower, double timeout_s, double settle_s)
+botlab_plan_step_t follow(botlab_path_follower_t *follower, double timeout_s, double settle_s)
 {
-    botlab_sim_plan_step_t s;
+    botlab_plan_step_t s;
     std::memset(&s, 0, sizeof(s));
-    s.kind = BOTLAB_SIM_PLAN_FOLLOW;
+    s.kind = BOTLAB_PLAN_FOLLOW;
     s.command = fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0, 0.0);
     s.duration_s = timeout_s;
     s.settle_s = settle_s;
@@ -59,7 +59,7 @@ botlab_sim_plan_step_t follow(botlab_path_follower_t *follower, double timeout_s
     return s;
 }
 
-botlab_sim_plan_step_t drive_leg(float distance_m)
+botlab_plan_step_t drive_leg(float distance_m)
 {
     return leg(BOTLAB_MANEUVER_DRIVE, distance_m, 0.25f, 0.03f, 2.0f, 0.002f, 15.0f);
 }
@@ -67,13 +67,13 @@ botlab_sim_plan_step_t drive_leg(float distance_m)
 struct PlanRun {
     std::unique_ptr<botlab_sim_t> sim{new botlab_sim_t()};
     std::vector<botlab_sim_log_row_t> rows;
-    std::vector<botlab_sim_plan_result_t> results;
-    std::vector<botlab_sim_follow_sample_t> trace;
-    botlab_sim_plan_t plan{};
+    std::vector<botlab_plan_result_t> results;
+    std::vector<botlab_plan_follow_sample_t> trace;
+    botlab_plan_t plan{};
     botlab_status_t status = BOTLAB_OK;
 };
 
-void run_plan(PlanRun &r, const botlab_sim_config_t &cfg, const std::vector<botlab_sim_plan_step_t> &steps,
+void run_plan(PlanRun &r, const botlab_sim_config_t &cfg, const std::vector<botlab_plan_step_t> &steps,
               const std::vector<botlab_sim_event_t> &events = {})
 {
     ASSERT_EQ(botlab_sim_init(r.sim.get(), &cfg), BOTLAB_OK);
@@ -83,9 +83,9 @@ void run_plan(PlanRun &r, const botlab_sim_config_t &cfg, const std::vector<botl
     }
     r.results.resize(steps.size());
     r.trace.resize(4000);
-    ASSERT_EQ(botlab_sim_plan_init(&r.plan, steps.data(), static_cast<uint32_t>(steps.size()), r.results.data(),
-                                   r.trace.data(), static_cast<uint32_t>(r.trace.size())), BOTLAB_OK);
-    const double bound_s = botlab_sim_plan_max_duration_s(&r.plan, kT);
+    ASSERT_EQ(botlab_plan_init(&r.plan, steps.data(), static_cast<uint32_t>(steps.size()), kT, r.results.data(),
+                               r.trace.data(), static_cast<uint32_t>(r.trace.size())), BOTLAB_OK);
+    const double bound_s = botlab_plan_max_duration_s(&r.plan);
     r.rows.resize(botlab_sim_max_rows(r.sim.get(), bound_s));
     uint32_t n = 0;
     r.status = botlab_sim_run_plan(r.sim.get(), &r.plan, r.rows.data(), static_cast<uint32_t>(r.rows.size()), &n);
@@ -116,8 +116,8 @@ TEST(SimPlan, HoldsLogExactlyWhatTheSameScheduleLogs)
 TEST(SimPlan, AWaitSendsNoNewCommandSoTheLastOneStands)
 {
     const auto a = fixture_pwm(0.3, 0.35);
-    botlab_sim_plan_step_t wait = hold(fixture_pwm(0.0, 0.0), 0.5);  // its own command is never sent
-    wait.kind = BOTLAB_SIM_PLAN_WAIT;
+    botlab_plan_step_t wait = hold(fixture_pwm(0.0, 0.0), 0.5);  // its own command is never sent
+    wait.kind = BOTLAB_PLAN_WAIT;
     PlanRun p;
     run_plan(p, fixture_config(), {wait, hold(a, 0.5), wait});
     ASSERT_EQ(p.rows.size(), 75u);
@@ -135,8 +135,8 @@ TEST(SimPlan, AWaitKeepsStreamingTheLastCommandPastTheFirmwaresTimeout)
 {
     auto cfg = fixture_config();
     cfg.firmware.drive.command_timeout_s = 0.2f;
-    botlab_sim_plan_step_t wait = hold(fixture_pwm(0.0, 0.0), 1.0);
-    wait.kind = BOTLAB_SIM_PLAN_WAIT;
+    botlab_plan_step_t wait = hold(fixture_pwm(0.0, 0.0), 1.0);
+    wait.kind = BOTLAB_PLAN_WAIT;
     PlanRun p;
     run_plan(p, cfg, {hold(fixture_pwm(0.3, 0.35), 0.1), wait});
     EXPECT_EQ(p.rows.back().timed_out, 0.0);
@@ -152,7 +152,7 @@ TEST(SimPlan, ADriveLegStopsWithinItsToleranceAndSettles)
     run_plan(p, fixture_config(), {drive_leg(1.0f)});
     ASSERT_EQ(p.status, BOTLAB_OK);
     const auto &r = p.results[0];
-    EXPECT_EQ(r.outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(r.outcome, BOTLAB_PLAN_COMPLETED);
     EXPECT_NEAR(r.leg_start_s, kT, 1e-9);  // the second tick of the lead
     EXPECT_GE(r.progress, 1.0f - 0.002f);
     // one tick at the floor speed past the tolerance at most, then the frame controller's stop
@@ -174,7 +174,7 @@ TEST(SimPlan, ATurnLegTurnsByItsAngle)
              {leg(BOTLAB_MANEUVER_TURN, static_cast<float>(-botlab_test::kPi / 2), 1.0f, 0.1f, 3.0f, 0.003f,
                   10.0f)});
     const auto &r = p.results[0];
-    EXPECT_EQ(r.outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(r.outcome, BOTLAB_PLAN_COMPLETED);
     EXPECT_LE(std::fabs(r.progress + botlab_test::kPi / 2), 0.003 + 1e-6);
     EXPECT_NEAR(p.rows.back().odo_heading_unwrapped_rad, -botlab_test::kPi / 2, 0.02);
 }
@@ -190,9 +190,9 @@ TEST(SimPlan, AStalledDriveTimesOutStopsTheRobotAndEndsThePlan)
     PlanRun p;
     run_plan(p, fixture_config(), {short_leg, drive_leg(0.5f)}, {stall});
     const auto &r = p.results[0];
-    EXPECT_EQ(r.outcome, BOTLAB_SIM_PLAN_TIMED_OUT);
+    EXPECT_EQ(r.outcome, BOTLAB_PLAN_TIMED_OUT);
     EXPECT_TRUE(p.plan.failed);
-    EXPECT_EQ(p.results[1].outcome, BOTLAB_SIM_PLAN_NOT_RUN);
+    EXPECT_EQ(p.results[1].outcome, BOTLAB_PLAN_NOT_RUN);
     EXPECT_LT(p.results[1].start_s, 0.0);
     // timed out at the first tick at or after the 2 s limit, then one stop tick
     EXPECT_NEAR(r.end_s - r.leg_start_s, 2.0 + kT, 1e-6);
@@ -205,8 +205,8 @@ TEST(SimPlan, AGiveUpTurnIsAResultAndThePlanGoesOn)
     t.maneuver.give_up = true;
     PlanRun p;
     run_plan(p, fixture_config(), {t, hold(fixture_pwm(0.0, 0.0), 0.1)});
-    EXPECT_EQ(p.results[0].outcome, BOTLAB_SIM_PLAN_GAVE_UP);
-    EXPECT_EQ(p.results[1].outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(p.results[0].outcome, BOTLAB_PLAN_GAVE_UP);
+    EXPECT_EQ(p.results[1].outcome, BOTLAB_PLAN_COMPLETED);
     EXPECT_FALSE(p.plan.failed);
 }
 
@@ -219,7 +219,7 @@ TEST(SimPlan, FollowReachesTheGoalAndTracesEveryTick)
     PlanRun p;
     run_plan(p, fixture_config(), {follow(&follower, 30.0, 0.5)});
     const auto &r = p.results[0];
-    EXPECT_EQ(r.outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(r.outcome, BOTLAB_PLAN_COMPLETED);
     ASSERT_GT(r.reached_s, 0.0);
     const auto &last = p.rows.back();
     EXPECT_LT(std::hypot(last.odo_x_m - 1.0, last.odo_y_m - 0.5), cfg.goal_tolerance_m + 0.01);
@@ -239,38 +239,13 @@ TEST(SimPlan, AFollowThatRunsOutOfTimeIsAResult)
     ASSERT_EQ(botlab_path_follower_init(&follower, &cfg, path, 1), BOTLAB_OK);
     PlanRun p;
     run_plan(p, fixture_config(), {follow(&follower, 2.0, 0.0), hold(fixture_pwm(0.0, 0.0), 0.1)});
-    EXPECT_EQ(p.results[0].outcome, BOTLAB_SIM_PLAN_TIMED_OUT);
+    EXPECT_EQ(p.results[0].outcome, BOTLAB_PLAN_TIMED_OUT);
     EXPECT_LT(p.results[0].reached_s, 0.0);
-    EXPECT_EQ(p.results[1].outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(p.results[1].outcome, BOTLAB_PLAN_COMPLETED);
     EXPECT_NEAR(p.results[0].end_s - p.results[0].leg_start_s, 2.0, 1e-6);
 }
 
-TEST(SimPlan, ValidationNamesTheStepAndField)
-{
-    std::vector<botlab_sim_plan_step_t> steps = {hold(fixture_pwm(0.1, 0.1), 1.0), drive_leg(-1.0f)};
-    botlab_field_path_t where{};
-    EXPECT_EQ(botlab_sim_plan_validate(steps.data(), 2, &where), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(where.path, "steps[1].maneuver.amount");
-    steps[1] = drive_leg(1.0f);
-    steps[1].lead_ticks = 0;
-    EXPECT_EQ(botlab_sim_plan_validate(steps.data(), 2, &where), BOTLAB_ERR_RANGE);
-    EXPECT_STREQ(where.path, "steps[1].lead_ticks");
-    steps[1].lead_ticks = 2;
-    steps[0].duration_s = std::nan("");
-    EXPECT_EQ(botlab_sim_plan_validate(steps.data(), 2, &where), BOTLAB_ERR_NONFINITE);
-    EXPECT_STREQ(where.path, "steps[0].duration_s");
-    steps[0] = hold(fixture_pwm(0.1, 0.1), 1.0);
-    steps[0].kind = BOTLAB_SIM_PLAN_FOLLOW;
-    steps[0].lead_ticks = 1;
-    EXPECT_EQ(botlab_sim_plan_validate(steps.data(), 2, &where), BOTLAB_ERR_NULL);
-    EXPECT_STREQ(where.path, "steps[0].follower");
-    steps[0].kind = 9;
-    EXPECT_EQ(botlab_sim_plan_validate(steps.data(), 2, &where), BOTLAB_ERR_MODE);
-    EXPECT_STREQ(where.path, "steps[0].kind");
-    EXPECT_EQ(botlab_sim_plan_validate(nullptr, 1, &where), BOTLAB_ERR_NULL);
-    botlab_sim_plan_t plan{};
-    EXPECT_EQ(botlab_sim_plan_init(&plan, steps.data(), 2, nullptr, nullptr, 0), BOTLAB_ERR_NULL);
-}
+// The validation and the duration bound are the runner's: core/tests/test_plan.cpp.
 
 TEST(SimPlan, AnEmptyPlanRunsNoTime)
 {
@@ -304,7 +279,7 @@ TEST(SimPlan, ASettleStreamsTheStopSoTheFirmwareNeverTimesOut)
     d.settle_s = 1.0;  // five timeouts long
     PlanRun p;
     run_plan(p, cfg, {d});
-    ASSERT_EQ(p.results[0].outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    ASSERT_EQ(p.results[0].outcome, BOTLAB_PLAN_COMPLETED);
     EXPECT_EQ(p.rows.back().timed_out, 0.0);
     EXPECT_EQ(p.rows.back().v_target_m_s, 0.0);
 }
@@ -319,23 +294,8 @@ TEST(SimPlan, AFollowOnABadPoseIsAbortedAndThePlanGoesOn)
     ASSERT_EQ(botlab_path_follower_init(&follower, &cfg, path, 1), BOTLAB_OK);
     PlanRun p;
     run_plan(p, fixture_config(), {follow(&follower, 20.0, 0.0), hold(fixture_pwm(0.0, 0.0), 0.1)});
-    EXPECT_EQ(p.results[0].outcome, BOTLAB_SIM_PLAN_ABORTED);
+    EXPECT_EQ(p.results[0].outcome, BOTLAB_PLAN_ABORTED);
     EXPECT_LT(p.results[0].reached_s, 0.0);
-    EXPECT_EQ(p.results[1].outcome, BOTLAB_SIM_PLAN_COMPLETED);
+    EXPECT_EQ(p.results[1].outcome, BOTLAB_PLAN_COMPLETED);
     EXPECT_LT(p.results[0].end_s - p.results[0].leg_start_s, 5.0);
-}
-
-TEST(SimPlan, TheDurationBoundIsEachStepsLongestTimePlusATick)
-{
-    // closed form (sim_plan.h): a hold its duration; a leg its lead ticks, two more,
-    // its time limit and its settle; every step one tick more
-    auto d = leg(BOTLAB_MANEUVER_DRIVE, 1.0f, 0.25f, 0.03f, 2.0f, 0.002f, 4.0f);
-    d.lead_ticks = 3;
-    d.settle_s = 0.5;
-    std::vector<botlab_sim_plan_step_t> steps = {hold(fixture_pwm(0.1, 0.1), 1.5), d};
-    std::vector<botlab_sim_plan_result_t> results(steps.size());
-    botlab_sim_plan_t plan{};
-    ASSERT_EQ(botlab_sim_plan_init(&plan, steps.data(), 2, results.data(), nullptr, 0), BOTLAB_OK);
-    const double expected_s = (1.5 + kT) + ((3 + 2) * kT + 4.0 + 0.5 + kT);
-    EXPECT_NEAR(botlab_sim_plan_max_duration_s(&plan, kT), expected_s, 1e-12);
 }

@@ -235,7 +235,7 @@ typedef struct {
     botlab_sim_fault_state_t fault[BOTLAB_SIM_EVENT_KIND_COUNT];
     double supply_v;               /* what the motors see until the next tick */
     int32_t held_mask;             /* wheels the plant holds still (1 left, 2 right): a fault's doing */
-    botlab_sim_plan_t *plan;       /* while botlab_sim_run_plan runs; else NULL */
+    botlab_plan_t *plan;           /* while botlab_sim_run_plan runs; else NULL */
 } botlab_sim_t;
 
 /* The table's defaults, the terrains' own (mat, sand, asphalt), no
@@ -293,13 +293,14 @@ botlab_status_t botlab_sim_run(botlab_sim_t *sim, const botlab_sim_event_t *even
                                double duration_s, botlab_sim_log_row_t *log, uint32_t capacity,
                                uint32_t *rows);
 
-/* Runs the plan (sim_plan.h; initialised, caller-owned) from now, on the
- * pending schedule, until it is done or failed, at most
- * botlab_sim_plan_max_duration_s; logs as advance.  The run ends at the
+/* Runs the plan (plan.h, sim_plan.h; initialised at the sim's control
+ * period, not started, caller-owned) from now, on the pending schedule,
+ * until it is done or failed, at most botlab_plan_max_duration_s; logs as
+ * advance (the plan's rows are the log's).  The run ends at the
  * physics step of the plan's last tick.  A plan that has not finished in
  * its bound (it cannot happen for a valid plan) leaves its remaining steps
  * NOT_RUN. */
-botlab_status_t botlab_sim_run_plan(botlab_sim_t *sim, botlab_sim_plan_t *plan, botlab_sim_log_row_t *log,
+botlab_status_t botlab_sim_run_plan(botlab_sim_t *sim, botlab_plan_t *plan, botlab_sim_log_row_t *log,
                                     uint32_t capacity, uint32_t *rows);
 double botlab_sim_time_s(const botlab_sim_t *sim);
 /* The row of the last control tick (all zero before the first). */

@@ -32,9 +32,6 @@ using WallArray = nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::devi
 using EventTuple = std::tuple<double, int32_t, int32_t, std::optional<botlab_drive_command_t>, double, double>;
 // (x_min, y_min, x_max, y_max, terrain)
 using RegionTuple = std::tuple<double, double, double, double, int32_t>;
-// a plan step: kind, command, duration_s, settle_s, lead_ticks, maneuver, follower (PathFollowerC or None)
-using PlanStepTuple = std::tuple<int32_t, botlab_drive_command_t, double, double, uint32_t,
-                                 std::optional<botlab_maneuver_config_t>, nb::object>;
 
 LogArray make_log(const std::vector<botlab_sim_log_row_t> &rows, size_t n)
 {
@@ -133,31 +130,15 @@ struct Sim {
     // w_rad_s, cross_track_m, status) of the FOLLOW ticks.
     nb::tuple run_plan(const std::vector<PlanStepTuple> &list, uint32_t trace_capacity)
     {
-        std::vector<botlab_sim_plan_step_t> steps(list.size());
-        std::vector<nb::object> followers;  // alive while the plan runs
-        for (size_t i = 0; i < list.size(); ++i) {
-            botlab_sim_plan_step_t &s = steps[i];
-            std::memset(&s, 0, sizeof(s));
-            s.kind = std::get<0>(list[i]);
-            s.command = std::get<1>(list[i]);
-            s.duration_s = std::get<2>(list[i]);
-            s.settle_s = std::get<3>(list[i]);
-            s.lead_ticks = std::get<4>(list[i]);
-            s.maneuver = std::get<5>(list[i]).value_or(botlab_maneuver_default_config());
-            if (!std::get<6>(list[i]).is_none()) {
-                followers.push_back(std::get<6>(list[i]));
-                s.follower = path_follower_state(followers.back());
-            }
-        }
-        botlab_field_path_t where{};
-        botlab_check(botlab_sim_plan_validate(steps.data(), static_cast<uint32_t>(steps.size()), &where), "Plan",
-                     where.path);
-        std::vector<botlab_sim_plan_result_t> results(steps.size());
-        std::vector<botlab_sim_follow_sample_t> trace(trace_capacity);
-        botlab_sim_plan_t plan{};
-        botlab_check(botlab_sim_plan_init(&plan, steps.data(), static_cast<uint32_t>(steps.size()), results.data(),
-                                          trace.data(), trace_capacity), "Plan", nullptr);
-        const uint32_t capacity = botlab_sim_max_rows(state.get(), botlab_sim_plan_max_duration_s(&plan, state->period_s));
+        PlanSteps steps;
+        plan_steps(list, steps);  // the link host's conversion too (bind_plan.cpp)
+        std::vector<botlab_plan_result_t> results(steps.steps.size());
+        std::vector<botlab_plan_follow_sample_t> trace(trace_capacity);
+        botlab_plan_t plan{};
+        botlab_check(botlab_plan_init(&plan, steps.steps.data(), static_cast<uint32_t>(steps.steps.size()),
+                                      state->period_s, results.data(), trace.data(), trace_capacity),
+                     "Plan", nullptr);
+        const uint32_t capacity = botlab_sim_max_rows(state.get(), botlab_plan_max_duration_s(&plan));
         std::unique_ptr<botlab_sim_log_row_t[]> rows_buf(new botlab_sim_log_row_t[capacity > 0 ? capacity : 1]);
         uint32_t rows = 0;
         botlab_status_t st;
@@ -166,20 +147,7 @@ struct Sim {
             st = botlab_sim_run_plan(state.get(), &plan, rows_buf.get(), capacity, &rows);
         }
         botlab_check(st, "Sim.run_plan", nullptr);
-        nb::list out;
-        for (const botlab_sim_plan_result_t &r : results) {
-            out.append(nb::make_tuple(r.outcome, r.start_s, r.end_s, r.leg_start_s, r.reached_s, r.first_row, r.rows,
-                                      r.progress));
-        }
-        double *trace_data = new double[plan.trace_rows * 5 + 1];
-        for (uint32_t k = 0; k < plan.trace_rows; ++k) {
-            const botlab_sim_follow_sample_t &f = trace[k];
-            const double row[5] = {f.time_s, f.v_m_s, f.w_rad_s, f.cross_track_m, static_cast<double>(f.status)};
-            std::memcpy(trace_data + 5 * k, row, sizeof(row));
-        }
-        nb::capsule trace_owner(trace_data, [](void *p) noexcept { delete[] reinterpret_cast<double *>(p); });
-        return nb::make_tuple(log_array(std::move(rows_buf), rows), out,
-                              LogArray(trace_data, {static_cast<size_t>(plan.trace_rows), size_t{5}}, trace_owner),
+        return nb::make_tuple(log_array(std::move(rows_buf), rows), plan_results(plan), plan_trace(plan),
                               plan.failed);
     }
 
@@ -249,10 +217,6 @@ void bind_configs(nb::module_ &m)
     BOTLAB_BIND_ENUM(m, botlab_sim_imu_fault_t, "SimImuFault", "faults of the sim's IMU", BOTLAB_SIM_IMU_FAULT_VALUES);
     BOTLAB_BIND_ENUM(m, botlab_sim_event_kind_t, "SimEventKind", "kinds of scheduled sim events",
                      BOTLAB_SIM_EVENT_KIND_VALUES);
-    BOTLAB_BIND_ENUM(m, botlab_sim_plan_kind_t, "SimPlanKind", "kinds of plan steps (sim_plan.h)",
-                     BOTLAB_SIM_PLAN_KIND_VALUES);
-    BOTLAB_BIND_ENUM(m, botlab_sim_plan_outcome_t, "SimPlanOutcome", "how a plan step ended (sim_plan.h)",
-                     BOTLAB_SIM_PLAN_OUTCOME_VALUES);
 
     auto line = params_bind::config_class<botlab_sim_motor_line_t>(
         m, "SimMotorLineC", botlab_sim_motor_line_default_config, "a calibration line, duty = slope v + intercept");

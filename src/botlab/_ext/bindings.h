@@ -3,12 +3,16 @@
 
 #include <nanobind/nanobind.h>
 #include <new>
+#include <optional>
 #include <string>
+#include <tuple>
 #include <type_traits>
+#include <vector>
 
 extern "C" {
 #include "botlab/params.h"
 #include "botlab/path_follower.h"
+#include "botlab/plan.h"
 #include "botlab/status.h"
 }
 
@@ -23,11 +27,27 @@ void bind_firmware(nb::module_ &m);
 void bind_gyro(nb::module_ &m);
 void bind_mbot(nb::module_ &m);
 void bind_path(nb::module_ &m);
+void bind_plan(nb::module_ &m);
 void bind_sim(nb::module_ &m);
 
 // The C state of a botlab._core.PathFollowerC (bind_path.cpp), which owns
 // it and its path: a plan step (bind_sim.cpp) drives it.
 botlab_path_follower_t *path_follower_state(nb::handle follower);
+
+// A plan step from Python (botlab.robot.plan.c_steps): kind, command,
+// duration_s, settle_s, lead_ticks, maneuver or None, PathFollowerC or None.
+using PlanStepTuple = std::tuple<int32_t, botlab_drive_command_t, double, double, uint32_t,
+                                 std::optional<botlab_maneuver_config_t>, nb::object>;
+// A plan's C steps and the followers they point into (kept alive with them).
+struct PlanSteps {
+    std::vector<botlab_plan_step_t> steps;
+    std::vector<nb::object> followers;
+};
+// bind_plan.cpp: the C steps of the tuples (ValueError "Plan.steps[i].field"
+// for a refused one); the results and trace of a plan as Python values.
+void plan_steps(const std::vector<PlanStepTuple> &list, PlanSteps &out);
+nb::list plan_results(const botlab_plan_t &plan);
+nb::object plan_trace(const botlab_plan_t &plan);
 
 // Raises ValueError("<what>.<field>: <reason>") for a non-OK status, so the
 // Python API names the field that C validation refused.

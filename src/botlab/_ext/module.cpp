@@ -9,6 +9,7 @@ NB_MODULE(_core, m)
     bind_gyro(m);
     bind_firmware(m); // after every module whose config it holds
     bind_path(m);
+    bind_plan(m); // after path's follower and maneuver config, which its steps hold
     bind_mbot(m);
 #ifdef BOTLAB_HAVE_SIM
     bind_sim(m);

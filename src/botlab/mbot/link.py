@@ -42,7 +42,7 @@ from botlab.core.drive import DriveCommand
 from botlab.core.firmware import Firmware, FirmwareConfig
 from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport, LinkClosed, Transport, open_serial
 from botlab.mbot.wheels import motor_polarity, to_link
-from botlab.robot.plan import run_plan_stepwise
+from botlab.robot.plan import run_plan_per_tick
 from botlab.robot.profile import RobotProfile
 from botlab.robot.protocol import ROBOT_COLUMNS, Telemetry, check_run_fits
 
@@ -553,8 +553,9 @@ class LinkRobot:
         return Telemetry({name: np.array([r[name] for r in rows], dtype=float) for name in ROBOT_COLUMNS})
 
     def run_plan(self, steps):
-        """The plan tick by tick over the link (botlab.robot.plan)."""
-        return run_plan_stepwise(self, steps)
+        """The plan tick by tick over the link: the core's runner (plan.h)
+        stepped on each tick's odometry (botlab.robot.plan.run_plan_per_tick)."""
+        return run_plan_per_tick(self, steps)
 
     def _on_message(self, channel: str, fields: dict) -> dict[str, float] | None:
         if channel == "MBOT_IMU":

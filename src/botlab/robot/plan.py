@@ -1,7 +1,7 @@
 """A host program as data: the plan a robot runs in one call.
 
 A plan is a list of steps, each what a host program on the MBot does tick by
-tick (sim/include/botlab/sim_plan.h has the exact rules):
+tick (core/include/botlab/plan.h, the core's plan runner, has the exact rules):
 
     Hold(command, duration_s)   the command, streamed for duration_s
     Wait(duration_s)            no new command: the last one stands (streamed)
@@ -9,13 +9,14 @@ tick (sim/include/botlab/sim_plan.h has the exact rules):
     Turn(angle_rad, ...)        in place by angle_rad (CCW positive), then stop and settle
     Follow(follower, ...)       a path to its goal (botlab.core.path_follower), then stop and settle
 
-``robot.run_plan(steps)`` runs it.  The simulator runs the whole plan inside
-its own loop in C (one call, at simulator speed); any other robot (the MBot
-link) runs it here, in ``run_plan_stepwise``, one control tick at a time
-with the same laws from the core (botlab.core.maneuver, the path follower),
-so both ends of the ``Robot`` protocol drive a plan the same way.  A drive
-or turn that does not finish in its time limit is a fault: the robot is
-stopped and the steps after it are not run (``PlanRun.failed``).
+``robot.run_plan(steps)`` runs it, always through the one sequencer in the
+core: the simulator steps it inside its own loop in C (one call), any other
+robot (the MBot link) in ``run_plan_per_tick``, which only carries each
+tick's odometry to it and its commands to the robot.  This module holds the
+steps, their conversion to the C steps (``c_steps``) and back
+(``plan_run``), and that loop; no sequencing.  A drive or turn that does
+not finish in its time limit is a fault: the robot is stopped and the steps
+after it are not run (``PlanRun.failed``).
 """
 
 from __future__ import annotations
@@ -25,13 +26,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from botlab import _core
+from botlab.core._convert import from_c, to_c_cached
 from botlab.core.drive import DriveCommand
-from botlab.core.maneuver import Maneuver, ManeuverConfig
+from botlab.core.maneuver import ManeuverConfig
 from botlab.core.path_follower import PathFollower
 from botlab.robot.protocol import Telemetry, check_run_fits
 
 DRIVE_MODE = "frame-advanced"
-# How each step ended: the C outcome table's order (sim_plan.h; a test compares them).
+# How each step ended: the C outcome table's order (plan.h; a test compares them).
 OUTCOMES = ("not_run", "completed", "timed_out", "gave_up", "aborted")
 KINDS = ("hold", "maneuver", "follow", "wait")  # the C kind table's order
 
@@ -220,7 +223,7 @@ def check_plan(steps) -> list[Step]:
 
 
 def plan_duration_bound_s(steps, dt_s: float) -> float:
-    """At most how long the plan runs (sim_plan.h's bound, for the log's size)."""
+    """At most how long the plan runs (plan.h's bound, for the log's size)."""
     total = 0.0
     for step in steps:
         if isinstance(step, (Hold, Wait)):
@@ -233,121 +236,82 @@ def plan_duration_bound_s(steps, dt_s: float) -> float:
     return total
 
 
+# --- the C steps, and the run back -----------------------------------------
+
+_KIND = {Hold: KINDS.index("hold"), Follow: KINDS.index("follow"), Wait: KINDS.index("wait"),
+         Drive: KINDS.index("maneuver"), Turn: KINDS.index("maneuver")}
+_NO_COMMAND = DriveCommand.pwm(0.0, 0.0)  # a wait's: validated, never sent
+
+
+def c_step(step: Step) -> tuple:
+    """The bindings' tuple of a plan step (bind_plan.cpp's PlanStepTuple)."""
+    if isinstance(step, (Hold, Wait)):
+        command = step.command if isinstance(step, Hold) else _NO_COMMAND
+        return (_KIND[type(step)], to_c_cached(command), float(step.duration_s), 0.0, 0, None, None)
+    stop = to_c_cached(DriveCommand.body(step.mode, 0.0, 0.0))
+    if isinstance(step, Follow):
+        return (_KIND[Follow], stop, float(step.timeout_s), float(step.settle_s), int(step.lead_ticks), None,
+                step.follower._c)
+    return (_KIND[type(step)], stop, 0.0, float(step.settle_s), LEAD_TICKS, to_c_cached(step.maneuver()), None)
+
+
+def c_steps(steps: list[Step]) -> list[tuple]:
+    return [c_step(step) for step in steps]
+
+
+def trace_capacity(steps: list[Step], dt_s: float) -> int:
+    """Rows enough for every Follow tick of the plan."""
+    return sum(int(math.ceil(s.timeout_s / dt_s)) + 2 for s in steps if isinstance(s, Follow))
+
+
+def plan_run(steps: list[Step], telemetry, results, trace, failed: bool) -> PlanRun:
+    """A PlanRun of the runner's results and trace (the bindings' tuples)."""
+    out = []
+    for step, (outcome, start_s, end_s, leg_start_s, reached_s, first_row, rows, progress) in zip(steps, results):
+        run = outcome != OUTCOMES.index("not_run")
+        out.append(StepResult(step, OUTCOMES[outcome], start_s if run else math.nan, end_s if run else math.nan,
+                              leg_start_s if leg_start_s >= 0.0 else math.nan,
+                              reached_s if reached_s >= 0.0 else None, float(progress),
+                              slice(first_row, first_row + rows)))
+    return PlanRun(telemetry, out, bool(failed), dict(zip(FOLLOW_TRACE_COLUMNS, np.asarray(trace).T)))
+
+
 # --- the plan, tick by tick, on any robot ------------------------------------
 
-def _last(parts: list, name: str, default: float) -> float:
-    log = next((p for p in reversed(parts) if len(p)), None)
-    return log.last(name) if log is not None else default
+_POSE = ("odo_x_m", "odo_y_m", "odo_heading_rad", "odo_heading_unwrapped_rad")
 
 
-class _Stepwise:
-    """A plan on a robot that has only command() and advance(): the host loop
-    of sim_plan.h in Python, one control tick per advance."""
-
-    def __init__(self, robot) -> None:
-        self.robot = robot
-        self.dt_s = robot.profile.dt_s
-        self.parts: list = []
-        self.rows = 0
-        self.trace: list[tuple[float, float, float, float, int]] = []
-
-    def advance(self, duration_s: float) -> None:
-        log = self.robot.advance(duration_s)
-        self.parts.append(log)
-        self.rows += len(log)
-
-    def pose(self, heading: str = "odo_heading_unwrapped_rad") -> tuple[float, float, float]:
-        return (_last(self.parts, "odo_x_m", 0.0), _last(self.parts, "odo_y_m", 0.0), _last(self.parts, heading, 0.0))
-
-    def now_s(self) -> float:
-        return _last(self.parts, "time_s", self.robot.time_s)
-
-    def time_of_row(self, index: int, default: float) -> float:
-        """The tick time of the index-th row logged so far (default: none yet)."""
-        for part in self.parts:
-            if index < len(part):
-                return float(part.time_s[index])
-            index -= len(part)
-        return default
-
-    def stop(self, mode: str) -> None:
-        self.robot.command(DriveCommand.body(mode, 0.0, 0.0))
-
-    def hold(self, step: Hold) -> tuple[str, float, float | None, float]:
-        self.robot.command(step.command)
-        self.advance(step.duration_s)
-        return "completed", math.nan, None, 0.0
-
-    def wait(self, step: Wait) -> tuple[str, float, float | None, float]:
-        self.advance(step.duration_s)
-        return "completed", math.nan, None, 0.0
-
-    def maneuver(self, step: Drive | Turn) -> tuple[str, float, float | None, float]:
-        maneuver = Maneuver(step.maneuver())
-        self.advance(LEAD_TICKS * self.dt_s)
-        maneuver.start(*self.pose())
-        leg_start = self.now_s()
-        while True:
-            _, out = maneuver.step(*self.pose(), self.now_s() - leg_start)
-            if out.status.name != "RUNNING":
-                break
-            self.robot.command(DriveCommand.body(step.mode, out.vx_m_s, out.wz_rad_s))
-            self.advance(self.dt_s)
-        self.stop(step.mode)
-        outcome = {"DONE": "completed", "GAVE_UP": "gave_up"}.get(out.status.name, "timed_out")
-        self.advance(self.dt_s if outcome == "timed_out" else step.settle_s)
-        return outcome, leg_start, None, float(out.progress)
-
-    def follow(self, step: Follow) -> tuple[str, float, float | None, float]:
-        follower = step.follower
-        follower.reset()
-        self.advance(step.lead_ticks * self.dt_s)
-        leg_start = self.now_s()
-        reached = None
-        outcome = "timed_out"
-        while self.now_s() - leg_start < step.timeout_s - 1e-9:
-            x, y, heading = self.pose("odo_heading_rad")
-            _, out = follower.step(x, y, heading, self.dt_s)
-            t = self.now_s()
-            self.trace.append((t, out.v_m_s, out.w_rad_s, out.cross_track_m, int(out.status.value)))
-            if out.status.name == "ABORTED":
-                outcome = "aborted"
-                break
-            if out.status.name == "REACHED" and reached is None:
-                reached = t
-            if reached is not None and out.v_m_s == 0.0 and out.w_rad_s == 0.0:
-                outcome = "completed"
-                break
-            self.robot.command(DriveCommand.body(step.mode, out.v_m_s, out.w_rad_s))
-            self.advance(self.dt_s)
-        self.stop(step.mode)
-        self.advance(step.settle_s)
-        return outcome, leg_start, reached, 0.0
+def _send(robot, output) -> None:
+    """The runner's commands of a tick, in order; a wait's keep_last needs
+    nothing: the robot's advance streams its last command."""
+    for command in output[0]:
+        robot.command(from_c(DriveCommand, command))
 
 
-def run_plan_stepwise(robot, steps) -> PlanRun:
-    """The plan on any Robot, one control tick at a time (sim_plan.h's rules)."""
+def run_plan_per_tick(robot, steps) -> PlanRun:
+    """The plan on a robot that has only command() and advance() (the MBot
+    link): the core's runner (plan.h), the simulator's, stepped on each
+    logged tick's odometry, its commands sent at once.  Ends when the plan
+    is done, or past its duration bound (the steps left are not_run)."""
     steps = check_plan(steps)
-    check_run_fits(plan_duration_bound_s(steps, robot.profile.dt_s), robot.profile.control_rate_hz, "the plan")
-    loop = _Stepwise(robot)
-    results: list[StepResult] = []
-    failed = False
-    for step in steps:
-        if failed:
-            results.append(StepResult(step, "not_run", math.nan, math.nan, math.nan, None, 0.0, slice(0, 0)))
-            continue
-        first_row, before_s = loop.rows, robot.time_s
-        run = {Hold: loop.hold, Wait: loop.wait, Follow: loop.follow}.get(type(step), loop.maneuver)
-        outcome, leg_start, reached, progress = run(step)
-        failed = outcome == "timed_out" and not isinstance(step, Follow)
-        # as in C: a step starts at its first tick (a step's command acts there)
-        results.append(StepResult(step, outcome, loop.time_of_row(first_row, before_s), loop.now_s(), leg_start,
-                                  reached, progress, slice(first_row, loop.rows)))
-    trace = np.array(loop.trace, dtype=float).reshape(-1, len(FOLLOW_TRACE_COLUMNS))
-    return PlanRun(Telemetry.concat(loop.parts), results, failed,
-                   {name: trace[:, i] for i, name in enumerate(FOLLOW_TRACE_COLUMNS)})
+    dt_s = robot.profile.dt_s
+    bound_s = plan_duration_bound_s(steps, dt_s)
+    check_run_fits(bound_s, robot.profile.control_rate_hz, "the plan")
+    plan = _core.PlanC(c_steps(steps), dt_s, trace_capacity(steps, dt_s))
+    end_s = robot.time_s + bound_s
+    _send(robot, plan.start(robot.time_s))
+    parts = []
+    while not plan.done and robot.time_s <= end_s:
+        log = robot.advance(dt_s)
+        parts.append(log)
+        pose = [log.columns[name] for name in _POSE]
+        for k in range(len(log)):
+            _send(robot, plan.step(float(log.time_s[k]), *(float(column[k]) for column in pose)))
+            if plan.done:
+                break
+    return plan_run(steps, Telemetry.concat(parts), plan.results(), plan.trace(), plan.failed)
 
 
 __all__ = ["DRIVE_MODE", "Drive", "FOLLOW_TRACE_COLUMNS", "Follow", "Hold", "OUTCOMES", "PlanRun", "Step",
-           "StepResult", "Turn", "Wait", "check_plan", "drive_time_limit_s", "leg_time_limit_s", "plan_duration_bound_s",
-           "run_plan_stepwise"]
+           "StepResult", "Turn", "Wait", "c_steps", "check_plan", "drive_time_limit_s", "leg_time_limit_s",
+           "plan_duration_bound_s", "plan_run", "run_plan_per_tick", "trace_capacity"]
