@@ -1,6 +1,7 @@
 """The import picture of src/botlab (docs/architecture.md, "Layers"): the
 robot description's modules stack without a circle and no import runs back
-up; the profile's dataclasses are made from the key tables."""
+up; the profile's dataclasses are made from the key tables; module
+docstrings stay short."""
 
 from __future__ import annotations
 
@@ -30,6 +31,9 @@ LAYERS = (
     # config generator loads a profile
     ("profile", ("botlab.robot.profile", "botlab.robot.firmware_config")),
 )
+# No docstring of a module of src/botlab runs longer than this many lines: a
+# few lines of what the module is for and a pointer to its docs page.
+MAX_MODULE_DOCSTRING_LINES = 15
 
 
 def modules(src: Path) -> dict[str, Path]:
@@ -240,3 +244,11 @@ def test_a_loaded_profile_holds_values_of_the_fields_types(robot):
             if "key" in field.metadata:
                 assert type(getattr(value, field.name)) is field.type, (type(value).__name__, field.name)
 
+
+def test_module_docstrings_are_short():
+    long = []
+    for name, path in sorted(modules(SRC).items()):
+        doc = ast.get_docstring(ast.parse(path.read_text()), clean=False)
+        if doc and len(doc.splitlines()) > MAX_MODULE_DOCSTRING_LINES:
+            long.append(f"{name}: {len(doc.splitlines())} lines")
+    assert long == [], f"module docstrings over {MAX_MODULE_DOCSTRING_LINES} lines"

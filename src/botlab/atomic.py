@@ -1,20 +1,12 @@
 """Writes that are all-or-nothing: an interrupted job never leaves half a file.
 
 Every file botlab writes goes through ``AtomicFile`` (``atomic_write_bytes`` and
-``atomic_write_text`` are its one-call forms; the --mcap recorder streams into
-one for as long as a command runs).  A file is written to a temporary name in
-its own directory, flushed to disk and renamed over the target (``os.replace``
-is atomic on POSIX and Windows when both names are on one file system, which a
-sibling guarantees).  A directory is built as a temporary sibling and swapped in
-whole.  On any exception, Ctrl-C included, the temporary is removed and the
-previous file or directory is left as it was.
-
-What is at the target's name is never destroyed: a symbolic link is kept (the
-file or directory it points to is replaced), and a target that is not a regular
-file (a device such as /dev/null or /dev/stdout, a FIFO) has nothing to swap: the
-complete content is written through to it at the end, never a file put in its
-place.
-"""
+``atomic_write_text`` are its one-call forms): written to a temporary sibling,
+flushed to disk and renamed over the target (``os.replace``); a directory is built
+as a sibling and swapped in whole.  On any exception, Ctrl-C included, the
+previous file or directory is left as it was.  What is at the target's name is
+never destroyed: a symbolic link is kept (what it points to is replaced), a device
+or a FIFO is written through.  docs/report.md, "Writing safely"."""
 
 from __future__ import annotations
 

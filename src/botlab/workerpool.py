@@ -1,34 +1,13 @@
-"""Worker processes that no signal can hang: the pool behind the report's
-figures (report/parallel.py) and tune's evaluations (tune/pool.py).
+"""Worker processes that no signal can hang: the pool behind the report's figures
+(report/parallel.py) and tune's evaluations (tune/pool.py).
 
-``WorkerPool(count, context)`` starts `count` processes of a multiprocessing
-context (fork, forkserver or spawn); ``map(fn, tasks)`` runs ``fn(*task)`` for
-each task on them and returns the results in the tasks' order; ``kill()``
-ends the workers at once, ``close()`` after their current task.
-
-Why not concurrent.futures.ProcessPoolExecutor (issue 18, defect 18): its
-results come back through one pipe read by a manager thread.  A worker killed
-while it writes a result larger than the pipe's buffer (a PNG, 60-120 KB, over
-Linux's 64 KB) leaves that thread blocked for ever in ``read()`` on a message
-that never ends, since the parent itself holds the pipe's write end: no future
-completes, and ``shutdown()`` and the interpreter's exit both join that thread.
-A SIGTERM sent to the process group (``timeout``, systemd, a supervisor) did
-exactly that once in about 20 tries.  Hence the rules here:
-
-- A worker ignores SIGINT and SIGTERM: a signal to the group reaches the parent,
-  which alone decides, and no worker is killed half-way through a reply by it.
-- The parent does everything in its own thread: no manager or feeder thread, no
-  lock that an exception raised by a signal handler could leave held.  Each
-  worker has its own socket pair, whose parent end is the only other one: a
-  dead worker is an EOF, never a blocked read.
-- Workers are started with SIGINT and SIGTERM blocked, so that a signal cannot
-  land between a fork and the pool knowing the new pid (an orphan).
-- Any exception out of ``map`` (a KeyboardInterrupt from a signal included)
-  kills the workers (SIGKILL) and reaps them within TEARDOWN_S; so does the
-  interpreter's exit for a pool nobody closed.
-- A worker dies with its parent (PR_SET_PDEATHSIG on Linux; elsewhere at the
-  EOF of its socket, after its current task), even if the parent is SIGKILLed.
-"""
+``WorkerPool(count, context)`` starts `count` processes; ``map(fn, tasks)`` runs
+``fn(*task)`` on them and returns the results in the tasks' order; ``kill()`` ends
+them at once, ``close()`` after their current task.  Unlike ProcessPoolExecutor no
+manager thread reads a shared pipe: each worker has its own socket pair, workers
+ignore SIGINT and SIGTERM, any exception out of ``map`` kills and reaps them within
+TEARDOWN_S, and a worker dies with its parent.  Why, and each rule:
+docs/reliability.md, "Issue 18: signals"."""
 
 from __future__ import annotations
 

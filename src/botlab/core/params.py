@@ -1,24 +1,15 @@
 """Parameters declared once: the C field tables (core/include/botlab/params.h)
-seen from Python.
+seen from Python (docs/architecture.md, "Parameters: one declaration each").
 
-Every config struct of the core and the sim is one X-macro table in its C
-header: type, name with unit, default, valid range and a one-line
-description per field.  The extension binds each row and publishes the
-table as the class's ``__fields__``; this module makes from it
+The extension publishes each config's table as the class's ``__fields__``; from
+it come the config's frozen dataclass (``config_dataclass``), the checks a file
+reader applies before C sees a value (``Field.refusal``) and the docs' tables
+(``python -m botlab.core.params`` rewrites or checks them).
 
-- the frozen dataclass of each config (``config_dataclass``): fields, order,
-  defaults and docs as C declares them, enums in botlab's spelling;
-- the checks a profile reader applies before C sees a value (``Field.refusal``);
-- the key tables of the docs (``markdown_table``; ``python -m botlab.core.params``
-  rewrites or checks them).
-
-Example:
     >>> from botlab import _core
     >>> PidConfig = config_dataclass(_core.PidConfigC)
     >>> PidConfig().dt_s, PidConfig().antiwindup
     (0.02, 'clamp')
-    >>> fields(_core.PidConfigC)[0].refusal(-1.0)
-    'must be >= 0'
 """
 
 from __future__ import annotations

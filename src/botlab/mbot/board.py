@@ -1,81 +1,16 @@
 """The simulator as an MBot control board: commands in, the board's messages out.
 
-``Board`` wraps a ``Simulator`` of the profile with the firmware's control rate
-set to the stock board's main loop (220 Hz by default): one control tick of the
-simulator is one pass of the board's main loop.  It does, where a program on
-the other end of the link can see it, what the stock firmware (the MBot firmware,
-mbot-project/mbot_firmware) does; ``botlab.mbot.serve`` puts it on a transport.
-
-The link and its watchdog
-    Nothing is published until a TIMESYNC arrives.  TIMESYNC sets the board's
-    clock: every message's ``utime`` is the last TIMESYNC's utime plus the sim
-    time elapsed since it was handled, in µs.  When no TIMESYNC has arrived for
-    more than ``timeout_s`` (1 s, the firmware's MBOT_TIMEOUT_US) of sim time,
-    the motors get a PWM 0 command and publishing stops until the next
-    TIMESYNC.  Only TIMESYNC refreshes that timer: a drive command runs for as
-    long as TIMESYNC keeps arriving (the board re-issues it to the simulator
-    every pass, as the sim's own firmware has a command timeout the stock one
-    has not).  The watchdog is evaluated before each physics step (1 ms): a
-    tick later than the deadline gets zero duty and is not published; as a
-    TIMESYNC is handled on a step boundary and 1 s is a whole number of steps
-    at the shipped physics rates, that is exact there (otherwise up to one
-    physics step early).
-    botlab's choices where the stock behaviour is not visible: a command held
-    when the link times out is dropped (the robot stays stopped after the next
-    TIMESYNC until a new command arrives: a link that comes back never restarts
-    an old command); a command received while the link is down is held, and
-    drives once a TIMESYNC brings the link up.
-
-Commands (the last one selects the mode; wheel index 0 left, 1 right)
-    MOTOR_PWM_CMD  ``pwm[i]`` is the H-bridge duty (wheel sense): the forward
-                   duty is ``pwm[i] * motor polarity[i]`` (``DriveCommand.pwm``).
-    MOTOR_VEL_CMD  ``velocity[i]`` is the wheel speed in rad/s, wheel sense:
-                   forward rim speed ``velocity[i] * polarity[i] * wheel_radius``
-                   (nominal).  botlab closes the loop (``wheel-pid`` with the
-                   calibration feed-forward); the stock firmware runs it open
-                   loop through its calibration lines.
-    VEL_CMD        ``vx`` (m/s), ``wz`` (rad/s) through botlab's
-                   ``frame-advanced`` controller (closed loop at both levels);
-                   the stock firmware turns them into wheel speeds and runs
-                   those open loop.  ``vy`` is ignored (differential drive).
-    ENCODERS_RESET writes its ``ticks`` into the counters: the reported ticks
-                   are the requested ones, then count on (per-wheel offsets).
-    ODOMETRY_RESET sets the firmware's x, y, theta.
-    A command with a NaN or infinite value, or a value out of range
-    (``|pwm| > 1``; a wheel speed or body velocity over ``ABSURD_FACTOR`` times
-    what the wheels can reach; a pose beyond ``MAX_POSE`` m or rad; ticks beyond
-    ``MAX_TICKS``; a negative TIMESYNC utime) is refused and counted in
-    ``refused[channel]``; the robot keeps its last state.
-
-Messages (one of each per main-loop pass while the link is up, in the stock order
-ENCODERS, ODOMETRY, IMU, VEL, MOTOR_VEL, ANALOG_IN, MOTOR_PWM)
-    ENCODERS   ``ticks``: the raw counter unwrapped to int64 (the sim's counters
-               are raw 32-bit), plus the reset offsets; ``delta_ticks``: counts
-               moved since the previous ENCODERS message (an ENCODERS_RESET's
-               jump is not motion), ``delta_time``: µs since it on the board's
-               µs timer (one pass while publishing, the measured dt; the whole
-               gap after a timeout; since boot for the first; clamped to int32).
-               Between two TIMESYNCs the utimes differ by exactly delta_time.
-    ODOMETRY   the firmware's odometry x, y, theta (theta wrapped to (-pi, pi]).
-    IMU        simulated: ``gyro[2]``, the z gyro as read (rad/s, bias and noise
-               included), ``angles_rpy[2]``, the board's integral of it (wrapped),
-               ``angles_quat`` = (w, x, y, z) of that yaw.  Constant: gyro x, y 0;
-               ``accel`` (0, 0, 9.81) m/s^2 (level, at rest); ``mag`` 0; roll,
-               pitch 0; ``temp`` 25 (deg C).
-    VEL        the firmware's measured body velocity: ``vx``, ``wz``; ``vy`` 0.
-    MOTOR_VEL  ``velocity[i]`` = measured rim speed / nominal radius * motor
-               polarity (rad/s, wheel sense: forward reports a negative right wheel).
-    ANALOG_IN  channel 3 is the battery: ``volts[3]`` is the battery voltage as
-               the board reports it (its 5:1 divider undone), ``raw[3]`` the 12-bit
-               ADC code of battery / 5 at the 3.3 V reference; channels 0-2 are 0.
-    MOTOR_PWM  ``pwm[i]``: the H-bridge duties the plant got this pass.
+``Board`` wraps a ``Simulator`` of the profile at the stock board's main-loop rate
+(220 Hz): one control tick is one pass of the board's main loop.  Where a program
+on the link can see it, it does what the stock firmware does: nothing published
+before a TIMESYNC, the motors stopped 1 s of sim time after the last one, the last
+command selecting the mode; bad commands refused and counted.  Each command and
+message, field by field: docs/mbot.md, "The board in detail".
 
     >>> board = Board("mbot-105", seed=1)
     >>> board.run_for(0.1)               # no TIMESYNC yet: nothing to publish
     []
     >>> board.handle("MBOT_TIMESYNC", {"utime": 1_000_000})
-    True
-    >>> sorted({channel for channel, _ in board.run_for(0.1)}) == sorted(board.CHANNELS_PUBLISHED)
     True
 """
 

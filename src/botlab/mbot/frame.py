@@ -1,27 +1,15 @@
-"""The MBot board's serial frames and payloads (the C core's ``mbot_serial.h``).
-
-What the stock firmware and its host bridge exchange on ``/dev/mbot_lcm``:
+"""The MBot board's serial frames and payloads (the C core's ``mbot_serial.h``):
 frames ``FF FE len_lo len_hi cs1 topic_lo topic_hi payload cs2`` carrying a
-message's fields as a packed little-endian struct in its ``.lcm`` field order.
-A message here is a dict keyed by the LCM field names of its type
-(``{"utime": 0, "vx": 0.25, "vy": 0.0, "wz": 0.5}`` for ``twist2D_t``), arrays
-as lists; the C core packs, frames and decodes, so botlab's board image and
-this module share one implementation.
+message's fields packed little-endian in its ``.lcm`` order; a message here is a
+dict keyed by its LCM field names (docs/mbot.md, "The pieces").
 
-Example:
-    >>> from botlab.mbot.frame import FrameDecoder, TOPICS, encode
-    >>> TOPICS["MBOT_VEL_CMD"].id, TOPICS["MBOT_VEL_CMD"].payload
-    (214, 'twist2D_t')
+    >>> from botlab.mbot.frame import FrameDecoder, encode
     >>> data = encode("MBOT_VEL_CMD", {"utime": 0, "vx": 0.25, "vy": 0.0, "wz": 0.5})
     >>> data[:7].hex(" "), len(data)
     ('ff fe 14 00 eb d6 00', 28)
     >>> decoder = FrameDecoder()
-    >>> decoder.feed(b"junk" + data[:10])
-    []
-    >>> decoder.feed(data[10:])
-    [('MBOT_VEL_CMD', {'utime': 0, 'vx': 0.25, 'vy': 0.0, 'wz': 0.5})]
-    >>> decoder.counters["frames_ok"], decoder.counters["bytes_skipped"]
-    (1, 4)
+    >>> decoder.feed(b"junk" + data[:10]), decoder.feed(data[10:])
+    ([], [('MBOT_VEL_CMD', {'utime': 0, 'vx': 0.25, 'vy': 0.0, 'wz': 0.5})])
 """
 
 from __future__ import annotations

@@ -1,30 +1,12 @@
-"""botlab on the host of a real MBot (or of ``botlab serve``): the ``Robot`` of the
-experiments over the board's serial link or the LCM bus.
-
-    --link serial:/dev/mbot_lcm   botlab speaks the frames itself, in place of the
-                                  stock bridge (stop lcm_serial_server first), and
-                                  sends TIMESYNC as the bridge does
-    --link lcm[:URL]              through the stock bridge on the robot's LCM bus
-                                  (default URL: the MBot's)
-
-botlab's firmware core runs on the host: each control tick it takes the board's
-raw encoder counts (MBOT_ENCODERS) and gyro (MBOT_IMU), and commands the duties
-(MBOT_MOTOR_PWM_CMD) it computes.  With ``board_control`` the board's own
-firmware controls instead (MBOT_VEL_CMD, MBOT_MOTOR_VEL_CMD) and the host core
-only keeps odometry.  The host loop runs at the profile's control rate: the
-board publishes about 220 times a second and the host steps once its encoder
-messages have covered one control period, with the period they measured.
-
-Safety: the motors are commanded to zero when a robot is closed, when the
-command ends however it ends (the CLI closes every open link on exit, error,
-Ctrl-C and SIGTERM; atexit does for other programs), and when MBOT_ENCODERS
-stop for ``ENCODER_TIMEOUT_S``, which also fails the experiment.  A board that
-does not answer within ``CONNECT_TIMEOUT_S`` fails naming what is missing.  If
-the host dies outright, the stock board stops on its own 1 s after the last
-TIMESYNC.
-
-Conventions on the link: botlab.mbot.wheels.
-"""
+"""botlab on the host of a real MBot (or of ``botlab serve``): the experiments'
+``Robot`` over the board's serial link (``--link serial:PATH``, in place of the
+stock bridge) or the LCM bus (``--link lcm[:URL]``, through the stock bridge).
+botlab's firmware core runs on the host, stepped once the board's encoder
+messages have covered one control period: raw counts and gyro in, duties out;
+with ``board_control`` the board's firmware drives and the host keeps odometry.
+The motors are commanded to zero however a command ends, and when the encoders
+fall silent (``ENCODER_TIMEOUT_S``).  docs/mbot.md, "botlab on a real MBot" and
+"Safety"; conventions on the link: botlab.mbot.wheels."""
 
 from __future__ import annotations
 

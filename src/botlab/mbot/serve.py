@@ -1,4 +1,9 @@
-"""The simulator served as an MBot: a ``Board`` on the board's serial link or on an LCM bus.
+"""The simulator served as an MBot: a ``Board`` on an LCM bus (``serve``) or on the
+board's serial link (``serve_serial``, a pseudo-terminal linked at a path, as
+``/dev/mbot_lcm`` names the real port).  ``advance(seconds)`` runs sim time as fast
+as possible, ``run(duration_s, rate)`` at rate times the wall clock; ``close()``
+lets the link go.  Who sends TIMESYNC, the port's lifetime and its lock:
+docs/mbot.md, "serve in detail".
 
     >>> import lcm
     >>> from botlab.mbot import serve
@@ -7,48 +12,7 @@
     >>> served.advance(0.5)                            # no TIMESYNC on the bus: nothing published
     >>> served.board.published.total()
     0
-    >>> lc.publish("MBOT_TIMESYNC", serve.lcmtypes.timestamp_t().encode())
-    >>> served.advance(1.0)
-    >>> abs(served.board.published["MBOT_ENCODERS"] - 220) <= 1   # one a pass at 220 Hz
-    True
     >>> served.close()
-
-Two ends:
-
-- ``serve(lc, robot, seed)``: on an existing ``lcm.LCM`` (``memq://`` in one
-  process): the board subscribes to the command channels and publishes its own.
-  On a real robot the stock bridge (``lcm_serial_server``) sends the board a
-  TIMESYNC once a second; here ``timesync`` says who does.  ``"bus"`` (the
-  default of this API, so a test can let the watchdog trip): TIMESYNC must come
-  on the MBOT_TIMESYNC channel, as the board requires it on its port.
-  ``"bridge"`` (the default of ``botlab serve --lcm``, "the board plus the
-  bridge in one process"): the embedded bridge sends one every
-  ``BRIDGE_TIMESYNC_PERIOD_S`` of sim time from a host clock that starts at
-  the wall clock and runs with the sim, so the robot is up while it is served
-  (every 0.5 s where the stock bridge waits 1 s: the board's 1 s watchdog must
-  never trip between two of them); TIMESYNCs on the bus are honoured as well.
-  The embedded bridge's TIMESYNC is handed to the board, not published.
-- ``serve_serial(path, robot, seed)``: a pseudo-terminal whose other end is
-  linked at ``path`` (a symlink, as ``/dev/mbot_lcm`` names the real board's
-  port), so the stock bridge or botlab's ``open_serial`` can open it as the
-  board.  The peer may open and close it any number of times: this end holds
-  the other end open itself, so a hang-up never ends serving, and frames
-  written while nobody reads are dropped (``send_buffer_full``) once the
-  terminal's buffer is full; when the watchdog takes the link down the frames
-  not yet read are flushed, so a peer that opens the port later does not read
-  stale ones.  Nothing is published before a TIMESYNC arrives over the port.
-  The path is claimed first (``claim_link``): a lock file beside it,
-  ``.NAME.botlab-serve.lock``, held while serving, says which serve made the
-  link, so a second serve is refused and a killed one's link replaced;
-  anything else at the path is never replaced.  ``close()`` removes the
-  symlink if it is still this serve's, and the lock file.
-
-Time: ``advance(seconds)`` runs that much sim time as fast as possible,
-handling the messages that arrived before each main-loop pass;
-``run(duration_s=None, rate=1.0)`` runs at ``rate`` times the wall clock
-(``math.inf``: as fast as possible), waiting for messages between passes, for
-``duration_s`` of sim time or until interrupted (KeyboardInterrupt, which the
-CLI raises for SIGTERM too: the caller closes in ``finally``).
 """
 
 from __future__ import annotations

@@ -1,21 +1,11 @@
 """How MBot messages travel: the board's serial frames or an LCM bus, one interface.
 
-A message is ``(channel, fields)``: the MBot channel name (``MBOT_ENCODERS``) and a
-dict keyed by its ``mbot_lcm_msgs`` type's field names, arrays as lists (the shape
-``botlab.mbot.frame`` packs).  Both ends of the link use the same transports:
-
-- ``SerialTransport(fd)``: frames on a file descriptor, the board's end (a
-  pseudo-terminal's master, ``botlab serve --serial-link``) or the host's (the
-  board's port opened by ``open_serial``, as ``lcm_serial_server`` opens
-  ``/dev/mbot_lcm``; one program at a time: ``claim_port``).
-- ``LcmTransport(lc, receive=CHANNELS)``: messages on an ``lcm.LCM`` bus, received
-  on the channels given (the board subscribes to the commands, the host to the
-  board's channels) and published on any.
-
-What cannot be read (a corrupt frame, a wrong fingerprint, a message of the wrong
-size) is dropped and counted in ``dropped`` by reason, never raised: a link must
-survive garbage.  Only the loss of the link itself raises ``LinkClosed``.
-"""
+A message is ``(channel, fields)``: the MBot channel name and a dict keyed by its
+``mbot_lcm_msgs`` type's fields.  ``SerialTransport(fd)`` speaks frames on a file
+descriptor (a pseudo-terminal's master, or the board's port opened by
+``open_serial``); ``LcmTransport(lc, receive=CHANNELS)`` uses an ``lcm.LCM`` bus.
+What cannot be read is dropped and counted in ``dropped`` by reason, never raised;
+only the loss of the link raises ``LinkClosed``.  docs/mbot.md, "Lost frames"."""
 
 from __future__ import annotations
 

@@ -1,21 +1,11 @@
 """The MBot's wheel conventions on the link, and botlab's in its core.
 
-On the link (the stock firmware's messages) a wheel array has index 0 the left
-wheel, 1 the right, 2 unused, and every value is in that wheel's own sense, the
-sense of its H-bridge and raw encoder: the MBot's right motor is mounted
-mirrored (motor and encoder polarity -1), so driving forward reports a negative
-right-wheel velocity and takes a negative right duty.  The stock firmware's
-body velocity is accordingly ``vx = r (w_left - w_right) / 2``.
-
-In botlab's core a wheel's speed and duty are in the robot's sense (positive
-drives the robot forward) and the firmware applies the motor polarity on the
-way out (its duties are the H-bridges', like the link's).  So:
-
-    link value of a speed = botlab's forward-sense value * motor polarity
-    link ticks            = the raw encoder counter (botlab's input as it is)
-    link pwm              = the H-bridge duty (botlab's firmware output as it is)
-
-The polarities are the profile's (``geometry.{left,right}_motor_polarity``).
+On the link a wheel array has index 0 left, 1 right, 2 unused, each value in its
+wheel's own sense (its H-bridge's and raw encoder's: the right wheel is mirrored,
+so driving forward reports a negative right speed).  In the core a wheel's speed
+and duty drive the robot forward when positive.  So a link speed is botlab's times
+the motor polarity (``geometry.{left,right}_motor_polarity``); ticks and pwm pass
+as they are.  docs/mbot.md, "The pieces".
 
     >>> to_link(0.5, 0.5, (1, -1))
     [0.5, -0.5, 0.0]

@@ -3,45 +3,12 @@
     log = read_lcmlog("run.lcm")                 # refuses a truncated or corrupt file
     sections = lcmlog_sections(log, profile)     # the log, wheels, motion, steps
 
-The file is read once, front to back, a few MiB at a time (``iter_events``):
-nothing of it is held but the numbers the page and the MCAP draw, kept as
-numpy columns built a chunk at a time, so a log's memory is a few bytes per
-kept value, not a Python object per event (docs/report.md gives the figures).
-Each event's structure is checked as it is read, as LCM lays it out (all
-big-endian): the sync word 0xEDA1DA01 (int32), the event number (int64), the
-timestamp in microseconds (int64), the channel name's length (int32, 1 to 999
-bytes, as LCM's reader accepts), the data length (int32), the channel name,
-the data.  A file that breaks this is refused with a ``LcmLogError`` naming
-the file and the byte offset where the event that breaks it starts (or the
-field that is wrong), so nothing is drawn from half a log.
-
-Each MBot event's data is decoded with the project's types (lcm-gen's
-classes, ``botlab.mbot.lcmtypes``): every MBot type but CONTROLLER_PATH's is
-of fixed size, so a message decodes exactly when it has its type's length and
-fingerprint, and its fields are read by numpy in bulk, in the layout lcm-gen's
-class declares (``message_dtype``); CONTROLLER_PATH goes through
-``lcmtypes.decode`` one by one.  Events on a channel that is not the MBot's,
-and MBot events that do not decode (a wrong fingerprint, a short or long
-message), are counted and skipped, per channel (the first one's reason as
-``lcmtypes.decode`` gives it).
-
-Time on the page is the logger's: each event's timestamp (the receive time,
-the one clock the host's commands and the board's messages share), in seconds
-from the first event of the file.  The logger writes events in the order it
-receives them, so a timestamp earlier than the one before it is the logger's
-clock going back (a clock stepped by NTP or by hand), not the event arriving
-early.  The rule (``TimeJump``): the file's order stands, and every time from
-such an event on is shifted later by the jump, so that the event is stamped
-with the time of the one before it (its true gap is unknown; at the MBot's
-~1,500 events per second it is under a millisecond) and time never goes back;
-each jump is kept in ``LcmLog.time_jumps`` (the command warns of it, the page
-lists it).
-
-Wheel values are turned from the link's wheel sense into botlab's forward
-sense with ``botlab.mbot.wheels`` (the MBot's right wheel is mirrored) and the
-profile's motor polarities; MOTOR_VEL (rad/s of the wheel) becomes a rim speed
-with the profile's nominal wheel radius.
-"""
+The file is read once, front to back, a few MiB at a time, into numpy columns;
+each event's structure is checked as LCM lays it out, and a file that breaks it
+is refused (``LcmLogError``, naming the byte offset).  MBot events are decoded with
+the project's types, others counted and skipped.  Time is the logger's, shifted
+where its clock went back (``TimeJump``).  docs/report.md, "A real robot's run",
+"A long log" and "Timestamps that go backwards"."""
 
 from __future__ import annotations
 

@@ -1,22 +1,11 @@
-"""How numbers read on the page.
+"""How numbers read on the page (docs/report.md, "What the page contains").
 
-A value on its own (the header, a metrics list) reads with four significant
-digits and no noise:
-
-    format_cell(0.123456) == "0.1235"     format_cell(1.5) == "1.5"
-    format_cell(12345.6)  == "12346"      format_cell(2.5e-05) == "2.5e-05"
-    format_cell(None) == format_cell(float("nan")) == "—"   (undefined)
-
-A table column reads in one notation, chosen from all of its numbers
-(``column_format``), so the numbers line up and compare at a glance: whole
-numbers as they are; otherwise fixed-point with the same decimals in every
-cell (four significant digits on the largest value, at least two on the
-smallest), or, when that would take more than six digits or the values are
-outside 0.001..99999, scientific with four significant digits in every cell:
-
-    column_format([0.1235, 1.5, 0.0])(1.5) == "1.500"     (fixed, 3 decimals)
-    column_format([-7.522e-04, 0.0123])(-7.522e-04) == "-7.522e-04"
-"""
+A value on its own reads with four significant digits and no noise
+(``format_cell(0.123456) == "0.1235"``, None and NaN as "—"); a table column
+reads in one notation chosen from all of its numbers (``column_format``), so the
+numbers line up: whole numbers as they are, else fixed-point with the same
+decimals in every cell, or scientific with four significant digits when fixed
+would take more than six digits or the values are outside 0.001..99999."""
 
 from __future__ import annotations
 

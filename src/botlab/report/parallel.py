@@ -1,20 +1,11 @@
 """Rendering a page's figures on every core: the PNGs, in order, the same bytes.
 
-``render_pngs(figures)`` draws each ``Figure`` with ``plots.render_png``; with
-enough figures it starts one pool of worker processes, sends them the figures
-(their data model, pickled) and gathers the PNG bytes back in the figures'
-order.  A figure's bytes depend on its data only, so the page is the same
-whatever the number of workers (tests/test_report_speed_parallel.py).
-
-The pool forks this process, so the workers start in milliseconds with
-matplotlib already imported.  Forking is only done when this process runs a
-single thread (a thread holding a lock at the fork would leave that lock held
-in the child) and where the platform forks safely; otherwise, or for a handful
-of figures, or if the pool cannot be started, the figures are drawn here,
-one after the other.  The pool is botlab.workerpool's: on Ctrl-C or SIGTERM
-its workers are killed and reaped within its TEARDOWN_S, whatever they were
-doing (issue 18: a ProcessPoolExecutor could hang there for ever).
-"""
+``render_pngs(figures)`` draws each ``Figure`` with ``plots.render_png``, on a
+forked pool of worker processes when there are enough figures and forking is safe
+(this process runs one thread), else here one after the other; a figure's bytes
+depend on its data only, so the page is the same whatever the workers.  The pool
+is botlab.workerpool's: on Ctrl-C or SIGTERM its workers are killed and reaped
+within its TEARDOWN_S.  docs/report.md, "Speed"; docs/reliability.md."""
 
 from __future__ import annotations
 

@@ -1,24 +1,10 @@
-"""A run's time series as report sections: wheel speeds, duties, body velocity,
-the odometry path, the IMU, and the step metrics of every step found.
-
-Two sources fill the same ``Traces``: a recorded MBot LCM log
-(``botlab.report.lcmlog``) and a simulator run (``botlab sim --html``), so a
-real robot's run and a simulated one read the same on the page.  Every value
-is in botlab's frames (docs/architecture.md, "Frames"): a wheel's speed and
-duty in its forward sense (the link's right wheel is mirrored; the caller
-undoes that with ``botlab.mbot.wheels``), speeds in m/s, turn rates in rad/s,
-time in seconds from the start of the run.
-
-A *step* is a change of a commanded value (``body_command`` or
-``wheel_command``) held for at least ``MIN_HOLD_S``: the command stream may
-repeat the value (a host re-sends it every 0.1 s) but not change it, and no
-other kind of command may arrive meanwhile (the MBot drives by the last
-command of any kind: a wheel command ends a body command's hold).  Its
-metrics (``botlab.metrics.step_metrics``) are those of the measured response
-(``body`` or ``wheel_speed``) from the change until the next change or the end
-of the record, relative to the value before it, as ``botlab step`` measures
-its own steps (the response at the command's instant counts as the old value).
-"""
+"""A run's time series as report sections: wheel speeds, duties, body velocity, the
+odometry path, the IMU, and the step metrics of every step found.  Two sources
+fill the same ``Traces``: a recorded MBot LCM log (``botlab.report.lcmlog``) and
+a simulator run (``botlab sim --html``), in botlab's frames (the link's mirrored
+right wheel undone by the caller).  A *step* is a change of a commanded value held
+for at least ``MIN_HOLD_S`` with no other kind of command meanwhile; its metrics
+are ``botlab step``'s.  docs/report.md, "A real robot's run"."""
 
 from __future__ import annotations
 

@@ -1,7 +1,6 @@
 """A host program as data: the plan a robot runs in one call.
 
-A plan is a list of steps, each what a host program on the MBot does tick by
-tick (core/include/botlab/plan.h, the core's plan runner, has the exact rules):
+A plan is a list of steps, each what an MBot host program does tick by tick (the rules: plan.h):
 
     Hold(command, duration_s)   the command, streamed for duration_s
     Wait(duration_s)            no new command: the last one stands (streamed)
@@ -9,15 +8,11 @@ tick (core/include/botlab/plan.h, the core's plan runner, has the exact rules):
     Turn(angle_rad, ...)        in place by angle_rad (CCW positive), then stop and settle
     Follow(follower, ...)       a path to its goal (botlab.core.path_follower), then stop and settle
 
-``robot.run_plan(steps)`` runs it, always through the one sequencer in the
-core: the simulator steps it inside its own loop in C (one call), any other
-robot (the MBot link) in ``run_plan_per_tick``, which only carries each
-tick's odometry to it and its commands to the robot.  This module holds the
-steps, their conversion to the C steps (``c_steps``) and back
-(``plan_run``), and that loop; no sequencing.  A drive or turn that does
-not finish in its time limit is a fault: the robot is stopped and the steps
-after it are not run (``PlanRun.failed``).
-"""
+``robot.run_plan(steps)`` runs it through the core's one sequencer: inside the
+simulator's loop in C, or tick by tick on any other robot (``run_plan_per_tick``).
+This module holds the steps, their conversion to and from the C steps (``c_steps``,
+``plan_run``) and that loop; a drive or turn past its time limit stops the robot
+and the rest is not run (``PlanRun.failed``).  docs/simulator.md, "Plans"."""
 
 from __future__ import annotations
 

@@ -1,23 +1,12 @@
 """The one small robot interface every experiment drives.
 
-A ``Robot`` takes drive commands, advances in time and returns ``Telemetry``:
-one row per control tick of what the robot itself knows (encoders, the
-core's odometry, duties, gyro, set-points).  ``run_plan(steps)`` runs a
-whole host program (botlab.robot.plan: held commands, drive and turn legs,
-path following) and returns its telemetry and how each step ended.  The
-simulator implements the protocol (``botlab.sim.SimRobot``, which runs a
-plan inside its own loop in C) and so does a real MBot over its serial link
-or LCM (``botlab.mbot.LinkRobot``, which runs a plan tick by tick,
-``botlab.robot.plan.run_plan_stepwise``).
-Ground truth (``x_m``, ``y_m``, ``heading_rad``, ...) is present only where
-``robot.has_truth``: experiments treat it as optional.
-
-Fault injection (an IMU that fails, the robot lifted and turned by hand) is
-an optional capability: ``robot.faults`` is a ``FaultInjection`` on a robot
-that has it (the simulator) and None on one that has not (a real MBot need
-only say ``faults = None``); ``require_faults`` refuses the latter with a
-clear error.  Experiments reach the robot through this interface only.
-"""
+A ``Robot`` takes drive commands, advances in time and returns ``Telemetry``: one
+row per control tick of what the robot itself knows (encoders, the core's
+odometry, duties, gyro, set-points); ``run_plan(steps)`` runs a whole host program
+(botlab.robot.plan).  The simulator implements it (``botlab.sim.SimRobot``) and so
+does a real MBot over its link (``botlab.mbot.LinkRobot``).  Ground truth is there
+only where ``robot.has_truth``; fault injection only where ``robot.faults`` is not
+None (``require_faults`` refuses the rest).  docs/architecture.md, "The Python package"."""
 
 from __future__ import annotations
 

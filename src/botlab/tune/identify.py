@@ -1,29 +1,13 @@
-"""Plant identification: a first-order-plus-dead-time (FOPDT) model per wheel
-and direction, from a duty step.
+"""Plant identification: a first-order-plus-dead-time (FOPDT) model per wheel and
+direction, from a duty step (docs/tuning.md, "1. The model and the fit").
 
-The model (Skogestad 2003, the model SIMC tunes for): from a duty step of
-size du at t_step, the wheel's rim speed
-
-    y(t) = y0                                          t < t_step + theta
-    y(t) = y0 + K du (1 - exp(-(t - t_step - theta) / tau))   after
-
-K is the incremental gain (m/s per unit duty: the inverse of the motor
-line's slope), tau the time constant, theta the dead time.  The measured
-speed is the encoders' count difference over a control period, so theta
-holds the half period of that difference and the tick's computation
-delay as well as any true delay: it is the delay the controller sees.
-
-The fit is least squares (scipy.optimize.least_squares) on the measured
-speed after the step; its residual is the RMS of measured minus model, in
-m/s, with R^2 beside it.  The encoders quantise the speed to one count per
-tick (about 8.5 mm/s on an MBot at 50 Hz): a residual of that order is the
-quantisation, not a model error.
-
-Identification drives the robot through the Robot protocol only, so the
-same steps run on the simulator and on a real MBot (--link).  A wheel whose
-encoders do not count during its step (a motor unplugged, a stalled wheel)
-raises NoResponse: such a plant is reported, never tuned.
-"""
+From a duty step du at t_step the rim speed is y0 before t_step + theta and
+y0 + K du (1 - exp(-(t - t_step - theta) / tau)) after: K the incremental gain
+(m/s per duty), tau the time constant, theta the dead time the controller sees
+(the counts' half period and the tick's delay included).  The fit is least
+squares; its residual (RMS, m/s) sits beside R^2.  Identification drives the
+robot through the Robot protocol only (the simulator or a real MBot); a wheel
+whose encoders do not count raises NoResponse: reported, never tuned."""
 
 from __future__ import annotations
 

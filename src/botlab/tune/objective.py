@@ -1,50 +1,15 @@
-"""What a gain set costs on a plant: the report's step set-points run in the
-simulator, scored by ITAE with penalties, and a stability margin.
+"""What a gain set costs on a plant: the report's step set-points
+(botlab.robot.steps) run in the simulator, scored by ITAE with penalties, and a
+stability margin.
 
-The step sets (the report's set-points, botlab.experiments.step.run), one
-step after the other in one simulated run, each from rest (0.7 s stopped
-between them):
-
-- the wheel loop ("wheel", WHEEL_PID mode): the report's forward speeds as
-  wheel speeds, 0.25 and 0.5 m/s for 2 s and 1 m/s for 1 s (beyond the
-  motors: the drive scales it to the wheels' limit), forward and in reverse;
-- the frame loop ("frame", FRAME_ADVANCED): those forward speeds, and the
-  turn rates pi/8, pi/2 and pi rad/s for 2 s.
-
-(The turn steps are left out of the wheel set: pi/8 rad/s is 29 mm/s of
-rim speed, three encoder counts a tick, in the motors' deadband, where
-the response is the deadband's and not the loop's.)
-
-Scored on the simulator's truth of what the loop controls: each wheel's rim
-speed averaged over each control period (its true angle change times its
-true radius over the tick: what an encoder of infinite resolution would
-measure), for the wheel loop, or the body velocity of those (frame loop);
-the encoders' quantisation is noise the loop answers, not an error of the
-response.  Per step and
-controlled variable, with r the (shaped) set-point and t from the command:
-
-    ITAE      = sum over the step's ticks of (t - t0) |r - y| dt, divided by |r|   (s^2)
-    overshoot = 100 max(0, max(y / r) - 1)                                        (%)
-
-and the cost of the plant is
-
-    J = sum ITAE + W_OVERSHOOT sum max(0, overshoot - 5 %) + W_SATURATION s_sat + W_NOISE n
-
-where s_sat is the time (s) any duty is at +-1 during the steps (every gain
-set pays alike for the steps no loop can reach), and n the duty noise:
-the RMS of the duty's tick-to-tick change over the second half of every
-step (the steady state), what derivative and proportional action on
-quantised encoders make.  Unstable or non-finite responses cost +inf: a
-response whose second half still swings (standard deviation above 10 % of
-|r| plus 10 mm/s), or a NaN anywhere.
-
-The margin (wheel loop): the identified FOPDT of each wheel and direction,
-its dead time plus half a period for the zero-order hold, in a loop with
-the discrete PID as the core computes it (backward-Euler integral,
-backward-difference derivative through its low-pass); gains whose loop has
-a gain margin below 2 (6 dB) or a phase margin below 35 degrees on any of
-the four models cost +inf without being simulated.
-"""
+The wheel loop ("wheel") is scored on the forward speeds as wheel speeds, forward
+and in reverse; the frame loop ("frame") on those speeds and the turn rates.  The
+cost is J = sum ITAE + W_OVERSHOOT sum max(0, overshoot - 5 %) + W_SATURATION s_sat
++ W_NOISE n, on the simulator's truth of what the loop controls; an unstable or
+non-finite response costs +inf, and so do gains whose discrete loop on the
+identified FOPDTs has a gain margin below 2 or a phase margin below 35 degrees
+(not simulated).  The step sets, each term and the margin: docs/tuning.md,
+"3. The objective and its penalties"."""
 
 from __future__ import annotations
 

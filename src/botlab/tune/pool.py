@@ -1,37 +1,13 @@
 """Where the evaluations run: serially, on a local process pool, or on Ray.
 
-Every backend evaluates one gain set on the context's plants, split into
-contiguous chunks, and returns the plants' scores in the plants' order: a
-plant's score depends only on its spec and the gains (its seed is in the
-spec), so a tune gives identical results whatever the backend and the
-number of workers.
-
-- serial: workers = 1, in this process.
-- local (default for workers > 1): a botlab.workerpool.WorkerPool with the
-  forkserver start method (spawn where there is none); each worker receives
-  the context once, at start-up, and then only gains and indices.  On Ctrl-C
-  or SIGTERM its workers are killed and reaped at once (issue 18: a
-  ProcessPoolExecutor could hang there).
-- Ray: ``ray_address="local"`` starts a Ray instance on this machine;
-  anything else ("HOST:PORT" of a running head, "ray://HOST:PORT" of a Ray
-  client server, "auto") joins that cluster.  The context goes to Ray's
-  object store once; each chunk is a task.  Ray is an optional extra
-  (``pip install botlab[ray]``); every node needs botlab installed.  A
-  cluster address is probed first (``check_reachable``, no Ray needed):
-  a TCP connection and an HTTP/2 connection preface, which Ray's GCS and
-  its client server (gRPC, HTTP/2 in clear text) answer with their SETTINGS
-  frame at once.  Nothing listening, or something that is not gRPC (a web
-  server), fails within CONNECT_TIMEOUT_S with a message naming the address,
-  before ray.init, which would wait on such an address for minutes and hold
-  off SIGTERM meanwhile.  With RAY_USE_TLS set the probe stops at the TCP
-  connection (the preface would go inside TLS).
-
-Workers: at most MAX_WORKERS (refused above), and never more than the
-plants (a worker's share is whole plants); ``plan_workers`` also caps them
-at the cores this process may run on for a local pool or a local Ray (the
-command does, with a note): more processes than cores only share them.
-``Evaluator.workers`` is the number used.
-"""
+Every backend evaluates one gain set on the context's plants in contiguous chunks
+and returns the scores in the plants' order; a plant's score depends only on its
+spec and the gains, so a tune's result is the same whatever the backend and the
+workers.  Local: a botlab.workerpool.WorkerPool (forkserver, else spawn), killed
+and reaped at once on Ctrl-C or SIGTERM.  Ray: ``"local"`` starts one, an address
+joins a cluster, probed first (``check_reachable``) so a wrong address fails
+within CONNECT_TIMEOUT_S.  Workers: at most MAX_WORKERS and the plants, capped at
+the usable cores by ``plan_workers``.  docs/tuning.md, "5. Determinism, workers, Ray"."""
 
 from __future__ import annotations
 

@@ -1,33 +1,12 @@
 """The starting gains: Skogestad's SIMC rule for a first-order-plus-dead-time
-model, and the derivative filter and anti-windup tracking time by rule.
+model, with the derivative filter and the anti-windup tracking time by rule.
 
-For y = K e^{-theta s} / (tau s + 1) u (S. Skogestad, "Simple analytic rules
-for model reduction and PID controller tuning", J. Process Control 13, 2003,
-eq. 26-27), the PI controller in the series (cascade) form
-
-    Kc   = tau / (K (tau_c + theta))
-    Ti   = min(tau, 4 (tau_c + theta))
-
-with the closed-loop time constant tau_c the only choice; botlab takes
-Skogestad's recommendation for tight, still smooth control, tau_c = theta,
-floored at one control period (a dead time below one tick is below what the
-sampled loop can resolve, and tau_c -> 0 would ask for an infinite gain).
-
-Derivative action: SIMC gives D only for a second-order lag; for a FOPDT
-the improved SIMC (Grimholt and Skogestad, 2012) adds Td = theta / 3 to the
-series PI.  In the parallel form of botlab's PID (pid.h):
-
-    kp = Kc (1 + Td / Ti),   ki = Kc / Ti,   kd = Kc Td
-
-The derivative's low-pass has time constant Td / N with N = 10 (the usual
-choice, Astrom and Hagglund), i.e. a cutoff of N / (2 pi Td), but at most a
-quarter of the control rate (half of Nyquist): the encoders' quantisation
-puts its noise near Nyquist and the filter is there to remove it.
-
-Anti-windup: back-calculation with the tracking time Tt = sqrt(Ti Td) of
-the parallel gains (Ti = kp / ki, Td = kd / kp; Astrom and Hagglund's rule),
-or Ti without D, and at least one control period.
-"""
+For y = K e^{-theta s} / (tau s + 1) u: Kc = tau / (K (tau_c + theta)),
+Ti = min(tau, 4 (tau_c + theta)), tau_c = theta (at least one control period);
+the improved SIMC's Td = theta / 3 (Grimholt and Skogestad, 2012); in the parallel
+form of pid.h kp = Kc (1 + Td / Ti), ki = Kc / Ti, kd = Kc Td.  The derivative's
+low-pass cutoff is N / (2 pi Td), N = 10, at most a quarter of the control rate;
+the tracking time is sqrt(Ti Td) (Ti without D).  docs/tuning.md, "2. The start: SIMC"."""
 
 from __future__ import annotations
 

@@ -1,31 +1,16 @@
-"""The whole tune: identify, start from SIMC, refine in the simulator.
+"""The whole tune: identify, start from SIMC, refine in the simulator
+(docs/tuning.md, which details each step).
 
-1. Identify (identify.py): duty steps on the robot (the simulator, or a real
-   MBot over --link), a FOPDT per wheel and direction; for the frame loop
-   also a step of the forward speed and of the turn rate with the wheel
-   loops closed (the frame loops' plant), a FOPDT each.
-2. Start (simc.py): SIMC per wheel on the wheel's conservative envelope of
-   its two directions (the larger gain and dead time, the shorter time
-   constant), with the derivative filter and the anti-windup tracking time
-   by rule; the frame loops get SIMC PI on their models.
-3. Refine (objective.py): Nelder-Mead (scipy.optimize) on the logarithms of
-   multipliers of the start's kp, ki and kd (wheel loop, both wheels
-   together) or of the forward and turn loops' kp and ki (frame loop),
-   at most max_evaluations cost evaluations; after every candidate the
-   derivative filter and the tracking time are set again by rule.  The cost
-   is the nominal plant's (the robot's profile on its terrain, the
-   identified model on a real robot), or with robust profiles the worst
-   case over the nominal plant and a Monte Carlo set (plants.py) of each
-   plant's ITAE relative to its ITAE with the start gains plus its
-   penalties (robust_cost: so no one plant, the 1 m/s step at low battery
-   on sand, say, outweighs all others by its unreachable set-point); a
-   plant whose loop is unstable costs +inf.
-4. The result is the refined gains if they beat the gains the robot has
-   now (the calibration's, else the profile's preset) on the same cost;
-   otherwise those, unchanged.  Either way they are validated by the core
-   (a FirmwareConfig built and checked) and found stable on every plant and
-   within the margins before anything may write them.
-"""
+1. Identify (identify.py): a FOPDT per wheel and direction from duty steps on the
+   robot; for the frame loop also its forward and turn steps with the wheel loops closed.
+2. Start (simc.py): SIMC on each wheel's conservative envelope of its two directions.
+3. Refine (objective.py): Nelder-Mead on the logarithms of multipliers of the
+   start's gains, the derivative filter and tracking time set again by rule; the
+   cost is the nominal plant's or, robust, the worst over a Monte Carlo set
+   (plants.py) of each plant's ITAE relative to its start (``robust_cost``).
+4. The result is the refined gains if they beat the robot's present ones on the
+   same cost, else those; validated by the core and found stable on every plant
+   and within the margins before anything may write them."""
 
 from __future__ import annotations
 

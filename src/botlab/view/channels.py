@@ -1,46 +1,12 @@
 """What a botlab run puts on which Foxglove topic, in Foxglove's own schemas.
 
-One table, ``TOPICS``, says it; the MCAP file and the live server carry the
-same channels (docs/foxglove.md lists them for a reader):
-
-    topic            schema (encoding)                 one message
-    /tf              foxglove.FrameTransforms (pb)     per control tick: world -> odom -> base_link
-    /pose/true       foxglove.PoseInFrame (pb)         per tick of a robot with ground truth (frame world)
-    /pose/odometry   foxglove.PoseInFrame (pb)         per tick: the robot's own estimate (frame world)
-    /telemetry       botlab.Telemetry (pb)             per tick: robot_time_s and the plottable numbers,
-                                                       in parts wheels (commanded, measured, true speeds),
-                                                       duty, body_velocity (commanded, measured v and w),
-                                                       heading (gyro, heading estimates, the truth)
-    /scene/maze      foxglove.SceneUpdate (pb)         per maze: walls, planned path, goal
-    /scene/robot     foxglove.SceneUpdate (pb)         per robot: its body, locked to base_link
-    /scene/trails    foxglove.SceneUpdate (pb)         every TRAIL_PERIOD_S: the true and odometry trails
-    /log             foxglove.Log (pb)                 per phase or warning
-
-Frames (REP 105's map -> odom -> base_link, with the world for the map):
-``odom -> base_link`` is the odometry pose; ``world -> odom`` is the
-odometry's error, the transform that puts base_link on the true pose
-(true * odometry^-1), so the robot is drawn where it truly is and the odom
-frame drifts away from the world as the odometry does.  A robot without truth
-(a real MBot on a link) has world -> odom the identity: base_link is then
-where the robot believes it is.  The odometry starts at the start pose in the
-world's coordinates (the simulator's maze frame, a link's origin), so the
-odometry pose is published in the world frame as well, beside the true one.
-
-The plottable numbers are one protobuf message a tick in botlab's own schema
-(``botlab.Telemetry``, package ``botlab``: each part a message of doubles
-named with their units; the descriptor set is ``telemetry_descriptor_set()``):
-each field is a log column, NaN when the run has not that column (truth only
-in a simulator).  Every message's log time is its row's time on the
-session's timeline (``botlab.view.recorder``), in nanoseconds.  One protobuf
-message rather than four JSON ones: the per-tick messages are what a view
-costs, and JSON's number formatting alone cost more than a simulator tick
-(docs/foxglove.md, "What it costs").
-
-The per-tick messages are encoded for a batch of rows at once with numpy
-(``PackedRows``, in Foxglove's own protobuf schemas from the SDK: they decode
-to the messages the SDK's objects encode); the rare ones (scenes, logs) are the SDK's
-message objects.  ``ChannelSet`` makes the channels in one Foxglove context.
-"""
+One table, ``TOPICS``, says it; the MCAP file and the live server carry the same
+channels (docs/foxglove.md, "Topics", lists them).  Frames are REP 105's, the
+world for the map: ``odom -> base_link`` is the odometry pose and ``world -> odom``
+the odometry's error, so the robot is drawn where it truly is (the identity for a
+robot without truth).  The plottable numbers are one protobuf message a tick in
+botlab's schema (``botlab.Telemetry``; ``telemetry_descriptor_set()``), NaN where
+a run has not the column; log times are the session's timeline, in nanoseconds."""
 
 from __future__ import annotations
 

@@ -3,30 +3,11 @@
     write_mcap(read_lcmlog("run.lcm"), "run.mcap", profile=load_profile("mbot-105"))
     write_mcap(events, "run.mcap")               # lcm.Event objects, in file order
 
-The source is a read log (``botlab.report.lcmlog.read_lcmlog``: the file
-streamed once, its MBot channels as numpy columns) or any iterable of
-``lcm.Event``s in file order (read the same way, event by event);
-``botlab report --from-lcmlog FILE --mcap OUT`` passes the log it read.
-One row per MBOT_ODOMETRY message (the board publishes it every main-loop
-pass; a log without it: per MBOT_ENCODERS, then per MBOT_IMU), at the event's
-time since the log's first event.  Each row holds the latest value (in file
-order) of every other MBot channel the log has (null in the plots before its
-first message), read as a host reads them (botlab.mbot.wheels: each wheel's
-own sense to the robot's, rad/s to rim m/s with the profile's nominal radius):
-
-    MBOT_ODOMETRY       odometry pose (/tf, /pose/odometry)
-    MBOT_MOTOR_VEL      measured wheel speeds        MBOT_MOTOR_VEL_CMD   commanded wheel speeds
-    MBOT_MOTOR_PWM      duties                       MBOT_VEL / _VEL_CMD  measured / commanded v, w
-    MBOT_IMU            gyro z, the board's yaw
-
-Times are the log's as ``read_lcmlog`` makes them: where the logger's clock
-went back, the later times are shifted (its TimeJump rule), so the MCAP's log
-times never decrease.  The rows are recorded ROWS_PER_SLICE at a time, so a
-long log's file is written without its rows all in memory at once.  A real
-robot has no truth: world -> odom is the identity.  Events that do not decode
-are skipped (the report says which); a log with no MBot message is refused,
-nothing written.
-"""
+One row per MBOT_ODOMETRY message (else per MBOT_ENCODERS, then per MBOT_IMU), each
+holding the latest value of every other MBot channel, read as a host reads them
+(botlab.mbot.wheels); times are ``read_lcmlog``'s, so they never decrease.  Rows are
+written ROWS_PER_SLICE at a time.  A real robot has no truth (world -> odom is the
+identity); a log with no MBot message is refused.  docs/foxglove.md."""
 
 from __future__ import annotations
 

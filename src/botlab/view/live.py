@@ -1,24 +1,11 @@
 """The live view: Foxglove's WebSocket server (foxglove-sdk) on a run's channels.
 
-``LiveServer`` serves one Foxglove context (the channels of
-``botlab.view.channels``) on ``ws://HOST:PORT`` with Foxglove's protocol
-(subprotocol ``foxglove.sdk.v1``, botlab.view.SUBPROTOCOL): a viewer (the Foxglove app: Open
-connection, Foxglove WebSocket) sees the channels advertised, subscribes, and
-gets each message as it is logged.  Bound to 127.0.0.1 unless told otherwise:
-a robot's data is not put on a network by default.  Port 0 takes a free one
-(``LiveServer.port`` says which).  Foxglove's protocol has no authentication:
-a host that is not loopback (``exposure``) shows the run to whoever reaches the
-port, so the server says so (``LiveServer.exposure``, printed as a warning).
-
-A viewer gets what is logged after it subscribes; the scene (maze, robot
-body, trails so far) is logged rarely, so the server keeps the latest of those
-and sends them again to a channel's new subscriber (``remember``).
-
-``Pacer`` holds a run to the wall clock: ``wait(t_s)`` sleeps until the wall
-clock has run (t_s - t0) / rate since the first call, so a person watches the
-simulated robot at its own pace (rate 1) or faster; a run that cannot keep up
-is not rushed afterwards (the pacing restarts from where it is).
-"""
+``LiveServer`` serves the channels of ``botlab.view.channels`` on ``ws://HOST:PORT``
+(subprotocol ``foxglove.sdk.v1``), bound to 127.0.0.1 unless told otherwise; a host
+that is not loopback is told as a warning (``exposure``: the protocol has no
+authentication).  Port 0 takes a free one.  The scene, logged rarely, is kept and
+sent again to a new subscriber (``remember``).  ``Pacer`` holds a run to the wall
+clock at ``rate`` times real time.  docs/foxglove.md, "Live, step by step"."""
 
 from __future__ import annotations
 

@@ -2,39 +2,13 @@
 
     session = ViewSession(mcap_path="run.mcap", live_port=None)
     factory = session.wrap(sim_robot_factory(profile))   # every robot it makes is recorded
-    ...                                                  # the experiment runs as before
     session.close()                                      # run.mcap appears (atomically)
 
-``wrap(factory)`` returns a factory of the same robots behind a thin proxy
-whose ``advance()`` hands every Telemetry row to the session; nothing else
-changes, so a run's results are the same with and without a view.  Each robot
-is one *run* on the session's timeline: timestamps are the robot's own time
-(simulated time, or the robot's clock on a link) plus an offset that starts a
-robot where the previous one ended, so the runs of one command (a step's
-forward and reverse legs, UMBmark's squares, the lab's experiments) play one
-after the other.  The channels are ``botlab.view.channels``'s.
-
-Also on the timeline: ``scene(walls=, path=, goal=)`` (a factory given a
-``maze=`` option publishes its maze by itself), ``log(level, text)`` for
-phases and warnings; each run logs its start, its drive commands that are held
-for a while, injected faults, and warnings for wall contacts, a distrusted
-IMU and the firmware's command timeout.
-
-Live (``live_port``): the server of ``botlab.view.live`` on the same channels,
-and the session paces the rows it publishes to the wall clock at ``rate`` times
-real time (the robot computes ahead; what a person sees moves at the robot's
-pace); ``rate=None`` publishes at once (``botlab serve`` paces itself).
-
-The file is streamed as the command runs into a ``botlab.atomic.AtomicFile``
-(a hidden temporary beside the target, or in the temporary directory when the
-target is a device or a FIFO).  ``close(keep=True)`` finishes it and puts it in
-place: renamed over the target (a symlink is kept, the file it points to
-replaced), or copied through to a device; ``keep=False`` (Ctrl-C, SIGTERM)
-removes it, and a session that recorded no row writes nothing.  A session made
-with ``keep_on_stop=True`` (``botlab serve``, which runs until it is stopped)
-is finished and kept on a stop too.  Every open session is listed so that the
-CLI closes it however a command ends (``close_open_sessions``).
-"""
+``wrap`` puts a thin proxy in front of each robot that hands every Telemetry row
+to the session, so results are the same with and without a view; each robot is
+one run on the session's timeline, after the previous one.  The file is streamed
+into a ``botlab.atomic.AtomicFile``: kept by ``close(keep=True)``, removed on Ctrl-C
+or SIGTERM.  docs/foxglove.md, "Python"."""
 
 from __future__ import annotations
 

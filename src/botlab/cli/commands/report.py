@@ -3,18 +3,11 @@
     botlab report --from report                       # re-render, without re-running anything
     botlab report --from-lcmlog run.lcm --robot mbot-105 --out report
 
---from DIR reads DIR/run.json and DIR/arrays.npz (written by `botlab lab`) and
-writes index.html and metrics.json: into DIR itself by default (each file
-replaced atomically, nothing else in DIR touched), or as a complete report
-directory under --out.
-
---from-lcmlog FILE reads an lcm-logger file of the MBot's channels (LCM's own
-event-log reader, the project's message types) and writes a report directory
-(default: report) with its wheel speeds, duties, body velocity, odometry path,
-IMU and the metrics of every step it holds (docs/report.md).  A truncated or
-corrupt log is refused naming the file and the byte offset; nothing is written.
---mcap FILE also converts the log for Foxglove.
-"""
+--from DIR re-renders DIR/run.json and DIR/arrays.npz (written by `botlab lab`)
+into DIR, or into a new report directory under --out.  --from-lcmlog FILE draws
+an lcm-logger file of the MBot's channels, refusing a truncated or corrupt one
+(naming the byte offset; nothing written); --mcap FILE converts it for Foxglove.
+docs/report.md, "Re-rendering" and "A real robot's run"."""
 
 from __future__ import annotations
 

@@ -1,26 +1,12 @@
 """botlab serve: the simulated robot served as an MBot, to programs written for one.
 
---serial-link PATH opens a pseudo-terminal and links its other end at PATH, the
-way /dev/mbot_lcm names the real board's port: the stock lcm_serial_server, or
-botlab's own `--link serial:PATH`, opens it as the board.  --lcm URL serves on
-an LCM bus instead, as the board plus the stock bridge in one process (its
-TIMESYNC supplied by the embedded bridge, so the robot is up while served):
-every LCM program written for the MBot sees a robot there.  Give exactly one;
-there is no default bus (never the robot's multicast unless you name it).
-
-The board behaves as the stock firmware where a program can see it: the
-board's seven channels at its main-loop rate (220 Hz) once a TIMESYNC has
-arrived, motors stopped and publishing stopped 1 s after the last one, the last
-command selecting the mode (botlab closes the loop on MOTOR_VEL_CMD and VEL_CMD
-where the stock firmware runs open loop).  See botlab.mbot.board.
-
-Time runs at the wall clock's pace (--rate X: X times faster) for --duration S
-of sim time, or until Ctrl-C or SIGTERM; the symlink is removed on the way out
-if it is still serve's.  PATH must be free, or a stale link of a serve that was
-killed (replaced, with a note); anything else there is refused, another serve's
-link too (docs/mbot.md, "One program per port").  `serving ROBOT on PATH` on
-stderr says the robot is ready.
-"""
+--serial-link PATH opens a pseudo-terminal linked at PATH, the way /dev/mbot_lcm
+names the real board's port; --lcm URL serves on an LCM bus, as the board plus the
+stock bridge in one process.  Give exactly one: there is no default bus.  The board
+behaves as the stock firmware where a program can see it (botlab.mbot.board).  Time
+runs at the wall clock's pace (--rate X: X times faster) for --duration S of sim
+time, or until Ctrl-C or SIGTERM; `serving ROBOT on PATH` on stderr says the robot
+is ready.  docs/mbot.md, "The simulator served as an MBot" and "One program per port"."""
 
 from __future__ import annotations
 

@@ -1,23 +1,14 @@
 """botlab tune: a drive loop's gains by measurement (docs/tuning.md).
 
-Identifies the plant from duty steps (a first-order-plus-dead-time model per
-wheel and direction, with its fit and residual), starts from Skogestad's
-SIMC rule (derivative filter and anti-windup tracking time by rule), and
-refines in the simulator with Nelder-Mead on ITAE over the report's step
-set-points, penalising overshoot above 5 %, duty saturation and duty noise,
-within a gain margin of 2 and a phase margin of 35 degrees.  --robust
-minimises the worst case over a Monte Carlo set (profiles, terrains,
-battery levels, motor time constants, seeds).  The gains go into the
-calibration file, validated and atomically; gains that are unstable,
-non-finite or beyond the validated ranges are never written.
+Identifies a first-order-plus-dead-time model per wheel and direction from duty
+steps, starts from Skogestad's SIMC rule and refines in the simulator (Nelder-Mead
+on ITAE over the report's step set, with penalties and stability margins);
+--robust minimises the worst case over a Monte Carlo set of plants.  The gains go
+into the calibration file, validated and atomically.  With --link the
+identification runs on that robot and the tuning in the simulator on its model.
 
     botlab tune --robot mbot-105 --loop wheel --calibration calib.toml
     botlab tune --robot mbot-105 --loop wheel --robust mbot-105 mbot-26 --workers 2 --out tuned.toml
-    botlab tune --robot mbot-105 --loop wheel --ray local --robust mbot-105 mbot-26 --out tuned.toml
-    botlab tune --robot mbot-105 --loop wheel --link serial:/dev/ttyACM0 --calibration calib.toml
-
---link: the identification steps run on that robot; the tuning runs in the
-simulator on the identified model.
 """
 
 from __future__ import annotations

@@ -1,20 +1,13 @@
-"""botlab umbmark: UMBmark (Borenstein & Feng 1996) on the robot.
+"""botlab umbmark: UMBmark (Borenstein & Feng 1996) on the robot (docs/umbmark.md).
 
-A straight run for the distance scale, then the bidirectional square test
-(--runs clockwise and --runs counter-clockwise, --side metres, slowly, a full
-stop and a turn in place at every corner), its analysis (centroids,
-E_max,syst, Type A and B errors, E_d and E_b), the corrections written into
-the calibration file as the odometry's factors, and the test driven again
-with them.  Implausible corrections (E_d or E_b outside 0.9-1.1) are refused
-and nothing is written.
+A straight run for the distance scale, the bidirectional square test, its analysis
+(E_max,syst, E_d, E_b), the corrections written into the calibration file as the
+odometry's factors (implausible ones refused, nothing written), and the test driven
+again with them.  --measured FILE and --measured-distance put your tape-measure
+readings in place of the truth.
 
     botlab umbmark --robot mbot-26 --out calib.toml              # simulator: truth from the plant
     botlab umbmark --robot mbot-26 --calibration calib.toml      # extends calib.toml in place
-    botlab umbmark --robot R --calibration calib.toml --measured ends.csv --measured-distance 3.987
-
---measured FILE: your tape-measure end positions (CSV: direction,run,x_m,y_m;
-docs/umbmark.md) replace the ground truth of the test's end positions;
---measured-distance: the straight run's measured length replaces its truth.
 """
 
 from __future__ import annotations

@@ -1,20 +1,14 @@
-"""The MBot's calibration procedure, run on a robot.
+"""The MBot's calibration procedure, run on a robot (docs/calibration.md).
 
-1. Polarity (as mbot_calibrate_classic): with every polarity at +1, drive the
-   four duty combinations (+-0.4, +-0.4); the one that turns the robot
-   counter-clockwise fastest (largest mean gyro z) is "left backward, right
-   forward", which fixes both motor polarities; the encoder counts seen in it
-   fix both encoder polarities.
-2. Sweep: with the polarities found, both wheels at the same duty from 0 to 1
-   in steps of `duty_step` (forward), then 0 to -1 (reverse), `step_s` each;
-   the rim speed of a step is its encoder counts over the last
-   `(1 - settle_fraction)` of the step, divided by that time.  The sweep is
-   driven `repeats` times; rubbing (MBot #26) only ever slows a wheel, so at
-   each duty the fastest of the repeats is kept.
+1. Polarity, as mbot_calibrate_classic: the four duty combinations (+-0.4, +-0.4)
+   with every polarity +1; the one that turns the robot counter-clockwise fastest
+   fixes both motor polarities, the counts seen in it both encoder polarities.
+2. Sweep: both wheels at the same duty from 0 to 1 and from 0 to -1 in steps of
+   `duty_step`, `step_s` each, the rim speed from the counts over the step's last
+   `(1 - settle_fraction)`; `repeats` sweeps, the fastest kept at each duty
+   (rubbing only ever slows a wheel).
 3. Fit duty = slope * speed + intercept per wheel and direction on the points
-   where the wheel moved, dropping the outliers a rubbing wheel makes
-   (calibration.fit.fit_line).
-"""
+   where the wheel moved, outliers dropped (calibration.fit.fit_line)."""
 
 from __future__ import annotations
 

@@ -1,34 +1,11 @@
-"""Gyrodometry on the simulated robot (issue 6): the report's 1 m square with a
-disturbance or an IMU fault, driven three times on the firmware's own pose
-estimate, once per heading estimator:
-
-    odometry      the wheels only (the MBot firmware)
-    gyrodometry   Algorithm 1 with the IMU health monitor (botlab's default)
-    unmonitored   the report's Algorithm 1 without the monitor (gyro_use_health=False)
-
-Each run is a fresh robot with the same seed, so the three runs are the same
-until the estimators first disagree.  The heading error of an estimator is
-its own heading estimate minus the true heading (unwrapped, radians): what
-the robot does not know about where it points.  Because the robot steers by
-its estimate, that error also becomes the true heading error at the end.
-
-Scenarios (``SCENARIOS``; docs/gyrodometry.md has the measured figures):
-
-    nominal           the 1 m square on the mat
-    slip              a slick patch (traction 0.1) under the right wheel at
-                      the first corner: the wheel spins as leg 2 pulls away
-    lift              lifted after leg 1 and turned a quarter turn by hand at
-                      0.5 rad/s (the report's "picked up and spun around")
-    imu-freeze        the gyro freezes 2 s into leg 2 (the last value, bit for bit)
-    imu-never-starts  the IMU never delivers a sample
-    imu-stop          the IMU stops delivering 2 s into leg 2
-    imu-zero          the gyro reads exactly 0 from 0.6 s into turn 2: a freeze
-                      to a *new* value, the one the monitor cannot see at once
-
-A turn whose estimate never arrives (the unmonitored robot on a dead gyro)
-gives up after ``turn_timeout_s``, so the stuck heading shows as a bounded
-spin instead of a robot turning forever.
-"""
+"""Gyrodometry on the simulated robot: the report's 1 m square with a disturbance
+or an IMU fault (``SCENARIOS``: slip, lift, the IMU's faults), driven three times
+on the firmware's own pose estimate, once per heading estimator: ``odometry``
+(the wheels only), ``gyrodometry`` (Algorithm 1 with the IMU health monitor) and
+``unmonitored`` (Algorithm 1 without it).  Each run is a fresh robot with the same
+seed; an estimator's heading error is its estimate minus the true heading.  A turn
+whose estimate never arrives gives up after ``turn_timeout_s``.  The scenarios,
+the method and the measured figures: docs/gyrodometry.md."""
 
 from __future__ import annotations
 

@@ -1,41 +1,12 @@
 """The maze drive (the report's Fig. 19-20): the robot runs from S to G in the
-simulator with walls, the core's path follower steering it on the robot's
-own odometry, as the MBot's host program would:
-
-    every control tick (profile.dt_s):
-        pose  = the odometry pose of that tick
-        (v, w) = PathFollower.step(pose, dt_s)         path = plan_path(maze)
-        command body velocity (v, w), mode "frame-advanced"
-
-as one plan step (botlab.robot.plan.Follow): the simulator runs the whole
-drive inside its own loop (sim_plan.h), a robot on a link tick by tick.
-
-The firmware's odometry starts at the start pose (the centre of S heading
-+x), so the follower's frame is the maze's.  Fast limits (0.8 m/s, pi rad/s)
-are above what the motors reach: the drive's curvature-preserving
-saturation scales v and w by one factor, so the commanded arc is kept.
-
-Metrics (docs/architecture.md, "maze" JSON keys), from the ground truth:
-- completed: the follower reached G and stopped, with no collision and
-  before the timeout;
-- time_s: from the first command to the tick the follower reports REACHED
-  (None when it never does);
-- collisions: wall contacts begun during the run (the simulator's count);
-- max_cross_track_m, rms_cross_track_m: the true path's distance to the
-  planned polyline (the centre of S, then the waypoints), over every tick
-  from the first command to the end of the run;
-- final_position_error_m: the true distance from the centre of G when the
-  run ends (after the robot has stopped and settled).
-A pose estimate that jumps (or is not finite) makes the follower abort: the
-robot is stopped at once and the run reports aborted (and not completed).
-
-The follower steers by odometry, so the run can be no better than the
-odometry: the shipped plants' true wheel radii and base differ from the
-nominal ones by 0.1-2 %, which on a 11 m maze path puts the uncorrected
-odometry 15-35 cm off the truth.  A maze run therefore wants a calibration
-with odometry factors; ``botlab.experiments.umbmark.run.umbmark_calibration``
-measures them in the simulator (UMBmark, docs/umbmark.md) for a calibration that has none.
-"""
+simulator with walls, the core's path follower steering it on the robot's own
+odometry, as one plan step (botlab.robot.plan.Follow): the simulator runs the
+whole drive in its own loop, a robot on a link tick by tick.  The odometry starts
+at the start pose, so the follower's frame is the maze's.  The metrics
+(completed, time_s, collisions, cross-track errors, final_position_error_m) are
+the ground truth's; a pose estimate that jumps aborts the run, the robot stopped.
+The run is no better than the odometry, so it wants a calibration with odometry
+factors (UMBmark).  docs/maze.md: what a run does, its metrics, and why."""
 
 from __future__ import annotations
 

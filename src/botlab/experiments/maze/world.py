@@ -1,42 +1,10 @@
-"""Maze worlds: the text format of docs/architecture.md ("Maze file"), its parser,
-and the planner that turns a maze into the path the follower drives.
-
-    # cell_m: 0.5
-    #########
-    #S  #   #
-    # # # # #
-    # #   #G#
-    #########
-
-One character per square cell of side ``cell_m`` metres: ``#`` wall, space
-or ``.`` free, ``S`` start, ``G`` goal (one of each). Blank lines after the
-grid are ignored, so a last row of free cells only is written with ``.``.
-Optional header lines come first, each ``# key: value``; the keys are
-``cell_m`` (metres, > 0 and <= 10, default 0.5; a run refuses cells narrower
-than its robot) and ``description`` (free text). A header line is told from
-a grid row by its first non-blank character after the ``#`` being a
-lower-case letter, which no grid row can hold, so a typo in a grid row is
-never silently taken for a header: it fails as a bad header line.
-
-Coordinates: the cell in row r (0 = the first grid line) and column c has its
-centre at x = (c + 0.5) cell_m, y = (n_rows - 1 - r + 0.5) cell_m: x grows to
-the right, y grows up, and the maze covers [0, n_cols cell_m] x [0, n_rows
-cell_m].  The robot starts at the centre of S heading +x.
-
-The path is the shortest 4-connected path of free cells from S to G.  Among
-the shortest, the planner takes the one with the fewest turns, counting a
-quarter turn as 1 and a reversal as 2, and counting the first move too (the
-robot starts heading +x, so a first move up is a turn); among those, the one
-whose moves, read from S, come first in the order +x, +y, -x, -y (east,
-north, west, south).  Its waypoints are the centres of the cells where the
-path turns and the centre of G; S itself is not a waypoint (the robot is
-there).
-
-Walls are the edges of the ``#`` cells, given as axis-aligned rectangles
-(x0, y0, x1, y1), one per horizontal run of ``#`` in a row, and as a grid
+"""Maze worlds: the text format (docs/path_follower.md, its grammar and coordinates),
+its parser and the planner that turns a maze into the path the follower drives (the
+shortest 4-connected path of free cells, the fewest turns among those).
+Walls are given as rectangles and as a grid
 (``Maze.wall_grid()``, bottom row first, the simulator's layout).
 
-    >>> m = parse_maze("#####\\n#S G#\\n#####", "tiny")
+    >>> m = parse_maze("#####\n#S G#\n#####", "tiny")
     >>> m.start_pose, m.goal_xy
     ((0.75, 0.75, 0.0), (1.75, 0.75))
     >>> plan_path(m)

@@ -1,43 +1,12 @@
-"""UMBmark (Borenstein & Feng 1996): systematic odometry errors from a bidirectional square.
+"""UMBmark (Borenstein & Feng 1996): systematic odometry errors from a bidirectional
+square.  Pure functions over numpy arrays; file reading sits at the edge
+(:func:`read_measured_positions`).  :func:`analyse` starts from Borenstein's
+closed forms and fits the exact kinematic model of the test (:func:`square_run`)
+to both centroids; ``method="borenstein"`` keeps the paper's values.  The method,
+the sign conventions (REP 103; Type A ``alpha_rad``, Type B ``beta_rad``, ``e_d``,
+``e_b`` and the corrections) and the file format: docs/umbmark.md.
 
-Pure functions over numpy arrays; file reading sits at the edge
-(:func:`read_measured_positions`).  The method, the sign conventions and the
-measured-positions file format are in ``docs/umbmark.md``.
-
-Conventions (REP 103, as everywhere in botlab):
-
-* Every run starts at the origin heading +x (y to the left).  A CCW run turns
-  left at each corner (the square lies in y > 0), a CW run turns right (y < 0).
-  The robot drives 4 legs of ``side_m`` and turns 90 degrees in place after
-  each one, steered by its own odometry, so the odometry believes it drove
-  the ideal square.
-* Return error = true end position - odometry end position (metres, start frame).
-* ``alpha_rad`` (Type A, the wheel base): per-corner turn error, > 0 when the
-  robot turns less than it believes (true base larger than believed).
-* ``beta_rad`` (Type B, unequal wheels): true heading change over a leg the
-  odometry believes straight, > 0 when the robot curves left (right wheel larger).
-* ``e_d = D_R / D_L`` (true ratio relative to what odometry believes), ``e_b``
-  = true base / believed base.  Corrections: ``c_left = 2 / (e_d + 1)``,
-  ``c_right = 2 / (1 / e_d + 1)`` multiply the wheel-radius factors and ``e_b``
-  the wheel-base factor (:func:`updated_factors`).
-
-Borenstein's closed forms, ``alpha = (x_cw + x_ccw) / (-4 L)`` and
-``beta = (x_cw - x_ccw) / (-4 L)``, hold in this frame (verified against
-injected errors in ``tests/test_umbmark.py``), but they are first order: on
-an MBot (wheel base 0.15 m) driving a 4 m square a 1 % wheel-diameter error
-bends each leg by 15 degrees and the closed form misses ``e_b`` by several
-per cent.  :func:`analyse` therefore starts from the closed form and fits
-the exact kinematic model of the test (:func:`square_run`) to both centroids
-(Gauss-Newton, 4 equations, 2 unknowns); ``method="borenstein"`` keeps the
-paper's values.
-
-UMBmark cannot tell a uniform wheel-scale error from a wheel-base error (both
-change every turn alike): calibrate the distance scale on a straight run
-first (:func:`distance_scale`) and apply it before the square test.
-
-Example: inject E_d = 1.005, E_b = 1.02 on a 4 m square and recover them.
     >>> import numpy as np
-    >>> from botlab.experiments.umbmark.analysis import analyse, square_run
     >>> def errors(direction):
     ...     run = square_run(direction, 4.0, 0.15, e_d=1.005, e_b=1.02)
     ...     return np.array([run.true_xy_m - run.odometry_xy_m] * 5)

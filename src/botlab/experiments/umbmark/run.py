@@ -1,33 +1,11 @@
-"""UMBmark on the robot (Borenstein & Feng 1996; the analysis is
-``botlab.experiments.umbmark.analysis``, the method and its signs docs/umbmark.md):
-
-1. Distance scale: drive ``straight_m`` straight ahead on odometry and compare
-   the odometry's distance with the true one (ground truth, or the distance
-   you measured with a tape).  UMBmark cannot see a uniform scale error, so
-   the square test runs with this scale already applied.
-2. Bidirectional square test: ``runs`` runs clockwise, then ``runs``
-   counter-clockwise, each ``side_m`` square driven slowly on the robot's own
-   odometry (``SPEED_M_S`` on the legs, ``TURN_RATE_RAD_S`` turns in place,
-   a full stop at every corner).  Every run is a **fresh robot** at the
-   start pose with its own seed (``seed + 1 + k``, k = 0 .. 2 runs - 1, CW
-   first): on the real floor you put the robot back on the start mark and
-   reset its odometry before each run.  The return error of a run is the true
-   end position (ground truth, or your measurement) minus the odometry's end
-   position, in the start frame.
-3. Analysis (``analysis.analyse``): centroids, E_max,syst, the Type A and
-   B errors, E_d and E_b.  Implausible corrections raise ValueError here, so
-   nothing is ever written from them.
-4. The straight run of a robot with unequal wheels is an arc, and a tape
-   measures its chord.  Once E_d is known the arc's turn over the straight
-   run is too (``beta * straight / side``), and chord / arc = sinc(turn / 2):
-   the scale is divided by it.  The square test ran with the scale that much
-   too small, which made every turn that much too large, and the fitted E_b
-   absorbed that; E_b is multiplied by the same factor, so the turns stay
-   exactly as corrected.  The factor is 1.00064 on mbot-26 (4 m run).
-5. The corrections compose with the calibration's factors (multiplication),
-   and the test is driven again with them (seeds ``seed + 1 + 2 runs + k``):
-   E_max,syst after.
-"""
+"""UMBmark on the robot (Borenstein & Feng 1996; the algebra is
+``botlab.experiments.umbmark.analysis``): a straight run for the distance scale,
+then ``runs`` squares clockwise and ``runs`` counter-clockwise, each a fresh robot
+at the start pose with its own seed (``seed + 1 + k``, CW first), driven slowly
+on its own odometry; the analysis (E_max,syst, E_d, E_b; implausible corrections
+raise ValueError, so nothing is written from them), the straight run's chord
+correction once E_d is known, and the test driven again with the corrections
+composed into the calibration's factors.  docs/umbmark.md, "botlab umbmark"."""
 
 from __future__ import annotations
 
