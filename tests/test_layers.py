@@ -245,6 +245,24 @@ def test_a_loaded_profile_holds_values_of_the_fields_types(robot):
                 assert type(getattr(value, field.name)) is field.type, (type(value).__name__, field.name)
 
 
+def test_every_control_key_reaches_the_firmware_config():
+    """robot/config.py maps [control] to the C config by row, not by hand: each
+    key that names a C row is set on exactly one of the configs it builds."""
+    from botlab import _core
+    from botlab.robot.config import control_settings
+    from botlab.robot.description import CONTROL
+    from botlab.robot.profile import load_profile
+
+    profile = load_profile("mbot-105")
+    built = (_core.DriveConfigC, _core.OdometryConfigC, _core.FirmwareConfigC, _core.GyrodometryConfigC)
+    set_by = {}
+    for c_class in built:
+        for row_name in control_settings(profile, c_class):
+            set_by.setdefault(row_name, []).append(c_class.__name__)
+    # gains_preset is declared (it names a gain table, the drive's gains come from it)
+    c_keys = {key.row.name for name, key in CONTROL.items() if name != "gains_preset"}
+    assert {name: len(classes) for name, classes in set_by.items()} == {name: 1 for name in c_keys}
+
 def test_module_docstrings_are_short():
     long = []
     for name, path in sorted(modules(SRC).items()):

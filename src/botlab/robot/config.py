@@ -9,11 +9,12 @@ from typing import Any
 
 from botlab import _core
 from botlab.calibration.store import Calibration, Polarity
+from botlab.core import params
 from botlab.core.drive import DriveConfig, DriveGains, preset_gains
 from botlab.core.firmware import FirmwareConfig
 from botlab.core.gyro import GyrodometryConfig
 from botlab.core.odometry import EncoderConfig, OdometryConfig
-from botlab.robot.description import RobotProfile
+from botlab.robot.description import CONTROL, RobotProfile
 
 
 def nominal_geometry(profile: RobotProfile, config_type: type = FirmwareConfig) -> dict[str, Any]:
@@ -23,6 +24,15 @@ def nominal_geometry(profile: RobotProfile, config_type: type = FirmwareConfig) 
     held = {f.name for f in fields(config_type)}
     return {name: getattr(profile.geometry, name) for name in _core.FirmwareConfigC.__geometry__
             if name in held}
+
+
+def control_settings(profile: RobotProfile, c_class: type) -> dict[str, Any]:
+    """The profile's [control] value of each row of `c_class` a key names
+    (robot/description.py's CONTROL), by the row's name: a new [control]
+    key naming a drive, odometry, gyrodometry or firmware row is set with no
+    change here."""
+    rows = params.fields(c_class)
+    return {key.row.name: getattr(profile.control, name) for name, key in CONTROL.items() if key.row in rows}
 
 
 def drive_config(profile: RobotProfile, calibration: Calibration | None = None,
@@ -39,10 +49,7 @@ def drive_config(profile: RobotProfile, calibration: Calibration | None = None,
             else preset_gains(profile.control.gains_preset)
     return DriveConfig(dt_s=profile.dt_s, **nominal_geometry(profile, DriveConfig),
                        left_calibration=lines.left, right_calibration=lines.right, gains=gains,
-                       wheel_feedforward=True,
-                       max_accel_m_s2=profile.control.max_accel_m_s2,
-                       max_angular_accel_rad_s2=profile.control.max_angular_accel_rad_s2,
-                       command_timeout_s=profile.control.command_timeout_s)
+                       wheel_feedforward=True, **control_settings(profile, _core.DriveConfigC))
 
 
 def firmware_config(profile: RobotProfile, calibration: Calibration | None = None,
@@ -64,22 +71,23 @@ def firmware_config(profile: RobotProfile, calibration: Calibration | None = Non
     def encoder(polarity_value: int) -> EncoderConfig:
         return EncoderConfig(polarity=polarity_value)
 
-    odometry = OdometryConfig(integrator=profile.control.odometry_integrator)
+    odometry = OdometryConfig(**control_settings(profile, _core.OdometryConfigC))
     if factors is not None:
         odometry = replace(odometry,
                            left_radius_factor=factors.left_radius_factor * factors.distance_scale,
                            right_radius_factor=factors.right_radius_factor * factors.distance_scale,
                            wheel_base_factor=factors.wheel_base_factor)
+    settings = control_settings(profile, _core.FirmwareConfigC)
+    if heading_source:
+        settings["heading_source"] = heading_source
     return FirmwareConfig(
-        dt_s=profile.dt_s, **nominal_geometry(profile),
+        dt_s=profile.dt_s, **nominal_geometry(profile), **settings,
         left_encoder=encoder(polarity.left_encoder if polarity else g.left_encoder_polarity),
         right_encoder=encoder(polarity.right_encoder if polarity else g.right_encoder_polarity),
         odometry=odometry,
         drive=drive_config(profile, calibration, gains),
         left_motor_polarity=polarity.left_motor if polarity else g.left_motor_polarity,
         right_motor_polarity=polarity.right_motor if polarity else g.right_motor_polarity,
-        heading_source=heading_source or profile.control.heading_source,
-        gyrodometry=GyrodometryConfig(threshold_per_step_rad=0.0,
-                                      threshold_rate_rad_s=profile.control.gyro_threshold_rate_rad_s,
-                                      use_health=gyro_use_health),
+        gyrodometry=GyrodometryConfig(threshold_per_step_rad=0.0, use_health=gyro_use_health,
+                                      **control_settings(profile, _core.GyrodometryConfigC)),
     )
