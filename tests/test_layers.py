@@ -263,6 +263,15 @@ def test_every_control_key_reaches_the_firmware_config():
     c_keys = {key.row.name for name, key in CONTROL.items() if name != "gains_preset"}
     assert {name: len(classes) for name, classes in set_by.items()} == {name: 1 for name in c_keys}
 
+def test_the_simulator_takes_a_loaded_profile_never_a_name():
+    """Loading by name is the loader's, a layer above the simulator."""
+    from botlab.robot.profile import load_profile
+    from botlab.sim.simulator import Simulator
+
+    with pytest.raises(TypeError, match="loaded RobotProfile"):
+        Simulator("mbot-105")
+    assert Simulator(load_profile("mbot-105")).profile.name == "mbot-105"
+
 def test_module_docstrings_are_short():
     long = []
     for name, path in sorted(modules(SRC).items()):
