@@ -31,6 +31,11 @@
  *             not a fault: the plan goes on.
  * T is the control period given to init.  The maneuver takes the pose's
  * heading_unwrapped_rad and t_s - (the leg's start) as its elapsed time.
+ * Times and durations are doubles, an exception to the core's single
+ * precision: a tick time of an hour-long run in float would be off by a
+ * quarter of a millisecond, and the loops' logs (double times) must give
+ * the same ticks to every loop; it costs a few soft-double operations per
+ * tick on the M0+ (no double libm: the rounding is by hand).
  *
  * One tick may send more than one command, in order: the stop that ends a
  * leg, then a HOLD entered on the same tick (a leg with settle_s = 0).  Of
