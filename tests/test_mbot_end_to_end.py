@@ -11,7 +11,9 @@ one clock.  Tolerances below are set by that, with the margin stated at each.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
 import signal
 import subprocess
@@ -31,13 +33,24 @@ def _botlab(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def served_port(tmp_path_factory):
     """A served mbot-105 on a pseudo-terminal at tmp/mbot_lcm for the module."""
-    port = tmp_path_factory.mktemp("link") / "mbot_lcm"
+    with _serving(tmp_path_factory.mktemp("link") / "mbot_lcm", RATE) as port:
+        yield port
+
+
+@contextlib.contextmanager
+def _serving(port, rate: str):
+    """`botlab serve` of mbot-105 on a pseudo-terminal at port, at --rate rate."""
     board = subprocess.Popen([sys.executable, "-m", "botlab.cli", "serve", "--robot", "mbot-105", "--serial-link",
-                              str(port), "--rate", RATE, "--json"],
+                              str(port), "--rate", rate, "--json"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = board.stderr.readline()
-    assert line.strip() == f"serving mbot-105 on {port}", line
-    yield str(port)
+    try:
+        assert line.strip() == f"serving mbot-105 on {port}", line
+        yield str(port)
+    except BaseException:  # a failed test: the serve this test started goes too
+        board.kill()
+        board.communicate()
+        raise
     board.send_signal(signal.SIGTERM)
     out, err = board.communicate(timeout=30)
     assert board.returncode == 143, err
@@ -66,20 +79,123 @@ def test_calibrate_over_the_link_finds_the_lines_the_simulator_finds(served_port
             assert a["r2"] > 0.999
 
 
-def test_a_frame_advanced_step_over_the_link_agrees_with_the_direct_run(served_port):
-    """Measured (rates 1 to 10): rise 0.058-0.061 s against 0.062 s, steady
-    state within 0.5 mm/s of it, overshoot 4-9 % against 2.5 % and IAE
-    0.023-0.027 against 0.017: the pass of delay adds phase lag.  Bounds:
-    rise within 25 %, steady state within 3 mm/s, overshoot within 8 points,
-    IAE within 1.8x."""
+def test_a_frame_advanced_step_over_the_link_runs_and_leaves_the_robot_stopped(tmp_path):
+    """The plumbing over a served pseudo-terminal: the host connects, the step
+    exits 0 with the direct run's JSON keys (no truth on a link, the link's
+    own object added), and the board reports zero duties after it.  No figure
+    of the step's response is judged here: the board runs on the wall clock,
+    so the host's scheduling delay is inside the control loop, and under load
+    (load average 5 and more) the overshoot took 10.5-36 %; the agreement
+    is measured with host and board in lockstep, below.  The board serves at
+    --rate 1 here: its watchdog (1 s of its clock without TIMESYNC) is then
+    1 s of wall time, the longest stall of the host the link survives by
+    design (at the module's --rate 5, 0.2 s: a loaded run exited 2)."""
     args = ("step", "--controller", "frame-advanced", "--vx", "0.3", "--json")
-    link = _json(_botlab(*args, "--link", f"serial:{served_port}"))
+    with _serving(tmp_path / "mbot_lcm", "1") as served_port:
+        link = _json(_botlab(*args, "--link", f"serial:{served_port}"))
+        duties = _board_duties(served_port)
     sim = _json(_botlab(*args))
-    assert "truth" not in link  # no truth on a link: truth-based metrics are left out
-    assert link["rise_time_s"] == pytest.approx(sim["rise_time_s"], rel=0.25)
-    assert abs(link["steady_state_error"] - sim["steady_state_error"]) < 0.003
-    assert abs(link["overshoot_pct"] - sim["overshoot_pct"]) < 8.0
-    assert sim["iae"] / 1.8 < link["iae"] < sim["iae"] * 1.8
+    assert "truth" not in link and "truth" in sim  # no truth on a link: truth-based metrics are left out
+    assert set(link) - {"link"} == set(sim) - {"truth"}
+    assert link["link"]["name"] == f"serial:{served_port}"
+    assert all(math.isfinite(link[key]) for key in ("rise_time_s", "overshoot_pct", "steady_state_error", "iae"))
+    assert duties == [0.0, 0.0]
+
+
+def _board_duties(port: str) -> list[float]:
+    """The duties the served board reports driving, read as a host reads them
+    (its TIMESYNC wakes a board whose watchdog has stopped it; nothing else is sent)."""
+    from botlab.mbot.transport import open_serial
+
+    transport = open_serial(port)
+    try:
+        transport.send("MBOT_TIMESYNC", {"utime": 0})
+        deadline = time.monotonic() + 10.0  # a fail-safe: the board publishes every pass
+        while time.monotonic() < deadline:
+            for channel, fields in transport.receive(0.1):
+                if channel == "MBOT_MOTOR_PWM":
+                    return [round(fields["pwm"][0], 9), round(fields["pwm"][1], 9)]
+        raise AssertionError(f"no MBOT_MOTOR_PWM from the board on {port}")
+    finally:
+        transport.close()
+
+
+# What the link adds to the direct run, in board time (docs/mbot.md, "botlab
+# on a host"): the host's duties reach the motors at the board's next pass, one
+# pass later than in the direct run, and its 50 Hz tick is stamped on the
+# 220 Hz ENCODERS grid (windows of 4 or 5 passes), so its sample can be up to one
+# pass older: at most two passes of delay.
+PASS_S = 1.0 / 220.0
+LINK_DELAY_S = 2 * PASS_S
+
+
+def _second_order_overshoot_bound(overshoot_pct: float, rise_s: float, delay_s: float) -> float:
+    """The overshoot (%) of the second-order loop that has the direct run's
+    overshoot and rise time, once a pure delay takes delay_s * w_c of its phase
+    margin (w_c its crossover).  Standard relations: zeta from the overshoot,
+    w_n from the 10-90 % rise time (1 - 0.4167 z + 2.917 z^2) / w_n, the open
+    loop w_n^2 / s(s + 2 z w_n)'s crossover and phase margin."""
+    log_os = math.log(overshoot_pct / 100.0)
+    zeta = -log_os / math.sqrt(math.pi ** 2 + log_os ** 2)
+    w_n = (1 - 0.4167 * zeta + 2.917 * zeta ** 2) / rise_s
+    crossover = lambda z: math.sqrt(math.sqrt(1 + 4 * z ** 4) - 2 * z ** 2)  # w_c / w_n
+    margin = lambda z: math.atan(2 * z / crossover(z))
+    target = margin(zeta) - w_n * crossover(zeta) * delay_s
+    low, high = 1e-6, zeta  # the margin grows with zeta: bisect for the delayed loop's
+    for _ in range(60):
+        mid = (low + high) / 2
+        low, high = (mid, high) if margin(mid) < target else (low, mid)
+    return 100.0 * math.exp(-math.pi * low / math.sqrt(1 - low ** 2))
+
+
+def test_a_frame_advanced_step_over_the_link_agrees_with_the_direct_run():
+    """Host and board in lockstep in one process on memq://: the board runs one
+    pass (4.5 ms of its clock) for each read of the host (the link's pump), so
+    the link adds its own latency in board time and nothing of the machine's
+    load.  Measured (seed 1): overshoot 7.88 % against 2.48 %, rise 0.0603 s
+    against 0.0621 s, steady state within 0.2 mm/s, IAE 0.0194 against 0.0169.
+
+    Bounds, from what the link adds (LINK_DELAY_S, two passes, 9.1 ms):
+    overshoot at most that of the direct run's equivalent second-order loop
+    with the delay's phase lag (12.3 %: margin 68 -> 56 degrees; one pass
+    gives 7.0 %, near the 7.88 % measured); IAE at most the direct run's plus
+    the delayed step's own area (vx * delay) plus the larger overshoot's
+    lobes (2 * peak / w_d each, shrinking by the overshoot); rise time within
+    two passes of the direct run's either way (the delay does not shift the
+    10-90 % interval; a lower damping shortens it, the ENCODERS grid moves
+    each crossing by up to a pass); steady state within 3 mm/s (the integral
+    holds the mean whatever the delay; a count in a 20 ms window is 8.5 mm/s,
+    a 2 s tail averages it down)."""
+    import lcm
+
+    from botlab.experiments.step.run import run_step
+    from botlab.mbot import serve
+    from botlab.mbot.link import Link, link_robot_factory
+    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+    from botlab.robot.profile import load_profile
+    from botlab.sim.robot import sim_robot_factory
+
+    profile, vx_m_s = load_profile("mbot-105"), 0.3
+    step = dict(vx_m_s=vx_m_s, wz_rad_s=0.0, duration_s=2.0, seed=1, terrain="mat", calibration=None)
+    lc = lcm.LCM("memq://")
+    served = serve(lc, robot="mbot-105", seed=1)
+    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
+                pump=lambda: served.advance(PASS_S), encoder_timeout_s=5.0)  # the pump paces the board
+    try:
+        host.wait_for_board(3.0, "no board")
+        link = run_step(link_robot_factory(host, profile), profile, "frame-advanced", **step).metrics
+    finally:
+        host.close()
+        served.close()
+    sim = run_step(sim_robot_factory(profile), profile, "frame-advanced", **step).metrics
+    bound_pct = _second_order_overshoot_bound(sim.overshoot_pct, sim.rise_time_s, LINK_DELAY_S)
+    assert sim.overshoot_pct <= link.overshoot_pct <= bound_pct
+    zeta = -math.log(bound_pct / 100) / math.sqrt(math.pi ** 2 + math.log(bound_pct / 100) ** 2)
+    w_d = (1 - 0.4167 * zeta + 2.917 * zeta ** 2) / sim.rise_time_s * math.sqrt(1 - zeta ** 2)
+    lobes_m = 2 * bound_pct / 100 * vx_m_s / w_d / (1 - bound_pct / 100)
+    assert sim.iae < link.iae <= sim.iae + vx_m_s * LINK_DELAY_S + lobes_m
+    assert abs(link.rise_time_s - sim.rise_time_s) <= 2 * PASS_S
+    assert abs(link.steady_state_error - sim.steady_state_error) < 0.003
 
 
 def test_a_square_over_the_link_takes_the_time_and_ends_where_the_direct_run_does(served_port):

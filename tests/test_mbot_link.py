@@ -17,7 +17,7 @@ import pytest
 from botlab.core.drive import DriveCommand
 from botlab.mbot.link import (CONNECT_TIMEOUT_S, DEFAULT_LCM_URL, ENCODER_TIMEOUT_S, Link, LinkError, LinkRobot,
                               close_open_links, parse_link)
-from botlab.mbot.transport import SerialTransport, configure_raw
+from botlab.mbot.transport import LinkClosed, SerialTransport, configure_raw, open_serial
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import load_profile
 
@@ -91,15 +91,23 @@ def _scripted_board(board: SerialTransport, stop: threading.Event, *, n_encoders
                     garbage_after: int | None = None, dt_us: int = 4545, counts_per_msg=(3, -3)):
     """A board that, once a TIMESYNC came, publishes ENCODERS every dt_us
     (none after n_encoders; only garbage bytes after garbage_after) and
-    records every (channel, fields) the host sends."""
-    got: list = []
+    records every (channel, fields) the host sends, until stop is set or the
+    port's end (no slave open, all its frames read: the thread then ends)."""
+    got = _Recorded()
 
     def run():
+        try:
+            serve()
+        except LinkClosed:  # the port's end: every fd on the slave closed, all it held read
+            pass
+
+    def serve():
         linked, sent, next_t, ticks = False, 0, time.monotonic(), [0, 0]
         while not stop.is_set():
             for message in board.receive(0.001):
                 got.append(message)
                 linked = linked or message[0] == "MBOT_TIMESYNC"
+            got.bytes_read = board.bytes_read  # all the frames in these bytes are recorded
             if not linked or (n_encoders is not None and sent >= n_encoders) or time.monotonic() < next_t:
                 continue
             if garbage_after is not None and sent >= garbage_after:
@@ -112,6 +120,22 @@ def _scripted_board(board: SerialTransport, stop: threading.Event, *, n_encoders
     thread = threading.Thread(target=run, daemon=True)
     thread.start()
     return got, thread
+
+
+class _Recorded(list):
+    """The (channel, fields) the scripted board read, and how many bytes they came in."""
+
+    bytes_read = 0
+
+
+def _read_all(got: _Recorded, link: Link, timeout_s: float = 60.0) -> None:
+    """Waits until the scripted board has recorded every byte the host's end
+    wrote: the event itself, not a margin of time after the host's last write
+    (0.05 s lost the last frames under load).  timeout_s is only a fail-safe."""
+    deadline = time.monotonic() + timeout_s
+    while got.bytes_read < link.transport.bytes_written:
+        assert time.monotonic() < deadline, (got.bytes_read, link.transport.bytes_written)
+        time.sleep(0.005)
 
 
 def _sent(got: list, channel: str) -> list[dict]:
@@ -144,6 +168,7 @@ def test_the_host_loop_steps_once_per_control_period_and_commands_the_duties(pty
         # duties: PWM mode passes them through with the motor polarity (right -1)
         assert log.duty_left[-1] == pytest.approx(0.3) and log.duty_right[-1] == pytest.approx(-0.3)
         link.close()
+        _read_all(got, link)
     finally:
         stop.set()
         thread.join(2)
@@ -163,6 +188,7 @@ def test_the_host_counts_speed_from_the_raw_ticks_with_the_profiles_polarity(pty
         robot = _host(path)
         log = robot.advance(0.5)
         robot.link.close()
+        _read_all(got, robot.link)
     finally:
         stop.set()
         thread.join(2)
@@ -179,19 +205,40 @@ def test_encoder_messages_that_stop_fail_the_run_with_the_motors_stopped(pty_boa
     try:
         robot = _host(path)
         robot.command(DriveCommand.pwm(0.4, 0.4))
+        waits = _recorded_waits(robot.link)
         with pytest.raises(LinkError, match=r"MBOT_ENCODERS stopped for 0\.\d\d s .*the robot was stopped"):
             robot.advance(5.0)
-        # raised once the last ENCODERS is ENCODER_TIMEOUT_S old: the bound adds
-        # one receive wait of scheduling slack on a loaded machine
-        silent_s = time.monotonic() - robot._last_encoders_wall
-        assert ENCODER_TIMEOUT_S <= silent_s < ENCODER_TIMEOUT_S + 0.15
-        time.sleep(0.05)
+        raised_s = time.monotonic()
+        _read_all(got, robot.link)
     finally:
         stop.set()
         thread.join(2)
     pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
     assert pwm[-1] == [0.0, 0.0, 0.0]
     close_open_links()
+    # raised once the last ENCODERS was ENCODER_TIMEOUT_S old, and never later
+    # than the host asked: its last wait ended at the deadline (how late the
+    # machine woke it is the machine's, not the host's; 0.15 s of slack failed
+    # under load)
+    deadline_s = robot._last_encoders_wall + ENCODER_TIMEOUT_S
+    assert raised_s >= deadline_s
+    (_, _, previous_returned_s), (_, wait_s, returned_s) = waits[-2:]
+    assert previous_returned_s + wait_s <= deadline_s and returned_s >= deadline_s
+
+
+def _recorded_waits(link: Link) -> list[tuple[float, float, float]]:
+    """(called, wait asked, returned), monotonic seconds, of each of the link's receives from now on."""
+    waits: list[tuple[float, float, float]] = []
+    receive = link.receive
+
+    def timed(timeout_s: float):
+        called_s = time.monotonic()
+        try:
+            return receive(timeout_s)
+        finally:
+            waits.append((called_s, timeout_s, time.monotonic()))
+    link.receive = timed
+    return waits
 
 
 def test_every_open_link_is_closed_with_the_motors_stopped(pty_board):
@@ -203,12 +250,47 @@ def test_every_open_link_is_closed_with_the_motors_stopped(pty_board):
         link.send("MBOT_MOTOR_PWM_CMD", {"utime": 0, "pwm": [0.5, -0.5, 0.0]})
         close_open_links()  # what the CLI does however a command ends
         assert link.closed
-        time.sleep(0.05)
+        _read_all(got, link)
     finally:
         stop.set()
         thread.join(2)
     pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
     assert pwm[0] == [0.5, -0.5, 0.0] and pwm[-1] == [0.0, 0.0, 0.0]
+
+
+def test_a_port_too_full_to_take_the_zero_duties_is_waited_for_not_dropped(pty_board):
+    """A board that has not read its port for a while (a stalled USB stack, a
+    loaded host's board thread): the host's frames fill the port and are
+    dropped (send_buffer_full), as during a run they must be.  The stop frames
+    must not be: the host may exit right after them, leaving the last duties
+    it got through driving.  Here the board starts reading only once the host
+    is in its stop path (its first zero frame dropped): an event, not a delay;
+    the stop's own time-out is raised to a fail-safe."""
+    board, path = pty_board
+    got, stop = _Recorded(), threading.Event()
+    link = Link(open_serial(path), send_timesync=False)
+    link.stop_write_timeout_s = 60.0
+    driving = {"utime": 0, "pwm": [0.5, 0.5, 0.0]}
+    while link.transport.dropped["send_buffer_full"] == 0:  # the port is full
+        link.send("MBOT_MOTOR_PWM_CMD", driving)
+    full = link.transport.dropped["send_buffer_full"]
+
+    def read():
+        while link.transport.dropped["send_buffer_full"] == full and not stop.is_set():
+            time.sleep(0.001)  # until the host dropped a stop frame
+        while not stop.is_set():
+            got.extend(board.receive(0.001))
+            got.bytes_read = board.bytes_read
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    try:
+        link.close()
+        _read_all(got, link)
+    finally:
+        stop.set()
+        thread.join(2)
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert pwm[0] == [0.5, 0.5, 0.0] and pwm[-1] == [0.0, 0.0, 0.0]
 
 
 def test_board_control_sends_velocity_commands_not_duties(pty_board):
@@ -223,7 +305,7 @@ def test_board_control_sends_velocity_commands_not_duties(pty_board):
         robot.command(DriveCommand.wheels("wheel-pid", 0.2, 0.1))
         robot.advance(0.3)
         link.close()
-        time.sleep(0.05)
+        _read_all(got, link)
     finally:
         stop.set()
         thread.join(2)
@@ -241,30 +323,46 @@ def test_board_control_sends_velocity_commands_not_duties(pty_board):
 
 
 @pytest.mark.parametrize(("signum", "status"), [(2, 130), (15, 143)])
-def test_ctrl_c_and_sigterm_leave_the_robot_stopped(pty_board, signum, status):
+def test_ctrl_c_and_sigterm_leave_the_robot_stopped(tmp_path, signum, status):
     """A host command interrupted mid-run exits 130 (SIGINT) or 143 (SIGTERM)
-    and its last frame to the board commands zero duties."""
+    and its last frame to the board commands zero duties.
+
+    The board reads until the port's end, not for a fixed time after the
+    host's exit: once the host is driving, the test closes its own slave fd,
+    so the host's is the last, and the board's read fails (EIO) only after
+    every byte the host wrote was read.  (A 0.1 s margin after the host's exit
+    missed the zero duties 5 times in 16 at load 10: the board's thread was
+    not scheduled in it.)"""
     import subprocess
     import sys
 
-    board, path = pty_board
+    board, slave, path = _pty(tmp_path)
     stop = threading.Event()
     got, thread = _scripted_board(board, stop)
     try:
         host = subprocess.Popen([sys.executable, "-m", "botlab.cli", "step", "--controller", "open-loop",
                                  "--vx", "0.3", "--duration", "30", "--link", f"serial:{path}"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60  # fail-safe time-outs only, from here on
         while not any(c == "MBOT_MOTOR_PWM_CMD" and f["pwm"][0] > 0.1 for c, f in list(got)):
             assert time.monotonic() < deadline and host.poll() is None, host.stderr.read() if host.poll() else ""
             time.sleep(0.02)
+        os.close(slave)  # the host holds the port now: its exit is the port's end
+        slave = None
         host.send_signal(signum)
-        host.communicate(timeout=20)
-        time.sleep(0.1)
+        _, err = host.communicate(timeout=60)
+        thread.join(60)
+        assert not thread.is_alive(), "the board never saw the port's end"
     finally:
+        if host.poll() is None:  # a failed wait: the host this test started goes too
+            host.kill()
+            host.communicate()
         stop.set()
         thread.join(2)
-    assert host.returncode == status
+        if slave is not None:
+            os.close(slave)
+        board.close()
+    assert host.returncode == status, err
     pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
     assert max(p[0] for p in pwm) > 0.1   # it was driving
     assert pwm[-1] == [0.0, 0.0, 0.0]     # and stopped
@@ -281,7 +379,7 @@ def test_a_board_that_turns_to_garbage_stops_the_run_with_the_motors_stopped(pty
         with pytest.raises(LinkError, match="MBOT_ENCODERS stopped"):
             robot.advance(5.0)
         dropped = link.transport.counters
-        time.sleep(0.05)
+        _read_all(got, link)
     finally:
         stop.set()
         thread.join(2)

@@ -477,15 +477,26 @@ def test_run_paces_the_sim_to_the_wall_clock(types):
     import time
 
     rig = Rig(types, timesync="bridge")
+    # The pacing is judged by the wall-clock times the run waits until (each
+    # pass's due time), not by how long it took: a loaded machine makes any
+    # run slower (the old bounds of 0.5 s and 1 s of wall time were the
+    # machine's), never faster than its due times.
+    dues: list[float] = []
+    receive_until = rig.served._receive_until
+    rig.served._receive_until = lambda wall_s: (dues.append(wall_s), receive_until(wall_s))[1]
     try:
         start = time.monotonic()
         rig.served.run(duration_s=0.5, rate=5.0)   # 0.1 s of wall time
-        wall_s = time.monotonic() - start
-        assert 0.09 <= wall_s < 0.5
+        end = time.monotonic()
+        assert start <= dues[0] and dues[-1] <= end  # every wait was kept
+        assert dues[-1] - dues[0] == pytest.approx(0.5 / 5.0, rel=0.01)  # 0.5 s of sim over 0.1 s of wall
+        assert all(b - a == pytest.approx(1.0 / RATE_HZ / 5.0, rel=1e-6) for a, b in zip(dues, dues[1:]))
         assert rig.served.served_s == pytest.approx(0.5, abs=1e-9)
+        dues.clear()
         start = time.monotonic()
         rig.served.run(duration_s=2.0, rate=math.inf)
-        assert time.monotonic() - start < 1.0 and rig.served.served_s == pytest.approx(2.5, abs=1e-9)
+        assert len(set(dues)) == 1 and start <= dues[0] <= time.monotonic()  # never waits: all due at once
+        assert rig.served.served_s == pytest.approx(2.5, abs=1e-9)
         assert rig.served.summary()["messages_sent"]["MBOT_ENCODERS"] == pytest.approx(2.5 * RATE_HZ, abs=2)
     finally:
         rig.close()

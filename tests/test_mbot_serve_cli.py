@@ -80,13 +80,29 @@ def test_serve_on_lcm_supplies_its_own_timesync():
         assert abs(summary["messages_sent"][channel] - 2 * RATE_HZ) <= 2, channel
 
 
+def _first_encoders(path) -> dict:
+    """The board's first MBOT_ENCODERS on the served link, read as a host
+    (TIMESYNC, then its frames); the time-out is a fail-safe only."""
+    host = open_serial(str(path))
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            host.send("MBOT_TIMESYNC", {"utime": int(time.time() * 1e6)})
+            for channel, fields in host.receive(0.05):
+                if channel == "MBOT_ENCODERS":
+                    return fields
+        raise AssertionError(f"no MBOT_ENCODERS on {path}")
+    finally:
+        host.close()
+
+
 @pytest.mark.parametrize("stop, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_stops_serving_and_removes_the_link(tmp_path, stop, status):
     path = tmp_path / "mbot"
     process = start("--serial-link", str(path), "--json")
     try:
         assert ready_line(process).startswith("serving mbot-105 on")
-        time.sleep(0.2)
+        _first_encoders(path)  # the event, not a time: it serves (0.2 s of sleep served < 0.1 s under load)
         process.send_signal(stop)
         out, err = process.communicate(timeout=20)
     finally:
@@ -95,7 +111,7 @@ def test_a_signal_stops_serving_and_removes_the_link(tmp_path, stop, status):
             process.wait()
     assert process.returncode == status, err
     assert "Traceback" not in err
-    assert json.loads(out)["sim_time_s"] > 0.1   # what was served until the stop
+    assert json.loads(out)["sim_time_s"] >= 1.0 / RATE_HZ   # what was served until the stop: a pass at least
     assert not path.exists() and not path.is_symlink()
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import atexit
 import math
+import select
 import time
 import weakref
 from collections import Counter, deque
@@ -72,6 +73,11 @@ MIN_COUNTS_FOR_RATE = 20
 #: A duty the board reports is the one sent when within this (the frames
 #: carry float32: 6e-8 at 1).
 DUTY_MATCH = 1e-6
+#: How long stopping waits, at most, for a full port to take the zero duties
+#: (a board that has not read its port meanwhile has stalled; its own watchdog
+#: stops it BOARD_WATCHDOG_S after the last TIMESYNC).  Within the CLI's 5 s
+#: clean-up after a signal (botlab.cli.app.STOP_DEADLINE_S).
+STOP_WRITE_TIMEOUT_S = 0.5
 #: The held command is re-issued to the host core this often (its own timeout).
 RESEND_S = 0.1
 COUNTER_MASK = 0xFFFFFFFF
@@ -211,6 +217,7 @@ class Link:
         self.send_timesync = send_timesync
         self.pump = pump
         self.encoder_timeout_s = encoder_timeout_s
+        self.stop_write_timeout_s = STOP_WRITE_TIMEOUT_S
         self.closed = False
         self.board_time_s = 0.0            # the board's clock, from the ENCODERS' times
         self._timesync_at_s: float | None = None
@@ -406,16 +413,33 @@ class Link:
     # --- stopping ------------------------------------------------------------
     def stop_motors(self) -> None:
         """Zero duties (and zero velocity, for a board that was controlling),
-        sent three times: a dropped frame must not leave the robot driving."""
+        sent three times: a dropped frame must not leave the robot driving.
+        A port too full to take them is waited for (stop_write_timeout_s in
+        all), not dropped as the run's frames are: the host may exit next."""
         if self.closed:
             return
+        deadline_s = time.monotonic() + self.stop_write_timeout_s
         for _ in range(3):
             try:
-                self.transport.send("MBOT_MOTOR_PWM_CMD", {"utime": self.utime(), "pwm": [0.0, 0.0, 0.0]})
+                self._send_stop("MBOT_MOTOR_PWM_CMD", {"utime": self.utime(), "pwm": [0.0, 0.0, 0.0]}, deadline_s)
                 if "MBOT_VEL_CMD" in self.last_command or "MBOT_MOTOR_VEL_CMD" in self.last_command:
-                    self.transport.send("MBOT_VEL_CMD", {"utime": self.utime(), "vx": 0.0, "vy": 0.0, "wz": 0.0})
+                    self._send_stop("MBOT_VEL_CMD", {"utime": self.utime(), "vx": 0.0, "vy": 0.0, "wz": 0.0},
+                                    deadline_s)
             except (LinkClosed, OSError):
                 return
+
+    def _send_stop(self, channel: str, fields: dict[str, Any], deadline_s: float) -> None:
+        """One stop frame, re-sent once the port can take it while the
+        transport drops it for a full buffer (a serial port: ``dropped``)."""
+        dropped = getattr(self.transport, "dropped", None)
+        lost = lambda: dropped["send_buffer_full"] + dropped["send_partial"]  # noqa: E731 (a frame not whole)
+        while True:
+            before = lost() if dropped is not None else 0
+            self.transport.send(channel, fields)
+            left_s = deadline_s - time.monotonic()
+            if dropped is None or lost() == before or left_s <= 0.0:
+                return
+            select.select([], [self.transport.fd], [], left_s)
 
     def close(self) -> None:
         if self.closed:
