@@ -17,7 +17,7 @@
 # hosts, apt proxy settings, pip configuration and CA bundle are copied from here,
 # and the network variables (http_proxy ..., PIP_INDEX_URL ...) are passed on.
 # Nothing else of the host's environment goes in.  /proc, /sys (read-only), a /dev of
-# its own (a tmpfs with the usual devices), /dev/pts (a new devpts instance) and
+# its own (a tmpfs with the usual devices), /dev/pts (a bind of the host's) and
 # /dev/shm are mounted inside while it runs and unmounted on any exit (a trap:
 # failure, Ctrl-C, SIGTERM); processes left running inside the root are ended first.
 #
@@ -214,7 +214,7 @@ make_devices() {
   ln -s /proc/self/fd/0 "$dev/stdin"
   ln -s /proc/self/fd/1 "$dev/stdout"
   ln -s /proc/self/fd/2 "$dev/stderr"
-  ln -s pts/ptmx "$dev/ptmx"
+  mknod -m 666 "$dev/ptmx" c 5 2
   mkdir -p "$dev/pts" "$dev/shm"
 }
 
@@ -223,8 +223,10 @@ mount_root() {
   mount -t sysfs -o ro sysfs "$CHROOT/sys"
   mount -t tmpfs -o mode=0755,nosuid,size=64m dev "$CHROOT/dev"
   make_devices
-  # A pty namespace of its own (the tests' serial links are ptys).
-  mount -t devpts -o newinstance,ptmxmode=0666,mode=0620,gid=5 devpts "$CHROOT/dev/pts"
+  # The host's ptys (the tests' serial links are ptys), as one machine has one set:
+  # a devpts instance of its own would give names (/dev/pts/3) and device numbers
+  # (136:3) that the host's processes, seen in the shared /proc, also hold.
+  mount --bind /dev/pts "$CHROOT/dev/pts"
   # POSIX shared memory and semaphores (multiprocessing, Chromium).
   mount -t tmpfs -o mode=1777,nosuid,nodev shm "$CHROOT/dev/shm"
 }
