@@ -276,8 +276,10 @@ def test_a_port_too_full_to_take_the_zero_duties_is_waited_for_not_dropped(pty_b
     full = link.transport.dropped["send_buffer_full"]
 
     def read():
-        while link.transport.dropped["send_buffer_full"] == full and not stop.is_set():
-            time.sleep(0.001)  # until the host dropped a stop frame
+        # until the host dropped a stop frame (or, had the kernel made room
+        # meanwhile, closed the link: then nothing was in question)
+        while link.transport.dropped["send_buffer_full"] == full and not link.closed and not stop.is_set():
+            time.sleep(0.001)
         while not stop.is_set():
             got.extend(board.receive(0.001))
             got.bytes_read = board.bytes_read
