@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import base64
 import os
+import select
 import socket
 import struct
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 import time
 
 import numpy as np
@@ -345,34 +347,48 @@ def _websocket_handshake(port: int) -> socket.socket:
     return sock
 
 
-def test_a_client_that_resets_its_connection_is_one_prefixed_line(capsys):
+def test_a_client_that_resets_its_connection_is_one_prefixed_line():
     """foxglove-sdk logged 'Error receiving from client ... Connection reset
-    by peer' bare on stderr (one line per failed read or write)."""
-    from foxglove import Context
+    by peer' bare on stderr (one line per failed read or write).  In a process of
+    its own: the SDK's runtime thread outlives the server, and a live thread in the
+    test process would stop the page's figures from being drawn in parallel
+    (botlab.report.parallel)."""
+    script = textwrap.dedent(f"""
+        import socket, struct, sys, time
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from foxglove import Context
+        from botlab.view import channels as ch
+        from botlab.view.live import LiveServer
+        from test_cli_small_defects import _websocket_handshake
 
-    from botlab.view import channels as ch
-    from botlab.view.live import LiveServer
-
-    context = Context()
-    server = LiveServer(context, ch.ChannelSet(context), port=0)
-    err = ""
+        context = Context()
+        server = LiveServer(context, ch.ChannelSet(context), port=0)
+        try:
+            sock = _websocket_handshake(server.port)
+            print("client 127.0.0.1:%d" % sock.getsockname()[1], flush=True)
+            time.sleep(0.2)  # the server's greeting on its way, so that both its read and its write fail
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            sock.close()  # linger 0: a TCP reset, as from a killed viewer
+            sys.stdin.readline()  # the test has read the line and waited for any second one
+        finally:
+            server.stop()
+    """)
+    child = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
     try:
-        sock = _websocket_handshake(server.port)
-        client = "127.0.0.1:%d" % sock.getsockname()[1]
-        time.sleep(0.2)  # the server's greeting on its way, so that both its read and its write fail
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
-        sock.close()  # linger 0: a TCP reset, as from a killed viewer
-        deadline = time.monotonic() + 30.0
-        while "disconnected" not in err and time.monotonic() < deadline:
-            time.sleep(0.05)
-            err += capsys.readouterr().err
+        client = child.stdout.readline().strip()
+        # the SDK's line on the reset; 60 s is only a fail-safe
+        assert select.select([child.stderr], [], [], 60.0)[0], "no line from the live view"
+        first = child.stderr.readline()
         time.sleep(0.5)  # any second line about the same client would be here by now
+        _, rest = child.communicate("\n", timeout=60)
     finally:
-        server.stop()
-    err += capsys.readouterr().err
+        child.kill()
+    err = first + rest
     lines = [line for line in err.splitlines() if line.strip()]
-    assert lines == [f"botlab: live view: client {client} disconnected (Connection reset by peer (os error 104))"] \
-        or (len(lines) == 1 and lines[0].startswith(f"botlab: live view: client {client} disconnected (")), err
+    assert child.returncode == 0, err
+    assert lines == [f"botlab: live view: {client} disconnected (Connection reset by peer (os error 104))"] \
+        or (len(lines) == 1 and lines[0].startswith(f"botlab: live view: {client} disconnected (")), err
 
 
 def test_any_other_sdk_message_is_prefixed():

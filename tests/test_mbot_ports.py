@@ -24,6 +24,7 @@ import json
 import os
 import queue
 import signal
+import stat
 import struct
 import subprocess
 import sys
@@ -397,3 +398,22 @@ def test_the_lowest_rate_leaves_a_host_four_passes_in_its_timeout():
 
     pass_wall_s = 1.0 / (BOARD_RATE_HZ * RATE_RANGE[0])
     assert ENCODER_TIMEOUT_S / pass_wall_s == pytest.approx(4.4)
+
+
+def test_a_terminal_of_another_devpts_is_not_this_one():
+    """A chroot's or container's pseudo-terminal N has the host's numbers
+    (136, N) but lives in another devpts: its holder does not hold this port
+    (make fresh-check's root ran the link tests beside the host's and saw
+    them busy).  A real serial port is the same device wherever its node is."""
+    from botlab.mbot.transport import _device_identity
+
+    def status(st_dev: int, major: int, minor: int) -> os.stat_result:
+        # st_rdev is only settable through the dict of the extra fields
+        return os.stat_result((stat.S_IFCHR | 0o620, 1, st_dev, 1, 0, 0, 0, 0, 0, 0),
+                              {"st_rdev": os.makedev(major, minor)})
+
+    host, chroot = status(25, 136, 5), status(31, 136, 5)
+    assert _device_identity(host) != _device_identity(chroot)
+    assert _device_identity(host) == _device_identity(status(25, 136, 5))
+    assert _device_identity(status(5, 166, 0)) == _device_identity(status(77, 166, 0))  # /dev/ttyACM0 twice
+

@@ -21,7 +21,7 @@ def test_every_c_mutation_matches_its_source_once():
 def test_the_c_mutations_cover_the_modules_added_since_issue_13():
     listed = subprocess.run([sys.executable, str(ROOT / "tools" / "mutate_c.py"), "--list"],
                             capture_output=True, text=True, check=True).stdout
-    for source in ("core/src/mbot_serial.c", "core/src/maneuver.c", "sim/src/sim_plan.c"):
+    for source in ("core/src/mbot_serial.c", "core/src/maneuver.c", "core/src/plan.c"):
         assert listed.count(source) >= 5, source
 
 

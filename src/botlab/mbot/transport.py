@@ -254,7 +254,7 @@ def holders_of(path: str, exclude_fd: int | None = None) -> list[tuple[int, str]
         return []
     if not stat.S_ISCHR(status.st_mode):
         return []
-    device = status.st_rdev
+    device = _device_identity(status)
     pts = re.fullmatch(r"/dev/pts/(\d+)", os.path.realpath(path))
     openers: set[int] = set()
     board_ends: set[int] = set()
@@ -267,7 +267,7 @@ def holders_of(path: str, exclude_fd: int | None = None) -> list[tuple[int, str]
             # (before tty-index in fdinfo) gets the benefit of the doubt
             if pts is not None and _pty_index(pid, fd) in (int(pts.group(1)), None):
                 board_ends.add(pid)
-        elif target.startswith("/dev/") and _rdev(pid, fd) == device:
+        elif target.startswith("/dev/") and _device(pid, fd) == device:
             openers.add(pid)
     return [(pid, process_command(pid)) for pid in sorted(openers - board_ends)]
 
@@ -293,12 +293,25 @@ def _open_files():
                 continue
 
 
-def _rdev(pid: int, fd: int) -> int | None:
+# Unix98 pseudo-terminal slaves (Linux's devices.txt): their numbers repeat in
+# every devpts instance (a container's, a chroot's), so a terminal is also
+# told apart by the instance it is in.
+_PTS_MAJORS = range(136, 144)
+
+
+def _device_identity(status: os.stat_result) -> tuple[int | None, int]:
+    """What names one device: its number, and for a pseudo-terminal its devpts."""
+    if os.major(status.st_rdev) in _PTS_MAJORS:
+        return status.st_dev, status.st_rdev
+    return None, status.st_rdev
+
+
+def _device(pid: int, fd: int) -> tuple[int | None, int] | None:
     try:
         status = os.stat(f"/proc/{pid}/fd/{fd}")
     except OSError:
         return None
-    return status.st_rdev if stat.S_ISCHR(status.st_mode) else None
+    return _device_identity(status) if stat.S_ISCHR(status.st_mode) else None
 
 
 def _pty_index(pid: int, fd: int) -> int | None:
