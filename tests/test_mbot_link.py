@@ -98,8 +98,15 @@ def _scripted_board(board: SerialTransport, stop: threading.Event, *, n_encoders
     def run():
         try:
             serve()
-        except LinkClosed:  # the port's end: every fd on the slave closed, all it held read
-            pass
+        except LinkClosed:  # the port's end: no fd on the slave open
+            # a write may have seen it first (EIO): what the host wrote before
+            # it went is still to be read; a read's EIO comes once all is read
+            try:
+                while True:
+                    got.extend(board.receive(0.001))
+                    got.bytes_read = board.bytes_read
+            except LinkClosed:
+                pass
 
     def serve():
         linked, sent, next_t, ticks = False, 0, time.monotonic(), [0, 0]
@@ -367,7 +374,7 @@ def test_ctrl_c_and_sigterm_leave_the_robot_stopped(tmp_path, signum, status):
     assert host.returncode == status, err
     pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
     assert max(p[0] for p in pwm) > 0.1   # it was driving
-    assert pwm[-1] == [0.0, 0.0, 0.0]     # and stopped
+    assert pwm[-1] == [0.0, 0.0, 0.0], (pwm[-4:], [c for c, _ in got[-8:]], err)     # and stopped
 
 
 def test_a_board_that_turns_to_garbage_stops_the_run_with_the_motors_stopped(pty_board):

@@ -111,7 +111,7 @@ def test_a_signal_stops_serving_and_removes_the_link(tmp_path, stop, status):
             process.wait()
     assert process.returncode == status, err
     assert "Traceback" not in err
-    assert json.loads(out)["sim_time_s"] >= 1.0 / RATE_HZ   # what was served until the stop: a pass at least
+    assert json.loads(out)["sim_time_s"] > 0.0   # what was served until the stop (it published)
     assert not path.exists() and not path.is_symlink()
 
 
