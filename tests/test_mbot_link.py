@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -300,6 +301,34 @@ def test_a_port_too_full_to_take_the_zero_duties_is_waited_for_not_dropped(pty_b
         thread.join(2)
     pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
     assert pwm[0] == [0.5, 0.5, 0.0] and pwm[-1] == [0.0, 0.0, 0.0]
+
+
+def test_a_link_no_one_holds_any_more_is_still_stopped_at_the_end(pty_board):
+    """A signal between two ticks of a run (outside LinkRobot.advance, whose
+    handler stops the motors) unwinds the command; the CLI's except clause
+    frees the traceback, and with it the last reference to the robot and its
+    link, before the finally's close_open_links.  The link must still be
+    stopped then: a weak set of open links lost it (the robot drove on, 1 run
+    in 25 of the SIGTERM test under load)."""
+    import gc
+
+    board, path = pty_board
+    stop = threading.Event()
+    got, thread = _scripted_board(board, stop)
+    try:
+        link = Link.open(f"serial:{path}")
+        link.send("MBOT_MOTOR_PWM_CMD", {"utime": 0, "pwm": [0.5, -0.5, 0.0]})
+        transport = link.transport
+        del link
+        gc.collect()
+        close_open_links()  # what the CLI does however a command ends
+        assert transport.closed
+        _read_all(got, SimpleNamespace(transport=transport))
+    finally:
+        stop.set()
+        thread.join(2)
+    pwm = [fields["pwm"] for fields in _sent(got, "MBOT_MOTOR_PWM_CMD")]
+    assert pwm[0] == [0.5, -0.5, 0.0] and pwm[-1] == [0.0, 0.0, 0.0]
 
 
 def test_board_control_sends_velocity_commands_not_duties(pty_board):

@@ -14,7 +14,6 @@ import atexit
 import math
 import select
 import time
-import weakref
 from collections import Counter, deque
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -144,7 +143,10 @@ def parse_link(spec: str) -> tuple[str, str | None]:
                      f"or lcm[:URL]")
 
 
-_OPEN_LINKS: "weakref.WeakSet[Link]" = weakref.WeakSet()
+#: Every link open, held until it is closed: a weak reference let a link whose
+#: last holder went (a signal's traceback freed before the CLI's clean-up) be
+#: collected unstopped, the robot driving on its last duties.
+_OPEN_LINKS: "set[Link]" = set()
 #: The losses of each link Link.open opened, until report_losses takes them.
 _OPENED_LOSSES: list[tuple[str, "LinkLosses"]] = []
 
