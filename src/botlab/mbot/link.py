@@ -431,17 +431,24 @@ class Link:
                 return
 
     def _send_stop(self, channel: str, fields: dict[str, Any], deadline_s: float) -> None:
-        """One stop frame, re-sent once the port can take it while the
-        transport drops it for a full buffer (a serial port: ``dropped``)."""
+        """One stop frame, whole on the wire: re-sent once the port can take it
+        while the transport drops it for a full buffer, and its end written
+        where the port took it in part (a serial port: ``dropped``, ``pending_bytes``)."""
         dropped = getattr(self.transport, "dropped", None)
-        lost = lambda: dropped["send_buffer_full"] + dropped["send_partial"]  # noqa: E731 (a frame not whole)
         while True:
-            before = lost() if dropped is not None else 0
+            before = dropped["send_buffer_full"] if dropped is not None else 0
             self.transport.send(channel, fields)
-            left_s = deadline_s - time.monotonic()
-            if dropped is None or lost() == before or left_s <= 0.0:
+            while getattr(self.transport, "pending_bytes", 0) and self._wait_writable(deadline_s):
+                self.transport.flush_pending()
+            if dropped is None or dropped["send_buffer_full"] == before or not self._wait_writable(deadline_s):
                 return
-            select.select([], [self.transport.fd], [], left_s)
+
+    def _wait_writable(self, deadline_s: float) -> bool:
+        left_s = deadline_s - time.monotonic()
+        if left_s <= 0.0:
+            return False
+        select.select([], [self.transport.fd], [], left_s)
+        return True
 
     def close(self) -> None:
         if self.closed:

@@ -51,8 +51,12 @@ class SerialTransport:
     send() never blocks: when the other end does not read and the buffer is full
     (a pseudo-terminal no one has opened, a host that stalls), the frame is
     dropped and counted as ``send_buffer_full``, as the board's USB stack drops
-    what its host does not take.  receive() returns every complete frame read
-    within timeout_s."""
+    what its host does not take.  Frames stay whole on the wire: the end of a
+    frame the buffer took only in part is kept (``pending_bytes``) and written
+    before any later frame, which is dropped while it cannot be.  A cut frame
+    would swallow the frames behind it into its announced length, the stop
+    frames of an exiting host among them.  receive() returns every complete
+    frame read within timeout_s."""
 
     READ_BYTES = 65536
 
@@ -67,37 +71,68 @@ class SerialTransport:
         self.bytes_written = 0
         self.last_read_s = 0.0
         self.closed = False
+        self._pending = b""  # the unwritten end of a frame begun on the wire
+        self._hung_up: LinkClosed | None = None  # the other end's close, seen after frames still to hand out
+
+    @property
+    def pending_bytes(self) -> int:
+        return len(self._pending)
 
     def send(self, channel: str, fields: Mapping[str, Any]) -> None:
         self.write(frame.encode(channel, fields))
 
     def write(self, data: bytes) -> None:
+        """One whole frame, or nothing (counted) while the port is full."""
         if self.closed:
             raise LinkClosed(f"{self.name}: closed")
+        if self.flush_pending() > 0:
+            self.dropped["send_buffer_full"] += 1
+            return
+        written = self._write_some(data)
+        if written < len(data):
+            if written == 0:
+                self.dropped["send_buffer_full"] += 1
+                return
+            self.dropped["send_partial"] += 1  # taken in part: its end follows before anything else
+            self._pending = data[written:]
+            self.flush_pending()
+
+    def flush_pending(self) -> int:
+        """Writes what the port takes of a frame begun earlier; the bytes left."""
+        if self._pending:
+            self._pending = self._pending[self._write_some(self._pending):]
+        return len(self._pending)
+
+    def _write_some(self, data: bytes) -> int:
         try:
             written = os.write(self.fd, data)
         except BlockingIOError:
-            self.dropped["send_buffer_full"] += 1
-            return
+            return 0
         except OSError as error:
             if error.errno in (errno.EIO, errno.EBADF, errno.ENXIO, errno.EPIPE):
                 raise LinkClosed(f"{self.name}: {os.strerror(error.errno)}") from None
             raise
         self.bytes_written += written
-        if written < len(data):  # a partial frame: the rest would corrupt the next one
-            self.dropped["send_partial"] += 1
-            try:
-                self.bytes_written += os.write(self.fd, data[written:])
-            except BlockingIOError:
-                pass
+        return written
 
     def receive(self, timeout_s: float = 0.0) -> list[Message]:
+        """Every frame read within timeout_s.  When the other end closes after
+        this call has read frames, they are returned and the next call raises:
+        a host's last frames (its stop) are never lost to its hang-up."""
         if self.closed:
             raise LinkClosed(f"{self.name}: closed")
+        if self._hung_up is not None:
+            raise self._hung_up
         out: list[Message] = []
         deadline = time.monotonic() + max(0.0, timeout_s)
         while True:
-            chunk = self._read_available(max(0.0, deadline - time.monotonic()) if not out else 0.0)
+            try:
+                chunk = self._read_available(max(0.0, deadline - time.monotonic()) if not out else 0.0)
+            except LinkClosed as hangup:
+                if not out:
+                    raise
+                self._hung_up = hangup
+                return out
             if chunk:
                 self.last_read_s = time.monotonic()  # before decoding: a latency starts at the read
                 self.bytes_read += len(chunk)
