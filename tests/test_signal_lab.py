@@ -31,6 +31,9 @@ import pytest
 from botlab.cli.app import STOP_DEADLINE_S
 from botlab.workerpool import TEARDOWN_S
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from signal_soak import children as _children, cpu_s as _cpu_s  # noqa: E402  (one copy: the soak's)
+
 # The watchdog's deadline plus as much again for a loaded machine: the clean-up
 # itself takes TEARDOWN_S at most for a pool, and under 0.5 s here for the
 # rest (docs/reliability.md, "Signals").  A fail-safe, not the figure.
@@ -38,7 +41,6 @@ BOUND_S = 2 * STOP_DEADLINE_S
 assert TEARDOWN_S < STOP_DEADLINE_S
 MARK = "BOTLAB_SIGNAL_TEST_MARK"
 STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
-CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs Linux's /proc")
 
@@ -68,24 +70,6 @@ def _assert_nothing_left(mark: str) -> None:
     while (left := _marked(mark)) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not left, f"processes left behind: {left}"
-
-
-def _children(pid: int) -> list[int]:
-    kids = []
-    for task in Path(f"/proc/{pid}/task").glob("*"):
-        try:
-            kids += [int(k) for k in (task / "children").read_text().split()]
-        except OSError:
-            pass
-    return kids
-
-
-def _cpu_s(pid: int) -> float:
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime, stime
 
 
 def _workers_cpu_s(pid: int) -> tuple[int, float]:
