@@ -198,11 +198,37 @@ def test_a_frame_advanced_step_over_the_link_agrees_with_the_direct_run():
     assert abs(link.steady_state_error - sim.steady_state_error) < 0.003
 
 
-def test_a_square_over_the_link_takes_the_time_and_ends_where_the_direct_run_does(served_port):
-    """Measured: 33.35 s against 33.28 s, odometry end error 13.7 mm against
-    13.5 mm.  Bounds: time within 1 %, end error within 5 mm."""
-    link = _json(_botlab("square", "--link", f"serial:{served_port}", "--json"))
-    sim = _json(_botlab("square", "--json"))
+def test_a_square_over_the_link_takes_the_time_and_ends_where_the_direct_run_does():
+    """Host and board in lockstep on memq:// (as the step above): over a
+    pseudo-terminal at --rate 5 a host the loaded machine did not schedule for
+    20 ms lost 0.1 s of the board's clock and the run was failed, rightly.
+    Measured (lockstep is deterministic): 33.46 s against 33.28 s, the
+    odometry's end error 8.3 mm against 12.5 mm.  Bounds: time within 1 %
+    (0.5 % measured), end error within 5 mm of the direct run's (4.2 mm
+    measured: the link's two passes of delay move each of the eight stops of
+    the legs and turns by up to 0.25 m/s * 9.1 ms = 2.3 mm, and they partly
+    cancel round the square)."""
+    import lcm
+
+    from botlab.experiments.square.run import run_square
+    from botlab.mbot import serve
+    from botlab.mbot.link import Link, link_robot_factory
+    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+    from botlab.robot.profile import load_profile
+    from botlab.sim.robot import sim_robot_factory
+
+    profile = load_profile("mbot-105")
+    lc = lcm.LCM("memq://")
+    served = serve(lc, robot="mbot-105", seed=1)
+    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
+                pump=lambda: served.advance(PASS_S), encoder_timeout_s=5.0)  # the pump paces the board
+    try:
+        host.wait_for_board(3.0, "no board")
+        link = run_square(link_robot_factory(host, profile), profile).as_dict()
+    finally:
+        host.close()
+        served.close()
+    sim = run_square(sim_robot_factory(profile), profile).as_dict()
     assert link["time_s"] == pytest.approx(sim["time_s"], rel=0.01)
     assert abs(link["odometry_end_position_error_m"] - sim["odometry_end_position_error_m"]) < 0.005
     assert link["true_end_position_error_m"] is None and sim["true_end_position_error_m"] is not None
