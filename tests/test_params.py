@@ -264,7 +264,7 @@ def _expanded(path: str) -> list[str]:
             for p in _expanded(path[:match.start()] + choice + path[match.end():])]
 
 
-@pytest.mark.parametrize("marker", ["botlab.robot.profile:SOFTWARE_KEYS", "botlab.sim.plant:PLANT_KEYS"])
+@pytest.mark.parametrize("marker", ["botlab.robot.description:SOFTWARE_KEYS", "botlab.sim.plant:PLANT_KEYS"])
 def test_the_docs_show_each_key_table_as_it_is(marker):
     from botlab.core.keys import key_table
 
