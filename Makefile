@@ -163,6 +163,11 @@ fresh-check:
 # one at a time, in build/mutate-c, against the core's ctest.
 MUTATE_PY_DIR := build/mutate
 MUTATE_JOBS ?= 2
+# The Python run checks a stratified random sample of the mutants (tools/mutmut_run.py
+# sample: this share of every module's, seeded): all 16,957 take over ten core-hours here.
+# MUTATE_SAMPLE=1 checks every one.
+MUTATE_SAMPLE ?= 0.1
+MUTATE_SEED ?= 1
 .PHONY: mutate mutate-py mutate-c
 mutate: mutate-py mutate-c
 
@@ -172,9 +177,10 @@ mutate-py: install
 	cp -r src tests pyproject.toml lcmtypes foxglove tools Makefile $(MUTATE_PY_DIR)/
 	find $(MUTATE_PY_DIR) -name __pycache__ -prune -exec rm -rf {} +
 	cp "$$($(PY) -c 'import botlab._core as c; print(c.__file__)')" $(MUTATE_PY_DIR)/src/botlab/
-	cd $(MUTATE_PY_DIR) && $(abspath $(PY)) $(abspath tools/mutmut_run.py) run --max-children $(MUTATE_JOBS) \
+	cd $(MUTATE_PY_DIR) && $(abspath $(PY)) $(abspath tools/mutmut_run.py) sample --fraction $(MUTATE_SAMPLE) \
+	  --seed $(MUTATE_SEED) --max-children $(MUTATE_JOBS) \
 	  > mutmut-run.log 2>&1 || { tr '\r' '\n' < mutmut-run.log | tail -40; exit 1; }
-	@cd $(MUTATE_PY_DIR) && $(abspath $(PY)) $(abspath tools/mutmut_run.py) score --survivors
+	@cd $(MUTATE_PY_DIR) && $(abspath $(PY)) $(abspath tools/mutmut_run.py) score --sample --survivors
 
 mutate-c: system-deps test-deps
 	$(PYTHON) tools/mutate_c.py --work build/mutate-c --jobs $(MUTATE_JOBS)
