@@ -190,9 +190,12 @@ def test_the_firmware_rows_handed_down_are_the_firmwares_own():
         assert firmware[source].c_type == sub_row.c_type, (target, source)
 
 
-# One declaration per fact (core/include/botlab/geometry.h): the robot's
-# nominal geometry is shared by several modules, each fact one row there.
+# One declaration per fact (core/include/botlab/geometry.h, period.h): the
+# robot's nominal geometry and the control period are shared by several
+# modules, each fact one row there.
 GEOMETRY_HEADER = ROOT / "core" / "include" / "botlab" / "geometry.h"
+PERIOD_HEADER = ROOT / "core" / "include" / "botlab" / "period.h"
+SHARED_HEADERS = (GEOMETRY_HEADER, PERIOD_HEADER)
 SHARED_GEOMETRY = {"wheel_base_m", "wheel_radius_m", "gear_ratio", "encoder_resolution"}
 # Rows of the same name that are another fact, and why (geometry.h): the
 # simulated plant's truth, which the nominal geometry is a belief about.
@@ -212,38 +215,48 @@ def declared_rows() -> dict[str, tuple[Path, list[str]]]:
     return found
 
 
-def test_each_shared_geometry_fact_is_declared_by_one_row():
+def shared_rows(header: Path) -> list[str]:
+    return [name for h, names in declared_rows().values() if h == header for name in names]
+
+
+def test_each_shared_fact_is_declared_by_one_row():
     """The wheel base, wheel radius, gear ratio and encoder resolution are
-    each one row of geometry.h; no other C table writes a row of that name
-    (the sim's plant truth excepted, by name, above): the drive, odometry,
-    encoder and firmware tables include the geometry's rows instead."""
+    each one row of geometry.h, the control period dt_s one row of
+    period.h; no other C table writes a row of such a name (the sim's plant
+    truth excepted, by name, above): the drive, odometry, encoder, pid,
+    lowpass, gyro and firmware tables include the shared rows instead."""
     tables = declared_rows()
-    in_geometry = [name for header, names in tables.values() if header == GEOMETRY_HEADER for name in names]
-    assert SHARED_GEOMETRY <= set(in_geometry), "geometry.h must declare each shared geometry fact"
-    assert len(in_geometry) == len(set(in_geometry)), "a geometry fact declared twice in geometry.h"
-    again = sorted(f"{table}.{name}" for table, (header, names) in tables.items() if header != GEOMETRY_HEADER
-                   for name in names if name in in_geometry and (table, name) not in OTHER_FACT_OF_THE_SAME_NAME)
-    assert again == [], f"rows restating a geometry fact (include its geometry.h group instead): {again}"
+    in_shared = [name for header in SHARED_HEADERS for name in shared_rows(header)]
+    assert SHARED_GEOMETRY <= set(shared_rows(GEOMETRY_HEADER)), "geometry.h must declare each shared geometry fact"
+    assert shared_rows(PERIOD_HEADER) == ["dt_s"], "period.h declares the control period, one row"
+    assert len(in_shared) == len(set(in_shared)), "a shared fact declared twice"
+    again = sorted(f"{table}.{name}" for table, (header, names) in tables.items() if header not in SHARED_HEADERS
+                   for name in names if name in in_shared and (table, name) not in OTHER_FACT_OF_THE_SAME_NAME)
+    assert again == [], f"rows restating a shared fact (include its group instead): {again}"
     expanded = c_tables()
     for table in ("BOTLAB_DRIVE_CONFIG_FIELDS", "BOTLAB_ODOMETRY_CONFIG_FIELDS", "BOTLAB_ENCODER_CONFIG_FIELDS"):
         assert {name for _, _, name in expanded[table]} & SHARED_GEOMETRY, f"{table} holds no geometry"
+    for table in ("BOTLAB_DRIVE_CONFIG_FIELDS", "BOTLAB_PID_CONFIG_FIELDS", "BOTLAB_LOWPASS_CONFIG_FIELDS",
+                  "BOTLAB_GYRO_BIAS_CONFIG_FIELDS", "BOTLAB_GYRODOMETRY_CONFIG_FIELDS",
+                  "BOTLAB_FIRMWARE_CONFIG_FIELDS"):
+        assert "dt_s" in {name for _, _, name in expanded[table]}, f"{table} lost its dt_s field"
     assert SHARED_GEOMETRY <= {name for _, _, name in expanded["BOTLAB_FIRMWARE_CONFIG_FIELDS"]}
 
 
-def test_every_geometry_copy_in_a_firmware_config_is_handed_down():
-    """Each sub-config of the firmware that holds a geometry row gets the
-    firmware's value of it (the generated hand-down, firmware.h), so no copy
-    is left unread-but-different; and the binding's __geometry__ lists the
-    geometry rows as geometry.h declares them."""
+def test_every_shared_copy_in_a_firmware_config_is_handed_down():
+    """Each sub-config of the firmware that holds a geometry row or the
+    control period gets the firmware's value of it (the generated hand-down,
+    firmware.h), so no copy is left unread-but-different; and the binding's
+    __geometry__ lists the geometry rows as geometry.h declares them."""
     geometry = _core.FirmwareConfigC.__geometry__
-    header_rows = [name for header, names in declared_rows().values() if header == GEOMETRY_HEADER
-                   for name in names]
-    assert sorted(geometry) == sorted(header_rows)
+    assert sorted(geometry) == sorted(shared_rows(GEOMETRY_HEADER))
+    shared = [*geometry, *shared_rows(PERIOD_HEADER)]
     handed = set(_core.FirmwareConfigC.__handed_down__)
     missing = [f"{row.name}.{name}" for row in params.fields(_core.FirmwareConfigC) if row.kind == "struct"
-               for name in geometry if name in {r.name for r in params.fields(row.type)}
+               for name in shared if name in {r.name for r in params.fields(row.type)}
                and (f"{row.name}.{name}", name) not in handed]
     assert missing == []
+    assert {("drive.dt_s", "dt_s"), ("gyro_bias.dt_s", "dt_s"), ("gyrodometry.dt_s", "dt_s")} <= handed
 
 
 # The keys of the profile (botlab.core.keys): declared once, read through

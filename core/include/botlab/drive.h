@@ -108,6 +108,7 @@
 
 #include <stdbool.h>
 #include "botlab/params.h"
+#include "botlab/period.h"
 #include "botlab/geometry.h"
 #include "botlab/status.h"
 #include "botlab/pid.h"
@@ -201,12 +202,11 @@ typedef enum {
     BOTLAB_GAINS_PRESET_COUNT
 } botlab_gains_preset_t;
 
-/* The default dt_s is the 50 Hz control period; wheel_base_m is the
+/* dt_s is the control period's row (period.h); wheel_base_m is the
  * geometry's row (geometry.h); the default calibrations are
  * wheel_calibration's. */
 #define BOTLAB_DRIVE_CONFIG_FIELDS(F, E, S) \
-    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
-      "nominal control period") \
+    BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
     BOTLAB_GEOMETRY_BODY_FIELDS(F, E, S) \
     S(botlab_wheel_calibration_config_t, left_calibration, wheel_calibration, \
       "left wheel's duty lines (feed-forward, max speed)") \

@@ -54,6 +54,7 @@
 #include <stdint.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/period.h"
 #include "botlab/geometry.h"
 #include "botlab/encoder.h"
 #include "botlab/odometry.h"
@@ -78,8 +79,8 @@ typedef enum {
 
 /* Field table of the firmware config (params.h), in three parts:
  *
- * SHARED: the control period and the robot's nominal geometry (geometry.h,
- *   BOTLAB_GEOMETRY_FIELDS: each fact one row there), set once here and
+ * SHARED: the control period (period.h) and the robot's nominal geometry
+ *   (geometry.h, BOTLAB_GEOMETRY_FIELDS): each fact one row there, set once here and
  *   handed down into the sub-configs whose tables include the same rows
  *   (BOTLAB_FIRMWARE_HANDED_DOWN below).  In a firmware config the
  *   sub-configs' own copies of these fields are IGNORED: validate and init
@@ -93,8 +94,7 @@ typedef enum {
  * GYRO: validated and used only with heading_source GYRODOMETRY.
  * By hand in validate: a motor polarity of 0 (POLARITY). */
 #define BOTLAB_FIRMWARE_SHARED_FIELDS(F, E, S) \
-    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
-      "nominal control period (50 Hz), handed down to the drive and the gyro modules") \
+    BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
     BOTLAB_GEOMETRY_FIELDS(F, E, S)
 
 #define BOTLAB_FIRMWARE_WHEEL_FIELDS(F, E, S) \
@@ -122,16 +122,17 @@ typedef enum {
 /* The handed-down fields: H(sub_config, sub_field, firmware_field) sets
  * cfg.sub_config.sub_field = cfg.firmware_field (the same type, so the same
  * value reaches the same place as when the caller set each copy).  The
- * geometry's pairs are generated from its groups (geometry.h), one line per
- * sub-config that includes a group: a new geometry row needs no line here. */
+ * pairs are generated from the shared groups (period.h, geometry.h), one
+ * line per sub-config that includes a group: a new row of a group needs no
+ * line here. */
 #define BOTLAB_FIRMWARE_HANDED_DOWN(H) \
-    H(drive, dt_s, dt_s) \
-    H(gyro_bias, dt_s, dt_s) \
-    H(gyrodometry, dt_s, dt_s) \
-    BOTLAB_GEOMETRY_HAND_DOWN(H, odometry, BOTLAB_GEOMETRY_BODY_FIELDS) \
-    BOTLAB_GEOMETRY_HAND_DOWN(H, drive, BOTLAB_GEOMETRY_BODY_FIELDS) \
-    BOTLAB_GEOMETRY_HAND_DOWN(H, left_encoder, BOTLAB_GEOMETRY_WHEEL_FIELDS) \
-    BOTLAB_GEOMETRY_HAND_DOWN(H, right_encoder, BOTLAB_GEOMETRY_WHEEL_FIELDS)
+    BOTLAB_HAND_DOWN(H, drive, BOTLAB_CONTROL_PERIOD_FIELDS) \
+    BOTLAB_HAND_DOWN(H, gyro_bias, BOTLAB_CONTROL_PERIOD_FIELDS) \
+    BOTLAB_HAND_DOWN(H, gyrodometry, BOTLAB_CONTROL_PERIOD_FIELDS) \
+    BOTLAB_HAND_DOWN(H, odometry, BOTLAB_GEOMETRY_BODY_FIELDS) \
+    BOTLAB_HAND_DOWN(H, drive, BOTLAB_GEOMETRY_BODY_FIELDS) \
+    BOTLAB_HAND_DOWN(H, left_encoder, BOTLAB_GEOMETRY_WHEEL_FIELDS) \
+    BOTLAB_HAND_DOWN(H, right_encoder, BOTLAB_GEOMETRY_WHEEL_FIELDS)
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_FIRMWARE_CONFIG_FIELDS)

@@ -10,7 +10,7 @@
  * ("wheel_base_m"), and no module writes a row of its own for them.  The
  * firmware's table includes BOTLAB_GEOMETRY_FIELDS (both groups) as its
  * shared rows, and its hand-down (BOTLAB_FIRMWARE_HANDED_DOWN, firmware.h) is
- * generated from the groups by BOTLAB_GEOMETRY_HAND_DOWN: a new geometry row
+ * generated from the groups by BOTLAB_HAND_DOWN (params.h): a new geometry row
  * is one line here and reaches every module of its group, the firmware, the
  * Python binding (FirmwareConfigC.__geometry__), the profile -> firmware
  * builder (botlab.robot.config) and the firmware image's config.
@@ -52,33 +52,5 @@
 #define BOTLAB_GEOMETRY_FIELDS(F, E, S) \
     BOTLAB_GEOMETRY_BODY_FIELDS(F, E, S) \
     BOTLAB_GEOMETRY_WHEEL_FIELDS(F, E, S)
-
-/* BOTLAB_GEOMETRY_HAND_DOWN(H, sub, GROUP): H(sub, name, name) for each row
- * of GROUP, in row order ("sub-config `sub` takes the firmware's `name`").
- * The rows' names become a macro argument list, which a fixed-arity step
- * walks: a group holds at most 8 rows (a 9th is a compile error, not a
- * silently dropped row). */
-#define BOTLAB_GEOMETRY_NAME_F_(type, name, dflt, lo, hi, bounds, status, unit, doc) , name
-#define BOTLAB_GEOMETRY_NAME_E_(type, name, dflt, count, doc) , name
-#define BOTLAB_GEOMETRY_NAME_S_(type, name, prefix, doc) , name
-#define BOTLAB_GEOMETRY_HAND_DOWN(H, sub, GROUP)                                             \
-    BOTLAB_GEOMETRY_APPLY_(BOTLAB_GEOMETRY_EACH_,                                            \
-                           (H, sub GROUP(BOTLAB_GEOMETRY_NAME_F_, BOTLAB_GEOMETRY_NAME_E_,   \
-                                         BOTLAB_GEOMETRY_NAME_S_)))
-#define BOTLAB_GEOMETRY_APPLY_(macro, args) macro args
-#define BOTLAB_GEOMETRY_CAT_(a, b) a##b
-#define BOTLAB_GEOMETRY_CAT(a, b) BOTLAB_GEOMETRY_CAT_(a, b)
-#define BOTLAB_GEOMETRY_COUNT_(a1, a2, a3, a4, a5, a6, a7, a8, n, ...) n
-#define BOTLAB_GEOMETRY_COUNT(...) BOTLAB_GEOMETRY_COUNT_(__VA_ARGS__, 8, 7, 6, 5, 4, 3, 2, 1, 0)
-#define BOTLAB_GEOMETRY_EACH_(H, sub, ...) \
-    BOTLAB_GEOMETRY_CAT(BOTLAB_GEOMETRY_EACH_, BOTLAB_GEOMETRY_COUNT(__VA_ARGS__))(H, sub, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_1(H, s, a) H(s, a, a)
-#define BOTLAB_GEOMETRY_EACH_2(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_1(H, s, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_3(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_2(H, s, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_4(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_3(H, s, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_5(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_4(H, s, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_6(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_5(H, s, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_7(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_6(H, s, __VA_ARGS__)
-#define BOTLAB_GEOMETRY_EACH_8(H, s, a, ...) H(s, a, a) BOTLAB_GEOMETRY_EACH_7(H, s, __VA_ARGS__)
 
 #endif /* BOTLAB_GEOMETRY_H */

@@ -27,6 +27,7 @@
 #include <stdint.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/period.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -35,8 +36,7 @@ extern "C" {
 /* Field table (params.h).  By hand in validate, after the table:
  * ceil(settle_time_s / dt_s) below 2^31 ticks (RANGE, "settle_time_s"). */
 #define BOTLAB_GYRO_BIAS_CONFIG_FIELDS(F, E, S) \
-    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
-      "loop period (the 50 Hz control period; callers set their own)") \
+    BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
     F(float, time_constant_s, 10.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_GAIN, "s", \
       "low-pass time constant after the running-mean phase") \
     F(float, settle_time_s, 0.2f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \

@@ -44,6 +44,7 @@
 #include <stdint.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/period.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -72,8 +73,7 @@ typedef enum {
       "gyro wins when the increments differ by more; 0 = use the rate form") \
     F(float, threshold_rate_rad_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad/s", \
       "the threshold as a rate, times dt_s per step; 0 = use the per-step form") \
-    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
-      "loop period (the 50 Hz control period; callers set their own)") \
+    BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
     F(bool, use_health, true, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
       "trust the gyro only when the IMU health monitor does; false: the report's unmonitored algorithm")
 

@@ -22,6 +22,7 @@
 #include <stdbool.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/period.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -32,8 +33,7 @@ extern "C" {
 #define BOTLAB_LOWPASS_CONFIG_FIELDS(F, E, S) \
     F(float, cutoff_hz, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NYQUIST, "Hz", \
       "cutoff frequency, below 1 / (2 dt_s); 0 = no filtering") \
-    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
-      "fixed loop period")
+    BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S)
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_LOWPASS_CONFIG_FIELDS)

@@ -175,6 +175,37 @@ static inline botlab_status_t botlab_param_check_bool(bool value, bool lo, bool 
 /* An enum's members: typedef enum { T(BOTLAB_DECLARE_ENUM_VALUE) ... } x_t; */
 #define BOTLAB_DECLARE_ENUM_VALUE(prefix, name, value, doc) prefix##name = value,
 
+/* A fact several modules share (geometry.h, period.h) is a group of rows
+ * that each module's table includes in place; a config that holds the
+ * modules' configs sets it once and hands it down to their copies.
+ * BOTLAB_HAND_DOWN(H, sub, GROUP): H(sub, name, name) for each row of
+ * GROUP, in row order ("sub-config `sub` takes the firmware's `name`").
+ * The rows' names become a macro argument list, which a fixed-arity step
+ * walks: a group holds at most 8 rows (a 9th is a compile error, not a
+ * silently dropped row). */
+#define BOTLAB_HAND_DOWN_NAME_F_(type, name, dflt, lo, hi, bounds, status, unit, doc) , name
+#define BOTLAB_HAND_DOWN_NAME_E_(type, name, dflt, count, doc) , name
+#define BOTLAB_HAND_DOWN_NAME_S_(type, name, prefix, doc) , name
+#define BOTLAB_HAND_DOWN(H, sub, GROUP)                                                \
+    BOTLAB_HAND_DOWN_APPLY_(BOTLAB_HAND_DOWN_EACH_,                                    \
+                            (H, sub GROUP(BOTLAB_HAND_DOWN_NAME_F_, BOTLAB_HAND_DOWN_NAME_E_, \
+                                          BOTLAB_HAND_DOWN_NAME_S_)))
+#define BOTLAB_HAND_DOWN_APPLY_(macro, args) macro args
+#define BOTLAB_HAND_DOWN_CAT_(a, b) a##b
+#define BOTLAB_HAND_DOWN_CAT(a, b) BOTLAB_HAND_DOWN_CAT_(a, b)
+#define BOTLAB_HAND_DOWN_COUNT_(a1, a2, a3, a4, a5, a6, a7, a8, n, ...) n
+#define BOTLAB_HAND_DOWN_COUNT(...) BOTLAB_HAND_DOWN_COUNT_(__VA_ARGS__, 8, 7, 6, 5, 4, 3, 2, 1, 0)
+#define BOTLAB_HAND_DOWN_EACH_(H, sub, ...) \
+    BOTLAB_HAND_DOWN_CAT(BOTLAB_HAND_DOWN_EACH_, BOTLAB_HAND_DOWN_COUNT(__VA_ARGS__))(H, sub, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_1(H, s, a) H(s, a, a)
+#define BOTLAB_HAND_DOWN_EACH_2(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_1(H, s, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_3(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_2(H, s, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_4(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_3(H, s, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_5(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_4(H, s, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_6(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_5(H, s, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_7(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_6(H, s, __VA_ARGS__)
+#define BOTLAB_HAND_DOWN_EACH_8(H, s, a, ...) H(s, a, a) BOTLAB_HAND_DOWN_EACH_7(H, s, __VA_ARGS__)
+
 #ifdef __cplusplus
 }
 #endif

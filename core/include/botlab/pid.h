@@ -63,6 +63,7 @@
 #include <stdbool.h>
 #include "botlab/status.h"
 #include "botlab/params.h"
+#include "botlab/period.h"
 #include "botlab/lowpass.h"
 
 #ifdef __cplusplus
@@ -97,8 +98,7 @@ typedef enum {
       "integral gain") \
     F(float, kd, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "output s/error", \
       "derivative gain") \
-    F(float, dt_s, 0.02f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_PERIOD, "s", \
-      "step period") \
+    BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
     F(float, d_cutoff_hz, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_NYQUIST, "Hz", \
       "derivative low-pass cutoff, below 1 / (2 dt_s); 0 = unfiltered") \
     F(float, out_min, -1.0f, 0.0f, 0.0f, BOTLAB_BOUNDS_FINITE, BOTLAB_ERR_LIMITS, "output", \
