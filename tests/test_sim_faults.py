@@ -6,6 +6,7 @@ from Python, and the shipped robots' own firmware config)."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -111,21 +112,25 @@ def test_the_c_sim_refuses_bad_fault_values_naming_the_field(sim, build, field):
         sim.run(0.1, build(Schedule()))
 
 
-# --- the fault table (sim.h's BOTLAB_SIM_FAULT_ROWS; sim/src/sim_faults.c) ---
+# --- the fault table (sim/src/sim_faults.c, read through the binding) ---
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 NOT_FAULTS = {"COMMAND", "IMU_FAULT", "TERRAIN"}  # the event kinds before the fault table
 
 
 def test_every_fault_row_has_its_schedule_method_and_its_docs_row():
     """The C table is the one list: each event kind past the three that are
-    not faults is a row, each row a Schedule method made from it (none
-    written by hand), and the docs' table is the generated one."""
+    not faults is a row, in row order from SIM_EVENT_FIRST_FAULT, each row a
+    Schedule method made from it (none written by hand), and the docs' table
+    is the generated one, row for row the kinds the binding lists."""
     from botlab import _core
     from botlab.sim import schedule
 
     kinds = {name: member.value for name, member in _core.SimEventKind.__members__.items()}
     assert {f.name.upper(): f.kind for f in schedule.FAULTS} == \
         {name: kind for name, kind in kinds.items() if name not in NOT_FAULTS}
+    assert [f.kind for f in schedule.FAULTS] == \
+        list(range(_core.SIM_EVENT_FIRST_FAULT, _core.SIM_EVENT_FIRST_FAULT + len(schedule.FAULTS)))
+    assert sorted(kinds[name] for name in NOT_FAULTS) == list(range(_core.SIM_EVENT_FIRST_FAULT))
     made = schedule._fault_method(schedule.FAULTS[0]).__code__
     for fault in schedule.FAULTS:
         method = Schedule.__dict__[fault.name]
@@ -139,6 +144,31 @@ def test_every_fault_row_has_its_schedule_method_and_its_docs_row():
     assert shown == schedule.fault_table(), "docs/simulator.md: stale fault table; run python -m botlab.core.params --write"
     for fault in schedule.FAULTS:
         assert f"| {fault.name.replace('_', ' ')} | `{fault.call}` |" in shown
+    rows = [line for line in shown.splitlines()[2:]]
+    assert [line.split(" | ", 1)[0].removeprefix("| ") for line in rows] == \
+        [name.lower().replace("_", " ") for name, kind in kinds.items() if name not in NOT_FAULTS]
+
+
+def test_a_fault_row_is_one_place_in_the_simulator():
+    """A new sensor fault is its row (sim_faults.c: its hooks and its entry
+    in the table), its test and the regenerated docs: no other file of the
+    simulator or the binding names a fault kind, so none needs a line for
+    one (docs/architecture.md, "Where a change goes")."""
+    from botlab.sim import schedule
+
+    names = [f.name.upper() for f in schedule.FAULTS]
+    sources = [p for folder in ("sim/include", "sim/src", "src/botlab/_ext", "src/botlab/sim")
+               for p in sorted((ROOT / folder).rglob("*")) if p.suffix in (".h", ".c", ".cpp", ".py")]
+
+    def code(path):  # what a compiler or Python reads: comments are not a declaration
+        text = path.read_text()
+        if path.suffix == ".py":
+            return re.sub(r"#.*", "", text)
+        return re.sub(r"//.*", "", re.sub(r"/\*.*?\*/", "", text, flags=re.S))
+
+    naming = sorted({str(p.relative_to(ROOT)) for p in sources for name in names
+                     if re.search(rf"\b{name}\b|\bBOTLAB_SIM_EVENT_{name}\b", code(p))})
+    assert naming == ["sim/src/sim_faults.c"]
 
 
 def test_a_fault_by_name_is_the_same_event_as_its_method():

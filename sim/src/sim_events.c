@@ -18,7 +18,7 @@ static botlab_status_t check_event(const botlab_sim_event_t *e, double last_s, b
     if (!isfinite(e->time_s)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "time_s");
     if (e->time_s < 0.0) return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "time_s");
     if (e->time_s < last_s) return botlab_field_path_set(where, BOTLAB_ERR_LIMITS, "time_s");
-    if (e->kind < 0 || e->kind >= BOTLAB_SIM_EVENT_KIND_COUNT) {
+    if (e->kind < 0 || (e->kind >= BOTLAB_SIM_EVENT_FIRST_FAULT && !botlab_sim_is_fault(e->kind))) {
         return botlab_field_path_set(where, BOTLAB_ERR_MODE, "kind");
     }
     if (e->kind == BOTLAB_SIM_EVENT_IMU_FAULT && (e->value < 0 || e->value >= BOTLAB_SIM_IMU_FAULT_COUNT)) {

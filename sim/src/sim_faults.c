@@ -1,11 +1,14 @@
-/* The fault table's behaviour: one entry per row of sim.h's
- * BOTLAB_SIM_FAULT_ROWS, each a set of hooks the sim calls through
- * (sim_internal.h): the event's check, its start, its effect on the loop
- * (a tick taken away), on the motors' supply, on the counter reads, and its
- * end at the physics boundaries.  A fault's state is its own slot of
- * sim->fault (botlab_sim_fault_state_t), so a new fault is its row in sim.h
- * and its entry here.  Hooks run in row order; their effects on a read add
- * (mod 2^32), so the order does not change a count. */
+/* The fault table, wholly: one row per fault kind (k_faults, at the end),
+ * each its name, what its event's fields mean, what happens (the docs'
+ * text) and the hooks the sim calls through (sim_internal.h): the event's
+ * check, its start, its effect on the loop (a tick taken away), on the
+ * motors' supply, on the counter reads, and its end at the physics
+ * boundaries.  Row i is event kind BOTLAB_SIM_EVENT_FIRST_FAULT + i (sim.h),
+ * and its state is slot i of sim->fault (botlab_sim_fault_state_t), so a new
+ * fault is its hooks and its row here, nothing elsewhere: the binding, the
+ * Python Schedule and the docs' table read the rows at run time.  Hooks run
+ * in row order; their effects on a read add (mod 2^32), so the order does
+ * not change a count. */
 #include "sim_internal.h"
 
 #include <math.h>
@@ -28,6 +31,12 @@ typedef struct {
     /* True while the fault needs every physics step to be a general one. */
     bool (*general)(const botlab_sim_fault_state_t *f);
 } sim_fault_ops_t;
+
+/* A row: what callers see (sim.h) and what the sim calls. */
+typedef struct {
+    botlab_sim_fault_info_t info;
+    sim_fault_ops_t ops;
+} sim_fault_row_t;
 
 static botlab_status_t check_wheel(const botlab_sim_event_t *e, botlab_field_path_t *where)
 {
@@ -68,7 +77,6 @@ static void glitch_sensors(const botlab_sim_t *sim, botlab_sim_fault_state_t *f,
     f->counts[LEFT] = f->counts[RIGHT] = 0u; /* once: the read after is right again */
 }
 
-#define ENCODER_GLITCH_OPS {glitch_validate, glitch_start, NULL, NULL, glitch_sensors, NULL, NULL}
 
 /* LOOP_OVERRUN: ticks still to miss (value). */
 static botlab_status_t overrun_validate(const botlab_sim_event_t *e, botlab_field_path_t *where)
@@ -96,7 +104,6 @@ static bool overrun_tick(botlab_sim_t *sim, botlab_sim_fault_state_t *f)
     return false;
 }
 
-#define LOOP_OVERRUN_OPS {overrun_validate, overrun_start, overrun_tick, NULL, NULL, NULL, NULL}
 
 /* BROWNOUT: a supply cap (amount) until end_s, judged at the ticks. */
 static botlab_status_t brownout_validate(const botlab_sim_event_t *e, botlab_field_path_t *where)
@@ -126,7 +133,6 @@ static void brownout_supply(botlab_sim_fault_state_t *f, double t_s, double *sup
     }
 }
 
-#define BROWNOUT_OPS {brownout_validate, brownout_start, NULL, brownout_supply, NULL, NULL, NULL}
 
 /* STALL: the plant holds the wheels of the mask (value) until end_s. */
 static botlab_status_t stall_validate(const botlab_sim_event_t *e, botlab_field_path_t *where)
@@ -156,7 +162,6 @@ static bool stall_general(const botlab_sim_fault_state_t *f)
     return f->active;
 }
 
-#define STALL_OPS {stall_validate, stall_start, NULL, NULL, NULL, stall_step, stall_general}
 
 /* STUCK_ENCODER: per wheel, the counter's value at the start (counts) while
  * frozen, then the counts it lost (offset) for good. */
@@ -202,47 +207,105 @@ static bool stuck_general(const botlab_sim_fault_state_t *f)
     return f->wheel_active[LEFT] || f->wheel_active[RIGHT];
 }
 
-#define STUCK_ENCODER_OPS {stuck_validate, stuck_start, NULL, NULL, stuck_sensors, stuck_step, stuck_general}
 
-/* The table, by kind, from sim.h's rows: a row without its NAME_OPS entry
- * above does not compile. */
-#define SIM_FAULT_OPS_ENTRY(V, name_, value_, value_param_, amount_param_, duration_param_, doc_) \
-    [BOTLAB_SIM_EVENT_##name_] = name_##_OPS,
-static const sim_fault_ops_t fault_ops[BOTLAB_SIM_EVENT_KIND_COUNT] = {
-    BOTLAB_SIM_FAULT_ROWS(SIM_FAULT_OPS_ENTRY, unused)
+/* The rows, in kind order (row i: kind BOTLAB_SIM_EVENT_FIRST_FAULT + i;
+ * a row's place is its kind, so append new ones).  Params and doc: sim.h,
+ * botlab_sim_fault_info_t; a hook not named is not called. */
+static const sim_fault_row_t k_faults[] = {
+    {{"ENCODER_GLITCH", "wheel:wheel", "counts:integer", "",
+      "the next counter read of `wheel` is off by `counts` (an integer, 0 < |counts| < 2^31), "
+      "mod 2^32; the counter itself is untouched, so the read after is right (a corrupted transfer, "
+      "not lost counts)"},
+     {.validate = glitch_validate, .start = glitch_start, .sensors = glitch_sensors}},
+    {{"LOOP_OVERRUN", "missed_ticks:integer=2", "", "",
+      "the next `missed_ticks` (1-1000) ticks do not happen (the loop is busy elsewhere): the duties "
+      "are held, no row is logged, and the tick after measures dt = (missed + 1) T (2: three periods), "
+      "plus jitter; the timer grid and the jitter stream are kept"},
+     {.validate = overrun_validate, .start = overrun_start, .tick = overrun_tick}},
+    {{"BROWNOUT", "", "voltage_v:number", "duration_s:number",
+      "the motors see min(V_t, `voltage_v`) (finite, >= 0) from the first tick at or after t until "
+      "the first tick at or after t + `duration_s` (> 0; the battery is stepped at the ticks); its own "
+      "charge and sag go on; the board is assumed to stay up; the log's `battery_v` is the capped "
+      "supply; a second one replaces the first"},
+     {.validate = brownout_validate, .start = brownout_start, .supply = brownout_supply}},
+    {{"STALL", "wheels:wheels", "", "duration_s:number",
+      "`wheels` (left, right, both) held still: rim and contact point do not move, the motor draws its "
+      "stall current, the encoder stops; released from rest at the first physics boundary at or after "
+      "t + `duration_s` (> 0); a jammed gearbox, a wheel pressed into an obstacle (a real wall is the "
+      "world's); a second one replaces the first; no fast path while held"},
+     {.validate = stall_validate, .start = stall_start, .step = stall_step, .general = stall_general}},
+    {{"STUCK_ENCODER", "wheel:wheel", "", "duration_s:number",
+      "the counter of `wheel` counts no edges from the first physics boundary at or after t until the "
+      "first at or after t + `duration_s` (> 0): every read in between is the count at the start "
+      "(a loose connector, a fouled code wheel); after, it counts on from that frozen value: the edges "
+      "missed are lost for good, as a quadrature counter cannot know them (no jump at the resume; the "
+      "odometry stays short by the wheel's travel meanwhile); a second one on a frozen wheel replaces "
+      "its end; no fast path while frozen"},
+     {.validate = stuck_validate, .start = stuck_start, .sensors = stuck_sensors, .step = stuck_step,
+      .general = stuck_general}},
 };
-#undef SIM_FAULT_OPS_ENTRY
 
-/* The kinds of the fault rows, in row order. */
-#define SIM_FAULT_KIND_ENTRY(V, name_, value_, value_param_, amount_param_, duration_param_, doc_) \
-    BOTLAB_SIM_EVENT_##name_,
-static const int32_t fault_kinds[] = {BOTLAB_SIM_FAULT_ROWS(SIM_FAULT_KIND_ENTRY, unused)};
-#undef SIM_FAULT_KIND_ENTRY
-#define SIM_FAULT_COUNT (sizeof(fault_kinds) / sizeof(fault_kinds[0]))
+#define SIM_FAULT_COUNT ((uint32_t)(sizeof(k_faults) / sizeof(k_faults[0])))
+_Static_assert(sizeof(k_faults) / sizeof(k_faults[0]) <= BOTLAB_SIM_MAX_FAULTS,
+               "more fault rows than BOTLAB_SIM_MAX_FAULTS (sim.h) has state slots for");
+
+uint32_t botlab_sim_fault_count(void)
+{
+    return SIM_FAULT_COUNT;
+}
+
+const botlab_sim_fault_info_t *botlab_sim_fault_info(uint32_t row)
+{
+    return row < SIM_FAULT_COUNT ? &k_faults[row].info : NULL;
+}
+
+int32_t botlab_sim_fault_kind(const char *name)
+{
+    uint32_t i;
+    if (name == NULL) {
+        return -1;
+    }
+    for (i = 0; i < SIM_FAULT_COUNT; ++i) {
+        if (strcmp(k_faults[i].info.name, name) == 0) {
+            return (int32_t)BOTLAB_SIM_EVENT_FIRST_FAULT + (int32_t)i;
+        }
+    }
+    return -1;
+}
 
 bool botlab_sim_is_fault(int32_t kind)
 {
-    return kind >= 0 && kind < BOTLAB_SIM_EVENT_KIND_COUNT && fault_ops[kind].validate != NULL;
+    return kind >= (int32_t)BOTLAB_SIM_EVENT_FIRST_FAULT &&
+           kind - (int32_t)BOTLAB_SIM_EVENT_FIRST_FAULT < (int32_t)SIM_FAULT_COUNT;
+}
+
+/* The row of a fault kind (botlab_sim_is_fault(kind) holds). */
+static uint32_t row_of(int32_t kind)
+{
+    return (uint32_t)(kind - (int32_t)BOTLAB_SIM_EVENT_FIRST_FAULT);
 }
 
 botlab_status_t botlab_sim_fault_validate(const botlab_sim_event_t *e, botlab_field_path_t *where)
 {
-    return botlab_sim_is_fault(e->kind) ? fault_ops[e->kind].validate(e, where) : BOTLAB_OK;
+    if (!botlab_sim_is_fault(e->kind) || k_faults[row_of(e->kind)].ops.validate == NULL) {
+        return BOTLAB_OK;
+    }
+    return k_faults[row_of(e->kind)].ops.validate(e, where);
 }
 
 void botlab_sim_fault_start(botlab_sim_t *sim, const botlab_sim_event_t *e)
 {
-    if (botlab_sim_is_fault(e->kind)) {
-        fault_ops[e->kind].start(sim, &sim->fault[e->kind], e);
+    if (botlab_sim_is_fault(e->kind) && k_faults[row_of(e->kind)].ops.start != NULL) {
+        const uint32_t row = row_of(e->kind);
+        k_faults[row].ops.start(sim, &sim->fault[row], e);
     }
 }
 
 bool botlab_sim_faults_tick(botlab_sim_t *sim)
 {
-    size_t i;
+    uint32_t i;
     for (i = 0; i < SIM_FAULT_COUNT; ++i) {
-        const int32_t k = fault_kinds[i];
-        if (fault_ops[k].tick != NULL && !fault_ops[k].tick(sim, &sim->fault[k])) {
+        if (k_faults[i].ops.tick != NULL && !k_faults[i].ops.tick(sim, &sim->fault[i])) {
             return false;
         }
     }
@@ -251,11 +314,10 @@ bool botlab_sim_faults_tick(botlab_sim_t *sim)
 
 double botlab_sim_faults_supply(botlab_sim_t *sim, double t_s, double supply_v)
 {
-    size_t i;
+    uint32_t i;
     for (i = 0; i < SIM_FAULT_COUNT; ++i) {
-        const int32_t k = fault_kinds[i];
-        if (fault_ops[k].supply != NULL) {
-            fault_ops[k].supply(&sim->fault[k], t_s, &supply_v);
+        if (k_faults[i].ops.supply != NULL) {
+            k_faults[i].ops.supply(&sim->fault[i], t_s, &supply_v);
         }
     }
     return supply_v;
@@ -263,32 +325,29 @@ double botlab_sim_faults_supply(botlab_sim_t *sim, double t_s, double supply_v)
 
 void botlab_sim_faults_sensors(botlab_sim_t *sim, uint32_t counts[2])
 {
-    size_t i;
+    uint32_t i;
     for (i = 0; i < SIM_FAULT_COUNT; ++i) {
-        const int32_t k = fault_kinds[i];
-        if (fault_ops[k].sensors != NULL) {
-            fault_ops[k].sensors(sim, &sim->fault[k], counts);
+        if (k_faults[i].ops.sensors != NULL) {
+            k_faults[i].ops.sensors(sim, &sim->fault[i], counts);
         }
     }
 }
 
 void botlab_sim_faults_step(botlab_sim_t *sim, double t_s)
 {
-    size_t i;
+    uint32_t i;
     for (i = 0; i < SIM_FAULT_COUNT; ++i) {
-        const int32_t k = fault_kinds[i];
-        if (fault_ops[k].step != NULL) {
-            fault_ops[k].step(sim, &sim->fault[k], t_s);
+        if (k_faults[i].ops.step != NULL) {
+            k_faults[i].ops.step(sim, &sim->fault[i], t_s);
         }
     }
 }
 
 bool botlab_sim_faults_general(const botlab_sim_t *sim)
 {
-    size_t i;
+    uint32_t i;
     for (i = 0; i < SIM_FAULT_COUNT; ++i) {
-        const int32_t k = fault_kinds[i];
-        if (fault_ops[k].general != NULL && fault_ops[k].general(&sim->fault[k])) {
+        if (k_faults[i].ops.general != NULL && k_faults[i].ops.general(&sim->fault[i])) {
             return true;
         }
     }

@@ -25,8 +25,8 @@ void botlab_sim_apply_events(botlab_sim_t *sim, double t_s);
 /* Every set-point of the command finite (a plan's or a schedule's). */
 bool botlab_sim_command_finite(const botlab_drive_command_t *c);
 
-/* sim_faults.c: the fault table (sim.h's BOTLAB_SIM_FAULT_ROWS), through
- * which the sim calls each fault's hooks, in row order. */
+/* sim_faults.c: the fault table, through which the sim calls each fault's
+ * hooks, in row order. */
 bool botlab_sim_is_fault(int32_t kind);
 /* The event's own fields by its row (OK for a kind that is not a fault). */
 botlab_status_t botlab_sim_fault_validate(const botlab_sim_event_t *e, botlab_field_path_t *where);

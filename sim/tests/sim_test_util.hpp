@@ -6,6 +6,8 @@
 #include <memory>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 extern "C" {
 #include "sim_fixture.h"
 #include "botlab/gyro_bias.h"
@@ -29,7 +31,7 @@ inline botlab_sim_event_t command_at(double t_s, const botlab_drive_command_t &c
     return e;
 }
 
-inline botlab_sim_event_t value_event_at(double t_s, botlab_sim_event_kind_t kind, int32_t value)
+inline botlab_sim_event_t value_event_at(double t_s, int32_t kind, int32_t value)
 {
     botlab_sim_event_t e;
     std::memset(&e, 0, sizeof(e));
@@ -37,6 +39,16 @@ inline botlab_sim_event_t value_event_at(double t_s, botlab_sim_event_kind_t kin
     e.kind = kind;
     e.value = value;
     return e;
+}
+
+// The event kind of the fault row named `name` (sim_faults.c: the table is
+// found by name at run time, as the binding finds it); a name no row has
+// fails the test.
+inline int32_t fault_kind(const char *name)
+{
+    const int32_t kind = botlab_sim_fault_kind(name);
+    EXPECT_GE(kind, 0) << "no fault row named " << name;
+    return kind;
 }
 
 // Initialises a sim from cfg and runs the schedule for duration_s.

@@ -20,7 +20,7 @@ constexpr double kDuration = 0.5;
 
 botlab_sim_event_t stuck_at(double t_s, int32_t wheel, double duration_s)
 {
-    botlab_sim_event_t e = value_event_at(t_s, BOTLAB_SIM_EVENT_STUCK_ENCODER, wheel);
+    botlab_sim_event_t e = value_event_at(t_s, fault_kind("STUCK_ENCODER"), wheel);
     e.duration_s = duration_s;
     return e;
 }
@@ -122,7 +122,7 @@ TEST(FaultStuckEncoder, AGlitchAddsASecondFreezeMovesTheEndAndAResetForgets)
     auto ev = drive(3.0);
     auto clean = run_sim(fixture_config(), ev, 3.0);
     ev.push_back(stuck_at(1.005, 0, 0.5));
-    botlab_sim_event_t glitch = value_event_at(1.205, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 0);
+    botlab_sim_event_t glitch = value_event_at(1.205, fault_kind("ENCODER_GLITCH"), 0);
     glitch.amount = 7.0;
     ev.push_back(glitch);
     ev.push_back(stuck_at(1.305, 0, 0.5));  // the end moves to 1.805

@@ -20,7 +20,7 @@ namespace {
 constexpr double kT = 0.02;                                  // control period
 constexpr double kCountM = 2.0 * botlab_test::kPi * 0.042 / (20.0 * 78.0); // rim travel per count, 0.169 mm
 
-botlab_sim_event_t fault_at(double t_s, botlab_sim_event_kind_t kind, int32_t value, double amount = 0.0,
+botlab_sim_event_t fault_at(double t_s, int32_t kind, int32_t value, double amount = 0.0,
                             double duration_s = 0.0)
 {
     botlab_sim_event_t e = value_event_at(t_s, kind, value);
@@ -196,7 +196,7 @@ TEST(Faults, AnEncoderGlitchOfAMillionCountsCorruptsNeitherSpeedNorOdometry)
     for (int32_t wheel : {0, 1}) {
         for (double counts : {1e6, -1e6}) {
             auto with = ev;
-            with.push_back(fault_at(t_glitch, BOTLAB_SIM_EVENT_ENCODER_GLITCH, wheel, counts));
+            with.push_back(fault_at(t_glitch, fault_kind("ENCODER_GLITCH"), wheel, counts));
             auto r = run_sim(cfg, with, 8.0);
             ASSERT_EQ(r.status, BOTLAB_OK);
             ASSERT_EQ(r.rows.size(), clean.rows.size());
@@ -253,7 +253,7 @@ TEST(Faults, ALoopOverrunOfThreePeriodsKeepsOutputsBoundedAndOdometryRight)
                                        command_at(5.0, fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, v_step, w_sp))};
     auto clean = run_probed(cfg, ev, 8.0);
     auto with = ev;
-    with.push_back(fault_at(5.005, BOTLAB_SIM_EVENT_LOOP_OVERRUN, 2));
+    with.push_back(fault_at(5.005, fault_kind("LOOP_OVERRUN"), 2));
     auto p = run_probed(cfg, with, 8.0);
     auto &r = p.run;
     ASSERT_EQ(r.status, BOTLAB_OK);
@@ -328,7 +328,7 @@ TEST(Faults, ABrownOutSaturatesBoundedAndTheSpeedRecoversWhenTheVoltageReturns)
     const auto cfg = straight_config();
     const double v_sp = 0.4, t0 = 5.005, duration_s = 2.0, supply_v = 6.0;
     std::vector<botlab_sim_event_t> ev{command_at(0.0, fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, v_sp, 0.0)),
-                                       fault_at(t0, BOTLAB_SIM_EVENT_BROWNOUT, 0, supply_v, duration_s)};
+                                       fault_at(t0, fault_kind("BROWNOUT"), 0, supply_v, duration_s)};
     auto p = run_probed(cfg, ev, 12.0);
     auto &r = p.run;
     ASSERT_EQ(r.status, BOTLAB_OK);
@@ -379,7 +379,7 @@ TEST(Faults, AStalledWheelStaysBoundedAndRecoversOnceFree)
     const auto gains = cfg.firmware.drive.gains;
     for (int32_t mask : {3, 1}) {
         std::vector<botlab_sim_event_t> ev{command_at(0.0, fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, v_sp, 0.0)),
-                                           fault_at(t0, BOTLAB_SIM_EVENT_STALL, mask, 0.0, duration_s)};
+                                           fault_at(t0, fault_kind("STALL"), mask, 0.0, duration_s)};
         auto p = run_probed(cfg, ev, 12.0);
         auto &r = p.run;
         ASSERT_EQ(r.status, BOTLAB_OK);
@@ -419,6 +419,37 @@ TEST(Faults, AStalledWheelStaysBoundedAndRecoversOnceFree)
 
 // --- The fault events themselves ----------------------------------------------
 
+// The table is the one list (sim_faults.c): its rows are the kinds from
+// FIRST_FAULT on, one per row in row order, each found by its name, and a
+// kind past the last row is no fault (the schedule refuses it).
+TEST(Faults, TheTableIsFoundByIndexAndNameFromTheFirstFaultKind)
+{
+    const uint32_t n = botlab_sim_fault_count();
+    ASSERT_GE(n, 5u);  // the glitch, the overrun, the brown-out, the stall, the stuck encoder
+    ASSERT_LE(n, static_cast<uint32_t>(BOTLAB_SIM_MAX_FAULTS));
+    std::vector<std::string> names;
+    for (uint32_t i = 0; i < n; ++i) {
+        const botlab_sim_fault_info_t *row = botlab_sim_fault_info(i);
+        ASSERT_NE(row, nullptr) << i;
+        ASSERT_NE(row->name, nullptr);
+        ASSERT_NE(row->doc, nullptr);
+        EXPECT_GT(std::strlen(row->doc), 0u) << row->name;
+        EXPECT_EQ(botlab_sim_fault_kind(row->name), BOTLAB_SIM_EVENT_FIRST_FAULT + static_cast<int32_t>(i))
+            << row->name;
+        names.push_back(row->name);
+    }
+    EXPECT_EQ(botlab_sim_fault_info(n), nullptr);
+    EXPECT_EQ(botlab_sim_fault_kind("GREMLIN"), -1);
+    EXPECT_EQ(botlab_sim_fault_kind(nullptr), -1);
+    std::sort(names.begin(), names.end());
+    EXPECT_EQ(std::adjacent_find(names.begin(), names.end()), names.end()) << "a name given to two rows";
+    std::vector<botlab_sim_event_t> ev = {fault_at(0.0, BOTLAB_SIM_EVENT_FIRST_FAULT + static_cast<int32_t>(n), 1,
+                                                   1.0, 1.0)};
+    botlab_field_path_t where;
+    EXPECT_EQ(botlab_sim_validate_events(ev.data(), 1, &where), BOTLAB_ERR_MODE);
+    EXPECT_STREQ(where.path, "events[0].kind");
+}
+
 TEST(Faults, FaultEventsAreValidated)
 {
     struct Case {
@@ -427,21 +458,21 @@ TEST(Faults, FaultEventsAreValidated)
         const char *field;
     };
     const Case cases[] = {
-        {fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 2, 5.0), BOTLAB_ERR_MODE, "value"},
-        {fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, -1, 5.0), BOTLAB_ERR_MODE, "value"},
-        {fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 0, NAN), BOTLAB_ERR_NONFINITE, "amount"},
-        {fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 0, 0.5), BOTLAB_ERR_RANGE, "amount"},
-        {fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 0, 0.0), BOTLAB_ERR_RANGE, "amount"},
-        {fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 0, 2147483648.0), BOTLAB_ERR_RANGE, "amount"},
-        {fault_at(0, BOTLAB_SIM_EVENT_LOOP_OVERRUN, 0), BOTLAB_ERR_RANGE, "value"},
-        {fault_at(0, BOTLAB_SIM_EVENT_LOOP_OVERRUN, BOTLAB_SIM_MAX_OVERRUN_TICKS + 1), BOTLAB_ERR_RANGE, "value"},
-        {fault_at(0, BOTLAB_SIM_EVENT_BROWNOUT, 0, -1.0, 1.0), BOTLAB_ERR_RANGE, "amount"},
-        {fault_at(0, BOTLAB_SIM_EVENT_BROWNOUT, 0, INFINITY, 1.0), BOTLAB_ERR_NONFINITE, "amount"},
-        {fault_at(0, BOTLAB_SIM_EVENT_BROWNOUT, 0, 6.0, 0.0), BOTLAB_ERR_RANGE, "duration_s"},
-        {fault_at(0, BOTLAB_SIM_EVENT_BROWNOUT, 0, 6.0, NAN), BOTLAB_ERR_NONFINITE, "duration_s"},
-        {fault_at(0, BOTLAB_SIM_EVENT_STALL, 0, 0.0, 1.0), BOTLAB_ERR_MODE, "value"},
-        {fault_at(0, BOTLAB_SIM_EVENT_STALL, 4, 0.0, 1.0), BOTLAB_ERR_MODE, "value"},
-        {fault_at(0, BOTLAB_SIM_EVENT_STALL, 3, 0.0, -1.0), BOTLAB_ERR_RANGE, "duration_s"},
+        {fault_at(0, fault_kind("ENCODER_GLITCH"), 2, 5.0), BOTLAB_ERR_MODE, "value"},
+        {fault_at(0, fault_kind("ENCODER_GLITCH"), -1, 5.0), BOTLAB_ERR_MODE, "value"},
+        {fault_at(0, fault_kind("ENCODER_GLITCH"), 0, NAN), BOTLAB_ERR_NONFINITE, "amount"},
+        {fault_at(0, fault_kind("ENCODER_GLITCH"), 0, 0.5), BOTLAB_ERR_RANGE, "amount"},
+        {fault_at(0, fault_kind("ENCODER_GLITCH"), 0, 0.0), BOTLAB_ERR_RANGE, "amount"},
+        {fault_at(0, fault_kind("ENCODER_GLITCH"), 0, 2147483648.0), BOTLAB_ERR_RANGE, "amount"},
+        {fault_at(0, fault_kind("LOOP_OVERRUN"), 0), BOTLAB_ERR_RANGE, "value"},
+        {fault_at(0, fault_kind("LOOP_OVERRUN"), BOTLAB_SIM_MAX_OVERRUN_TICKS + 1), BOTLAB_ERR_RANGE, "value"},
+        {fault_at(0, fault_kind("BROWNOUT"), 0, -1.0, 1.0), BOTLAB_ERR_RANGE, "amount"},
+        {fault_at(0, fault_kind("BROWNOUT"), 0, INFINITY, 1.0), BOTLAB_ERR_NONFINITE, "amount"},
+        {fault_at(0, fault_kind("BROWNOUT"), 0, 6.0, 0.0), BOTLAB_ERR_RANGE, "duration_s"},
+        {fault_at(0, fault_kind("BROWNOUT"), 0, 6.0, NAN), BOTLAB_ERR_NONFINITE, "duration_s"},
+        {fault_at(0, fault_kind("STALL"), 0, 0.0, 1.0), BOTLAB_ERR_MODE, "value"},
+        {fault_at(0, fault_kind("STALL"), 4, 0.0, 1.0), BOTLAB_ERR_MODE, "value"},
+        {fault_at(0, fault_kind("STALL"), 3, 0.0, -1.0), BOTLAB_ERR_RANGE, "duration_s"},
     };
     for (const auto &c : cases) {
         botlab_field_path_t where{};
@@ -449,10 +480,10 @@ TEST(Faults, FaultEventsAreValidated)
         EXPECT_EQ(std::string(where.path), std::string("events[0].") + c.field);
     }
     const botlab_sim_event_t good[] = {
-        fault_at(0, BOTLAB_SIM_EVENT_ENCODER_GLITCH, 1, -2147483647.0),
-        fault_at(0, BOTLAB_SIM_EVENT_LOOP_OVERRUN, BOTLAB_SIM_MAX_OVERRUN_TICKS),
-        fault_at(0, BOTLAB_SIM_EVENT_BROWNOUT, 0, 0.0, 1e-3),
-        fault_at(0, BOTLAB_SIM_EVENT_STALL, 2, 0.0, 1e-3),
+        fault_at(0, fault_kind("ENCODER_GLITCH"), 1, -2147483647.0),
+        fault_at(0, fault_kind("LOOP_OVERRUN"), BOTLAB_SIM_MAX_OVERRUN_TICKS),
+        fault_at(0, fault_kind("BROWNOUT"), 0, 0.0, 1e-3),
+        fault_at(0, fault_kind("STALL"), 2, 0.0, 1e-3),
     };
     EXPECT_EQ(botlab_sim_validate_events(good, 4, nullptr), BOTLAB_OK);
 }
@@ -465,7 +496,7 @@ TEST(Faults, AnOverrunKeepsTheTimerGridAndTheJitterStream)
     cfg.jitter_std_s = 0.0005;
     std::vector<botlab_sim_event_t> ev{command_at(0.0, fixture_pwm(0.4, 0.4))};
     auto clean = run_sim(cfg, ev, 2.0);
-    ev.push_back(fault_at(1.0, BOTLAB_SIM_EVENT_LOOP_OVERRUN, 1));
+    ev.push_back(fault_at(1.0, fault_kind("LOOP_OVERRUN"), 1));
     auto r = run_sim(cfg, ev, 2.0);
     ASSERT_EQ(r.rows.size() + 1, clean.rows.size());
     const size_t k = index_at(r, 1.0 - 0.006);  // the tick near 1.0 falls within T/4 of it
@@ -480,7 +511,7 @@ TEST(Faults, ABrownOutCapsTheSupplyForItsDuration)
 {
     auto cfg = fixture_config();
     std::vector<botlab_sim_event_t> ev{command_at(0.0, fixture_pwm(0.8, 0.8)),
-                                       fault_at(1.0, BOTLAB_SIM_EVENT_BROWNOUT, 0, 3.0, 0.5)};
+                                       fault_at(1.0, fault_kind("BROWNOUT"), 0, 3.0, 0.5)};
     auto r = run_sim(cfg, ev, 2.0);
     ASSERT_EQ(r.status, BOTLAB_OK);
     EXPECT_EQ(row_at(r, 0.98).battery_v, 12.0);
@@ -505,7 +536,7 @@ TEST(Faults, AHeldWheelIsStillAndStartsFromRestWhenReleased)
 {
     auto cfg = fixture_config();
     std::vector<botlab_sim_event_t> ev{command_at(0.0, fixture_pwm(0.6, 0.6)),
-                                       fault_at(1.0, BOTLAB_SIM_EVENT_STALL, 2, 0.0, 1.0)};
+                                       fault_at(1.0, fault_kind("STALL"), 2, 0.0, 1.0)};
     auto r = run_sim(cfg, ev, 3.0);
     ASSERT_EQ(r.status, BOTLAB_OK);
     const auto &held = row_at(r, 1.5);
@@ -538,7 +569,7 @@ TEST(Faults, AStallUnderWheelPidWindsTheIntegralOnlyToItsClampAndUnwinds)
     const auto g = cfg.firmware.drive.gains.left_wheel;
     const double v_sp = 0.3, t0 = 2.005, duration_s = 12.0;
     std::vector<botlab_sim_event_t> ev{command_at(0.0, fixture_wheels(BOTLAB_DRIVE_WHEEL_PID, v_sp, v_sp)),
-                                       fault_at(t0, BOTLAB_SIM_EVENT_STALL, 3, 0.0, duration_s)};
+                                       fault_at(t0, fault_kind("STALL"), 3, 0.0, duration_s)};
     auto p = run_probed(cfg, ev, 40.0);
     auto &r = p.run;
     ASSERT_EQ(r.status, BOTLAB_OK);
@@ -582,7 +613,7 @@ TEST(Faults, CommandStreamStopsDuringASustainedOverrunWithinTheTimeoutPlusOneLat
     const double t_last = 3.005;
     std::vector<botlab_sim_event_t> ev;
     hold(ev, 0.005, t_last + 0.05, fixture_body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3, 0.0));
-    for (double t = 2.001; t < 5.0; t += 3 * kT) ev.push_back(fault_at(t, BOTLAB_SIM_EVENT_LOOP_OVERRUN, 2));
+    for (double t = 2.001; t < 5.0; t += 3 * kT) ev.push_back(fault_at(t, fault_kind("LOOP_OVERRUN"), 2));
     auto r = run_sim(cfg, sorted(ev), 6.0);
     ASSERT_EQ(r.status, BOTLAB_OK);
     double t_zero = NAN;

@@ -183,7 +183,7 @@ TEST(SimPlan, AStalledDriveTimesOutStopsTheRobotAndEndsThePlan)
 {
     botlab_sim_event_t stall;
     std::memset(&stall, 0, sizeof(stall));
-    stall.kind = BOTLAB_SIM_EVENT_STALL;
+    stall.kind = fault_kind("STALL");
     stall.value = 3;
     stall.duration_s = 100.0;
     auto short_leg = leg(BOTLAB_MANEUVER_DRIVE, 1.0f, 0.25f, 0.03f, 2.0f, 0.002f, 2.0f);

@@ -514,7 +514,8 @@ TEST(Sim, EventsAreValidated)
     EXPECT_EQ(check(ev.data(), 3), std::make_pair(BOTLAB_ERR_MODE, std::string("events[2].value")));
     ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_TERRAIN, -1)};
     EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_MODE, std::string("events[0].value")));
-    ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_KIND_COUNT, 0)};  // the first unknown kind
+    ev = {value_event_at(0.0, BOTLAB_SIM_EVENT_FIRST_FAULT + static_cast<int32_t>(botlab_sim_fault_count()),
+                         0)};  // the first unknown kind, past the fault table's last row
     EXPECT_EQ(check(ev.data(), 1), std::make_pair(BOTLAB_ERR_MODE, std::string("events[0].kind")));
     EXPECT_EQ(check(nullptr, 1), std::make_pair(BOTLAB_ERR_NULL, std::string("events")));
     EXPECT_EQ(check(nullptr, 0), std::make_pair(BOTLAB_OK, std::string("")));

@@ -14,7 +14,7 @@
  *
  * Each physics (sub)step of length h, with the duties held:
  *   1. events due (time <= t) are applied: commands, IMU faults, terrain,
- *      faults (the fault table below), and the faults' ends;
+ *      faults (the fault table: sim_faults.c), and the faults' ends;
  *   2. rubbing (sim_rub.h) and the terrain under each wheel (sim_terrain.h);
  *   3. duty_eff = duty * V_t / V_nominal (sim_battery.h; the battery is
  *      stepped at each tick with the mean current of the period before);
@@ -64,61 +64,55 @@ extern "C" {
 
 #define BOTLAB_SIM_GRAVITY_M_S2 9.80665
 
-/* The fault table: what the hardware does to the loop, never what the core
- * is told (the core sees only the consequences: a wrong count, a late tick,
- * less voltage, a wheel that does not turn).  One row per fault kind:
- *     FAULT(V, NAME, kind, value param, amount param, duration param, doc)
- * Each param says what the event's field means, for botlab.sim.Schedule,
- * whose method .name_in_lower_case(t_s, params...) is made from the row:
- * "name:type" or "name:type=default", "" when the field is unused; type is
- * wheel (0 left, 1 right), wheels (a mask: 1 left, 2 right, 3 both),
- * integer or number.  The doc is what happens (docs/simulator.md's fault
- * table is generated from it).  What each row does (validate, start, its
- * effect on the sensors, the loop or the plant, its end) is its entry in
- * sim_faults.c; a row without one does not compile.  Times: events are
- * applied at the first physics boundary or tick at or after time_s. */
-#define BOTLAB_SIM_FAULT_ROWS(FAULT, V) \
-    FAULT(V, ENCODER_GLITCH, 3, "wheel:wheel", "counts:integer", "", \
-          "the next counter read of `wheel` is off by `counts` (an integer, 0 < |counts| < 2^31), " \
-          "mod 2^32; the counter itself is untouched, so the read after is right (a corrupted transfer, " \
-          "not lost counts)") \
-    FAULT(V, LOOP_OVERRUN, 4, "missed_ticks:integer=2", "", "", \
-          "the next `missed_ticks` (1-1000) ticks do not happen (the loop is busy elsewhere): the duties " \
-          "are held, no row is logged, and the tick after measures dt = (missed + 1) T (2: three periods), " \
-          "plus jitter; the timer grid and the jitter stream are kept") \
-    FAULT(V, BROWNOUT, 5, "", "voltage_v:number", "duration_s:number", \
-          "the motors see min(V_t, `voltage_v`) (finite, >= 0) from the first tick at or after t until " \
-          "the first tick at or after t + `duration_s` (> 0; the battery is stepped at the ticks); its own " \
-          "charge and sag go on; the board is assumed to stay up; the log's `battery_v` is the capped " \
-          "supply; a second one replaces the first") \
-    FAULT(V, STALL, 6, "wheels:wheels", "", "duration_s:number", \
-          "`wheels` (left, right, both) held still: rim and contact point do not move, the motor draws its " \
-          "stall current, the encoder stops; released from rest at the first physics boundary at or after " \
-          "t + `duration_s` (> 0); a jammed gearbox, a wheel pressed into an obstacle (a real wall is the " \
-          "world's); a second one replaces the first; no fast path while held") \
-    FAULT(V, STUCK_ENCODER, 7, "wheel:wheel", "", "duration_s:number", \
-          "the counter of `wheel` counts no edges from the first physics boundary at or after t until the " \
-          "first at or after t + `duration_s` (> 0): every read in between is the count at the start " \
-          "(a loose connector, a fouled code wheel); after, it counts on from that frozen value: the edges " \
-          "missed are lost for good, as a quadrature counter cannot know them (no jump at the resume; the " \
-          "odometry stays short by the wheel's travel meanwhile); a second one on a frozen wheel replaces " \
-          "its end; no fast path while frozen")
-
-/* A fault row as a value of the event-kind table. */
-#define BOTLAB_SIM_FAULT_AS_KIND(V, name_, value_, value_param_, amount_param_, duration_param_, doc_) \
-    V(BOTLAB_SIM_EVENT_, name_, value_, doc_)
-
-/* Every event kind: the three that are not faults, then the fault table. */
+/* Event kinds: the three that are not faults, then the fault table's.
+ *
+ * The fault table (sim/src/sim_faults.c, wholly there) is what the hardware
+ * does to the loop, never what the core is told (the core sees only the
+ * consequences: a wrong count, a late tick, less voltage, a wheel that does
+ * not turn).  Each row is one fault kind: its name, what its event's value,
+ * amount and duration mean, what happens (docs/simulator.md's fault table is
+ * generated from it), and its hooks (validate, start, its effect on the
+ * sensors, the loop or the plant, its end).  Row i is the event kind
+ * BOTLAB_SIM_EVENT_FIRST_FAULT + i; callers find a row by name or index at
+ * run time (botlab_sim_fault_count / _info / _kind below), so a new fault is
+ * its row there and nothing here.  Times: events are applied at the first
+ * physics boundary or tick at or after time_s. */
 #define BOTLAB_SIM_EVENT_KIND_VALUES(V) \
     V(BOTLAB_SIM_EVENT_, COMMAND, 0, "command: handed to botlab_firmware_command()") \
     V(BOTLAB_SIM_EVENT_, IMU_FAULT, 1, "value: a botlab_sim_imu_fault_t") \
-    V(BOTLAB_SIM_EVENT_, TERRAIN, 2, "value: the base terrain from now on") \
-    BOTLAB_SIM_FAULT_ROWS(BOTLAB_SIM_FAULT_AS_KIND, V)
+    V(BOTLAB_SIM_EVENT_, TERRAIN, 2, "value: the base terrain from now on")
+
+/* Room for the fault table's rows (the state slots of botlab_sim_t); a
+ * table with more rows does not compile (sim_faults.c). */
+#define BOTLAB_SIM_MAX_FAULTS 16
 
 typedef enum {
     BOTLAB_SIM_EVENT_KIND_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
-    BOTLAB_SIM_EVENT_KIND_COUNT
+    BOTLAB_SIM_EVENT_FIRST_FAULT, /* the fault table's row 0 */
+    /* past the last kind any table can have: the enum's range holds them all */
+    BOTLAB_SIM_EVENT_KIND_LIMIT = BOTLAB_SIM_EVENT_FIRST_FAULT + BOTLAB_SIM_MAX_FAULTS
 } botlab_sim_event_kind_t;
+
+/* A row of the fault table as callers see it.  Each param says what the
+ * event's field means, for botlab.sim.Schedule, whose method
+ * .name_in_lower_case(t_s, params...) is made from the row: "name:type" or
+ * "name:type=default", "" when the field is unused; type is wheel (0 left,
+ * 1 right), wheels (a mask: 1 left, 2 right, 3 both), integer or number. */
+typedef struct {
+    const char *name;           /* "STUCK_ENCODER" */
+    const char *value_param;    /* "wheel:wheel" */
+    const char *amount_param;   /* "" */
+    const char *duration_param; /* "duration_s:number" */
+    const char *doc;            /* what happens */
+} botlab_sim_fault_info_t;
+
+/* The fault table's rows, in row order: row i is event kind
+ * BOTLAB_SIM_EVENT_FIRST_FAULT + i. */
+uint32_t botlab_sim_fault_count(void);
+/* Row `row` of the table; NULL past its end. */
+const botlab_sim_fault_info_t *botlab_sim_fault_info(uint32_t row);
+/* The event kind of the row named `name` ("STALL"); -1 when none is. */
+int32_t botlab_sim_fault_kind(const char *name);
 
 #define BOTLAB_SIM_MAX_OVERRUN_TICKS 1000
 
@@ -231,8 +225,8 @@ typedef struct {
     uint32_t event_count, next_event;
     double hand_turn_rad_s;        /* botlab_sim_set_hand_turn; 0 = not carried */
 
-    /* faults (the fault table; sim_faults.c), by botlab_sim_event_kind_t */
-    botlab_sim_fault_state_t fault[BOTLAB_SIM_EVENT_KIND_COUNT];
+    /* faults (the fault table; sim_faults.c), by row */
+    botlab_sim_fault_state_t fault[BOTLAB_SIM_MAX_FAULTS];
     double supply_v;               /* what the motors see until the next tick */
     int32_t held_mask;             /* wheels the plant holds still (1 left, 2 right): a fault's doing */
     botlab_plan_t *plan;           /* while botlab_sim_run_plan runs; else NULL */

@@ -215,8 +215,14 @@ void bind_configs(nb::module_ &m)
 {
     BOTLAB_BIND_ENUM(m, botlab_sim_terrain_id_t, "SimTerrain", "terrains of the sim", BOTLAB_SIM_TERRAIN_VALUES);
     BOTLAB_BIND_ENUM(m, botlab_sim_imu_fault_t, "SimImuFault", "faults of the sim's IMU", BOTLAB_SIM_IMU_FAULT_VALUES);
-    BOTLAB_BIND_ENUM(m, botlab_sim_event_kind_t, "SimEventKind", "kinds of scheduled sim events",
-                     BOTLAB_SIM_EVENT_KIND_VALUES);
+    // The three kinds that are not faults from their value table, then one
+    // per row of the fault table, found at run time (sim_faults.c).
+    auto kinds = BOTLAB_BIND_ENUM(m, botlab_sim_event_kind_t, "SimEventKind", "kinds of scheduled sim events",
+                                  BOTLAB_SIM_EVENT_KIND_VALUES);
+    for (uint32_t i = 0; i < botlab_sim_fault_count(); ++i) {
+        const botlab_sim_fault_info_t *row = botlab_sim_fault_info(i);
+        kinds.value(row->name, static_cast<botlab_sim_event_kind_t>(botlab_sim_fault_kind(row->name)), row->doc);
+    }
 
     auto line = params_bind::config_class<botlab_sim_motor_line_t>(
         m, "SimMotorLineC", botlab_sim_motor_line_default_config, "a calibration line, duty = slope v + intercept");
@@ -312,24 +318,24 @@ void bind_handle(nb::module_ &m)
     std::vector<std::string> names(botlab_sim_log_column_names,
                                    botlab_sim_log_column_names + BOTLAB_SIM_LOG_COLUMNS);
     m.attr("SIM_LOG_COLUMNS") = nb::cast(names);
-    // SIM_EVENT_COMMAND, SIM_EVENT_IMU_FAULT, ...: from the value table.
+    // SIM_EVENT_COMMAND, SIM_EVENT_IMU_FAULT, SIM_EVENT_TERRAIN: from the value table.
 #define BOTLAB_SIM_EVENT_ATTR(prefix_, name_, value_, doc_) m.attr("SIM_EVENT_" #name_) = static_cast<int>(prefix_##name_);
     BOTLAB_SIM_EVENT_KIND_VALUES(BOTLAB_SIM_EVENT_ATTR)
 #undef BOTLAB_SIM_EVENT_ATTR
-    // The fault table (sim.h), row by row, for botlab.sim.schedule's methods
-    // and the docs' fault table: name, kind, the three fields' params, doc.
+    m.attr("SIM_EVENT_FIRST_FAULT") = static_cast<int>(BOTLAB_SIM_EVENT_FIRST_FAULT);
+    // The fault table (sim_faults.c), row by row, read at run time, for
+    // botlab.sim.schedule's methods and the docs' fault table: name, kind,
+    // the three fields' params, doc.
     nb::list fault_rows;
-#define BOTLAB_SIM_FAULT_ROW_DICT(V_, name_, value_, value_param_, amount_param_, duration_param_, doc_) \
-    {                                                                                                  \
-        nb::dict row;                                                                                  \
-        row["name"] = lower_name(#name_);                                                              \
-        row["kind"] = static_cast<int>(BOTLAB_SIM_EVENT_##name_);                                      \
-        row["params"] = nb::make_tuple(value_param_, amount_param_, duration_param_);                 \
-        row["doc"] = doc_;                                                                             \
-        fault_rows.append(row);                                                                        \
+    for (uint32_t i = 0; i < botlab_sim_fault_count(); ++i) {
+        const botlab_sim_fault_info_t *info = botlab_sim_fault_info(i);
+        nb::dict row;
+        row["name"] = lower_name(info->name);
+        row["kind"] = static_cast<int>(botlab_sim_fault_kind(info->name));
+        row["params"] = nb::make_tuple(info->value_param, info->amount_param, info->duration_param);
+        row["doc"] = info->doc;
+        fault_rows.append(row);
     }
-    BOTLAB_SIM_FAULT_ROWS(BOTLAB_SIM_FAULT_ROW_DICT, unused)
-#undef BOTLAB_SIM_FAULT_ROW_DICT
     m.attr("SIM_FAULTS") = fault_rows;
     m.attr("SIM_MAX_OVERRUN_TICKS") = static_cast<int>(BOTLAB_SIM_MAX_OVERRUN_TICKS);
     // From the value tables, in value order (the tables are contiguous from 0).

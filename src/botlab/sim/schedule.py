@@ -1,7 +1,7 @@
 """What happens during a run, and when: drive commands, IMU faults, terrain
 changes, and the hardware's faults.  The fault methods (``encoder_glitch``,
-``stall``, ...) and the docs' fault table are made from the C fault table
-(sim/include/botlab/sim.h, BOTLAB_SIM_FAULT_ROWS; docs/simulator.md, Faults).
+``stall``, ...) and the docs' fault table are made from the C fault table,
+read through the binding at import (sim/src/sim_faults.c; docs/simulator.md, Faults).
 Times are seconds of sim time; events at the same time keep the order they
 were added in."""
 
@@ -33,7 +33,7 @@ class FaultParam:
     default: float | None = None
 
     def convert(self, fault: str, given: object) -> float:
-        """The field's value for C (which checks the ranges: sim.h)."""
+        """The field's value for C (whose row checks the ranges: sim_faults.c)."""
         if self.type == "wheel":
             return WHEELS.index(parse_choice(given, WHEELS, "wheel"))
         if self.type == "wheels":
@@ -45,7 +45,7 @@ class FaultParam:
 
 @dataclass(frozen=True)
 class Fault:
-    """A row of the C fault table (sim.h's BOTLAB_SIM_FAULT_ROWS)."""
+    """A row of the C fault table (sim_faults.c, as _core.SIM_FAULTS lists it)."""
 
     name: str             # the Schedule method: encoder_glitch
     kind: int             # botlab_sim_event_kind_t
@@ -63,11 +63,11 @@ _PARAM_TYPES = ("wheel", "wheels", "integer", "number")
 
 
 def _param(event_field: str, spec: str) -> FaultParam:
-    """A row's "name:type[=default]" (sim.h)."""
+    """A row's "name:type[=default]" (sim.h, botlab_sim_fault_info_t)."""
     name, _, rest = spec.partition(":")
     kind, _, default = rest.partition("=")
     if not name.isidentifier() or kind not in _PARAM_TYPES:
-        raise RuntimeError(f"sim.h's fault table: bad param {spec!r} (name:type, type one of {_PARAM_TYPES})")
+        raise RuntimeError(f"sim_faults.c's fault table: bad param {spec!r} (name:type, type one of {_PARAM_TYPES})")
     return FaultParam(event_field, name, kind, float(default) if default else None)
 
 
@@ -138,7 +138,7 @@ class Schedule:
     # --- faults: one method per row of the C fault table, added below -------
     def fault(self, t_s: float, name: str, **params: object) -> "Schedule":
         """The fault `name` (a row of FAULTS) from t_s, with its params by
-        name; the C simulator checks their values (sim.h)."""
+        name; the C fault row checks their values (sim_faults.c)."""
         by_name = {f.name: f for f in FAULTS}
         if name not in by_name:
             raise ValueError(f"unknown fault {name!r}; valid: {', '.join(by_name)}")
@@ -197,7 +197,7 @@ def _fault_method(fault: Fault):
     method.__signature__ = signature  # type: ignore[attr-defined]
     method.__name__ = fault.name
     method.__qualname__ = f"Schedule.{fault.name}"
-    method.__doc__ = f"{fault.call[1:]}: {fault.doc} (sim.h's fault table)."
+    method.__doc__ = f"{fault.call[1:]}: {fault.doc} (the C fault table, sim_faults.c)."
     return method
 
 
