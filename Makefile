@@ -174,7 +174,7 @@ mutate: mutate-py mutate-c
 mutate-py: install
 	$(PIP) install -q --disable-pip-version-check $$($(PY) tools/requirements.py mutate)
 	rm -rf $(MUTATE_PY_DIR) && mkdir -p $(MUTATE_PY_DIR)
-	cp -r src tests pyproject.toml lcmtypes foxglove tools Makefile $(MUTATE_PY_DIR)/
+	cp -r src tests pyproject.toml lcmtypes foxglove tools docs Makefile $(MUTATE_PY_DIR)/
 	find $(MUTATE_PY_DIR) -name __pycache__ -prune -exec rm -rf {} +
 	cp "$$($(PY) -c 'import botlab._core as c; print(c.__file__)')" $(MUTATE_PY_DIR)/src/botlab/
 	cd $(MUTATE_PY_DIR) && $(abspath $(PY)) $(abspath tools/mutmut_run.py) sample --fraction $(MUTATE_SAMPLE) \
