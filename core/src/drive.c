@@ -129,8 +129,8 @@ static float resolved_max_wheel_speed(const botlab_drive_config_t *cfg)
 
 /* validate_loop over the S rows of the gains table, so the loops' names
  * come from the table: "gains.<loop>.d_cutoff_hz". */
-#define DRIVE_CHECK_LOOP_F(type, name, dflt, lo, hi, bounds, status, unit, doc)
-#define DRIVE_CHECK_LOOP_E(type, name, dflt, count, doc)
+#define DRIVE_CHECK_LOOP_F(type, name, dflt, lo, hi, bounds, status, unit, ...)
+#define DRIVE_CHECK_LOOP_E(type, name, dflt, count, ...)
 #define DRIVE_CHECK_LOOP_S(type, name, prefix, doc)                                               \
     if ((status = validate_loop(&cfg->gains.name, cfg->dt_s, where)) != BOTLAB_OK) {              \
         return botlab_field_path_prefix(where, botlab_field_path_prefix(where, status, #name), "gains"); \

@@ -305,9 +305,9 @@ TEST(FieldTable, ChecksNameTheRefusedRowAndNest)
 }
 
 // Every F and E row of a real table: its default_config holds the row's default.
-#define EXPECT_ROW_DEFAULT_F(type, name, dflt, lo, hi, bounds, status, unit, doc) \
+#define EXPECT_ROW_DEFAULT_F(type, name, dflt, lo, hi, bounds, status, unit, ...) \
     EXPECT_EQ(cfg.name, static_cast<type>(dflt)) << #name;
-#define EXPECT_ROW_DEFAULT_E(type, name, dflt, count, doc) EXPECT_EQ(cfg.name, dflt) << #name;
+#define EXPECT_ROW_DEFAULT_E(type, name, dflt, count, ...) EXPECT_EQ(cfg.name, dflt) << #name;
 #define EXPECT_ROW_DEFAULT_S(type, name, prefix, doc)
 #define EXPECT_TABLE_DEFAULTS(cfg_value, TABLE)                                          \
     do {                                                                                 \

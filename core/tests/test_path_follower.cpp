@@ -190,8 +190,8 @@ TEST(PathFollowerPreset, DefaultIsTurnThenDriveSlow)
 {
     const botlab_path_follower_config_t d = botlab_path_follower_default_config();
     const botlab_path_follower_config_t s = slow(BOTLAB_PATH_TURN_THEN_DRIVE);
-#define PF_TEST_SAME_F(type, name, dflt, lo, hi, bounds, status, unit, doc) EXPECT_EQ(d.name, s.name) << #name;
-#define PF_TEST_SAME_E(type, name, dflt, count, doc) EXPECT_EQ(d.name, s.name) << #name;
+#define PF_TEST_SAME_F(type, name, dflt, lo, hi, bounds, status, unit, ...) EXPECT_EQ(d.name, s.name) << #name;
+#define PF_TEST_SAME_E(type, name, dflt, count, ...) EXPECT_EQ(d.name, s.name) << #name;
     BOTLAB_PATH_FOLLOWER_CONFIG_FIELDS(PF_TEST_SAME_F, PF_TEST_SAME_E, )
 #undef PF_TEST_SAME_F
 #undef PF_TEST_SAME_E

@@ -216,13 +216,17 @@ typedef enum {
     F(bool, wheel_feedforward, true, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
       "WHEEL_PID: add the calibration feed-forward to the wheel PIDs") \
     F(float, max_accel_m_s2, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m/s^2", \
-      "forward acceleration limit of the body set-point; 0 = unlimited") \
+      "forward acceleration limit of the body set-point; 0 = unlimited", \
+      BOTLAB_PROFILE_KEY(control, BOTLAB_BOUNDS_CLOSED, 0.0, 50.0, "")) \
     F(float, max_angular_accel_rad_s2, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, \
-      "rad/s^2", "angular acceleration limit of the body set-point; 0 = unlimited") \
+      "rad/s^2", "angular acceleration limit of the body set-point; 0 = unlimited", \
+      BOTLAB_PROFILE_KEY(control, BOTLAB_BOUNDS_CLOSED, 0.0, 500.0, "")) \
     F(float, max_wheel_speed_m_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "m/s", \
       "saturation of the wheel set-points; 0 = from the calibrations at |duty| = 1") \
     F(float, command_timeout_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "s", \
-      "duty 0 once the command is older; 0 = never")
+      "duty 0 once the command is older; 0 = never", \
+      BOTLAB_PROFILE_KEY_DEFAULT(control, 1.0, BOTLAB_BOUNDS_CLOSED, 0.0, 60.0, \
+                                 "a command older than this zeroes the motors (0 = never; 1 s as the MBot firmware)"))
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_CONFIG_FIELDS)

@@ -107,7 +107,9 @@ typedef enum {
     F(int8_t, right_motor_polarity, 1, -1, 1, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_POLARITY, "", \
       "+1 or -1: sign from a 'drives forward' duty to the right H-bridge") \
     E(botlab_heading_source_t, heading_source, BOTLAB_HEADING_ODOMETRY, BOTLAB_HEADING_SOURCE_COUNT, \
-      "where the heading increment comes from")
+      "where the heading increment comes from", \
+      BOTLAB_PROFILE_KEY(control, BOTLAB_BOUNDS_ANY, 0.0, 0.0, \
+                         "wheels only, or Algorithm 1 with the IMU monitor (docs/gyrodometry.md)"))
 
 #define BOTLAB_FIRMWARE_GYRO_FIELDS(F, E, S) \
     S(botlab_imu_health_config_t, imu_health, imu_health, "IMU monitor, used with GYRODOMETRY") \

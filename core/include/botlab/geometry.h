@@ -13,7 +13,11 @@
  * generated from the groups by BOTLAB_HAND_DOWN (params.h): a new geometry row
  * is one line here and reaches every module of its group, the firmware, the
  * Python binding (FirmwareConfigC.__geometry__), the profile -> firmware
- * builder (botlab.robot.config) and the firmware image's config.
+ * builder (botlab.robot.config) and the firmware image's config.  Each row
+ * is a required [geometry] key of the profile of the same name, with its
+ * plausible range for an MBot-class robot (its BOTLAB_PROFILE_KEY_REQUIRED
+ * tail, params.h; docs/profile.md, "Plausible ranges"): the profile's key,
+ * its check and its docs row follow from the row too.
  *
  * Nominal is what the robot's software believes.  The simulator's *true*
  * plant (sim.h: left_wheel_radius_m, right_wheel_radius_m, wheel_base_m of
@@ -39,15 +43,20 @@
 
 #define BOTLAB_GEOMETRY_BODY_FIELDS(F, E, S) \
     F(float, wheel_base_m, (float)BOTLAB_NOMINAL_WHEEL_BASE_M, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, \
-      BOTLAB_ERR_BASE, "m", "nominal wheel base (track width)")
+      BOTLAB_ERR_BASE, "m", "nominal wheel base (track width)", \
+      BOTLAB_PROFILE_KEY_REQUIRED(geometry, BOTLAB_BOUNDS_CLOSED, 0.03, 1.0, \
+                                  "nominal distance between the wheels' contact points"))
 
 #define BOTLAB_GEOMETRY_WHEEL_FIELDS(F, E, S) \
     F(int32_t, encoder_resolution, BOTLAB_NOMINAL_ENCODER_RESOLUTION, 0, INT32_MAX, BOTLAB_BOUNDS_ABOVE, \
-      BOTLAB_ERR_RESOLUTION, "counts/rev", "counts per motor-shaft revolution") \
+      BOTLAB_ERR_RESOLUTION, "counts/rev", "counts per motor-shaft revolution", \
+      BOTLAB_PROFILE_KEY_REQUIRED(geometry, BOTLAB_BOUNDS_CLOSED, 1.0, 20000.0, "")) \
     F(float, gear_ratio, (float)BOTLAB_NOMINAL_GEAR_RATIO, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, \
-      BOTLAB_ERR_RESOLUTION, "", "motor revolutions per wheel revolution") \
+      BOTLAB_ERR_RESOLUTION, "", "motor revolutions per wheel revolution", \
+      BOTLAB_PROFILE_KEY_REQUIRED(geometry, BOTLAB_BOUNDS_CLOSED, 1.0, 1000.0, "")) \
     F(float, wheel_radius_m, (float)BOTLAB_NOMINAL_WHEEL_RADIUS_M, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, \
-      BOTLAB_ERR_RADIUS, "m", "nominal wheel radius")
+      BOTLAB_ERR_RADIUS, "m", "nominal wheel radius", \
+      BOTLAB_PROFILE_KEY_REQUIRED(geometry, BOTLAB_BOUNDS_CLOSED, 0.005, 0.25, "nominal wheel radius (both wheels)"))
 
 #define BOTLAB_GEOMETRY_FIELDS(F, E, S) \
     BOTLAB_GEOMETRY_BODY_FIELDS(F, E, S) \

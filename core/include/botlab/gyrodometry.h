@@ -72,7 +72,9 @@ typedef enum {
       BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad", \
       "gyro wins when the increments differ by more; 0 = use the rate form") \
     F(float, threshold_rate_rad_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_RANGE, "rad/s", \
-      "the threshold as a rate, times dt_s per step; 0 = use the per-step form") \
+      "the threshold as a rate, times dt_s per step; 0 = use the per-step form", \
+      BOTLAB_PROFILE_KEY_DEFAULT(control.gyro_threshold_rate_rad_s, 0.25, BOTLAB_BOUNDS_ABOVE, 0.0, 10.0, \
+                                 "Algorithm 1's threshold as a rate: 0.005 rad per step at 50 Hz")) \
     BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
     F(bool, use_health, true, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
       "trust the gyro only when the IMU health monitor does; false: the report's unmonitored algorithm")

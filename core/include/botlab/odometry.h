@@ -55,7 +55,8 @@ typedef enum {
     F(float, wheel_base_factor, 1.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_ABOVE, BOTLAB_ERR_FACTOR, "", \
       "UMBmark correction of the wheel base; 1 = nominal") \
     E(botlab_odometry_integrator_t, integrator, BOTLAB_ODOMETRY_MIDPOINT, BOTLAB_ODOMETRY_INTEGRATOR_COUNT, \
-      "how a step's increments move the pose")
+      "how a step's increments move the pose", \
+      BOTLAB_PROFILE_KEY(control.odometry_integrator, BOTLAB_BOUNDS_ANY, 0.0, 0.0, ""))
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_ODOMETRY_CONFIG_FIELDS)

@@ -5,7 +5,7 @@
  * table: an X-macro BOTLAB_<MODULE>_CONFIG_FIELDS(F, E, S) listing its rows
  * in declaration order.  Three kinds of row:
  *
- *   F(type, name, default, lo, hi, bounds, status, unit, doc)
+ *   F(type, name, default, lo, hi, bounds, status, unit, doc[, profile key])
  *       a number or a flag; type is float, double, int8_t, int32_t, uint32_t
  *       or bool.
  *       bounds is what the generic check accepts:
@@ -16,11 +16,31 @@
  *         BOTLAB_BOUNDS_ABOVE   finite and lo <  value <= hi.
  *       A non-finite value is BOTLAB_ERR_NONFINITE, one out of bounds is
  *       `status`.  unit is the unit's spelling ("m", "rad/s", "" for none).
- *   E(type, name, default, count, doc)
+ *   E(type, name, default, count, doc[, profile key])
  *       an enum whose values are 0 .. count - 1 (else BOTLAB_ERR_MODE).
  *   S(type, name, prefix, doc)
  *       a nested config, checked by botlab_<prefix>_validate; its default is
  *       botlab_<prefix>_default_config().
+ *
+ * An F or E row that a robot profile sets (docs/profile.md) says so itself,
+ * with one more argument after its doc, the key's declaration:
+ *   BOTLAB_PROFILE_KEY(key, bounds, lo, hi, doc)
+ *       the profile key `key` with the row's default; key is the profile's
+ *       table ("control": the key control.<row name>) or, where the key's
+ *       name is not the row's, its path ("control.odometry_integrator");
+ *   BOTLAB_PROFILE_KEY_DEFAULT(key, value, bounds, lo, hi, doc)
+ *       ... with the profile's own default (the MBot's 1 s command timeout);
+ *   BOTLAB_PROFILE_KEY_REQUIRED(key, bounds, lo, hi, doc)
+ *       ... that every profile must give.
+ * bounds, lo, hi are the key's plausible range for an MBot-class robot, in
+ * the row's terms (BOTLAB_BOUNDS_ANY: the row's own): a profile value
+ * outside it is refused naming the range, though C would take it.  doc is
+ * the key's meaning where the profile needs more than the row's doc ("":
+ * the row's).  Only the Python binding reads the tail (`__fields__`'s
+ * "profile"), from which botlab.core.keys makes the profile's keys: a new
+ * profile-settable field is its row.  An expansion of F and E therefore
+ * takes the doc and the tail as `...` (C11 wants one argument there at
+ * least: the doc is always one); BOTLAB_ROW_DOC(__VA_ARGS__) is the doc.
  *
  * From that one table come the struct (BOTLAB_DECLARE_FIELDS), its defaults
  * (BOTLAB_DEFINE_DEFAULT), the per-field checks (BOTLAB_CHECK_FIELDS), and in
@@ -71,6 +91,48 @@ botlab_status_t botlab_field_path_set(botlab_field_path_t *where, botlab_status_
 /* Puts "name." in front of the path and returns st; where may be NULL.
  * For st == BOTLAB_OK the path is left as it is (""). */
 botlab_status_t botlab_field_path_prefix(botlab_field_path_t *where, botlab_status_t st, const char *name);
+
+/* The doc of a row, from an F or E expansion's `...` (doc[, profile key]). */
+#define BOTLAB_ROW_DOC(...) BOTLAB_ROW_DOC_(__VA_ARGS__, 0)
+#define BOTLAB_ROW_DOC_(doc, ...) doc
+
+/* A profile key's declaration, a row's tail (above). */
+typedef enum {
+    BOTLAB_PROFILE_DEFAULT_ROW = 0,      /* the row's default */
+    BOTLAB_PROFILE_DEFAULT_VALUE = 1,    /* default_value */
+    BOTLAB_PROFILE_DEFAULT_REQUIRED = 2  /* none: the key must be given */
+} botlab_profile_default_t;
+
+typedef struct {
+    const char *key;                     /* "control", or a path: "control.odometry_integrator" */
+    botlab_profile_default_t default_kind;
+    double default_value;                /* with BOTLAB_PROFILE_DEFAULT_VALUE */
+    botlab_bounds_t bounds;              /* the plausible range; ANY: the row's */
+    double lo, hi;
+    const char *doc;                     /* the key's meaning; "": the row's doc */
+} botlab_profile_key_t;
+
+static inline botlab_profile_key_t botlab_profile_key_make(const char *key_path, botlab_profile_default_t kind,
+                                                           double value, botlab_bounds_t bounds, double lo,
+                                                           double hi, const char *doc)
+{
+    botlab_profile_key_t key;
+    key.key = key_path;
+    key.default_kind = kind;
+    key.default_value = value;
+    key.bounds = bounds;
+    key.lo = lo;
+    key.hi = hi;
+    key.doc = doc;
+    return key;
+}
+
+#define BOTLAB_PROFILE_KEY(key, bounds, lo, hi, doc) \
+    botlab_profile_key_make(#key, BOTLAB_PROFILE_DEFAULT_ROW, 0.0, bounds, lo, hi, doc)
+#define BOTLAB_PROFILE_KEY_DEFAULT(key, value, bounds, lo, hi, doc) \
+    botlab_profile_key_make(#key, BOTLAB_PROFILE_DEFAULT_VALUE, value, bounds, lo, hi, doc)
+#define BOTLAB_PROFILE_KEY_REQUIRED(key, bounds, lo, hi, doc) \
+    botlab_profile_key_make(#key, BOTLAB_PROFILE_DEFAULT_REQUIRED, 0.0, bounds, lo, hi, doc)
 
 /* pi rounded to float (3.14159274f, just above pi): the one spelling of pi
  * in the core, for table bounds (angles) and the code alike. */
@@ -125,8 +187,8 @@ static inline botlab_status_t botlab_param_check_bool(bool value, bool lo, bool 
 
 /* --- expansions of a field table ----------------------------------------- */
 
-#define BOTLAB_FIELD_DECLARE_F(type, name, dflt, lo, hi, bounds, status, unit, doc) type name;
-#define BOTLAB_FIELD_DECLARE_E(type, name, dflt, count, doc) type name;
+#define BOTLAB_FIELD_DECLARE_F(type, name, dflt, lo, hi, bounds, status, unit, ...) type name;
+#define BOTLAB_FIELD_DECLARE_E(type, name, dflt, count, ...) type name;
 #define BOTLAB_FIELD_DECLARE_S(type, name, prefix, doc) type name;
 /* The members of a struct: typedef struct { BOTLAB_DECLARE_FIELDS(T) } x_t; */
 #define BOTLAB_DECLARE_FIELDS(TABLE) \
@@ -138,8 +200,8 @@ static inline botlab_status_t botlab_param_check_bool(bool value, bool lo, bool 
 #else
 #define BOTLAB_ZERO_INIT {0}
 #endif
-#define BOTLAB_FIELD_DEFAULT_F(type, name, dflt, lo, hi, bounds, status, unit, doc) cfg.name = (dflt);
-#define BOTLAB_FIELD_DEFAULT_E(type, name, dflt, count, doc) cfg.name = (dflt);
+#define BOTLAB_FIELD_DEFAULT_F(type, name, dflt, lo, hi, bounds, status, unit, ...) cfg.name = (dflt);
+#define BOTLAB_FIELD_DEFAULT_E(type, name, dflt, count, ...) cfg.name = (dflt);
 #define BOTLAB_FIELD_DEFAULT_S(type, name, prefix, doc) cfg.name = botlab_##prefix##_default_config();
 /* Defines `config_t botlab_<prefix>_default_config(void)` from the table. */
 #define BOTLAB_DEFINE_DEFAULT(config_t, prefix, TABLE)                                   \
@@ -150,12 +212,12 @@ static inline botlab_status_t botlab_param_check_bool(bool value, bool lo, bool 
         return cfg;                                                                      \
     }
 
-#define BOTLAB_FIELD_CHECK_F(type, name, dflt, lo, hi, bounds, status, unit, doc)        \
+#define BOTLAB_FIELD_CHECK_F(type, name, dflt, lo, hi, bounds, status, unit, ...)        \
     if ((botlab_param_st_ = botlab_param_check_##type(cfg->name, lo, hi, bounds, status)) \
         != BOTLAB_OK) {                                                                  \
         return botlab_field_path_set(where, botlab_param_st_, #name);                    \
     }
-#define BOTLAB_FIELD_CHECK_E(type, name, dflt, count, doc)                               \
+#define BOTLAB_FIELD_CHECK_E(type, name, dflt, count, ...)                               \
     if ((int)cfg->name < 0 || (int)cfg->name >= (int)(count)) {                          \
         return botlab_field_path_set(where, BOTLAB_ERR_MODE, #name);                     \
     }
@@ -183,8 +245,8 @@ static inline botlab_status_t botlab_param_check_bool(bool value, bool lo, bool 
  * The rows' names become a macro argument list, which a fixed-arity step
  * walks: a group holds at most 8 rows (a 9th is a compile error, not a
  * silently dropped row). */
-#define BOTLAB_HAND_DOWN_NAME_F_(type, name, dflt, lo, hi, bounds, status, unit, doc) , name
-#define BOTLAB_HAND_DOWN_NAME_E_(type, name, dflt, count, doc) , name
+#define BOTLAB_HAND_DOWN_NAME_F_(type, name, dflt, lo, hi, bounds, status, unit, ...) , name
+#define BOTLAB_HAND_DOWN_NAME_E_(type, name, dflt, count, ...) , name
 #define BOTLAB_HAND_DOWN_NAME_S_(type, name, prefix, doc) , name
 #define BOTLAB_HAND_DOWN(H, sub, GROUP)                                                \
     BOTLAB_HAND_DOWN_APPLY_(BOTLAB_HAND_DOWN_EACH_,                                    \

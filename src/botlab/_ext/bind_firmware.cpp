@@ -38,8 +38,8 @@ nb::tuple handed_down()
 // ("wheel_base_m", ...): the firmware rows that are the robot's nominal
 // geometry (geometry.h), in row order; the profile -> firmware builder sets
 // each from the profile's [geometry] key of the same name.
-#define BOTLAB_BIND_GEOMETRY_F(type, name, dflt, lo, hi, bounds, status, unit, doc) names.append(#name);
-#define BOTLAB_BIND_GEOMETRY_E(type, name, dflt, count, doc) names.append(#name);
+#define BOTLAB_BIND_GEOMETRY_F(type, name, dflt, lo, hi, bounds, status, unit, ...) names.append(#name);
+#define BOTLAB_BIND_GEOMETRY_E(type, name, dflt, count, ...) names.append(#name);
 #define BOTLAB_BIND_GEOMETRY_S(type, name, prefix, doc) names.append(#name);
 nb::tuple geometry_rows()
 {

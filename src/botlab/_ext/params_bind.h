@@ -74,6 +74,39 @@ inline nb::dict typed_field(const char *name, const char *kind, nb::handle type,
     return d;
 }
 
+// A row's profile key (params.h, BOTLAB_PROFILE_KEY*), as __fields__'s
+// "profile": key (a table or a path), default ("row", "required" or the value), the
+// plausible range (bounds, lo, hi) and the key's own doc ("" = the row's).
+inline nb::dict profile_key(const botlab_profile_key_t &key)
+{
+    nb::dict d;
+    d["key"] = key.key;
+    if (key.default_kind == BOTLAB_PROFILE_DEFAULT_VALUE) {
+        d["default"] = key.default_value;
+    } else {
+        d["default"] = key.default_kind == BOTLAB_PROFILE_DEFAULT_REQUIRED ? "required" : "row";
+    }
+    d["bounds"] = bounds_name(key.bounds);
+    d["lo"] = key.lo;
+    d["hi"] = key.hi;
+    d["doc"] = key.doc;
+    return d;
+}
+
+// The row's metadata plus its profile key, for a row with the tail.
+inline nb::dict with_profile(nb::dict d, const char *doc)
+{
+    (void)doc;
+    d["profile"] = nb::none();
+    return d;
+}
+inline nb::dict with_profile(nb::dict d, const char *doc, const botlab_profile_key_t &key)
+{
+    (void)doc;
+    d["profile"] = profile_key(key);
+    return d;
+}
+
 // A config class whose no-argument constructor gives the table's defaults.
 template <typename T>
 nb::class_<T> config_class(nb::module_ &m, const char *name, T (*defaults)(void), const char *doc)
@@ -85,15 +118,21 @@ nb::class_<T> config_class(nb::module_ &m, const char *name, T (*defaults)(void)
 
 } // namespace params_bind
 
-#define BOTLAB_BIND_F(T_, name_, dflt_, lo_, hi_, bounds_, status_, unit_, doc_)                          \
-    cls_.def_rw(#name_, &Self_::name_, doc_);                                                        \
-    fields_.append(params_bind::number_field(#name_, #T_, static_cast<double>(dflt_),                \
-                                             static_cast<double>(lo_), static_cast<double>(hi_),     \
-                                             bounds_, status_, unit_, doc_));
-#define BOTLAB_BIND_E(T_, name_, dflt_, count_, doc_)                                                \
-    cls_.def_rw(#name_, &Self_::name_, doc_);                                                        \
-    fields_.append(params_bind::typed_field(#name_, "enum", nb::type<T_>(),                          \
-                                            nb::cast(static_cast<T_>(dflt_)), doc_));
+// An F or E row: its doc is the first of `...`, its profile key the second
+// if the row has one (params.h).
+#define BOTLAB_BIND_F(T_, name_, dflt_, lo_, hi_, bounds_, status_, unit_, ...)                       \
+    cls_.def_rw(#name_, &Self_::name_, BOTLAB_ROW_DOC(__VA_ARGS__));                                \
+    fields_.append(params_bind::with_profile(                                                        \
+        params_bind::number_field(#name_, #T_, static_cast<double>(dflt_), static_cast<double>(lo_), \
+                                  static_cast<double>(hi_), bounds_, status_, unit_,                 \
+                                  BOTLAB_ROW_DOC(__VA_ARGS__)),                                      \
+        __VA_ARGS__));
+#define BOTLAB_BIND_E(T_, name_, dflt_, count_, ...)                                                 \
+    cls_.def_rw(#name_, &Self_::name_, BOTLAB_ROW_DOC(__VA_ARGS__));                                \
+    fields_.append(params_bind::with_profile(                                                        \
+        params_bind::typed_field(#name_, "enum", nb::type<T_>(), nb::cast(static_cast<T_>(dflt_)),   \
+                                 BOTLAB_ROW_DOC(__VA_ARGS__)),                                       \
+        __VA_ARGS__));
 #define BOTLAB_BIND_S(T_, name_, prefix_, doc_)                                                      \
     cls_.def_rw(#name_, &Self_::name_, doc_);                                                        \
     fields_.append(params_bind::typed_field(#name_, "struct", nb::type<T_>(), nb::none(), doc_));

@@ -164,6 +164,51 @@ def key_table(keys: list[Key] | tuple[Key, ...], prefix: str = "") -> str:
     return "\n".join(lines)
 
 
+def row_key(row: Field) -> Key:
+    """The profile key a C row declares (params.h, BOTLAB_PROFILE_KEY*): its
+    path, its default, and the plausible range where it narrows the row's,
+    as a Key's minimum, positive and maximum (so the message and the docs'
+    range are a hand-written Key's)."""
+    decl = row.profile
+    if decl is None:
+        raise ValueError(f"row {row.name!r} declares no profile key")
+    path = decl.key if "." in decl.key else f"{decl.key}.{row.name}"
+    default = ROW if decl.default == "row" else REQUIRED if decl.default == "required" else \
+        row.type(decl.default)
+    minimum = maximum = None
+    positive = False
+    if decl.bounds in ("closed", "above"):
+        row_lo = row.lo if row.bounds in ("closed", "above") else -math.inf
+        if decl.bounds == "above":
+            # the Key's strict lower bound is > 0 where the row allows 0
+            if not (decl.lo == 0.0 and row_lo == 0.0 and row.bounds == "closed"):
+                raise ValueError(f"{path}: a plausible range open at {decl.lo} is not a Key's (> 0 over a row's >= 0)")
+            positive = True
+        elif decl.lo > row_lo:
+            minimum = decl.lo
+        if decl.hi < row.hi:
+            maximum = decl.hi
+    return Key(path, row, default, maximum=maximum, positive=positive, minimum=minimum, doc=decl.doc)
+
+
+def row_keys(c_class: type, table: str) -> dict[str, Key]:
+    """The profile's `table` keys that the rows of `c_class` declare, its
+    nested configs' included, in row order, by the key's last part: a new
+    row with a BOTLAB_PROFILE_KEY tail is a new key with no line in Python.
+    A row a struct includes from a shared group (geometry.h) is one key."""
+    keys: dict[str, Key] = {}
+    for _, field in params.flat_rows(c_class):
+        if field.profile is None:
+            continue
+        key = row_key(field)
+        if key.path.split(".", 1)[0] != table:
+            continue
+        if key.leaf in keys and keys[key.leaf] != key:
+            raise ValueError(f"two rows declare the profile key {key.path}")
+        keys.setdefault(key.leaf, key)
+    return keys
+
+
 def row(c_class: type, name: str) -> Field:
     """The C row `name` of a bound config class (params.field, re-exported
     for the key declarations)."""

@@ -30,6 +30,19 @@ from botlab.names import spelling
 
 
 @dataclass(frozen=True)
+class ProfileDecl:
+    """A row's profile key, as the row declares it (params.h,
+    BOTLAB_PROFILE_KEY*): botlab.core.keys.row_keys makes the Key."""
+
+    key: str            # the profile's table ("control") or the key's path ("control.odometry_integrator")
+    default: Any        # "row", "required" or the profile's value
+    bounds: str         # the plausible range, in the row's terms ("any": the row's own)
+    lo: float
+    hi: float
+    doc: str            # the key's meaning, "" for the row's
+
+
+@dataclass(frozen=True)
 class Field:
     """One row of a C field table."""
 
@@ -43,6 +56,7 @@ class Field:
     bounds: str         # "any", "finite", "closed" (lo <= v <= hi), "above" (lo < v <= hi)
     unit: str
     doc: str
+    profile: ProfileDecl | None = None  # the row is a profile key (params.h)
 
     def refusal(self, value: Any) -> str | None:
         """Why C would refuse `value` for this field by the table alone, or None.
@@ -108,9 +122,13 @@ def fields(c_class: type) -> tuple[Field, ...]:
             default = _float32_shortest(default)
         python_type = row["type"] if kind in ("enum", "struct") else {"float": float, "int": int,
                                                                       "bool": bool}[row["type"]]
+        declared = row.get("profile")
+        profile = None if declared is None else ProfileDecl(
+            key=declared["key"], default=declared["default"], bounds=declared["bounds"], lo=declared["lo"],
+            hi=declared["hi"], doc=declared["doc"])
         rows.append(Field(name=row["name"], kind=kind, type=python_type, c_type=row.get("c_type", ""),
                           default=default, lo=row.get("lo", -math.inf), hi=row.get("hi", math.inf),
-                          bounds=row.get("bounds", "any"), unit=row["unit"], doc=row["doc"]))
+                          bounds=row.get("bounds", "any"), unit=row["unit"], doc=row["doc"], profile=profile))
     return tuple(rows)
 
 

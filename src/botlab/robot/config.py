@@ -28,9 +28,9 @@ def nominal_geometry(profile: RobotProfile, config_type: type = FirmwareConfig) 
 
 def control_settings(profile: RobotProfile, c_class: type) -> dict[str, Any]:
     """The profile's [control] value of each row of `c_class` a key names
-    (robot/description.py's CONTROL), by the row's name: a new [control]
-    key naming a drive, odometry, gyrodometry or firmware row is set with no
-    change here."""
+    (robot/description.py's CONTROL, made from the rows' profile tails), by
+    the row's name: a new [control] key of a drive, odometry, gyrodometry or
+    firmware row is read and set with no change here."""
     rows = params.fields(c_class)
     return {key.row.name: getattr(profile.control, name) for name, key in CONTROL.items() if key.row in rows}
 

@@ -13,26 +13,18 @@ from typing import Any
 from botlab import _core
 from botlab.calibration.lines import LINE, MotorLines, motor_lines, read_motor_lines
 from botlab.core.drive import preset_gains
-from botlab.core.keys import REQUIRED, Key, declared, key_dataclass, row
+from botlab.core.keys import REQUIRED, Key, declared, key_dataclass, row, row_keys
 from botlab.tomlkeys import Table
 
-# The profile's keys, each declared once (botlab.core.keys): the C row a key
-# sets gives its type, unit, range and default; a key says only where the
-# profile's rule differs.  The minima and maxima are the plausible ranges of
-# an MBot-class robot (docs/profile.md, "Plausible ranges"): wider than any
-# MBot, narrow enough that a value in the wrong unit is refused and nothing
-# derived from them overflows in the core.  Shared with the plant's keys.
-WHEEL_RADIUS_M = (0.005, 0.25)
-WHEEL_BASE_M = (0.03, 1.0)
-GEAR_RATIO = (1.0, 1000.0)
-ENCODER_RESOLUTION = (1, 20_000)   # counts per motor-shaft revolution; x GEAR_RATIO: plant.encoder's range
-
-
-def _within(bounds: tuple[float, float]) -> dict[str, float]:
-    """A Key's plausible minimum and maximum."""
-    return {"minimum": bounds[0], "maximum": bounds[1]}
-
-
+# The profile's keys, each declared once.  A key that sets a C row is that
+# row's declaration (its BOTLAB_PROFILE_KEY tail, params.h: the key's table,
+# default, plausible range and meaning), read through the binding
+# (botlab.core.keys.row_keys), so a new profile-settable field is its C row
+# and no line here.  The plausible ranges are those of an MBot-class robot
+# (docs/profile.md, "Plausible ranges"): wider than any MBot, narrow enough
+# that a value in the wrong unit is refused and nothing derived from them
+# overflows in the core.  Written here: the keys of no C row, and the
+# polarities (a choice of +1 or -1; the encoder's one row is two keys).
 _FW = _core.FirmwareConfigC
 _POLARITY = (1, -1)
 NAME = Key("name", declared("name", str, "the robot's name, recorded in every result"), REQUIRED)
@@ -40,13 +32,7 @@ CONTROL_RATE = Key("control_rate_hz", declared(
     "control_rate_hz", float, "the firmware's control loop rate (its dt_s is the inverse); above twice the "
     "preset's derivative-filter cutoff (40 Hz for every shipped preset)", "Hz", lo=0.0, hi=1000.0,
     bounds="above"), REQUIRED)
-GEOMETRY = {key.leaf: key for key in (
-    Key("geometry.wheel_radius_m", row(_FW, "wheel_radius_m"), REQUIRED, **_within(WHEEL_RADIUS_M),
-        doc="nominal wheel radius (both wheels)"),
-    Key("geometry.wheel_base_m", row(_FW, "wheel_base_m"), REQUIRED, **_within(WHEEL_BASE_M),
-        doc="nominal distance between the wheels' contact points"),
-    Key("geometry.gear_ratio", row(_FW, "gear_ratio"), REQUIRED, **_within(GEAR_RATIO)),
-    Key("geometry.encoder_resolution", row(_FW, "encoder_resolution"), REQUIRED, **_within(ENCODER_RESOLUTION)),
+GEOMETRY = {**row_keys(_FW, "geometry"), **{key.leaf: key for key in (
     Key("geometry.left_encoder_polarity", row(_core.EncoderConfigC, "polarity"), choices=_POLARITY,
         doc="sign that makes the left wheel's forward motion count up"),
     Key("geometry.right_encoder_polarity", row(_core.EncoderConfigC, "polarity"), choices=_POLARITY,
@@ -56,20 +42,28 @@ GEOMETRY = {key.leaf: key for key in (
         doc="sign from a 'drive forward' duty to the right H-bridge (the MBot's right motor: -1)"),
     Key("geometry.body_radius_m", declared("body_radius_m", float, "the robot body as a circle, for walls",
                                            "m", lo=0.01, hi=1.0, bounds="closed"), 0.1),
-)}
-CONTROL = {key.leaf: key for key in (
+)}}
+CONTROL = {**{key.leaf: key for key in (
     Key("control.gains_preset", declared("gains_preset", _core.GainsPreset,
                                          "the report's gain table the drive starts with"), "frame-advanced"),
-    Key("control.max_accel_m_s2", row(_core.DriveConfigC, "max_accel_m_s2"), maximum=50.0),
-    Key("control.max_angular_accel_rad_s2", row(_core.DriveConfigC, "max_angular_accel_rad_s2"), maximum=500.0),
-    Key("control.command_timeout_s", row(_core.DriveConfigC, "command_timeout_s"), 1.0, maximum=60.0,
-        doc="a command older than this zeroes the motors (0 = never; 1 s as the MBot firmware)"),
-    Key("control.odometry_integrator", row(_core.OdometryConfigC, "integrator")),
-    Key("control.heading_source", row(_FW, "heading_source"),
-        doc="wheels only, or Algorithm 1 with the IMU monitor (docs/gyrodometry.md)"),
-    Key("control.gyro_threshold_rate_rad_s", row(_core.GyrodometryConfigC, "threshold_rate_rad_s"), 0.25,
-        positive=True, maximum=10.0, doc="Algorithm 1's threshold as a rate: 0.005 rad per step at 50 Hz"),
-)}
+)}, **row_keys(_FW, "control")}
+
+
+def plausible(key: Key) -> tuple[float, float]:
+    """A key's plausible (minimum, maximum): shared with the plant's keys of
+    the same fact (botlab.sim.plant)."""
+    return key.minimum, key.maximum
+
+
+def _within(bounds: tuple[float, float]) -> dict[str, float]:
+    """A Key's plausible minimum and maximum."""
+    return {"minimum": bounds[0], "maximum": bounds[1]}
+
+
+WHEEL_RADIUS_M = plausible(GEOMETRY["wheel_radius_m"])
+WHEEL_BASE_M = plausible(GEOMETRY["wheel_base_m"])
+GEAR_RATIO = plausible(GEOMETRY["gear_ratio"])
+ENCODER_RESOLUTION = plausible(GEOMETRY["encoder_resolution"])  # x GEAR_RATIO: plant.encoder's range
 # The docs' table of the software's keys (docs/profile.md)
 SOFTWARE_KEYS = (NAME, CONTROL_RATE, *GEOMETRY.values(), *CONTROL.values(), *LINE.values())
 
