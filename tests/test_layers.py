@@ -279,3 +279,19 @@ def test_module_docstrings_are_short():
         if doc and len(doc.splitlines()) > MAX_MODULE_DOCSTRING_LINES:
             long.append(f"{name}: {len(doc.splitlines())} lines")
     assert long == [], f"module docstrings over {MAX_MODULE_DOCSTRING_LINES} lines"
+
+
+def test_where_a_change_goes_names_files_that_exist():
+    """docs/architecture.md, "Where a change goes": every file a recipe names
+    is there (a placeholder, NAME or <name>, stands for the new one), and the
+    sensor fault's recipe is its three files."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    section = text.split("## Where a change goes", 1)[1].split("\n## ", 1)[0]
+    named = set(re.findall(r"`((?:core|sim|src|tests|lcmtypes|docs|robot|experiments)/[\w./<>*-]+"
+                           r"\.(?:h|c|cpp|py|md|lcm))`", section))
+    # a package path (robot/config.py) is under src/botlab
+    missing = sorted(path for path in named if not any(mark in path for mark in ("NAME", "<", "*"))
+                     and not (ROOT / path).is_file() and not (SRC / "botlab" / path).is_file())
+    assert missing == []
+    fault = section.split("**A new sensor fault** (3 files).", 1)[1].split("\n\n", 1)[0]
+    assert {"sim/src/sim_faults.c", "sim/tests/test_fault_NAME.cpp"} <= set(re.findall(r"`([\w/.]+\.(?:c|cpp))`", fault))
