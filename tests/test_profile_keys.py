@@ -134,3 +134,44 @@ def test_a_profile_value_past_a_rows_plausible_range_is_refused_naming_it(tmp_pa
                                               r"\(valid: >= 0, <= 50\)"):
         load_profile(path)
     assert isinstance(CONTROL["max_accel_m_s2"], Key)
+
+
+def _other_value(key: Key, current):
+    """A value of `key` other than `current`, inside its plausible range."""
+    row = key.row
+    if row.kind == "enum":
+        spellings = [member.lower().replace("_", "-") for member in row.type.__members__]
+        return next(choice for choice in spellings if choice != str(current))
+    lo, hi = row.profile.lo, row.profile.hi
+    return (lo + hi) / 3.0 if not math.isclose((lo + hi) / 3.0, float(current)) else (lo + hi) / 2.0
+
+
+def test_every_control_key_a_row_declares_reaches_the_firmware_config():
+    """A [control] key that is read but never set in the firmware's config
+    would be a silent no-op: each row-declared key, set to another plausible
+    value, shows up in firmware_config's field of that row (every path of it)."""
+    import dataclasses
+
+    from botlab.robot.config import firmware_config
+    from botlab.robot.profile import load_profile
+
+    profile = load_profile("mbot-105")
+    paths = {}
+    for path, row in params.flat_rows(_core.FirmwareConfigC):
+        paths.setdefault(id(row), []).append(path)
+    declared = [(name, key) for name, key in CONTROL.items() if key.row.profile is not None]
+    assert len(declared) >= 5
+    for name, key in declared:
+        value = _other_value(key, getattr(profile.control, name))
+        changed = dataclasses.replace(profile, control=dataclasses.replace(profile.control, **{name: value}))
+        config = firmware_config(changed)
+        rows = [p for p, row in params.flat_rows(_core.FirmwareConfigC) if row == key.row]
+        assert rows, name
+        for path in rows:
+            got = config
+            for part in path.split("."):
+                got = getattr(got, part)
+            if key.row.kind == "enum":
+                assert str(got) == value, (name, path, got, value)
+            else:
+                assert math.isclose(float(got), float(value), rel_tol=1e-6), (name, path, got, value)
