@@ -31,6 +31,7 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset)
     g.right_wheel = zero;
     g.forward = zero;
     g.turn = zero;
+    g.heading = botlab_drive_heading_gains_default_config(); /* every report preset: no heading hold */
     switch (preset) {
     case BOTLAB_GAINS_WHEEL_PID:
         /* Table 1.  The wheel integral may have to supply the whole duty
@@ -61,6 +62,20 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset)
         g.forward = loop_gains(1.1f, 0.05f, 0.0f, 20.0f, 0.1f, 0.05f);
         g.turn = loop_gains(0.26f, 0.0f, 0.0f, 20.0f, 0.5f, 0.2f);
         break;
+    case BOTLAB_GAINS_HEADING_HOLD:
+        /* Table 4's structure with wheel integrals ten times faster and the
+         * heading hold (docs/core.md, "Heading hold"), the best of the sweep
+         * of tools/drive_straight_sweep.py.  Not yet the profiles' default:
+         * it does not meet every target of issue 20 (docs/core.md says
+         * which). */
+        g = botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED);
+        g.left_wheel = loop_gains(1.2f, 4.0f, 0.001f, 20.0f, 0.2f, 0.05f);
+        g.right_wheel = g.left_wheel;
+        g.heading.kp = 5.0f;
+        g.heading.ki = 20.0f;
+        g.heading.error_limit_rad = 0.1f;
+        g.heading.integral_limit_rad_s = 1.0f;
+        break;
     case BOTLAB_GAINS_PRESET_COUNT:
     default:
         break;
@@ -71,6 +86,7 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset)
 /* ------------------------------------------------------------- validation */
 
 BOTLAB_DEFINE_DEFAULT(botlab_drive_loop_gains_t, drive_loop_gains, BOTLAB_DRIVE_LOOP_GAINS_FIELDS)
+BOTLAB_DEFINE_DEFAULT(botlab_drive_heading_gains_t, drive_heading_gains, BOTLAB_DRIVE_HEADING_GAINS_FIELDS)
 BOTLAB_DEFINE_DEFAULT(botlab_drive_gains_t, drive_gains, BOTLAB_DRIVE_GAINS_FIELDS)
 BOTLAB_DEFINE_DEFAULT(botlab_drive_config_t, drive, BOTLAB_DRIVE_CONFIG_FIELDS)
 
@@ -80,6 +96,20 @@ botlab_status_t botlab_drive_loop_gains_validate(const botlab_drive_loop_gains_t
         return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
     }
     BOTLAB_CHECK_FIELDS(BOTLAB_DRIVE_LOOP_GAINS_FIELDS);
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
+}
+
+botlab_status_t botlab_drive_heading_gains_validate(const botlab_drive_heading_gains_t *cfg,
+                                                    botlab_field_path_t *where)
+{
+    if (cfg == NULL) {
+        return botlab_field_path_set(where, BOTLAB_ERR_NULL, "cfg");
+    }
+    BOTLAB_CHECK_FIELDS(BOTLAB_DRIVE_HEADING_GAINS_FIELDS);
+    /* The largest correction must be a float, or the turn command overflows. */
+    if (!isfinite(cfg->kp * cfg->error_limit_rad)) {
+        return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "kp");
+    }
     return botlab_field_path_set(where, BOTLAB_OK, NULL);
 }
 
@@ -127,12 +157,24 @@ static float resolved_max_wheel_speed(const botlab_drive_config_t *cfg)
     return m > 0.0f ? m : 0.0f; /* duty 1 stays in the deadband: no velocity is reachable */
 }
 
-/* validate_loop over the S rows of the gains table, so the loops' names
- * come from the table: "gains.<loop>.d_cutoff_hz". */
+/* The heading hold has no filter: nothing depends on the period. */
+static botlab_status_t validate_heading(const botlab_drive_heading_gains_t *gains, float dt_s,
+                                        botlab_field_path_t *where)
+{
+    (void)gains;
+    (void)dt_s;
+    return botlab_field_path_set(where, BOTLAB_OK, NULL);
+}
+
+/* The period's rules over the S rows of the gains table, so the loops' names
+ * come from the table: "gains.<loop>.d_cutoff_hz"; the row's type picks its
+ * rule (a heading row has none). */
+#define VALIDATE_PERIOD_RULES(gains) \
+    _Generic((gains), const botlab_drive_heading_gains_t *: validate_heading, default: validate_loop)
 #define DRIVE_CHECK_LOOP_F(type, name, dflt, lo, hi, bounds, status, unit, doc)
 #define DRIVE_CHECK_LOOP_E(type, name, dflt, count, doc)
 #define DRIVE_CHECK_LOOP_S(type, name, prefix, doc)                                               \
-    if ((status = validate_loop(&cfg->gains.name, cfg->dt_s, where)) != BOTLAB_OK) {              \
+    if ((status = VALIDATE_PERIOD_RULES(&cfg->gains.name)(&cfg->gains.name, cfg->dt_s, where)) != BOTLAB_OK) { \
         return botlab_field_path_prefix(where, botlab_field_path_prefix(where, status, #name), "gains"); \
     }
 
@@ -190,12 +232,16 @@ static botlab_status_t init_loop(botlab_pid_t *pid, const botlab_drive_loop_gain
     return botlab_pid_init(pid, &pc);
 }
 
+/* Every loop's memory, the heading hold's error included: whatever resets
+ * the PIDs (mode switch, stop, timeout, a fault) resets the heading too. */
 static void reset_pids(botlab_drive_t *drive)
 {
     botlab_pid_reset(&drive->left_pid);
     botlab_pid_reset(&drive->right_pid);
     botlab_pid_reset(&drive->forward_pid);
     botlab_pid_reset(&drive->turn_pid);
+    drive->heading_error_rad = 0.0f;
+    drive->heading_integral_rad_s = 0.0f;
 }
 
 botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_config_t *cfg)
@@ -240,6 +286,7 @@ static void clear_output(botlab_drive_output_t *o)
     o->w_rad_s = 0.0f;
     o->v_target_m_s = 0.0f;
     o->w_target_rad_s = 0.0f;
+    o->heading_error_rad = 0.0f;
     o->timed_out = false;
 }
 
@@ -444,8 +491,31 @@ static bool is_stop(const botlab_drive_output_t *o)
     return o->v_target_m_s == 0.0f && o->w_target_rad_s == 0.0f;
 }
 
+/* The heading hold's turn correction (drive.h, "Heading hold"): the error
+ * integrates the shaped turn set-point minus the measured turn rate and is
+ * clamped to +-limit (so it never winds up beyond what kp may correct); the
+ * correction is kp times it.  Off (0, error kept at 0) when kp or the limit
+ * is 0. */
+static float heading_hold(botlab_drive_t *drive, float w_target, float w_meas)
+{
+    const botlab_drive_heading_gains_t *h = &drive->cfg.gains.heading;
+    const float dt_s = drive->cfg.dt_s;
+    if (!(h->kp > 0.0f) || !(h->error_limit_rad > 0.0f)) {
+        drive->heading_error_rad = 0.0f;
+        drive->heading_integral_rad_s = 0.0f;
+        return 0.0f;
+    }
+    const float e = drive->heading_error_rad + (w_target - w_meas) * dt_s;
+    drive->heading_error_rad = botlab_clampf(e, -h->error_limit_rad, h->error_limit_rad);
+    const float i = drive->heading_integral_rad_s + h->ki * drive->heading_error_rad * dt_s;
+    drive->heading_integral_rad_s = botlab_clampf(i, -h->integral_limit_rad_s, h->integral_limit_rad_s);
+    return h->kp * drive->heading_error_rad + drive->heading_integral_rad_s;
+}
+
 /* The wheel set-points from the shaped body set-point, through the frame
- * loops when the mode has them. */
+ * loops when the mode has them.  The heading hold's correction enters the
+ * turn loop as feed-forward: inside its output limits, seen by its
+ * anti-windup. */
 static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode, float v_meas,
                             float w_meas, botlab_drive_output_t *o)
 {
@@ -453,8 +523,11 @@ static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode,
     float w_cmd = o->w_target_rad_s;
     if (mode->frame_loops) {
         const bool ff = mode->frame_feedforward;
+        const float hold = heading_hold(drive, o->w_target_rad_s, w_meas);
+        o->heading_error_rad = drive->heading_error_rad;
         v_cmd = botlab_pid_step(&drive->forward_pid, o->v_target_m_s, v_meas, ff ? o->v_target_m_s : 0.0f);
-        w_cmd = botlab_pid_step(&drive->turn_pid, o->w_target_rad_s, w_meas, ff ? o->w_target_rad_s : 0.0f);
+        w_cmd = botlab_pid_step(&drive->turn_pid, o->w_target_rad_s, w_meas,
+                                (ff ? o->w_target_rad_s : 0.0f) + hold);
     }
     inverse_kinematics(v_cmd, w_cmd, drive->cfg.wheel_base_m, &o->setpoint_left_m_s, &o->setpoint_right_m_s);
 }

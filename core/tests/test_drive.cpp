@@ -1091,3 +1091,218 @@ TEST_F(DriveTest, ZeroSetpointReleasesTheMotors)
         }
     }
 }
+
+// ------------------------------------------------------------ heading hold
+//
+// The heading hold (drive.h, "Heading hold"), isolated: frame-advanced with
+// every frame PID at 0, so the turn command is w_sp + kp e + I, with
+//   e_k = clamp(e_{k-1} + (w_sp - w_k) dt, +-L),  I_k = clamp(I_{k-1} + ki e_k dt, +-J),
+// and the wheel set-points are IK(v_sp, w_cmd): their difference is w_cmd b.
+namespace {
+
+botlab_drive_config_t hold_config(float kp, float ki, float limit_rad, float integral_limit_rad_s)
+{
+    botlab_drive_config_t c = make_config(BOTLAB_GAINS_FRAME_ADVANCED);
+    c.gains.forward = botlab_drive_loop_gains_default_config();
+    c.gains.turn = botlab_drive_loop_gains_default_config();
+    c.gains.heading.kp = kp;
+    c.gains.heading.ki = ki;
+    c.gains.heading.error_limit_rad = limit_rad;
+    c.gains.heading.integral_limit_rad_s = integral_limit_rad_s;
+    return c;
+}
+
+// Measured rim speeds of a robot at v turning at w.
+float left_of(float v, float w) { return v - w * kHalfBase; }
+float right_of(float v, float w) { return v + w * kHalfBase; }
+
+float turn_command(const botlab_drive_output_t &o) { return (o.setpoint_right_m_s - o.setpoint_left_m_s) / kBase; }
+
+} // namespace
+
+TEST(DrivePresets, HeadingHoldIsTable4WithFasterWheelsAndTheHold)
+{
+    const botlab_drive_gains_t r = botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED);
+    const botlab_drive_gains_t h = botlab_drive_preset_gains(BOTLAB_GAINS_HEADING_HOLD);
+    EXPECT_EQ(r.heading.kp, 0.0f);  // the report's presets hold no heading
+    EXPECT_EQ(r.heading.error_limit_rad, 0.0f);
+    EXPECT_FLOAT_EQ(h.left_wheel.ki, 4.0f);
+    EXPECT_FLOAT_EQ(h.right_wheel.ki, 4.0f);
+    EXPECT_FLOAT_EQ(h.left_wheel.kp, r.left_wheel.kp);
+    EXPECT_FLOAT_EQ(h.forward.kp, r.forward.kp);
+    EXPECT_FLOAT_EQ(h.turn.kp, r.turn.kp);
+    EXPECT_FLOAT_EQ(h.heading.kp, 5.0f);
+    EXPECT_FLOAT_EQ(h.heading.ki, 20.0f);
+    EXPECT_FLOAT_EQ(h.heading.error_limit_rad, 0.1f);
+    EXPECT_FLOAT_EQ(h.heading.integral_limit_rad_s, 1.0f);
+}
+
+TEST_F(DriveTest, HeadingHoldIntegratesTheTurnRateError)
+{
+    init(hold_config(2.0f, 0.0f, 1.0f, 0.0f));
+    command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+    // The robot turns at -0.1 rad/s while told to go straight: after k ticks
+    // e = 0.1 k dt = 0.002 k rad, and the turn command is 2 e = 0.004 k.
+    for (int k = 1; k <= 10; ++k) {
+        const botlab_drive_output_t o = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+        EXPECT_NEAR(o.heading_error_rad, 0.002f * k, 1e-6f) << "tick " << k;
+        EXPECT_NEAR(turn_command(o), 0.004f * k, 1e-5f) << "tick " << k;
+        EXPECT_NEAR(0.5f * (o.setpoint_left_m_s + o.setpoint_right_m_s), 0.3f, 1e-6f);  // v untouched
+    }
+    // On course again (w = 0): the error, and so the correction, stays.
+    const botlab_drive_output_t o = step(0.3f, 0.3f);
+    EXPECT_NEAR(o.heading_error_rad, 0.02f, 1e-6f);
+    EXPECT_NEAR(turn_command(o), 0.04f, 1e-5f);
+}
+
+TEST_F(DriveTest, HeadingHoldTracksTheShapedTurnSetPoint)
+{
+    init(hold_config(2.0f, 0.0f, 1.0f, 0.0f));
+    command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.5f));
+    // Turning at 0.4 of the 0.5 rad/s asked: e = 0.1 dt per tick, and the
+    // command is the set-point plus 2 e.
+    for (int k = 1; k <= 5; ++k) {
+        const botlab_drive_output_t o = step(left_of(0.3f, 0.4f), right_of(0.3f, 0.4f));
+        EXPECT_NEAR(o.heading_error_rad, 0.002f * k, 1e-6f);
+        EXPECT_NEAR(turn_command(o), 0.5f + 0.004f * k, 1e-5f);
+    }
+}
+
+TEST_F(DriveTest, HeadingHoldClampsTheErrorAtItsLimit)
+{
+    init(hold_config(2.0f, 0.0f, 0.01f, 0.0f));
+    command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+    // -1 rad/s: 0.02 rad per tick, beyond the 0.01 rad limit on the first tick.
+    for (int k = 1; k <= 5; ++k) {
+        const botlab_drive_output_t o = step(left_of(0.3f, -1.0f), right_of(0.3f, -1.0f));
+        EXPECT_FLOAT_EQ(o.heading_error_rad, 0.01f);
+        EXPECT_NEAR(turn_command(o), 0.02f, 1e-5f);
+    }
+    // No wind-up: one tick the other way (+1 rad/s) takes it to -0.01 at once.
+    const botlab_drive_output_t o = step(left_of(0.3f, 1.0f), right_of(0.3f, 1.0f));
+    EXPECT_FLOAT_EQ(o.heading_error_rad, -0.01f);
+}
+
+TEST_F(DriveTest, HeadingHoldIntegralAddsKiTimesTheErrorsSumAndIsClamped)
+{
+    init(hold_config(1.0f, 10.0f, 1.0f, 0.005f));
+    command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+    // e_k = 0.002 k; I_k = 10 * 0.02 * sum_{j<=k} 0.002 j = 0.0002 k (k + 1),
+    // clamped at 0.005: 0.0004, 0.0012, 0.0024, 0.004, then 0.005.
+    const float expected_i[] = {0.0004f, 0.0012f, 0.0024f, 0.004f, 0.005f, 0.005f};
+    for (int k = 1; k <= 6; ++k) {
+        const botlab_drive_output_t o = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+        EXPECT_NEAR(turn_command(o), 0.002f * k + expected_i[k - 1], 1e-5f) << "tick " << k;
+    }
+}
+
+TEST_F(DriveTest, HeadingHoldIsOffWithZeroGainOrZeroLimit)
+{
+    for (const botlab_drive_config_t &cfg : {hold_config(0.0f, 20.0f, 0.1f, 1.0f),
+                                            hold_config(5.0f, 20.0f, 0.0f, 1.0f)}) {
+        init(cfg);
+        command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+        for (int k = 0; k < 5; ++k) {
+            const botlab_drive_output_t o = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+            EXPECT_EQ(o.heading_error_rad, 0.0f);
+            EXPECT_NEAR(turn_command(o), 0.0f, 1e-6f);
+        }
+    }
+}
+
+TEST_F(DriveTest, HeadingHoldRunsOnlyInTheFrameModes)
+{
+    botlab_drive_config_t cfg = hold_config(2.0f, 0.0f, 1.0f, 0.0f);
+    init(cfg);
+    command(body(BOTLAB_DRIVE_WHEEL_PID, 0.3f, 0.0f));
+    const botlab_drive_output_t o = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+    EXPECT_EQ(o.heading_error_rad, 0.0f);
+    EXPECT_NEAR(o.setpoint_left_m_s, 0.3f, 1e-6f);
+    EXPECT_NEAR(o.setpoint_right_m_s, 0.3f, 1e-6f);
+}
+
+// What resets the PIDs resets the heading: a fresh error after each.
+class HeadingHoldReset : public DriveTest {
+protected:
+    void charge()
+    {
+        command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+        for (int k = 0; k < 5; ++k) step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+        ASSERT_GE(drive.heading_error_rad, 0.01f - 1e-6f);  // 0.002 rad a tick, from 0 or more
+    }
+    void expect_fresh()
+    {
+        command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+        const botlab_drive_output_t o = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+        EXPECT_NEAR(o.heading_error_rad, 0.002f, 1e-6f);  // one tick's worth
+    }
+};
+
+TEST_F(HeadingHoldReset, OnAModeSwitch)
+{
+    init(hold_config(2.0f, 10.0f, 1.0f, 1.0f));
+    charge();
+    command(body(BOTLAB_DRIVE_FRAME_SIMPLE, 0.3f, 0.0f));
+    EXPECT_EQ(drive.heading_error_rad, 0.0f);
+    EXPECT_EQ(drive.heading_integral_rad_s, 0.0f);
+    const botlab_drive_output_t o = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+    EXPECT_NEAR(o.heading_error_rad, 0.002f, 1e-6f);  // the simple mode holds it too, from 0
+}
+
+TEST_F(HeadingHoldReset, OnAStop)
+{
+    init(hold_config(2.0f, 10.0f, 1.0f, 1.0f));
+    charge();
+    command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.0f, 0.0f));
+    const botlab_drive_output_t stopped = step(left_of(0.3f, -0.1f), right_of(0.3f, -0.1f));
+    EXPECT_EQ(stopped.heading_error_rad, 0.0f);
+    EXPECT_EQ(drive.heading_error_rad, 0.0f);
+    expect_fresh();
+}
+
+TEST_F(HeadingHoldReset, OnATimeout)
+{
+    botlab_drive_config_t cfg = hold_config(2.0f, 10.0f, 1.0f, 1.0f);
+    cfg.command_timeout_s = 0.11f;  // tick 6 of a command times out
+    init(cfg);
+    charge();
+    step(0.3f, 0.3f);  // tick 6: timed out
+    EXPECT_EQ(drive.heading_error_rad, 0.0f);
+    EXPECT_EQ(drive.heading_integral_rad_s, 0.0f);
+    expect_fresh();
+}
+
+TEST_F(HeadingHoldReset, OnANonFiniteSpeedAndOnReset)
+{
+    init(hold_config(2.0f, 10.0f, 1.0f, 1.0f));
+    charge();
+    botlab_drive_output_t o{};
+    EXPECT_EQ(botlab_drive_step(&drive, kNaN, 0.3f, &o), BOTLAB_ERR_NONFINITE);
+    EXPECT_EQ(drive.heading_error_rad, 0.0f);
+    expect_fresh();
+    charge();
+    botlab_drive_reset(&drive);
+    EXPECT_EQ(drive.heading_error_rad, 0.0f);
+    EXPECT_EQ(drive.heading_integral_rad_s, 0.0f);
+    expect_fresh();
+}
+
+// A period of 0 never reaches the hold (validate refuses dt_s <= 0), and a
+// correction that overflows a float is refused by name.
+TEST(DriveHeadingGains, Validation)
+{
+    botlab_drive_config_t cfg = hold_config(2.0f, 0.0f, 1.0f, 0.0f);
+    EXPECT_EQ(botlab_drive_validate(&cfg, nullptr), BOTLAB_OK);
+    cfg.dt_s = 0.0f;
+    EXPECT_EQ(botlab_test::refusal(botlab_drive_validate, cfg).status, BOTLAB_ERR_PERIOD);
+    cfg = hold_config(3e38f, 0.0f, 10.0f, 0.0f);
+    const auto r = botlab_test::refusal(botlab_drive_validate, cfg);
+    EXPECT_EQ(r.status, BOTLAB_ERR_RANGE);
+    EXPECT_EQ(r.path, "gains.heading.kp");
+    for (float bad : {-1.0f, kNaN, kInf}) {
+        cfg = hold_config(bad, 0.0f, 0.1f, 0.0f);
+        EXPECT_NE(botlab_drive_validate(&cfg, nullptr), BOTLAB_OK) << bad;
+        cfg = hold_config(1.0f, 0.0f, bad, 0.0f);
+        EXPECT_NE(botlab_drive_validate(&cfg, nullptr), BOTLAB_OK) << bad;
+    }
+}

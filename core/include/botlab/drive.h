@@ -22,8 +22,33 @@
  *                   BOTLAB_GAINS_FRAME_ADVANCED, not in the mode):
  *                       v_cmd = v_sp + PID_v(v_sp - v),  w_cmd = w_sp + PID_w(w_sp - w)
  *                       duty  = cal(speed_sp) + PID_wheel(speed_sp - speed)
+ *                   (the heading hold below adds to w_cmd in both frame modes)
  *   Without frame loops the wheel set-points are IK(v_sp, w_sp); without
  *   wheel loops the duty is the feed-forward alone.
+ *
+ * Heading hold (both frame modes, when gains.heading.kp and .error_limit_rad
+ * are > 0; every report preset has it off, the HEADING_HOLD preset on): the
+ * commanded heading is the integral of the shaped w set-point, the measured
+ * one the integral of the measured body rate w (forward kinematics of the
+ * wheel speeds); only their difference is kept, so no large angle loses
+ * float precision.  Each tick, with L = error_limit_rad, J =
+ * integral_limit_rad_s:
+ *     e_k = clamp(e_{k-1} + (w_sp - w) dt_s, -L, L)
+ *     I_k = clamp(I_{k-1} + ki e_k dt_s, -J, J)
+ *     w_cmd = [w_sp] + PID_w(w_sp - w) + kp e_k + I_k
+ * The correction kp e + I enters the turn PID as feed-forward, inside its
+ * output limits (below).  Anti-windup: e and I are clamped, so the reference
+ * never runs further ahead than L (a saturated wheel drags it along) and the
+ * correction is at most kp L + J.  The shaping (acceleration limits,
+ * curvature-preserving saturation) acts on w_sp before, unchanged.  Reset
+ * with the PIDs: a mode switch, the stop rule, the timeout, a refused
+ * command, a non-finite speed, botlab_drive_reset.
+ * Why: the turn loop's P alone (the report's Kp 0.26, no Ki) leaves a
+ * feed-forward error's yaw rate divided by 1.26, and the error in heading
+ * grows without bound; the wheel integrals (Ki 0.4 duty per m s, band
+ * 0.05 m/s, limit 0.2) remove a wheel's error at about
+ * Ki / (slope + Kp) = 0.4 / 2.7 per second, a 7 s time constant, by which
+ * time the robot has turned by degrees (docs/core.md, "Heading hold").
  *
  * Adding a drive mode: one row in BOTLAB_DRIVE_MODE_VALUES below (the next
  * value, before the count) and one row in k_modes (drive.c, indexed by the
@@ -182,11 +207,33 @@ typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_LOOP_GAINS_FIELDS)
 } botlab_drive_loop_gains_t;
 
+/* The frame modes' heading hold (header comment, "Heading hold"): the turn
+ * command gains kp rad/s per rad of heading error and ki rad/s per rad s of
+ * its integral, the error clamped to +-error_limit_rad, the integral term to
+ * +-integral_limit_rad_s.  kp or error_limit_rad 0 switches it off.  By hand
+ * in botlab_drive_heading_gains_validate: kp * error_limit_rad, the largest
+ * proportional correction, a finite float (RANGE, "kp"). */
+#define BOTLAB_DRIVE_HEADING_GAINS_FIELDS(F, E, S) \
+    F(float, kp, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "1/s", \
+      "turn command per heading error (rad/s per rad); 0 = no heading hold") \
+    F(float, ki, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_GAIN, "1/s^2", \
+      "turn command per integral of the heading error (rad/s per rad s)") \
+    F(float, error_limit_rad, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "rad", \
+      "the heading error is clamped to +-this (anti-windup); 0 = no heading hold") \
+    F(float, integral_limit_rad_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "rad/s", \
+      "the integral term is clamped to +-this (anti-windup)")
+
+typedef struct {
+    BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_HEADING_GAINS_FIELDS)
+} botlab_drive_heading_gains_t;
+
 #define BOTLAB_DRIVE_GAINS_FIELDS(F, E, S) \
     S(botlab_drive_loop_gains_t, left_wheel, drive_loop_gains, "left wheel loop: duty per m/s") \
     S(botlab_drive_loop_gains_t, right_wheel, drive_loop_gains, "right wheel loop: duty per m/s") \
     S(botlab_drive_loop_gains_t, forward, drive_loop_gains, "forward frame loop: m/s per m/s") \
-    S(botlab_drive_loop_gains_t, turn, drive_loop_gains, "turn frame loop: rad/s per rad/s")
+    S(botlab_drive_loop_gains_t, turn, drive_loop_gains, "turn frame loop: rad/s per rad/s") \
+    S(botlab_drive_heading_gains_t, heading, drive_heading_gains, \
+      "frame modes' heading hold: rad/s per rad, error clamp (all 0 = off)")
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_GAINS_FIELDS)
@@ -195,7 +242,8 @@ typedef struct {
 #define BOTLAB_GAINS_PRESET_VALUES(V) \
     V(BOTLAB_GAINS_, WHEEL_PID, 0, "report table 1") \
     V(BOTLAB_GAINS_, FRAME_SIMPLE, 1, "report table 3") \
-    V(BOTLAB_GAINS_, FRAME_ADVANCED, 2, "report table 4, with integral saturation")
+    V(BOTLAB_GAINS_, FRAME_ADVANCED, 2, "report table 4, with integral saturation") \
+    V(BOTLAB_GAINS_, HEADING_HOLD, 3, "table 4 with faster wheel integrals and the heading hold (not yet the default)")
 typedef enum {
     BOTLAB_GAINS_PRESET_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
     BOTLAB_GAINS_PRESET_COUNT
@@ -233,6 +281,7 @@ typedef struct {
     float setpoint_left_m_s, setpoint_right_m_s; /* wheel set-points used this tick */
     float v_m_s, w_rad_s;                        /* measured body velocity (FK) */
     float v_target_m_s, w_target_rad_s;          /* body set-point after shaping */
+    float heading_error_rad;                     /* the heading hold's error after this tick */
     bool timed_out;
 } botlab_drive_output_t;
 
@@ -245,11 +294,16 @@ typedef struct {
     float command_age_s;
     bool has_command;
     float v_shaped_m_s, w_shaped_rad_s; /* acceleration-limited body set-point */
+    float heading_error_rad;            /* commanded minus measured heading, clamped */
+    float heading_integral_rad_s;       /* the heading hold's integral term, clamped */
     botlab_drive_output_t last;
 } botlab_drive_t;
 
-/* The report's gain tables (unused loops all zero; an unknown preset gives
- * all zero).  Integral limits, which the report does not give: WHEEL_PID
+/* The report's gain tables (unused loops all zero, the heading hold off; an
+ * unknown preset gives all zero), and HEADING_HOLD: FRAME_ADVANCED with the
+ * wheels' Ki 4.0 (ten times the report's) and the heading hold kp 5 /s,
+ * ki 20 /s^2, error limit 0.1 rad, integral limit 1 rad/s, chosen by
+ * measurement (docs/core.md, "Heading hold").  Integral limits, which the report does not give: WHEEL_PID
  * wheels 1 (the integral may have to carry the whole duty without the
  * feed-forward); FRAME_SIMPLE 10 everywhere (the report's simple controller
  * has no integral saturation: a limit that is never reached); FRAME_ADVANCED
@@ -259,6 +313,7 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset);
 
 /* The tables' defaults (all gains 0: use a preset to drive). */
 botlab_drive_loop_gains_t botlab_drive_loop_gains_default_config(void);
+botlab_drive_heading_gains_t botlab_drive_heading_gains_default_config(void);
 botlab_drive_gains_t botlab_drive_gains_default_config(void);
 botlab_drive_config_t botlab_drive_default_config(void);
 
@@ -269,6 +324,8 @@ botlab_drive_config_t botlab_drive_default_config(void);
  * "cfg".  The loops' own validate cannot check d_cutoff_hz against a period
  * it does not hold: botlab_drive_validate does. */
 botlab_status_t botlab_drive_loop_gains_validate(const botlab_drive_loop_gains_t *cfg, botlab_field_path_t *where);
+botlab_status_t botlab_drive_heading_gains_validate(const botlab_drive_heading_gains_t *cfg,
+                                                    botlab_field_path_t *where);
 botlab_status_t botlab_drive_gains_validate(const botlab_drive_gains_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, botlab_field_path_t *where);
 botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_config_t *cfg);

@@ -26,8 +26,12 @@ void bind_drive(nb::module_ &m)
     auto loop_gains = params_bind::config_class<botlab_drive_loop_gains_t>(
         m, "DriveLoopGainsC", botlab_drive_loop_gains_default_config, "Gains of one drive loop (drive.h)");
     BOTLAB_BIND_FIELDS(loop_gains, botlab_drive_loop_gains_t, BOTLAB_DRIVE_LOOP_GAINS_FIELDS);
+    auto heading_gains = params_bind::config_class<botlab_drive_heading_gains_t>(
+        m, "DriveHeadingGainsC", botlab_drive_heading_gains_default_config,
+        "The frame modes' heading hold (drive.h)");
+    BOTLAB_BIND_FIELDS(heading_gains, botlab_drive_heading_gains_t, BOTLAB_DRIVE_HEADING_GAINS_FIELDS);
     auto gains = params_bind::config_class<botlab_drive_gains_t>(
-        m, "DriveGainsC", botlab_drive_gains_default_config, "Gains of the drive's four loops (drive.h)");
+        m, "DriveGainsC", botlab_drive_gains_default_config, "Gains of the drive's four loops and its heading hold (drive.h)");
     BOTLAB_BIND_FIELDS(gains, botlab_drive_gains_t, BOTLAB_DRIVE_GAINS_FIELDS);
     m.def("drive_preset_gains", &botlab_drive_preset_gains);
     // after WheelCalibrationConfigC (bind_core), which it holds
@@ -48,6 +52,7 @@ void bind_drive(nb::module_ &m)
         .def_ro("w_rad_s", &botlab_drive_output_t::w_rad_s)
         .def_ro("v_target_m_s", &botlab_drive_output_t::v_target_m_s)
         .def_ro("w_target_rad_s", &botlab_drive_output_t::w_target_rad_s)
+        .def_ro("heading_error_rad", &botlab_drive_output_t::heading_error_rad)
         .def_ro("timed_out", &botlab_drive_output_t::timed_out);
     nb::class_<Drive>(m, "DriveC")
         .def("__init__", [](Drive *self, const botlab_drive_config_t &cfg) {

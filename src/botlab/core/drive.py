@@ -11,6 +11,7 @@ from botlab.core.enums import DRIVE_MODES, GAINS_PRESETS  # re-exported
 
 
 LoopGains = config_dataclass(_core.DriveLoopGainsC, __name__)  # the C table: drive.h
+HeadingGains = config_dataclass(_core.DriveHeadingGainsC, __name__)  # the C table: drive.h
 DriveGains = config_dataclass(_core.DriveGainsC, __name__)  # the C table: drive.h
 
 

@@ -59,7 +59,7 @@ GEOMETRY = {key.leaf: key for key in (
 )}
 CONTROL = {key.leaf: key for key in (
     Key("control.gains_preset", declared("gains_preset", _core.GainsPreset,
-                                         "the report's gain table the drive starts with"), "frame-advanced"),
+                                         "the gain table the drive starts with (docs/core.md)"), "frame-advanced"),
     Key("control.max_accel_m_s2", row(_core.DriveConfigC, "max_accel_m_s2"), maximum=50.0),
     Key("control.max_angular_accel_rad_s2", row(_core.DriveConfigC, "max_angular_accel_rad_s2"), maximum=500.0),
     Key("control.command_timeout_s", row(_core.DriveConfigC, "command_timeout_s"), 1.0, maximum=60.0,

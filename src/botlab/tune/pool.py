@@ -21,7 +21,7 @@ import sys
 import time
 from typing import Sequence
 
-from botlab.core.drive import DriveGains, LoopGains
+from botlab.core.drive import DriveGains, HeadingGains, LoopGains
 from botlab.tune.objective import EvalContext, PlantScore, evaluate_indices
 from botlab.workerpool import WorkerPool
 
@@ -33,8 +33,16 @@ def _rebuild_loop_gains(values: dict) -> LoopGains:
     return LoopGains(**values)
 
 
+def _rebuild_heading_gains(values: dict) -> HeadingGains:
+    return HeadingGains(**values)
+
+
+# DriveGains' rows by name: the four loops and the heading hold
+_GAIN_ROWS = {f.name: f.default_factory for f in dataclasses.fields(DriveGains)}
+
+
 def _rebuild_drive_gains(loops: dict) -> DriveGains:
-    return DriveGains(**{name: _rebuild_loop_gains(values) for name, values in loops.items()})
+    return DriveGains(**{name: _GAIN_ROWS[name](**values) for name, values in loops.items()})
 
 
 def _reduce_loop_gains(g: LoopGains):
@@ -45,7 +53,12 @@ def _reduce_drive_gains(g: DriveGains):
     return _rebuild_drive_gains, ({f.name: dataclasses.asdict(getattr(g, f.name)) for f in dataclasses.fields(g)},)
 
 
+def _reduce_heading_gains(g: HeadingGains):
+    return _rebuild_heading_gains, (dataclasses.asdict(g),)
+
+
 copyreg.pickle(LoopGains, _reduce_loop_gains)
+copyreg.pickle(HeadingGains, _reduce_heading_gains)
 copyreg.pickle(DriveGains, _reduce_drive_gains)
 
 CONNECT_TIMEOUT_S = 3.0
