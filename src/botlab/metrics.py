@@ -111,3 +111,24 @@ def step_metrics(t: ArrayLike, y: ArrayLike, setpoint: float, tail_fraction: flo
 def _trapezoid(f: np.ndarray, dt: np.ndarray) -> float:
     """np.trapezoid(f, t) with dt = diff(t), in one dot product."""
     return 0.5 * float(dt.dot(f[1:] + f[:-1]))
+
+
+@dataclass(frozen=True)
+class StraightDrift:
+    """How far a straight run left its line, from its start pose to its end pose:
+    the heading change (end minus start, rad, counter-clockwise positive) and the
+    cross-track offset (the end point's distance left of the start pose's
+    heading line, m; docs/lab.md, "Metric definitions")."""
+
+    heading_change_rad: float
+    cross_track_m: float
+
+
+def straight_drift(x_m: ArrayLike, y_m: ArrayLike, heading_unwrapped_rad: ArrayLike) -> StraightDrift:
+    """StraightDrift of the path from its first sample to its last."""
+    x, y, h = (np.asarray(a, dtype=float) for a in (x_m, y_m, heading_unwrapped_rad))
+    if x.ndim != 1 or x.size < 2 or x.shape != y.shape or x.shape != h.shape:
+        raise ValueError("x_m, y_m and heading_unwrapped_rad must be 1-D arrays of one length (at least 2 samples)")
+    dx, dy = x[-1] - x[0], y[-1] - y[0]
+    return StraightDrift(heading_change_rad=float(h[-1] - h[0]),
+                         cross_track_m=float(-math.sin(h[0]) * dx + math.cos(h[0]) * dy))

@@ -47,17 +47,18 @@ def run(args: argparse.Namespace) -> dict:
     check_run_ticks(args.duration, profile.control_rate_hz, "--duration")  # a step needs ticks to measure
     result = run_step(factory_for(profile, args), profile, args.controller, vx_m_s=args.vx, wz_rad_s=args.wz,
                       duration_s=args.duration, seed=args.seed, terrain=args.terrain, calibration=calibration)
-    out = result.metrics.as_dict()
-    if result.reverse_metrics is not None:
-        out["reverse"] = result.reverse_metrics.as_dict()
-    if result.true_metrics is not None:
-        out["truth"] = result.true_metrics.as_dict()
+    from botlab.experiments.step.section import step_metrics_document
+
+    out = step_metrics_document(result)
     if not args.json:
         unit = "m/s" if result.quantity == "v" else "rad/s"
         m = result.metrics
         print(f"{args.controller} step to {result.setpoint:g} {unit} on {profile.name} ({args.terrain}):")
         print(f"  rise {m.rise_time_s:.3f} s  overshoot {m.overshoot_pct:.1f} %  settling {m.settling_time_s:.3f} s"
               f"  steady-state error {m.steady_state_error:+.4f} {unit}  IAE {m.iae:.4f}  ITAE {m.itae:.4f}")
+        if result.drift is not None:
+            print(f"  true heading change {out['heading_change_deg']:+.2f} deg, cross-track "
+                  f"{100.0 * result.drift.cross_track_m:+.2f} cm over the forward leg")
     if args.html:
         from botlab.experiments.step.section import step_section
 

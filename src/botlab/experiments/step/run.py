@@ -4,7 +4,9 @@ The robot idles for `lead_s`, then the set-point (vx or wz) is commanded for
 `duration_s`; the open-loop test then reverses for as long (the report drove
 forward, then back).  Metrics (botlab.metrics) are computed on the robot's
 own measured body velocity (encoders), from the command onwards; where the
-robot has ground truth, the true velocity's metrics are given beside them.
+robot has ground truth, the true velocity's metrics are given beside them, and
+a straight step's drift (heading change and cross-track offset of its forward
+leg, botlab.metrics.straight_drift) on the true pose (docs/lab.md).
 """
 
 from __future__ import annotations
@@ -15,9 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from botlab.calibration.store import Calibration
-from botlab.core.drive import DriveCommand
+from botlab.core.drive import DriveCommand, DriveGains
 from botlab.experiments.step.options import CONTROLLERS
-from botlab.metrics import StepMetrics, derivative, step_metrics
+from botlab.metrics import StepMetrics, StraightDrift, derivative, step_metrics, straight_drift
 from botlab.names import parse_choice
 from botlab.robot.config import firmware_config
 from botlab.robot.plan import Hold, Wait
@@ -48,6 +50,7 @@ class StepResult:
     true_metrics: StepMetrics | None     # on the true velocity, where known
     reverse_metrics: StepMetrics | None  # open loop's reverse leg
     telemetry: Telemetry = field(repr=False)
+    drift: StraightDrift | None = None   # a straight (vx) step's forward leg on the true pose, where known
 
     @property
     def quantity(self) -> str:
@@ -84,9 +87,20 @@ def _metrics(log: Telemetry, rows: slice, t0: float, quantity: str, setpoint: fl
     return step_metrics(t, np.concatenate(((0.0,), y - initial)), setpoint - initial)
 
 
+def _drift(log: Telemetry, rows: slice) -> StraightDrift:
+    """The forward leg's drift on the true pose, from the pose the command found
+    (the row before the leg's first) to the leg's last row."""
+    start = max(rows.start - 1, 0) if rows.start is not None else 0
+    leg = slice(start, rows.stop)
+    c = log.columns
+    return straight_drift(c["x_m"][leg], c["y_m"][leg], c["heading_unwrapped_rad"][leg])
+
+
 def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, vx_m_s: float = 0.0,
              wz_rad_s: float = 0.0, duration_s: float = 2.0, seed: int = 1, terrain: str = "mat",
-             calibration: Calibration | None = None, lead_s: float = 0.2) -> StepResult:
+             calibration: Calibration | None = None, lead_s: float = 0.2,
+             gains: DriveGains | None = None) -> StepResult:
+    """gains: the controller's own preset when None (a sweep passes others)."""
     mode, preset = check_controller(controller)
     if (vx_m_s == 0.0) == (wz_rad_s == 0.0):
         raise ValueError("give exactly one non-zero set-point: vx_m_s or wz_rad_s")
@@ -96,7 +110,7 @@ def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, v
     if abs(vx_m_s) > MAX_STEP_V_M_S or abs(wz_rad_s) > MAX_STEP_W_RAD_S:
         raise ValueError(f"a step set-point must be within {MAX_STEP_V_M_S:g} m/s and {MAX_STEP_W_RAD_S:g} rad/s, "
                          f"got vx {vx_m_s:g} m/s, wz {wz_rad_s:g} rad/s")
-    robot = factory(firmware_config(profile, calibration, gains=preset), terrain=terrain, seed=seed)
+    robot = factory(firmware_config(profile, calibration, gains=preset if gains is None else gains), terrain=terrain, seed=seed)
     steps = [Wait(lead_s), Hold(DriveCommand.body(mode, vx_m_s, wz_rad_s), duration_s)]
     if controller == "open-loop":
         steps.append(Hold(DriveCommand.body(mode, -vx_m_s, -wz_rad_s), duration_s))
@@ -111,7 +125,9 @@ def run_step(factory: RobotFactory, profile: RobotProfile, controller: str, *, v
     forward = run.steps[1].rows
     measured = _metrics(log, forward, t0, quantity, setpoint, truth=False)
     true = _metrics(log, forward, t0, quantity, setpoint, truth=True) if robot.has_truth else None
+    drift = _drift(log, forward) if robot.has_truth and quantity == "v" else None
     reverse = None
     if reverse_t0 is not None:
         reverse = _metrics(log, run.steps[2].rows, reverse_t0, quantity, -setpoint, truth=False, initial=setpoint)
-    return StepResult(controller, vx_m_s, wz_rad_s, duration_s, terrain, t0, measured, true, reverse, log)
+    return StepResult(controller, vx_m_s, wz_rad_s, duration_s, terrain, t0, measured, true, reverse, log,
+                      drift)

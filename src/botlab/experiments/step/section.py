@@ -4,6 +4,7 @@ them), metrics for metrics.json.  No experiment runs here."""
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -92,13 +93,27 @@ def open_closed_section(experiment: Experiment, open_loop: StepResult, wheel_pid
 
 
 def step_metrics_document(result: StepResult) -> dict:
-    """One step run's metrics: what ``botlab step --json`` prints."""
+    """One step run's metrics: what ``botlab step --json`` prints.  A straight
+    step's drift on the true pose (heading_change_deg, cross_track_m) is null
+    where it is not known: a turn step, or a robot without ground truth."""
     out = result.metrics.as_dict()
     if result.reverse_metrics is not None:
         out["reverse"] = result.reverse_metrics.as_dict()
     if result.true_metrics is not None:
         out["truth"] = result.true_metrics.as_dict()
+    drift = result.drift
+    out["heading_change_deg"] = None if drift is None else math.degrees(drift.heading_change_rad)
+    out["cross_track_m"] = None if drift is None else drift.cross_track_m
     return out
+
+
+def _drift_sentence(result: StepResult) -> str:
+    drift = result.drift
+    if drift is None:
+        return ""
+    return (f" On the true pose the forward leg turned the robot by {math.degrees(drift.heading_change_rad):+.2f}° "
+            f"and ended {100.0 * drift.cross_track_m:+.2f} cm left of the line it started on (heading change and "
+            "cross-track offset; a straight step should leave both near 0).")
 
 
 def step_section(result: StepResult, key: str = "step", title: str = "Step response") -> Section:
@@ -119,7 +134,8 @@ def step_section(result: StepResult, key: str = "step", title: str = "Step respo
         f"A step of the {quantity} to {result.setpoint:.4g} {unit} with the {result.controller} controller, held "
         f"{result.duration_s:g} s on {result.terrain}. Metrics on the robot's measured (encoder) velocity: rise "
         "time 10-90 %, overshoot, settling within 2 %, steady-state error over the last 20 % (set-point minus "
-        "measured), IAE and ITAE" + ("; the true ones from the simulator's ground truth." if truth else ".")],
+        "measured), IAE and ITAE" + ("; the true ones from the simulator's ground truth." if truth else ".")
+        + _drift_sentence(result)],
         tables=[Table("Step metrics on the measured (encoder) body velocity"
                       + (", and the true overshoot and settling." if truth else "."),
                       METRIC_COLUMNS + (TRUTH_COLUMNS if truth else []), rows)],
