@@ -40,11 +40,7 @@ def _mutmut_run():
 
     spec = importlib.util.spec_from_file_location("mutmut_run_under_test", ROOT / "tools" / "mutmut_run.py")
     module = importlib.util.module_from_spec(spec)
-    meta_path = list(sys.meta_path)
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        sys.meta_path[:] = meta_path  # the wrapper drops the editable install's hook when loaded
+    spec.loader.exec_module(module)  # main() alone detaches the editable install
     return module
 
 

@@ -35,19 +35,22 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-_HOOKS = [f for f in sys.meta_path if "_editable_skbc" in type(f).__module__]
-sys.meta_path[:] = [f for f in sys.meta_path if f not in _HOOKS]
-# The tests' own subprocesses (`python -m botlab.cli serve`, ...) would get the hook
-# back from its .pth file and import the working tree, which may change under a
-# long run: the hook steps aside for a build dir named in SKBUILD_EDITABLE_SKIP, and
-# PYTHONPATH points them at the mutants (which carry the compiled core), so they run
-# the snapshot and, with mutmut's MUTANT_UNDER_TEST inherited, the mutant.
-for _hook in _HOOKS:
-    if getattr(_hook, "path", None):
-        os.environ["SKBUILD_EDITABLE_SKIP"] = os.pathsep.join(
-            p for p in (os.environ.get("SKBUILD_EDITABLE_SKIP", ""), _hook.path) if p)
-os.environ["PYTHONPATH"] = os.pathsep.join(
-    p for p in (os.path.abspath("mutants/src"), os.environ.get("PYTHONPATH", "")) if p)
+def detach_editable_install() -> None:
+    """Runs before mutmut: drops the editable install's import hook (module
+    docstring).  The tests' own subprocesses (`python -m botlab.cli serve`, ...)
+    would get the hook back from its .pth file and import the working tree, which
+    may change under a long run: the hook steps aside for a build dir named in
+    SKBUILD_EDITABLE_SKIP, and PYTHONPATH points them at the mutants (which carry
+    the compiled core), so they run the snapshot and, with mutmut's
+    MUTANT_UNDER_TEST inherited, the mutant."""
+    hooks = [f for f in sys.meta_path if "_editable_skbc" in type(f).__module__]
+    sys.meta_path[:] = [f for f in sys.meta_path if f not in hooks]
+    for hook in hooks:
+        if getattr(hook, "path", None):
+            os.environ["SKBUILD_EDITABLE_SKIP"] = os.pathsep.join(
+                p for p in (os.environ.get("SKBUILD_EDITABLE_SKIP", ""), hook.path) if p)
+    os.environ["PYTHONPATH"] = os.pathsep.join(
+        p for p in (os.path.abspath("mutants/src"), os.environ.get("PYTHONPATH", "")) if p)
 
 
 def score(show_survivors: bool) -> int:
@@ -185,6 +188,7 @@ def sample_score(show_survivors: bool) -> int:
 
 
 def main() -> int:
+    detach_editable_install()
     if sys.argv[1:2] == ["sample"]:
         parser = argparse.ArgumentParser(prog="mutmut_run.py sample")
         parser.add_argument("--fraction", type=float, default=0.1)
