@@ -1,7 +1,7 @@
 """`botlab report --from-lcmlog` on a long log (run by `make bench`, never by the tests).
 
-Writes a synthetic lcm-logger file of an MBot driving for --minutes (default
-30) at the stock board's real rates: the seven topics of every main-loop pass
+Writes a synthetic lcm-logger file of an MBot driving for each of --minutes
+(default 30, 60 and 120) at the stock board's real rates: the seven topics of every main-loop pass
 at 220 Hz (ENCODERS, ODOMETRY, IMU, VEL, MOTOR_VEL, ANALOG_IN, MOTOR_PWM, in
 the board's order), and the host's MBOT_VEL_CMD every 0.1 s and MBOT_TIMESYNC
 every 0.5 s; the commanded forward speed steps every 4 s through 0, 0.3, 0.5,
@@ -14,22 +14,24 @@ botlab.mbot.lcmtypes.decode), then `botlab report --from-lcmlog FILE --out DIR
 --mcap FILE` runs as a user runs it, in a subprocess, and is measured:
 
 - peak RSS of that process (ru_maxrss of RUSAGE_CHILDREN; target: under
-  300 MB for the 30-minute log);
+  300 MB for the 30-minute log, and flat with the log's length: the longest
+  log's within FLAT_RSS_MB of the shortest's);
 - events per second over its wall time (target: at least 100,000), and per
   second of its CPU time (the command's and its drawing workers': the
   steadier figure when other work shares the machine).
 
 Before (the whole log held in memory as lcm.Event and message objects, until
-issue 18): a 30-minute log of 2.4 M events took 55 s and 2.6 GB peak RSS.
+issue 18): a 30-minute log of 2.4 M events took 55 s and 2.6 GB peak RSS; then
+(whole columns, issue 18's first fix) 216 MB for 30 minutes, 341 MB for 60.
 
-    python bench/bench_lcmlog.py [--minutes M] [--no-mcap] [--keep DIR] [--json]
+    python bench/bench_lcmlog.py [--minutes M [M ...]] [--no-mcap] [--keep DIR] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import resource
+import os
 import subprocess
 import sys
 import tempfile
@@ -41,6 +43,7 @@ import numpy as np
 from bench_cli import botlab_executable  # this folder: each benchmark runs as a script from it
 
 RSS_GOAL_MB = 300.0
+FLAT_RSS_MB = 20.0       # the longest log's peak RSS above the shortest's, at most
 RATE_GOAL_EVENTS_S = 100_000.0
 PASS_HZ = 220            # the stock board's main loop
 SLICE_S = 0.1            # the host sends VEL_CMD every 0.1 s
@@ -187,54 +190,72 @@ def run_report(log: Path, out: Path, mcap: Path | None) -> dict:
     argv = [botlab_executable(), "report", "--from-lcmlog", str(log), "--out", str(out), "--json"]
     if mcap is not None:
         argv += ["--mcap", str(mcap)]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    start = time.perf_counter()
-    done = subprocess.run(argv, capture_output=True, text=True)
-    wall_s = time.perf_counter() - start
-    if done.returncode != 0:
-        raise RuntimeError(f"{' '.join(argv)} exited {done.returncode}: {done.stderr}")
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if after.ru_maxrss <= before.ru_maxrss:  # ru_maxrss: the largest child so far
-        raise RuntimeError("a child before the report had a larger peak RSS; run this benchmark on its own")
+    with tempfile.TemporaryFile() as stdout, tempfile.TemporaryFile() as stderr:
+        start = time.perf_counter()
+        child = subprocess.Popen(argv, stdout=stdout, stderr=stderr)
+        # this child's own rusage (its drawing workers' included), not the largest of every child so far
+        _, status, usage = os.wait4(child.pid, 0)
+        wall_s = time.perf_counter() - start
+        child.returncode = os.waitstatus_to_exitcode(status)
+        stdout.seek(0)
+        stderr.seek(0)
+        if child.returncode != 0:
+            raise RuntimeError(f"{' '.join(argv)} exited {child.returncode}: {stderr.read().decode()}")
+        result = json.loads(stdout.read())
     # CPU time (the command and the page's drawing workers): the steadier figure on a shared machine
-    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-    return {"wall_s": wall_s, "cpu_s": cpu_s, "peak_rss_mb": after.ru_maxrss / 1024.0,
-            "result": json.loads(done.stdout)}
+    return {"wall_s": wall_s, "cpu_s": usage.ru_utime + usage.ru_stime, "peak_rss_mb": usage.ru_maxrss / 1024.0,
+            "result": result}
+
+
+def measure(minutes: float, folder: Path, mcap: bool) -> dict:
+    """One log of `minutes` written into folder and reported on: its figures."""
+    log = folder / f"run-{minutes:g}.lcm"
+    written = time.perf_counter()
+    shape = write_log(log, minutes)
+    written = time.perf_counter() - written
+    check_sample(log)
+    try:
+        measured = run_report(log, folder / f"report-{minutes:g}", folder / f"run-{minutes:g}.mcap" if mcap else None)
+    finally:
+        log.unlink()  # a 120-minute log is 0.9 GB: one on the disk at a time
+    return {"minutes": minutes, "events": shape["events"], "bytes": shape["bytes"], "mcap": mcap,
+            "wall_s": measured["wall_s"], "events_per_s": shape["events"] / measured["wall_s"],
+            "cpu_s": measured["cpu_s"], "events_per_cpu_s": shape["events"] / measured["cpu_s"],
+            "peak_rss_mb": measured["peak_rss_mb"], "log_written_s": written}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--minutes", type=float, default=30.0)
+    parser.add_argument("--minutes", type=float, nargs="+", default=[30.0, 60.0, 120.0])
     parser.add_argument("--no-mcap", action="store_true", help="without --mcap (the page only)")
-    parser.add_argument("--keep", metavar="DIR", help="write the log and the outputs here and keep them")
+    parser.add_argument("--keep", metavar="DIR", help="write the outputs here and keep them")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
+    runs = []
     with tempfile.TemporaryDirectory(prefix="bench_lcmlog-") as scratch:
         folder = Path(args.keep) if args.keep else Path(scratch)
         folder.mkdir(parents=True, exist_ok=True)
-        log = folder / "run.lcm"
-        written = time.perf_counter()
-        shape = write_log(log, args.minutes)
-        written = time.perf_counter() - written
-        check_sample(log)
-        measured = run_report(log, folder / "report", None if args.no_mcap else folder / "run.mcap")
-    rate = shape["events"] / measured["wall_s"]
-    cpu_rate = shape["events"] / measured["cpu_s"]
-    met = measured["peak_rss_mb"] < RSS_GOAL_MB and rate >= RATE_GOAL_EVENTS_S
-    figures = {"minutes": args.minutes, "events": shape["events"], "bytes": shape["bytes"],
-               "mcap": not args.no_mcap, "wall_s": measured["wall_s"], "events_per_s": rate,
-               "cpu_s": measured["cpu_s"], "events_per_cpu_s": cpu_rate,
-               "peak_rss_mb": measured["peak_rss_mb"], "rss_goal_mb": RSS_GOAL_MB,
-               "rate_goal_events_per_s": RATE_GOAL_EVENTS_S, "log_written_s": written}
+        for minutes in args.minutes:
+            runs.append(measure(minutes, folder, not args.no_mcap))
+            run = runs[-1]
+            if not args.json:
+                print(f"botlab report --from-lcmlog{'' if args.no_mcap else ' --mcap'}: a {minutes:g}-minute log, "
+                      f"{run['events']:,} events, {run['bytes'] / 1e6:.0f} MB (written in {run['log_written_s']:.1f} s)")
+                print(f"  wall {run['wall_s']:.1f} s: {run['events_per_s']:,.0f} events/s (goal >= "
+                      f"{RATE_GOAL_EVENTS_S:,.0f}); CPU {run['cpu_s']:.1f} s: {run['events_per_cpu_s']:,.0f} events "
+                      f"per CPU-second; peak RSS {run['peak_rss_mb']:.0f} MB (goal < {RSS_GOAL_MB:g} MB)", flush=True)
+    by_length = sorted(runs, key=lambda r: r["minutes"])
+    growth_mb = by_length[-1]["peak_rss_mb"] - by_length[0]["peak_rss_mb"]
+    met = all(r["peak_rss_mb"] < RSS_GOAL_MB and r["events_per_s"] >= RATE_GOAL_EVENTS_S for r in runs) and \
+        growth_mb <= FLAT_RSS_MB
     if args.json:
-        print(json.dumps(figures))
+        print(json.dumps({"runs": runs, "rss_growth_mb": growth_mb, "rss_goal_mb": RSS_GOAL_MB,
+                          "flat_rss_mb": FLAT_RSS_MB, "rate_goal_events_per_s": RATE_GOAL_EVENTS_S, "met": met}))
     else:
-        print(f"botlab report --from-lcmlog{'' if args.no_mcap else ' --mcap'}: a {args.minutes:g}-minute log, "
-              f"{shape['events']:,} events, {shape['bytes'] / 1e6:.0f} MB (written in {written:.1f} s)")
-        print(f"  wall {measured['wall_s']:.1f} s: {rate:,.0f} events/s (goal >= {RATE_GOAL_EVENTS_S:,.0f}); "
-              f"CPU {measured['cpu_s']:.1f} s: {cpu_rate:,.0f} events per CPU-second")
-        print(f"  peak RSS {measured['peak_rss_mb']:.0f} MB (goal < {RSS_GOAL_MB:g} MB): "
-              f"goal {'met' if met else 'MISSED'}")
+        if len(runs) > 1:
+            print(f"  peak RSS from {by_length[0]['minutes']:g} to {by_length[-1]['minutes']:g} minutes: "
+                  f"{growth_mb:+.0f} MB (goal: at most {FLAT_RSS_MB:g} MB)")
+        print(f"  goals {'met' if met else 'MISSED'}")
     return 0 if met else 1
 
 

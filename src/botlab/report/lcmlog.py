@@ -12,6 +12,7 @@ where its clock went back (``TimeJump``).  docs/report.md, "A real robot's run",
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import struct
@@ -19,17 +20,19 @@ from array import array
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
 from botlab.report.model import Section, Table
 from botlab.report.plots import WIDTH_PX
-from botlab.report.traces import Trace, Traces, trace_sections
+from botlab.report.numfmt import finite_or_none
+from botlab.report.traces import StepStream, Trace, Traces, trace_sections
 
-__all__ = ["EVENT_HEADER", "KEPT_FIELDS", "LcmLog", "LcmLogError", "LogBuilder", "SYNC_WORD", "TimeJump",
-           "check_event_structure", "iter_events", "lcmlog_sections", "lcmlog_traces", "message_dtype",
-           "read_lcmlog"]
+__all__ = ["EVENT_HEADER", "KEPT_FIELDS", "LcmLog", "LcmLogError", "LogBuilder", "LogPage", "SYNC_WORD",
+           "TRACE_CHANNELS", "TimeJump", "batch_traces", "check_event_structure", "iter_batches", "iter_events",
+           "lcmlog_sections", "lcmlog_traces", "message_dtype", "read_lcmlog", "scan_lcmlog", "thin_path",
+           "thin_series"]
 
 SYNC_WORD = 0xEDA1DA01
 # sync word, event number, timestamp (us), channel length, data length
@@ -168,15 +171,18 @@ def _refuse(f, path, size: int, offset: int, number: int, previous: int | None) 
     raise LcmLogError(path, offset, f"event {number} could not be read")  # not reached: the check raises
 
 
-def iter_events(path: str | os.PathLike[str]) -> Iterator[tuple[int, int, str, bytes]]:
+def iter_events(path: str | os.PathLike[str], size_bytes: int | None = None) -> Iterator[tuple[int, int, str, bytes]]:
     """(byte offset, timestamp µs, channel, data) of every event, in file
     order, read READ_BYTES at a time; LcmLogError at the first event that
-    breaks the layout (module docstring) or at a file without any event."""
+    breaks the layout (module docstring) or at a file without any event.
+    size_bytes: read no further than that (the size a first reading saw)."""
     unpack = EVENT_HEADER.unpack_from
     header_bytes = EVENT_HEADER.size
     names: dict[bytes, str] = {}
     with open(path, "rb") as f:
         size = os.fstat(f.fileno()).st_size
+        if size_bytes is not None:
+            size = min(size, size_bytes)
         if size == 0:
             raise LcmLogError(path, 0, "the file is empty: an LCM log holds at least one event")
         buf, base, pos, number, previous = b"", 0, 0, 0, None
@@ -186,7 +192,7 @@ def iter_events(path: str | os.PathLike[str]) -> Iterator[tuple[int, int, str, b
                     if pos == len(buf):
                         return
                     _refuse(f, path, size, base + pos, number, previous)
-                buf, base, pos = buf[pos:] + f.read(READ_BYTES), base + pos, 0
+                buf, base, pos = buf[pos:] + f.read(min(READ_BYTES, size - base - len(buf))), base + pos, 0
                 continue
             sync, _, utime, channel_bytes, data_bytes = unpack(buf, pos)
             if sync != SYNC_WORD or not 0 < channel_bytes <= MAX_CHANNEL_BYTES or data_bytes < 0:
@@ -196,7 +202,8 @@ def iter_events(path: str | os.PathLike[str]) -> Iterator[tuple[int, int, str, b
             if end > len(buf):
                 if base + end > size:
                     _refuse(f, path, size, base + pos, number, previous)
-                buf, base, pos = buf[pos:] + f.read(max(READ_BYTES, end - pos)), base + pos, 0
+                buf, base, pos = (buf[pos:] + f.read(min(max(READ_BYTES, end - pos), size - base - len(buf))),
+                                  base + pos, 0)
                 continue
             raw = buf[pos + header_bytes:start]
             channel = names.get(raw)
@@ -288,7 +295,7 @@ class _Channel:
         self.data = bytearray()
         self.utimes = array("q")
         self.indices = array("q")
-        self._columns = {name: _Column() for name in ("t_s", "index", *self.kept)}
+        self.extent: list[float] | None = None   # MBOT_ODOMETRY: x min, x max, y min, y max
 
     def bad(self, data: bytes) -> None:
         from botlab.mbot import lcmtypes
@@ -315,50 +322,55 @@ class _Channel:
         self.first_utime = utime if self.first_utime is None else self.first_utime
         self.last_utime = utime
 
-    def flush(self, start_utime: int) -> None:
-        """Decodes the pending messages (all of this type's length and fingerprint)
-        into the columns; times in s from start_utime, the file's first event's."""
+    def flush(self, start_utime: int, decode: bool) -> dict[str, np.ndarray] | None:
+        """Counts the pending messages (all of this type's length and fingerprint)
+        and, when `decode` and the channel is kept, returns them as columns: t_s
+        (s from start_utime, the file's first event's), index (the event's
+        number), the kept fields in native byte order.  MBOT_ODOMETRY's x and y
+        extent is kept whatever `decode` (thin_path's grid needs it first)."""
         n = len(self.utimes)
         if not n:
-            return
+            return None
         self.decoded += n
         if self.first_utime is None:
             self.first_utime = self.utimes[0]
         self.last_utime = self.utimes[-1]
+        out = None
         if self.keeps:
-            if self.kept:
-                records = np.frombuffer(self.data, dtype=self.dtype, count=n)
-                for name in self.kept:  # in native byte order
+            records = np.frombuffer(self.data, dtype=self.dtype, count=n) if self.kept else None
+            if self.name == "MBOT_ODOMETRY":
+                extent = [float(np.fmin.reduce(records["x"])), float(np.fmax.reduce(records["x"])),
+                          float(np.fmin.reduce(records["y"])), float(np.fmax.reduce(records["y"]))]
+                if self.extent is not None:  # fmin/fmax: a NaN only where every value is one
+                    extent = [float(np.fmin(self.extent[0], extent[0])), float(np.fmax(self.extent[1], extent[1])),
+                              float(np.fmin(self.extent[2], extent[2])), float(np.fmax(self.extent[3], extent[3]))]
+                self.extent = extent
+            if decode:
+                out = {"t_s": (np.array(self.utimes, dtype=np.int64) - start_utime) / 1e6,
+                       "index": np.array(self.indices, dtype=np.int64)}
+                for name in self.kept:  # in native byte order (a copy: the pending bytes are let go)
                     column = records[name]
-                    self._columns[name].extend(column.astype(column.dtype.newbyteorder("="), copy=False))
-                del records, column
-            self._columns["t_s"].extend((np.array(self.utimes, dtype=np.int64) - start_utime) / 1e6)
-            self._columns["index"].extend(np.array(self.indices, dtype=np.int64))
+                    out[name] = column.astype(column.dtype.newbyteorder("="))
+            del records
         self.data, self.utimes, self.indices = bytearray(), array("q"), array("q")
-
-    def columns(self, start_utime: int) -> dict[str, np.ndarray]:
-        """t_s (from the first event of the file), index (the event's number), the kept fields."""
-        self.flush(start_utime)
-        out = {}
-        for name in list(self._columns):
-            out[name] = self._columns.pop(name).values()
-        self._columns = {name: _Column() for name in out}
         return out
 
 
 @dataclass
 class LcmLog:
-    """A checked log: its MBot channels' kept fields as numpy columns (each
-    with t_s, seconds from the file's first event, and index, the event's
-    number in the file), the count of every channel's decoded messages with
-    their first and last times, what was skipped, and the clock's jumps back."""
+    """A checked log: the count of every channel's decoded messages with their
+    first and last times, what was skipped, the clock's jumps back, and, when
+    read whole (read_lcmlog), its MBot channels' kept fields as numpy columns
+    (each with t_s, seconds from the file's first event, and index, the event's
+    number in the file); None when only scanned (scan_lcmlog: iter_batches
+    reads them again a batch at a time)."""
 
     path: Path
     size_bytes: int
     event_count: int
     start_utime: int
     end_utime: int                                            # the last event's time, after the jumps' shifts
-    columns: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)   # KEPT_FIELDS' channels
+    columns: dict[str, dict[str, np.ndarray]] | None = field(default_factory=dict)   # KEPT_FIELDS' channels
     decoded: Counter = field(default_factory=Counter)         # MBot channel -> messages decoded
     first_s: dict[str, float] = field(default_factory=dict)   # MBot channel -> its first message's time
     last_s: dict[str, float] = field(default_factory=dict)
@@ -366,6 +378,8 @@ class LcmLog:
     other_channels: Counter = field(default_factory=Counter)  # not an MBot channel -> events
     first_error: dict[str, str] = field(default_factory=dict)  # channel -> why its first bad event failed
     time_jumps: list[TimeJump] = field(default_factory=list)
+    # MBOT_ODOMETRY's (x min, x max, y min, y max), NaNs ignored; None without odometry
+    odometry_extent: tuple[float, float, float, float] | None = None
 
     @property
     def duration_s(self) -> float:
@@ -379,14 +393,21 @@ class LcmLog:
 
 class LogBuilder:
     """Builds an LcmLog from events fed in file order (``feed``, any number of
-    times), holding only the kept columns and a chunk of pending messages per
-    channel."""
+    times), holding only a chunk of pending messages per channel and, with
+    keep_columns, the kept columns.  Whenever a channel's pending messages reach
+    CHUNK_MESSAGES, every channel's are decoded together: a *batch*, {channel:
+    columns as LcmLog.columns}, of the MBot messages among consecutive events,
+    each batch after the one before in the file and in time, handed to
+    on_batch(batch) when given."""
 
-    def __init__(self, path: str | os.PathLike[str] = "", size_bytes: int = 0) -> None:
+    def __init__(self, path: str | os.PathLike[str] = "", size_bytes: int = 0, *, keep_columns: bool = True,
+                 on_batch: Callable[[dict], None] | None = None) -> None:
         from botlab.mbot import lcmtypes
 
         self.path, self.size_bytes = Path(path), size_bytes
+        self.keep_columns, self.on_batch = keep_columns, on_batch
         self.channels = {name: _Channel(name, message_type) for name, message_type in lcmtypes.CHANNELS.items()}
+        self._columns: dict[str, dict[str, _Column]] = {}
         self.other: Counter = Counter()
         self.jumps: list[TimeJump] = []
         self.count = 0
@@ -422,7 +443,7 @@ class LogBuilder:
                 target.utimes.append(shifted)
                 target.indices.append(count)
                 if len(target.utimes) >= CHUNK_MESSAGES:
-                    target.flush(start)
+                    self.flush()
             else:
                 target.bad(data)
             count += 1
@@ -430,16 +451,36 @@ class LogBuilder:
             count, shift, last, last_raw, last_channel
         return self
 
+    def flush(self) -> None:
+        """Decodes every channel's pending messages: one batch."""
+        if self.start_utime is None:
+            return
+        decode = self.keep_columns or self.on_batch is not None
+        batch = {}
+        for name, channel in self.channels.items():
+            columns = channel.flush(self.start_utime, decode)
+            if columns is not None:
+                batch[name] = columns
+        if not batch:
+            return
+        if self.keep_columns:
+            for name, columns in batch.items():
+                kept = self._columns.setdefault(name, {key: _Column() for key in columns})
+                for key, values in columns.items():
+                    kept[key].extend(values)
+        if self.on_batch is not None:
+            self.on_batch(batch)
+
     def log(self) -> LcmLog:
         if self.start_utime is None:
             raise ValueError("the log has no event")
+        self.flush()
         start = self.start_utime
         log = LcmLog(self.path, self.size_bytes, self.count, start, self.last_utime, other_channels=self.other,
-                     time_jumps=self.jumps)
+                     time_jumps=self.jumps, columns={} if self.keep_columns else None)
         for name, channel in self.channels.items():
-            channel.flush(start)
-            if channel.keeps and channel.decoded:
-                log.columns[name] = channel.columns(start)
+            if self.keep_columns and name in self._columns:
+                log.columns[name] = {key: column.values() for key, column in self._columns.pop(name).items()}
             if channel.decoded:
                 log.decoded[name] = channel.decoded
                 log.first_s[name] = (channel.first_utime - start) / 1e6
@@ -447,16 +488,67 @@ class LogBuilder:
             if channel.undecodable:
                 log.undecodable[name] = channel.undecodable
                 log.first_error[name] = channel.first_error
+            if channel.extent is not None:
+                log.odometry_extent = tuple(channel.extent)
         return log
+
+
+def _checked_source(path: str | os.PathLike[str]) -> Path:
+    source = Path(path)
+    if not source.is_file():
+        raise ValueError(f"{source}: no such file" if not source.exists() else f"{source}: not a file")
+    return source
 
 
 def read_lcmlog(path: str | os.PathLike[str]) -> LcmLog:
     """Reads the file once, checking each event's structure and decoding the
-    MBot channels; LcmLogError (a ValueError) for a file that is not a whole log."""
-    source = Path(path)
-    if not source.is_file():
-        raise ValueError(f"{source}: no such file" if not source.exists() else f"{source}: not a file")
+    MBot channels into whole columns (memory: about 27 bytes an event; a long
+    log streams instead: scan_lcmlog and iter_batches); LcmLogError (a
+    ValueError) for a file that is not a whole log."""
+    source = _checked_source(path)
     return LogBuilder(source, source.stat().st_size).feed(iter_events(source)).log()
+
+
+def scan_lcmlog(path: str | os.PathLike[str]) -> LcmLog:
+    """The first of a long log's two readings: every event's structure checked,
+    the channels counted, their spans, the clock's jumps and the odometry's
+    extent, and no column kept (``columns`` is None); iter_batches is the second."""
+    source = _checked_source(path)
+    return LogBuilder(source, source.stat().st_size, keep_columns=False).feed(iter_events(source)).log()
+
+
+#: The second reading feeds the builder this many events at a time, handing on the batches made meanwhile.
+FEED_EVENTS = 4096
+
+
+def iter_batches(log: LcmLog) -> Iterator[dict[str, dict[str, np.ndarray]]]:
+    """The log's MBot channels' kept fields, a batch at a time (LogBuilder), in
+    file order: a log read whole is one batch, its columns; a scanned log's file
+    is read again, no further than the size the scan saw, and must hold what the
+    scan found (else LcmLogError: the file changed in between)."""
+    if log.columns is not None:
+        if log.columns:
+            yield log.columns
+        return
+    made: list[dict] = []
+    builder = LogBuilder(log.path, log.size_bytes, keep_columns=False, on_batch=made.append)
+    events = iter_events(log.path, log.size_bytes)
+    while True:
+        before = builder.count
+        builder.feed(itertools.islice(events, FEED_EVENTS))
+        if builder.count == before:
+            break
+        while made:
+            yield made.pop(0)
+    again = builder.log()  # the last batch
+    while made:
+        yield made.pop(0)
+    found = (again.event_count, again.end_utime, dict(again.decoded))
+    if found != (log.event_count, log.end_utime, dict(log.decoded)):
+        raise LcmLogError(log.path, min(log.size_bytes, again.size_bytes), "the file changed between its two "
+                          f"readings: the first found {log.event_count} events ({sum(log.decoded.values())} MBot "
+                          f"messages), the second {again.event_count} ({sum(again.decoded.values())}); read it "
+                          "again once the logger has finished")
 
 
 # ---------------------------------------------------------------- traces in botlab's frames
@@ -470,36 +562,54 @@ def wheel_pairs(values: np.ndarray, polarity: tuple[int, int]) -> tuple[np.ndarr
     return values[:, LEFT] * polarity[LEFT], values[:, RIGHT] * polarity[RIGHT]
 
 
-def lcmlog_traces(log: LcmLog, profile) -> Traces:
-    """The log's MBot channels as traces in botlab's frames and units (module docstring)."""
+#: Each trace of a log: the MBot channel it is read from.
+TRACE_CHANNELS = {"wheel_speed": "MBOT_MOTOR_VEL", "wheel_command": "MBOT_MOTOR_VEL_CMD", "duty": "MBOT_MOTOR_PWM",
+                  "duty_command": "MBOT_MOTOR_PWM_CMD", "body": "MBOT_VEL", "body_command": "MBOT_VEL_CMD",
+                  "odometry": "MBOT_ODOMETRY", "gyro": "MBOT_IMU", "imu_heading": "MBOT_IMU"}
+
+
+def batch_traces(batch: dict[str, dict[str, np.ndarray]], polarity: tuple[int, int],
+                 radius_m: float) -> dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """A batch's (or a whole log's) MBot channels as traces in botlab's frames
+    and units (module docstring): trace name -> (t, {column: float64 values})."""
+    out = {}
+
+    def wheels(name: str, field_name: str, scale: float) -> None:
+        c = batch.get(TRACE_CHANNELS[name])
+        if c is not None:
+            left, right = wheel_pairs(c[field_name], polarity)
+            out[name] = (c["t_s"], {"left": left * scale, "right": right * scale})
+
+    def floats(name: str, **columns: Callable[[dict], np.ndarray]) -> None:
+        c = batch.get(TRACE_CHANNELS[name])
+        if c is not None:
+            out[name] = (c["t_s"], {k: np.asarray(f(c), dtype=float) for k, f in columns.items()})
+
+    wheels("wheel_speed", "velocity", radius_m)
+    wheels("wheel_command", "velocity", radius_m)
+    wheels("duty", "pwm", 1.0)
+    wheels("duty_command", "pwm", 1.0)
+    floats("body", vx=lambda c: c["vx"], wz=lambda c: c["wz"])
+    floats("body_command", vx=lambda c: c["vx"], wz=lambda c: c["wz"])
+    floats("odometry", x=lambda c: c["x"], y=lambda c: c["y"], theta=lambda c: c["theta"])
+    floats("gyro", z=lambda c: c["gyro"][:, 2])
+    floats("imu_heading", yaw=lambda c: c["angles_rpy"][:, 2])
+    return out
+
+
+def _frames(profile) -> tuple[tuple[int, int], float]:
     from botlab.mbot.wheels import motor_polarity
 
-    polarity = motor_polarity(profile)
-    radius_m = float(profile.geometry.wheel_radius_m)
-    c = log.columns
+    return motor_polarity(profile), float(profile.geometry.wheel_radius_m)
 
-    def wheels(channel: str, values: str, scale: float) -> Trace | None:
-        if channel not in c:
-            return None
-        left, right = wheel_pairs(c[channel][values], polarity)
-        return Trace(c[channel]["t_s"], {"left": left * scale, "right": right * scale})
 
-    def body(channel: str) -> Trace | None:
-        return None if channel not in c else Trace(c[channel]["t_s"], {"vx": c[channel]["vx"], "wz": c[channel]["wz"]})
-
-    odometry, imu = c.get("MBOT_ODOMETRY"), c.get("MBOT_IMU")
-    return Traces(
-        wheel_speed=wheels("MBOT_MOTOR_VEL", "velocity", radius_m),
-        wheel_command=wheels("MBOT_MOTOR_VEL_CMD", "velocity", radius_m),
-        duty=wheels("MBOT_MOTOR_PWM", "pwm", 1.0),
-        duty_command=wheels("MBOT_MOTOR_PWM_CMD", "pwm", 1.0),
-        body=body("MBOT_VEL"),
-        body_command=body("MBOT_VEL_CMD"),
-        odometry=None if odometry is None else Trace(odometry["t_s"], {
-            "x": odometry["x"], "y": odometry["y"], "theta": odometry["theta"]}),
-        gyro=None if imu is None else Trace(imu["t_s"], {"z": imu["gyro"][:, 2]}),
-        imu_heading=None if imu is None else Trace(imu["t_s"], {"yaw": imu["angles_rpy"][:, 2]}),
-    )
+def lcmlog_traces(log: LcmLog, profile) -> Traces:
+    """A log read whole: its MBot channels as traces in botlab's frames and units (module docstring)."""
+    if log.columns is None:
+        raise ValueError(f"{log.path}: scanned, not read whole: its traces are read a batch at a time "
+                         "(iter_batches, lcmlog_sections), or read it whole with read_lcmlog")
+    return Traces(**{name: Trace(t, columns) for name, (t, columns) in batch_traces(log.columns,
+                                                                                   *_frames(profile)).items()})
 
 
 def _jumps_paragraph(log: LcmLog) -> str:
@@ -566,12 +676,14 @@ PATH_CELLS = 4 * WIDTH_PX
 MAX_PATH_POINTS = 50_000
 
 
-def thin_series(t: np.ndarray, y: np.ndarray, slices: int = THIN_SLICES) -> tuple[np.ndarray, np.ndarray]:
+def thin_series(t: np.ndarray, y: np.ndarray, slices: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(t, y) reduced to the first, last, lowest and highest sample of each of
-    `slices` equal slices of t's span, in time order; t must be sorted.  A
-    series of at most 4 samples per slice is returned as it is."""
+    `slices` (default THIN_SLICES) equal slices of t's span, in time order; t
+    must be sorted.  A series of at most 4 samples per slice is returned as it
+    is; one whose times are all equal is one slice."""
+    slices = THIN_SLICES if slices is None else slices
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
-    if t.size <= 4 * slices or not t[-1] > t[0]:
+    if t.size <= 4 * slices:
         return t, y
     edges = np.searchsorted(t, t[0] + (t[-1] - t[0]) * np.arange(slices) / slices, side="left")
     starts = np.unique(edges)                          # the first sample of every slice that has one
@@ -588,11 +700,23 @@ def thin_series(t: np.ndarray, y: np.ndarray, slices: int = THIN_SLICES) -> tupl
     return t[keep], y[keep]
 
 
-def thin_path(x: np.ndarray, y: np.ndarray, cells: int = PATH_CELLS,
-              most: int = MAX_PATH_POINTS) -> tuple[np.ndarray, np.ndarray]:
-    """A path with the points dropped that stay in the grid cell (`cells`
-    across its extent) of the point kept before them; the first and last kept;
-    past `most` points, every k-th of those."""
+def _path_stride(kept: int, most: int) -> int:
+    """Past `most` kept points, every stride-th: the least power of 2 that
+    leaves at most `most` (a power of 2, so that a stream can halve what it holds)."""
+    stride = 1
+    while -(-kept // stride) > most:
+        stride *= 2
+    return stride
+
+
+def thin_path(x: np.ndarray, y: np.ndarray, cells: int | None = None,
+              most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A path with the points dropped that stay in the grid cell (`cells`,
+    default PATH_CELLS, across its extent) of the point before them; the first
+    and last kept; past `most` (default MAX_PATH_POINTS) points, every k-th of
+    those, k the least power of 2 that leaves at most `most`, and the last."""
+    cells = PATH_CELLS if cells is None else cells
+    most = MAX_PATH_POINTS if most is None else most
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.size <= 2:
         return x, y
@@ -603,43 +727,299 @@ def thin_path(x: np.ndarray, y: np.ndarray, cells: int = PATH_CELLS,
     moved[1:] = (ix[1:] != ix[:-1]) | (iy[1:] != iy[:-1])
     moved[-1] = True
     keep = np.flatnonzero(moved)
-    if keep.size > most:
-        keep = np.unique(np.append(keep[::math.ceil(keep.size / most)], keep[-1]))
+    stride = _path_stride(keep.size, most)
+    if stride > 1:
+        keep = np.unique(np.append(keep[::stride], keep[-1]))
     return x[keep], y[keep]
 
 
-def _thin_figure(figure) -> int:
-    """Thins a wheels or motion figure in place; the samples it held."""
-    data, held = figure.data, 0
-    if figure.kind == "timeseries":
-        for series in data["series"]:
-            held += len(series["t"])
-            series["t"], series["y"] = thin_series(series["t"], series["y"])
-        data["t"] = data["series"][0]["t"]
-    elif figure.kind == "xy":
-        for path in data["paths"]:
-            held += len(path["x"])
-            path["x"], path["y"] = thin_path(path["x"], path["y"])
-    return held
+# ---------------------------------------------------------------- the page, a batch at a time
+
+class _M4:
+    """thin_series of a series fed in pieces, in time order, whose first and
+    last times and length are known before (a scanned log's): the same samples,
+    holding at most 4 a slice (or the whole series where it is that short)."""
+
+    def __init__(self, first_s: float, last_s: float, count: int) -> None:
+        slices = THIN_SLICES
+        self.count, self.seen = count, 0
+        self.parts: list | None = [] if count <= 4 * slices else None
+        if self.parts is None:  # thin_series' edges, to the bit
+            self.edges = first_s + (last_s - first_s) * np.arange(slices) / slices
+            self.ords = np.full((4, slices), -1, dtype=np.int64)   # each slice's first, last, lowest, highest
+            self.t, self.y = np.zeros((4, slices)), np.zeros((4, slices))
+            self.extreme = np.array([np.full(slices, np.inf), np.full(slices, -np.inf)])
+
+    def _set(self, row: int, slices: np.ndarray, at: np.ndarray, t: np.ndarray, y: np.ndarray) -> None:
+        self.ords[row, slices] = self.seen + at
+        self.t[row, slices], self.y[row, slices] = t[at], y[at]
+
+    def feed(self, t: np.ndarray, y: np.ndarray) -> None:
+        n = t.size
+        if self.parts is not None:
+            self.parts.append((np.array(t, dtype=float), np.array(y, dtype=float)))
+            return
+        if not n:
+            return
+        ids = np.searchsorted(self.edges, t, side="right") - 1      # a sample's slice: the last edge at or before it
+        starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
+        slices = ids[starts]
+        self._set(0, slices[self.ords[0, slices] < 0], starts[self.ords[0, slices] < 0], t, y)
+        self._set(1, slices, np.r_[starts[1:], n] - 1, t, y)
+        slice_of = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, n]))
+        for k, (reduce, fill, better) in enumerate(((np.minimum, np.inf, np.less), (np.maximum, -np.inf, np.greater))):
+            values = np.where(np.isnan(y), fill, y)
+            extreme = reduce.reduceat(values, starts)
+            hits = np.flatnonzero(values == extreme[slice_of])
+            _, first = np.unique(slice_of[hits], return_index=True)
+            # an earlier piece's extreme stands on a tie: thin_series keeps a slice's first
+            take = (self.ords[2 + k, slices] < 0) | better(extreme, self.extreme[k, slices])
+            self.extreme[k, slices[take]] = extreme[take]
+            self._set(2 + k, slices[take], hits[first][take], t, y)
+        self.seen += n
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.parts is not None:
+            if not self.parts:
+                return np.zeros(0), np.zeros(0)
+            return np.concatenate([p[0] for p in self.parts]), np.concatenate([p[1] for p in self.parts])
+        ords = self.ords.ravel()
+        valid = ords >= 0
+        _, at = np.unique(ords[valid], return_index=True)
+        return self.t.ravel()[valid][at], self.y.ravel()[valid][at]
 
 
-def lcmlog_sections(log: LcmLog, profile) -> list[Section]:
-    """The page of a log: what it holds, then the wheels, motion and steps.
-    The metrics and steps are of every sample; the wheels' and motion's
-    figures are thinned (thin_series, thin_path), so that a long log's page
-    costs what a short one's does."""
-    sections = [_log_section(log, profile), *trace_sections(lcmlog_traces(log, profile))]
-    held = drawn = 0
-    for section in sections:
-        if section.key in ("wheels", "motion"):
-            for figure in section.figures:
-                held += _thin_figure(figure)
-                drawn += sum(len(s["t"]) for s in figure.data.get("series", ())) + \
-                    sum(len(p["x"]) for p in figure.data.get("paths", ()))
-    if drawn < held:
-        sections[0].paragraphs.append(
-            f"The wheels' and motion's figures draw {drawn} of their {held} samples: in each of {THIN_SLICES} "
-            "equal slices of a series' time its first, last, lowest and highest (twice the figure's width in "
-            f"pixels, so the same lines), and a path's points {PATH_CELLS} grid cells across apart; the metrics "
-            "and the steps are of every sample.")
-    return sections
+class _HeldM4:
+    """The M4 of a command drawn as it acts (traces.Trace.drawn_held): each
+    value held until the next, the last until end_s; 2 samples a command."""
+
+    def __init__(self, first_s: float, last_s: float, count: int, end_s: float) -> None:
+        self.end_s = max(end_s, last_s)
+        self.m4 = _M4(first_s, self.end_s, 2 * count)
+        self.previous: float | None = None
+        self.done: tuple | None = None
+
+    def feed(self, t: np.ndarray, v: np.ndarray) -> None:
+        if not t.size:
+            return
+        tt = np.repeat(t, 2)
+        yy = np.repeat(v, 2)
+        yy[2::2] = v[:-1]                  # (t_k, v_k-1) then (t_k, v_k)
+        if self.previous is None:
+            tt, yy = tt[1:], yy[1:]        # the first command: (t_0, v_0) alone
+        else:
+            yy[0] = self.previous
+        self.m4.feed(tt, yy)
+        self.previous = float(v[-1])
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.done is None:
+            self.m4.feed(np.array([self.end_s]), np.array([self.previous]))
+            self.done = self.m4.result()
+        return self.done
+
+
+class _PathThin:
+    """thin_path of a path fed in pieces, knowing its length and extent before."""
+
+    def __init__(self, count: int, extent: tuple[float, float, float, float]) -> None:
+        self.count, self.most, self.seen = count, MAX_PATH_POINTS, 0
+        self.parts: list | None = [] if count <= 2 else None
+        x_lo, x_hi, y_lo, y_hi = extent
+        self.cell = max(float(x_hi - x_lo), float(y_hi - y_lo), 1e-9) / PATH_CELLS
+        self.kept, self.stride = 0, 1      # points kept so far; every stride-th of them held
+        self.held: list[tuple[np.ndarray, np.ndarray]] = []
+        self.previous = None               # the last point's cell
+        self.last = None                   # the last point kept
+
+    def feed(self, x: np.ndarray, y: np.ndarray) -> None:
+        n = x.size
+        if self.parts is not None:
+            self.parts.append((np.array(x, dtype=float), np.array(y, dtype=float)))
+            return
+        if not n:
+            return
+        ix, iy = np.floor(x / self.cell), np.floor(y / self.cell)
+        moved = np.ones(n, dtype=bool)
+        moved[1:] = (ix[1:] != ix[:-1]) | (iy[1:] != iy[:-1])
+        if self.previous is not None:
+            moved[0] = (ix[0] != self.previous[0]) | (iy[0] != self.previous[1])
+        self.seen += n
+        if self.seen == self.count:
+            moved[-1] = True
+        self.previous = (ix[-1], iy[-1])
+        at = np.flatnonzero(moved)
+        if not at.size:
+            return
+        pick = at[(self.kept + np.arange(at.size)) % self.stride == 0]
+        if pick.size:
+            self.held.append((x[pick], y[pick]))
+        self.kept += at.size
+        self.last = (float(x[at[-1]]), float(y[at[-1]]))
+        halve = -(-self.kept // self.stride) > self.most
+        if halve or len(self.held) > 32:  # one array, not a piece per batch (each piece's overhead would add up)
+            hx, hy = np.concatenate([h[0] for h in self.held]), np.concatenate([h[1] for h in self.held])
+            while -(-self.kept // self.stride) > self.most:
+                hx, hy, self.stride = hx[::2], hy[::2], self.stride * 2
+            self.held = [(hx, hy)]
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        parts = self.parts if self.parts is not None else list(self.held)
+        if self.parts is None and self.kept and (self.kept - 1) % self.stride:
+            parts.append((np.array([self.last[0]]), np.array([self.last[1]])))
+        if not parts:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+class _StreamedTrace:
+    """One trace of a log read a batch at a time: what the sections read of a
+    trace (traces.Trace's end_s, first, last, drawn, drawn_held, drawn_path,
+    path_length, extent), gathered as the batches go by; what its figures draw
+    thinned as it comes (the samples thin_series and thin_path keep)."""
+
+    def __init__(self, count: int, first_s: float, last_s: float, columns: tuple[str, ...], *,
+                 series: bool = False, held_end_s: float | None = None,
+                 extent: tuple[float, float, float, float] | None = None) -> None:
+        self.count, self.end_s = count, last_s
+        self.series = {c: _M4(first_s, last_s, count) for c in columns} if series else {}
+        self.held = {c: _HeldM4(first_s, last_s, count, held_end_s) for c in columns} \
+            if held_end_s is not None else {}
+        self.path = _PathThin(count, extent) if extent is not None else None
+        self.low = dict.fromkeys(columns, np.inf)
+        self.high = dict.fromkeys(columns, -np.inf)
+        self.total = dict.fromkeys(columns, 0.0)
+        self.firsts: dict[str, float] = {}
+        self.lasts: dict[str, float] = {}
+        self.length_m = 0.0
+        self.drawn_samples = [0, 0]        # what the figures held, and drew (the log section says)
+
+    def __len__(self) -> int:
+        return self.count
+
+    def feed(self, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
+        if not t.size:
+            return
+        for name, values in columns.items():
+            if name in self.series:
+                self.series[name].feed(t, values)
+            if name in self.held:
+                self.held[name].feed(t, values)
+            # np.minimum, not min(): a NaN stays, as np.min's
+            self.low[name] = float(np.minimum(self.low[name], np.min(values)))
+            self.high[name] = float(np.maximum(self.high[name], np.max(values)))
+            self.total[name] += float(np.sum(values))
+            self.firsts.setdefault(name, float(values[0]))
+        if self.path is not None:
+            x, y = columns["x"], columns["y"]
+            if "x" in self.lasts:
+                x, y = np.r_[self.lasts["x"], x], np.r_[self.lasts["y"], y]
+            self.length_m += float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+            self.path.feed(columns["x"], columns["y"])
+        for name, values in columns.items():
+            self.lasts[name] = float(values[-1])
+
+    def first(self, column: str) -> float:
+        return self.firsts[column]
+
+    def last(self, column: str) -> float:
+        return self.lasts[column]
+
+    def _drawn(self, held: int, t: np.ndarray) -> None:
+        self.drawn_samples[0] += held
+        self.drawn_samples[1] += t.size
+
+    def drawn(self, column: str) -> tuple[np.ndarray, np.ndarray]:
+        t, y = self.series[column].result()
+        self._drawn(self.count, t)
+        return t, y
+
+    def drawn_held(self, column: str, end_s: float) -> tuple[np.ndarray, np.ndarray]:
+        held = self.held[column]
+        if max(end_s, self.end_s) != held.end_s:
+            raise ValueError(f"a held command drawn until {end_s} s, gathered until {held.end_s} s")
+        t, y = held.result()
+        self._drawn(2 * self.count, t)
+        return t, y
+
+    def drawn_path(self, x: str, y: str) -> tuple[np.ndarray, np.ndarray]:
+        px, py = self.path.result()
+        self._drawn(self.count, px)
+        return px, py
+
+    def path_length(self, x: str, y: str) -> float:
+        return self.length_m
+
+    def extent(self, column: str) -> dict[str, float | None]:
+        return {"min": finite_or_none(self.low[column]), "max": finite_or_none(self.high[column]),
+                "mean": finite_or_none(self.total[column] / self.count)}
+
+
+# The traces a log's page draws: measured (their series thinned, their extents),
+# commands (drawn held until their response's last sample) and the path.
+_MEASURED = ("wheel_speed", "duty", "body", "gyro", "imu_heading")
+_COMMAND_RESPONSES = {"wheel_command": "wheel_speed", "duty_command": "duty", "body_command": "body"}
+
+
+class LogPage:
+    """lcmlog_sections, built as a log's batches go by (``feed``, then
+    ``sections()``).  What it holds does not grow with the log: per drawn
+    series 4 samples in each of THIN_SLICES slices (or the whole series when it
+    is no longer), at most MAX_PATH_POINTS of the path, a few numbers per
+    column (lowest, highest, sum, first, last), and traces.StepStream's steps:
+    the response over each open step's window (at most MAX_STEP_WINDOW_S), and
+    one Step per step found (the output: a row each in the steps table)."""
+
+    def __init__(self, log: LcmLog, profile) -> None:
+        self.log, self.profile = log, profile
+        self.polarity, self.radius_m = _frames(profile)
+        columns = {"wheel_speed": ("left", "right"), "wheel_command": ("left", "right"),
+                   "duty": ("left", "right"), "duty_command": ("left", "right"), "body": ("vx", "wz"),
+                   "body_command": ("vx", "wz"), "odometry": ("x", "y", "theta"), "gyro": ("z",),
+                   "imu_heading": ("yaw",)}
+        here = {name: channel for name, channel in TRACE_CHANNELS.items() if log.decoded.get(channel)}
+        self.traces: dict[str, _StreamedTrace] = {}
+        for name, channel in here.items():
+            response = _COMMAND_RESPONSES.get(name)
+            self.traces[name] = _StreamedTrace(
+                log.decoded[channel], log.first_s[channel], log.last_s[channel], columns[name],
+                series=name in _MEASURED,
+                held_end_s=log.last_s[here[response]] if response in here else None,
+                extent=log.odometry_extent if name == "odometry" else None)
+        self.steps = StepStream()
+
+    def feed(self, batch: dict[str, dict[str, np.ndarray]]) -> None:
+        traces = batch_traces(batch, self.polarity, self.radius_m)
+        for name, (t, columns) in traces.items():
+            self.traces[name].feed(t, columns)
+        self.steps.feed(traces)
+
+    def sections(self) -> list[Section]:
+        sections = [_log_section(self.log, self.profile),
+                    *trace_sections(Traces(**self.traces), steps=self.steps.steps())]
+        held = sum(trace.drawn_samples[0] for trace in self.traces.values())
+        drawn = sum(trace.drawn_samples[1] for trace in self.traces.values())
+        if drawn < held:
+            sections[0].paragraphs.append(
+                f"The wheels' and motion's figures draw {drawn} of their {held} samples: in each of {THIN_SLICES} "
+                "equal slices of a series' time its first, last, lowest and highest (twice the figure's width in "
+                f"pixels, so the same lines), and a path's points {PATH_CELLS} grid cells across apart; the metrics "
+                "and the steps are of every sample.")
+        return sections
+
+
+def lcmlog_sections(log: LcmLog, profile, *, also: Iterable = ()) -> list[Section]:
+    """The page of a log: what it holds, then the wheels, motion and steps,
+    built a batch at a time (LogPage; a log read whole is one batch, a scanned
+    one is read again).  The metrics and steps are of every sample (a step's
+    over its analysis window, traces.MAX_STEP_WINDOW_S); the wheels' and
+    motion's figures are thinned (thin_series, thin_path), so that a long log's
+    page costs what a short one's does.  also: more consumers of the same
+    batches (``feed(batch)``; the CLI's MCAP writer), so one reading serves both."""
+    page = LogPage(log, profile)
+    also = list(also)
+    for batch in iter_batches(log):
+        page.feed(batch)
+        for consumer in also:
+            consumer.feed(batch)
+    return page.sections()

@@ -42,7 +42,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def _mcap_writer():
-    """botlab.view.lcmlog.write_mcap(log, path), where this botlab has it."""
+    """botlab.view.lcmlog.McapStream(log, path, profile), where this botlab has it."""
     import importlib
     import importlib.util
 
@@ -53,7 +53,7 @@ def _mcap_writer():
     if not found:
         raise ValueError("--mcap: not available in this botlab (the MCAP writer, botlab.view.lcmlog, is not "
                          "installed); nothing was read or written")
-    return importlib.import_module("botlab.view.lcmlog").write_mcap
+    return importlib.import_module("botlab.view.lcmlog").McapStream
 
 
 #: --from-lcmlog names this many of a log's clock jumps back on stderr, then counts the rest.
@@ -76,33 +76,41 @@ def _from_lcmlog(args: argparse.Namespace) -> tuple:
 
     from botlab.cli.commands._common import check_apart, check_output_directory, check_output_file, load_robot
     from botlab.report import RunData, new_meta, write_report
-    from botlab.report.lcmlog import lcmlog_sections, read_lcmlog
+    from botlab.report.lcmlog import lcmlog_sections, scan_lcmlog
     from botlab.report.write import check_replaceable
 
     out = args.out or "report"
     check_output_directory(out, "--out")
     check_replaceable(Path(out))
-    write_mcap = None
+    mcap_stream = None
     if args.mcap:
-        write_mcap = _mcap_writer()
+        mcap_stream = _mcap_writer()
         check_output_file(args.mcap, "--mcap")
-        # --out's default (report) is not seen by the CLI's check: the MCAP, written
+        # --out's default (report) is not seen by the CLI's check: the MCAP, finished
         # first, must not be inside the directory swapped in after it
         check_apart(("--out", out, "directory"), ("--mcap", args.mcap, "file"))
     profile = load_robot(args.robot or "mbot-105")
-    log = read_lcmlog(args.lcmlog)  # a truncated or corrupt log is refused here, before anything is written
+    # two readings, so that memory does not grow with the log (docs/report.md, "A long log"): the
+    # scan refuses a truncated or corrupt log before anything is written; the second feeds the page and the MCAP
+    log = scan_lcmlog(args.lcmlog)
     _warn_time_jumps(log)
-    sections = lcmlog_sections(log, profile)
+    mcap = mcap_stream(log, args.mcap, profile=profile) if mcap_stream is not None else None  # may refuse the log
+    try:
+        sections = lcmlog_sections(log, profile, also=[mcap] if mcap is not None else [])
+        if mcap is not None:
+            mcap.close()
+    except BaseException:
+        if mcap is not None:
+            mcap.discard()
+        raise
+    if mcap is not None:
+        print(f"wrote {args.mcap}", file=sys.stderr)
     # the log's own date (its first event's), so that the same log draws the same page
     start = datetime.fromtimestamp(log.start_utime / 1e6, tz=timezone.utc)
     meta = new_meta(profile.name, profile.path, 0, ["botlab", *sys.argv[1:]], now=start)
     meta.update(seed=None, title=f"botlab report: LCM log {log.path.name}",
                 source=f"{log.path} (lcm-logger file, {log.event_count} events, {log.size_bytes} bytes)")
-    run_data = RunData(meta, sections)
-    if write_mcap is not None:  # first: when it refuses the log, nothing is written
-        write_mcap(log, args.mcap, profile=profile)
-        print(f"wrote {args.mcap}", file=sys.stderr)
-    return sections, write_report(run_data, out)
+    return sections, write_report(RunData(meta, sections), out)
 
 
 def run(args: argparse.Namespace) -> dict:
