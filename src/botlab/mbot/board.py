@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections import Counter, deque
 from dataclasses import replace
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
@@ -28,6 +28,9 @@ from botlab.mbot.wheels import LEFT, RIGHT, motor_polarity, to_link
 from botlab.robot.profile import RobotProfile, load_profile
 from botlab.sim.log import LOG_COLUMNS, SimLog
 from botlab.sim.simulator import Simulator
+
+if TYPE_CHECKING:
+    from botlab.calibration.store import Calibration
 
 Message = tuple[str, dict[str, Any]]
 
@@ -106,7 +109,8 @@ class Board:
 
     robot: a profile or its name/path; seed: the simulator's; rate_hz: the main
     loop's rate (the firmware's control rate); record: keep every pass's sim
-    log row (``log``) for tests and scripts.
+    log row (``log``) for tests and scripts; calibration: what the board's FRAM
+    holds (None: the profile's nominal lines, a board never calibrated).
 
     Messages go in through ``handle(channel, fields)`` (any time between
     passes); ``step()`` runs one physics step and returns the messages of the
@@ -125,10 +129,11 @@ class Board:
     CHANNELS_HANDLED: tuple[str, ...] = tuple(_HANDLERS)
 
     def __init__(self, robot: RobotProfile | str = "mbot-105", seed: int = 1, *, rate_hz: float = BOARD_RATE_HZ,
-                 timeout_s: float = TIMEOUT_S, record: bool = False) -> None:
+                 timeout_s: float = TIMEOUT_S, record: bool = False, calibration: Calibration | None = None) -> None:
         self.profile = board_profile(robot, rate_hz)
+        self.calibration = calibration  # the board's FRAM: its VEL_CMD and MOTOR_VEL_CMD loops' motor lines
         try:
-            self.sim = Simulator(self.profile, seed=seed)
+            self.sim = Simulator(self.profile, seed=seed, calibration=calibration)
         except ValueError as error:  # the firmware's checks at this rate (its filters below Nyquist, ...)
             raise ValueError(f"{self.profile.name} cannot run at a {self.profile.control_rate_hz:g} Hz "
                              f"main loop: {error}") from None

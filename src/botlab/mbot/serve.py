@@ -195,13 +195,14 @@ class Served:
 
 
 def serve(lc, robot="mbot-105", seed: int = 1, *, timesync: str = "bus", rate_hz: float = BOARD_RATE_HZ,
-          record: bool = False, name: str = "lcm") -> Served:
+          record: bool = False, name: str = "lcm", calibration=None) -> Served:
     """The simulated board on an ``lcm.LCM`` bus: subscribed to the command
     channels, publishing the board's.  timesync: "bus" or "bridge" (module
-    docstring); record: keep the sim log (``served.board.log``)."""
+    docstring); record: keep the sim log (``served.board.log``); calibration:
+    the board's own (``Board``; ``botlab serve`` makes one by default)."""
     if timesync not in TIMESYNC_MODES:
         raise ValueError(f"unknown timesync {timesync!r}; valid: {', '.join(TIMESYNC_MODES)}")
-    board = Board(robot, seed, rate_hz=rate_hz, record=record)
+    board = Board(robot, seed, rate_hz=rate_hz, record=record, calibration=calibration)
     transport = LcmTransport(lc, COMMAND_CHANNELS, name=name)
     return Served(board, transport, name, timesync=timesync)
 
@@ -336,7 +337,7 @@ def _held_by(link: Path) -> str:
 
 
 def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, *,
-                 rate_hz: float = BOARD_RATE_HZ, record: bool = False) -> Served:
+                 rate_hz: float = BOARD_RATE_HZ, record: bool = False, calibration=None) -> Served:
     """The simulated board on a pseudo-terminal linked at `path` (module
     docstring).  The path is claimed by ``claim_link`` (a stale link of a
     killed serve replaced, with ``served.notes`` saying so; anything else that
@@ -344,7 +345,7 @@ def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, 
     claim = claim_link(path)
     link = claim.link
     try:
-        board = Board(robot, seed, rate_hz=rate_hz, record=record)
+        board = Board(robot, seed, rate_hz=rate_hz, record=record, calibration=calibration)
         master_fd, slave_fd = os.openpty()
     except BaseException:
         claim.release()

@@ -6,7 +6,10 @@ stock bridge in one process.  Give exactly one: there is no default bus.  The bo
 behaves as the stock firmware where a program can see it (botlab.mbot.board).  Time
 runs at the wall clock's pace (--rate X: X times faster) for --duration S of sim
 time, or until Ctrl-C or SIGTERM; `serving ROBOT on PATH` on stderr says the robot
-is ready.  docs/mbot.md, "The simulator served as an MBot" and "One program per port"."""
+is ready.  The board carries a calibration, as a real one does in its FRAM: by
+default one it makes for itself at start, or --calibration FILE, or none with
+--uncalibrated.  docs/mbot.md, "The simulator served as an MBot", "The served
+board's calibration" and "One program per port"."""
 
 from __future__ import annotations
 
@@ -44,6 +47,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S seconds of sim time, at least one board pass (1/220 s) (default: "
                              "serve until Ctrl-C or SIGTERM)")
+    calibration = parser.add_mutually_exclusive_group()
+    calibration.add_argument("--calibration", metavar="FILE",
+                             help="the board's calibration (its FRAM's), a file `botlab calibrate` wrote (default: "
+                                  "the board calibrates itself at start, as a stock MBot was calibrated once)")
+    calibration.add_argument("--uncalibrated", action="store_true",
+                             help="serve a board that was never calibrated: its loops use the profile's nominal "
+                                  "motor lines")
+    parser.add_argument("--force", action="store_true",
+                        help="use a --calibration made on another robot than --robot (refused otherwise)")
     add_view_arguments(parser, rate=False)  # serving paces itself (--rate above)
     declare_output(parser, "--serial-link", kind="link")
 
@@ -63,7 +75,44 @@ def _check(args: argparse.Namespace) -> None:
                          "udpm://239.255.76.67:7667?ttl=0 (the MBot's): serve has no default bus")
 
 
-def _open(args: argparse.Namespace, profile):
+def board_calibration(args: argparse.Namespace, profile) -> tuple[object, dict]:
+    """The served board's calibration (None: --uncalibrated) and what --json says
+    of it: its source ("self", "file" or "none") and its motor lines."""
+    if args.uncalibrated:
+        return None, {"source": "none"}
+    if args.calibration:
+        from botlab.cli.commands._common import robot_and_calibration
+
+        _, calibration = robot_and_calibration(args)
+        return calibration, {"source": "file", "file": args.calibration, "lines": _lines(calibration)}
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.mbot.board import board_profile
+    from botlab.sim.robot import sim_robot_factory
+
+    # the procedure of `botlab calibrate` on the board's own plant, at its main loop's rate
+    board = board_profile(profile)
+    calibration = run_calibration(sim_robot_factory(board), board, seed=args.seed,
+                                  meta={"source": "botlab serve: the board's own, made at start"}).calibration
+    return calibration, {"source": "self", "lines": _lines(calibration)}
+
+
+def _lines(calibration) -> dict:
+    return {side: {direction: {"slope": fit.slope, "intercept": fit.intercept}
+                   for direction, fit in directions.items()} for side, directions in calibration.lines.items()}
+
+
+def _calibration_note(info: dict) -> str:
+    if info["source"] == "none":
+        return "the board is uncalibrated (--uncalibrated): its loops use the profile's nominal motor lines"
+    lines = "; ".join(f"{side} {direction} duty = {fit['slope']:.4g} x speed {fit['intercept']:+.4g}"
+                      for side, directions in info["lines"].items() for direction, fit in directions.items())
+    where = (f"from {info['file']}" if info["source"] == "file" else
+             "made by the board at start, as a stock MBot is calibrated once (--calibration FILE for another, "
+             "--uncalibrated for none)")
+    return f"the board's calibration, {where}: {lines}"
+
+
+def _open(args: argparse.Namespace, profile, calibration):
     from botlab.mbot.serve import check_link_path, serve, serve_serial
 
     if args.serial_link is not None:
@@ -72,7 +121,7 @@ def _open(args: argparse.Namespace, profile):
         except ValueError as error:
             raise ValueError(f"--serial-link {error}") from None
         try:
-            return serve_serial(args.serial_link, profile, args.seed), args.serial_link
+            return serve_serial(args.serial_link, profile, args.seed, calibration=calibration), args.serial_link
         except ValueError as error:  # claim_link: another serve's link, or a symlink that is not serve's
             raise ValueError(f"--serial-link {error}") from None
         except OSError as error:  # the OS names the link's hidden temporary, or nothing: name the user's path
@@ -85,7 +134,8 @@ def _open(args: argparse.Namespace, profile):
         lc = lcm.LCM(args.lcm)
     except (RuntimeError, OSError) as error:
         raise ValueError(f"--lcm {args.lcm}: cannot open the bus: {error}") from None
-    return serve(lc, profile, args.seed, timesync="bridge", name=f"lcm {args.lcm}"), f"lcm {args.lcm}"
+    return (serve(lc, profile, args.seed, timesync="bridge", name=f"lcm {args.lcm}", calibration=calibration),
+            f"lcm {args.lcm}")
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -97,23 +147,24 @@ def run(args: argparse.Namespace) -> dict:
     # --mcap, --live: every pass the board publishes; serve runs until it is stopped,
     # so a stop finishes the recording and keeps it
     view = view_session(args, paced=False, keep_on_stop=True)
-    served, where = _open(args, profile)
+    calibration, calibration_info = board_calibration(args, profile)
+    served, where = _open(args, profile, calibration)
     try:
         if view is not None:
             from botlab.view.recorder import watch_board
 
             watch_board(view, served.board)
         print(f"serving {profile.name} on {where}", file=sys.stderr, flush=True)
-        _print_notes(args, served)  # after the line a program waits for, which stays the first
+        _print_notes(args, served, calibration_info)  # after the line a program waits for, which stays the first
         try:
             served.run(args.duration, rate=args.rate)
         except KeyboardInterrupt:
             if args.json:  # what was served until the stop, then the usual exit status
-                _print_json(served.summary())
+                _print_json({**served.summary(), "calibration": calibration_info})
             raise
     finally:
         served.close()
-    summary = served.summary()
+    summary = {**served.summary(), "calibration": calibration_info}
     if not args.json:
         sent = sum(summary["messages_sent"].values())
         print(f"{profile.name}: served {summary['sim_time_s']:g} s on {where}: {sent} messages sent, "
@@ -122,9 +173,10 @@ def run(args: argparse.Namespace) -> dict:
     return summary
 
 
-def _print_notes(args: argparse.Namespace, served) -> None:
+def _print_notes(args: argparse.Namespace, served, calibration_info: dict) -> None:
     for note in served.notes:  # a stale link replaced
         print(f"botlab serve: note: {note}", file=sys.stderr, flush=True)
+    print(f"botlab serve: note: {_calibration_note(calibration_info)}", file=sys.stderr, flush=True)
     if args.serial_link is not None and args.rate > RATE_MEASURED_WITH_A_HOST:
         print(f"botlab serve: note: --rate {args.rate:g} is faster than a host was measured to follow over the "
               f"link (up to {RATE_MEASURED_WITH_A_HOST:g}, docs/mbot.md)", file=sys.stderr, flush=True)
