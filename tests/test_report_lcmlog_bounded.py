@@ -271,6 +271,37 @@ def test_the_streamed_page_is_the_whole_column_one(tmp_path, small, shape):
         assert len(speed["t"]) <= 4 * lcmlog.THIN_SLICES < whole.decoded["MBOT_MOTOR_VEL"]
 
 
+def mcap_messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    from mcap.reader import make_reader
+
+    topics: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as stream:
+        for _schema, channel, msg in make_reader(stream).iter_messages(log_time_order=False):
+            topics.setdefault(channel.topic, []).append((msg.log_time, bytes(msg.data)))
+    return topics
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+def test_the_streamed_mcap_is_the_whole_column_one(tmp_path, small, shape):
+    """write_mcap of the log read whole (one batch: each row's latest values looked
+    up over whole columns, as the writer did before) and of the file streamed in
+    small batches: the same messages on every topic, in the same order."""
+    from botlab.view import recorder
+    from botlab.view.lcmlog import write_mcap
+
+    profile = load_profile("mbot-105")
+    path = tmp_path / "run.lcm"
+    write_shape(path, shape)
+    whole = mcap_messages(write_mcap(read_lcmlog(path), tmp_path / "whole.mcap", profile=profile))
+    streamed = mcap_messages(write_mcap(path, tmp_path / "streamed.mcap", profile=profile))
+    assert sorted(whole) == sorted(streamed) and "/telemetry" in whole
+    for topic in whole:
+        assert whole[topic] == streamed[topic], topic
+    rows = read_lcmlog(path).decoded["MBOT_ODOMETRY" if "MBOT_ODOMETRY" in SHAPES[shape].get("board", BOARD)
+                                     else "MBOT_ENCODERS"]
+    assert len(whole["/telemetry"]) == rows > recorder.BATCH_ROWS // 4
+
+
 def test_the_shapes_hold_what_they_are_for(tmp_path, small):
     """The logs above exercise what they are named for (else the comparison proves little)."""
     profile = load_profile("mbot-105")
