@@ -251,7 +251,12 @@ def test_a_board_that_stopped_the_motors_on_its_own_fails_the_run():
 
 def test_a_command_over_the_link_reports_its_losses_in_json(tmp_path):
     """`botlab step --link serial:P --json` against `botlab serve`: the JSON
-    holds the `link` object (what was received and lost, and the bounds)."""
+    holds the `link` object (what was received and lost, and the bounds).
+    The CLI's own path, two processes on the wall clock, so nothing of the
+    run's timing is judged, and the board serves at --rate 1: the host
+    survives a stall of about 0.36 s, some 10x a loaded machine's (the port
+    holds 0.26 s of the board's frames, and a run fails for 0.1 s of them
+    lost in a row; docs/mbot.md, "Lost frames"); at --rate 5, five times less."""
     import json
     import signal
     import subprocess
@@ -259,7 +264,7 @@ def test_a_command_over_the_link_reports_its_losses_in_json(tmp_path):
 
     port = tmp_path / "mbot_lcm"
     board = subprocess.Popen([sys.executable, "-m", "botlab.cli", "serve", "--robot", "mbot-105", "--serial-link",
-                              str(port), "--rate", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              str(port), "--rate", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert board.stderr.readline().strip() == f"serving mbot-105 on {port}"
         host = subprocess.run([sys.executable, "-m", "botlab.cli", "step", "--controller", "open-loop", "--vx", "0.3",
@@ -276,3 +281,20 @@ def test_a_command_over_the_link_reports_its_losses_in_json(tmp_path):
     assert link["loss_fraction"] == pytest.approx(link["frames_lost"] / (link["frames_received"] + link["frames_lost"]))
     assert (link["warn_fraction"], link["fail_fraction"], link["fail_gap_s"]) == (LOSS_WARN_FRACTION,
                                                                                   LOSS_FAIL_FRACTION, LOSS_FAIL_GAP_S)
+
+
+def test_a_command_run_in_process_reports_only_the_links_it_opened(capsys, monkeypatch):
+    """A script (or a test) that opened a link of its own and then calls the
+    CLI's main() in the same process: the command drove the simulator, so its
+    --json has no `link` object, and the script's link is not reported as the
+    command's (found by mutmut's test order: a link test, then report's)."""
+    import json
+
+    from botlab.cli.app import main
+    from botlab.mbot import link as link_module
+
+    monkeypatch.setattr(link_module, "_OPENED_LOSSES", [("serial:/tmp/a-scripts-own", LinkLosses(received=10))])
+    assert main(["step", "--controller", "open-loop", "--vx", "0.2", "--duration", "0.2", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "link" not in json.loads(captured.out)
+    assert "a-scripts-own" not in captured.err

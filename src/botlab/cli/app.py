@@ -162,6 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if argv is None:  # the real command line, not a test calling main()
         _install_stop_handlers()
+    link = sys.modules.get("botlab.mbot.link")
+    if link is not None:  # a link opened before this command (by a script calling main()) is not its
+        link.forget_opened_losses()
     try:
         try:
             check_outputs(args)  # every output path of the command, before it runs (before a robot moves)

@@ -174,6 +174,14 @@ def report_losses(result: Any) -> Any:
     return result
 
 
+def forget_opened_losses() -> None:
+    """Drops the losses of links opened so far without reporting them: the CLI
+    calls it as a command starts, so that a command run in-process (main()
+    from a script or a test that opened links of its own) reports its own
+    links' losses only."""
+    _OPENED_LOSSES.clear()
+
+
 def close_open_links() -> None:
     """Stops the motors and closes every link still open (the CLI's exit path)."""
     for link in list(_OPEN_LINKS):
