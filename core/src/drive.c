@@ -63,16 +63,21 @@ botlab_drive_gains_t botlab_drive_preset_gains(botlab_gains_preset_t preset)
         g.turn = loop_gains(0.26f, 0.0f, 0.0f, 20.0f, 0.5f, 0.2f);
         break;
     case BOTLAB_GAINS_HEADING_HOLD:
-        /* Table 4's structure with wheel integrals ten times faster and the
-         * heading hold (docs/core.md, "Heading hold"), the best of the sweep
-         * of tools/drive_straight_sweep.py.  Not yet the profiles' default:
-         * it does not meet every target of issue 20 (docs/core.md says
-         * which). */
+        /* Table 4's structure with wheel integrals forty times faster (Ki 16:
+         * a steady error below 0.5 % within 0.5 s; the band stays 0.05 m/s,
+         * a wider one charges the integral in the rise: 2.8 % overshoot at
+         * 0.1 m/s, measured), the heading
+         * hold at kp 20 /s, ki 100 /s^2 (e'' + kp e' + ki e = 0: critically
+         * damped at 10 rad/s) and turn priority, the best of the sweep of
+         * tools/drive_straight_sweep.py (docs/core.md, "Heading hold").  Not
+         * yet the profiles' default: it does not meet every target of issue
+         * 20 (docs/core.md says which). */
         g = botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED);
-        g.left_wheel = loop_gains(1.2f, 4.0f, 0.001f, 20.0f, 0.2f, 0.05f);
+        g.left_wheel = loop_gains(1.2f, 16.0f, 0.001f, 20.0f, 0.2f, 0.05f);
         g.right_wheel = g.left_wheel;
-        g.heading.kp = 5.0f;
-        g.heading.ki = 20.0f;
+        g.heading.kp = 20.0f;
+        g.heading.ki = 100.0f;
+        g.heading.turn_priority = true;
         g.heading.error_limit_rad = 0.1f;
         g.heading.integral_limit_rad_s = 1.0f;
         break;
@@ -263,9 +268,12 @@ botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_conf
     /* Frame limits: twice the reachable range (drive.h). */
     const float forward_limit = 2.0f * m;
     const float turn_limit = 4.0f * m / cfg->wheel_base_m;
-    st = init_loop(&drive->left_pid, &cfg->gains.left_wheel, cfg->dt_s, 1.0f);
+    /* Turn priority needs the duties' difference beyond +-1 (drive.h): the
+     * desaturation, not the PIDs, brings them within range then. */
+    const float wheel_limit = cfg->gains.heading.turn_priority ? 2.0f : 1.0f;
+    st = init_loop(&drive->left_pid, &cfg->gains.left_wheel, cfg->dt_s, wheel_limit);
     if (st != BOTLAB_OK) return st;
-    st = init_loop(&drive->right_pid, &cfg->gains.right_wheel, cfg->dt_s, 1.0f);
+    st = init_loop(&drive->right_pid, &cfg->gains.right_wheel, cfg->dt_s, wheel_limit);
     if (st != BOTLAB_OK) return st;
     st = init_loop(&drive->forward_pid, &cfg->gains.forward, cfg->dt_s, forward_limit);
     if (st != BOTLAB_OK) return st;
@@ -287,6 +295,7 @@ static void clear_output(botlab_drive_output_t *o)
     o->v_target_m_s = 0.0f;
     o->w_target_rad_s = 0.0f;
     o->heading_error_rad = 0.0f;
+    o->heading_from_gyro = false;
     o->timed_out = false;
 }
 
@@ -517,13 +526,16 @@ static float heading_hold(botlab_drive_t *drive, float w_target, float w_meas)
  * turn loop as feed-forward: inside its output limits, seen by its
  * anti-windup. */
 static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode, float v_meas,
-                            float w_meas, botlab_drive_output_t *o)
+                            float w_meas, float yaw_rate_rad_s, botlab_drive_output_t *o)
 {
     float v_cmd = o->v_target_m_s;
     float w_cmd = o->w_target_rad_s;
     if (mode->frame_loops) {
         const bool ff = mode->frame_feedforward;
-        const float hold = heading_hold(drive, o->w_target_rad_s, w_meas);
+        /* The given rate when there is one (a gyro sees the true turn), the
+         * wheels' otherwise; the turn PID keeps the wheels' (drive.h). */
+        o->heading_from_gyro = isfinite(yaw_rate_rad_s);
+        const float hold = heading_hold(drive, o->w_target_rad_s, o->heading_from_gyro ? yaw_rate_rad_s : w_meas);
         o->heading_error_rad = drive->heading_error_rad;
         v_cmd = botlab_pid_step(&drive->forward_pid, o->v_target_m_s, v_meas, ff ? o->v_target_m_s : 0.0f);
         w_cmd = botlab_pid_step(&drive->turn_pid, o->w_target_rad_s, w_meas,
@@ -532,8 +544,31 @@ static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode,
     inverse_kinematics(v_cmd, w_cmd, drive->cfg.wheel_base_m, &o->setpoint_left_m_s, &o->setpoint_right_m_s);
 }
 
+/* Turn priority (drive.h): both duties shifted by one amount into [-1, 1],
+ * so their difference is kept; centred, then clamped, when it exceeds 2.
+ * Non-finite duties are left to clamp_duty. */
+static void desaturate(float *left, float *right)
+{
+    if (!isfinite(*left) || !isfinite(*right)) {
+        return;
+    }
+    const float hi = *left > *right ? *left : *right;
+    const float lo = *left > *right ? *right : *left;
+    float shift = 0.0f;
+    if (hi - lo >= 2.0f) {
+        shift = -0.5f * (hi + lo);
+    } else if (hi > 1.0f) {
+        shift = 1.0f - hi;
+    } else if (lo < -1.0f) {
+        shift = -1.0f - lo;
+    }
+    *left += shift;
+    *right += shift;
+}
+
 /* The duties from the wheel set-points: feed-forward per the mode, plus the
- * wheel PIDs when the mode has them; clamped. */
+ * wheel PIDs when the mode has them; desaturated with turn priority;
+ * clamped. */
 static void wheel_duties(botlab_drive_t *drive, const drive_mode_row_t *mode, float speed_left_m_s,
                          float speed_right_m_s, botlab_drive_output_t *o)
 {
@@ -550,13 +585,16 @@ static void wheel_duties(botlab_drive_t *drive, const drive_mode_row_t *mode, fl
         o->duty_left = ff_left;
         o->duty_right = ff_right;
     }
+    if (drive->cfg.gains.heading.turn_priority) {
+        desaturate(&o->duty_left, &o->duty_right);
+    }
     o->duty_left = clamp_duty(o->duty_left);
     o->duty_right = clamp_duty(o->duty_right);
 }
 
 /* One tick of a velocity mode: set-point, shaping, stop rule, loops. */
 static void velocity_step(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
-                          float v_meas, float w_meas, botlab_drive_output_t *o)
+                          float v_meas, float w_meas, float yaw_rate_rad_s, botlab_drive_output_t *o)
 {
     const botlab_drive_command_t *c = &drive->command;
     const drive_mode_row_t *mode = &k_modes[c->mode];
@@ -573,7 +611,7 @@ static void velocity_step(botlab_drive_t *drive, float speed_left_m_s, float spe
         reset_pids(drive);
         return;
     }
-    wheel_setpoints(drive, mode, v_meas, w_meas, o);
+    wheel_setpoints(drive, mode, v_meas, w_meas, yaw_rate_rad_s, o);
     wheel_duties(drive, mode, speed_left_m_s, speed_right_m_s, o);
 }
 
@@ -596,6 +634,12 @@ static bool measure(const botlab_drive_t *drive, float speed_left_m_s, float spe
 botlab_status_t botlab_drive_step(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
                                   botlab_drive_output_t *out)
 {
+    return botlab_drive_step_yaw_rate(drive, speed_left_m_s, speed_right_m_s, NAN, out);
+}
+
+botlab_status_t botlab_drive_step_yaw_rate(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
+                                           float yaw_rate_rad_s, botlab_drive_output_t *out)
+{
     botlab_drive_output_t o;
     botlab_status_t st = BOTLAB_OK;
     float v_meas, w_meas;
@@ -613,7 +657,7 @@ botlab_status_t botlab_drive_step(botlab_drive_t *drive, float speed_left_m_s, f
         reset_pids(drive);
         st = BOTLAB_ERR_NONFINITE;
     } else if (commanded && !k_modes[drive->command.mode].takes_duties) {
-        velocity_step(drive, speed_left_m_s, speed_right_m_s, v_meas, w_meas, &o);
+        velocity_step(drive, speed_left_m_s, speed_right_m_s, v_meas, w_meas, yaw_rate_rad_s, &o);
     } else {
         /* No velocity loop runs: the ramp follows the robot, so the next
          * velocity command starts from the measured velocity, not a jump. */

@@ -28,8 +28,8 @@ static botlab_status_t check_used(const botlab_firmware_config_t *cfg, botlab_fi
     if (cfg->right_motor_polarity == 0) {
         return botlab_field_path_set(where, BOTLAB_ERR_POLARITY, "right_motor_polarity");
     }
-    /* Without fusion the gyro configs are neither used nor checked. */
-    if (cfg->heading_source == BOTLAB_HEADING_GYRODOMETRY) {
+    /* Without fusion or the gyro hold the gyro configs are neither used nor checked. */
+    if (cfg->heading_source == BOTLAB_HEADING_GYRODOMETRY || cfg->heading_hold_gyro) {
         BOTLAB_CHECK_FIELDS(BOTLAB_FIRMWARE_GYRO_FIELDS);
     }
     return botlab_field_path_set(where, BOTLAB_OK, NULL);
@@ -78,6 +78,12 @@ static bool gyro_fusion(const botlab_firmware_t *fw)
     return fw->cfg.heading_source == BOTLAB_HEADING_GYRODOMETRY;
 }
 
+/* The IMU monitor and the bias estimator run for fusion or the gyro hold. */
+static bool gyro_monitored(const botlab_firmware_t *fw)
+{
+    return gyro_fusion(fw) || fw->cfg.heading_hold_gyro;
+}
+
 /* The encoder guard's speed of firmware.h for one wheel. */
 static float guard_speed(const botlab_wheel_calibration_t *cal, float max_wheel_speed_m_s)
 {
@@ -117,9 +123,11 @@ botlab_status_t botlab_firmware_init(botlab_firmware_t *fw, const botlab_firmwar
     (void)botlab_encoder_init(&fw->left_encoder, &left);
     (void)botlab_encoder_init(&fw->right_encoder, &right);
     (void)botlab_odometry_init(&fw->odometry, &used->odometry);
-    if (gyro_fusion(fw)) {
+    if (gyro_monitored(fw)) {
         (void)botlab_imu_health_init(&fw->imu_health, &used->imu_health);
         (void)botlab_gyro_bias_init(&fw->gyro_bias, &used->gyro_bias);
+    }
+    if (gyro_fusion(fw)) {
         (void)botlab_gyrodometry_init(&fw->gyrodometry, &used->gyrodometry);
     }
     return BOTLAB_OK;
@@ -134,9 +142,11 @@ void botlab_firmware_reset(botlab_firmware_t *fw)
     botlab_encoder_reset(&fw->right_encoder);
     botlab_odometry_reset(&fw->odometry);
     botlab_drive_reset(&fw->drive);
-    if (gyro_fusion(fw)) {
+    if (gyro_monitored(fw)) {
         botlab_imu_health_reset(&fw->imu_health);
         botlab_gyro_bias_reset(&fw->gyro_bias);
+    }
+    if (gyro_fusion(fw)) {
         botlab_gyrodometry_reset(&fw->gyrodometry);
     }
 }
@@ -169,7 +179,8 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
     out->imu_trusted = false;
     out->gyro_bias_rad_s = 0.0f;
     out->heading_source_used = BOTLAB_GYRODOMETRY_SOURCE_ODOMETRY;
-    if (gyro_fusion(fw)) {
+    out->hold_yaw_rate_rad_s = NAN;
+    if (gyro_monitored(fw)) {
         const bool still = out->left.delta_counts == 0 && out->right.delta_counts == 0;
         float dt_s = in->measured_dt_s;
         float bias;
@@ -184,6 +195,12 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
         /* An untrusted or non-finite reading still yields an increment here;
          * gyrodometry refuses it (and never lets NaN through). */
         out->dtheta_gyro_rad = (in->gyro_z_rad_s - bias) * dt_s;
+        if (fw->cfg.heading_hold_gyro && out->imu_trusted) {
+            /* Non-finite is the drive's rule: the wheels' rate then. */
+            out->hold_yaw_rate_rad_s = in->gyro_z_rad_s - bias;
+        }
+    }
+    if (gyro_fusion(fw)) {
         if (botlab_imu_health_provisional(&fw->imu_health) && fw->cfg.gyrodometry.use_health) {
             out->dtheta_rad = botlab_gyrodometry_step_provisional(&fw->gyrodometry, dtheta_odo,
                                                                   out->dtheta_gyro_rad);
@@ -224,8 +241,8 @@ botlab_status_t botlab_firmware_step(botlab_firmware_t *fw, const botlab_firmwar
     st = first_error(st, heading_step(fw, in, out));
     out->pose = *botlab_odometry_pose(&fw->odometry);
     age_command(fw, in->measured_dt_s);
-    st = first_error(st, botlab_drive_step(&fw->drive, out->left.speed_m_s, out->right.speed_m_s,
-                                           &out->drive));
+    st = first_error(st, botlab_drive_step_yaw_rate(&fw->drive, out->left.speed_m_s, out->right.speed_m_s,
+                                                    out->hold_yaw_rate_rad_s, &out->drive));
     out->duty_left = (float)fw->cfg.left_motor_polarity * out->drive.duty_left;
     out->duty_right = (float)fw->cfg.right_motor_polarity * out->drive.duty_right;
     out->status = st;

@@ -1126,15 +1126,18 @@ TEST(DrivePresets, HeadingHoldIsTable4WithFasterWheelsAndTheHold)
     const botlab_drive_gains_t h = botlab_drive_preset_gains(BOTLAB_GAINS_HEADING_HOLD);
     EXPECT_EQ(r.heading.kp, 0.0f);  // the report's presets hold no heading
     EXPECT_EQ(r.heading.error_limit_rad, 0.0f);
-    EXPECT_FLOAT_EQ(h.left_wheel.ki, 4.0f);
-    EXPECT_FLOAT_EQ(h.right_wheel.ki, 4.0f);
+    EXPECT_FALSE(r.heading.turn_priority);
+    EXPECT_FLOAT_EQ(h.left_wheel.ki, 16.0f);
+    EXPECT_FLOAT_EQ(h.right_wheel.ki, 16.0f);
+    EXPECT_FLOAT_EQ(h.left_wheel.integral_band, r.left_wheel.integral_band);
     EXPECT_FLOAT_EQ(h.left_wheel.kp, r.left_wheel.kp);
     EXPECT_FLOAT_EQ(h.forward.kp, r.forward.kp);
     EXPECT_FLOAT_EQ(h.turn.kp, r.turn.kp);
-    EXPECT_FLOAT_EQ(h.heading.kp, 5.0f);
-    EXPECT_FLOAT_EQ(h.heading.ki, 20.0f);
+    EXPECT_FLOAT_EQ(h.heading.kp, 20.0f);
+    EXPECT_FLOAT_EQ(h.heading.ki, 100.0f);
     EXPECT_FLOAT_EQ(h.heading.error_limit_rad, 0.1f);
     EXPECT_FLOAT_EQ(h.heading.integral_limit_rad_s, 1.0f);
+    EXPECT_TRUE(h.heading.turn_priority);
 }
 
 TEST_F(DriveTest, HeadingHoldIntegratesTheTurnRateError)
@@ -1305,4 +1308,198 @@ TEST(DriveHeadingGains, Validation)
         cfg = hold_config(1.0f, 0.0f, bad, 0.0f);
         EXPECT_NE(botlab_drive_validate(&cfg, nullptr), BOTLAB_OK) << bad;
     }
+}
+
+// ---------------------------------------------- the hold's measured yaw rate
+//
+// botlab_drive_step_yaw_rate (drive.h, "Heading hold"): a finite yaw rate r
+// replaces the wheels' w in the hold's error, e_k = e_{k-1} + (w_sp - r) dt;
+// a non-finite one is no fault, and the hold takes the wheels' w.
+
+TEST_F(DriveTest, HeadingHoldIntegratesTheGivenYawRate)
+{
+    init(hold_config(2.0f, 0.0f, 1.0f, 0.0f));
+    command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+    // The wheels say straight (0.3, 0.3) while the gyro sees -0.1 rad/s (a
+    // wheel larger than the odometry believes): e = 0.002 k, command 2 e.
+    for (int k = 1; k <= 10; ++k) {
+        botlab_drive_output_t o{};
+        ASSERT_EQ(botlab_drive_step_yaw_rate(&drive, 0.3f, 0.3f, -0.1f, &o), BOTLAB_OK);
+        EXPECT_TRUE(o.heading_from_gyro);
+        EXPECT_NEAR(o.heading_error_rad, 0.002f * k, 1e-6f) << "tick " << k;
+        EXPECT_NEAR(turn_command(o), 0.004f * k, 1e-5f) << "tick " << k;
+        EXPECT_EQ(o.w_rad_s, 0.0f);  // the measured body rate stays the wheels'
+    }
+    // The wheels alone would see nothing to correct.
+    const botlab_drive_output_t o = step(0.3f, 0.3f);
+    EXPECT_FALSE(o.heading_from_gyro);
+    EXPECT_NEAR(o.heading_error_rad, 0.02f, 1e-6f);  // kept, not grown
+}
+
+TEST_F(DriveTest, NonFiniteYawRateFallsBackToTheWheels)
+{
+    botlab_drive_t wheels_only{};
+    const botlab_drive_config_t cfg = hold_config(2.0f, 10.0f, 1.0f, 1.0f);
+    for (float bad : {kNaN, kInf, -kInf}) {
+        init(cfg);
+        ASSERT_EQ(botlab_drive_init(&wheels_only, &cfg), BOTLAB_OK);
+        command(body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f));
+        const botlab_drive_command_t c = body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f);
+        ASSERT_EQ(botlab_drive_command(&wheels_only, &c), BOTLAB_OK);
+        for (int k = 1; k <= 5; ++k) {
+            botlab_drive_output_t o{}, ref{};
+            // A gyro tick between bad ones: the hold switches per tick.
+            const float rate = (k == 3) ? -0.1f : bad;
+            ASSERT_EQ(botlab_drive_step_yaw_rate(&drive, left_of(0.3f, -0.1f), right_of(0.3f, -0.1f), rate, &o),
+                      BOTLAB_OK) << bad;
+            ASSERT_EQ(botlab_drive_step(&wheels_only, left_of(0.3f, -0.1f), right_of(0.3f, -0.1f), &ref), BOTLAB_OK);
+            EXPECT_EQ(o.heading_from_gyro, k == 3);
+            // Both rates are -0.1 rad/s, so both drives agree to rounding.
+            EXPECT_NEAR(o.heading_error_rad, 0.002f * k, 1e-6f) << bad << " tick " << k;
+            EXPECT_NEAR(o.duty_left, ref.duty_left, 1e-6f);
+            EXPECT_NEAR(o.duty_right, ref.duty_right, 1e-6f);
+        }
+    }
+}
+
+TEST_F(DriveTest, YawRateIsUnusedWithoutTheHold)
+{
+    // kp 0: the given rate changes nothing, bit for bit.
+    botlab_drive_t ref{};
+    const botlab_drive_config_t cfg = hold_config(0.0f, 0.0f, 0.1f, 0.0f);
+    init(cfg);
+    ASSERT_EQ(botlab_drive_init(&ref, &cfg), BOTLAB_OK);
+    const botlab_drive_command_t c = body(BOTLAB_DRIVE_FRAME_ADVANCED, 0.3f, 0.0f);
+    command(c);
+    ASSERT_EQ(botlab_drive_command(&ref, &c), BOTLAB_OK);
+    for (int k = 0; k < 5; ++k) {
+        botlab_drive_output_t o{}, r{};
+        ASSERT_EQ(botlab_drive_step_yaw_rate(&drive, 0.3f, 0.31f, 1.0f, &o), BOTLAB_OK);
+        ASSERT_EQ(botlab_drive_step(&ref, 0.3f, 0.31f, &r), BOTLAB_OK);
+        EXPECT_EQ(o.duty_left, r.duty_left);
+        EXPECT_EQ(o.duty_right, r.duty_right);
+        EXPECT_EQ(o.heading_error_rad, 0.0f);
+    }
+}
+
+// ------------------------------------------------------------ turn priority
+//
+// drive.h, "Turn priority", isolated: WHEEL_PID without feed-forward, wheel
+// loops P only (kp 2), measured speeds 0, so each duty before the
+// desaturation is 2 times its set-point (the wheel loops' limits are +-2).
+
+namespace {
+
+botlab_drive_config_t priority_config(bool turn_priority)
+{
+    botlab_drive_config_t c = make_config(BOTLAB_GAINS_WHEEL_PID);
+    c.gains.left_wheel.kp = 2.0f;
+    c.gains.left_wheel.ki = 0.0f;
+    c.gains.left_wheel.kd = 0.0f;
+    c.gains.right_wheel = c.gains.left_wheel;
+    c.gains.heading.turn_priority = turn_priority;
+    c.max_wheel_speed_m_s = 1.0f;  // set-points up to 1 m/s unscaled
+    return c;
+}
+
+}  // namespace
+
+TEST_F(DriveTest, TurnPriorityShiftsBothDutiesAndKeepsTheirDifference)
+{
+    struct Case {
+        float left_m_s, right_m_s;   // set-points: raw duties 2x these
+        float duty_left, duty_right; // with turn priority
+    };
+    const Case cases[] = {
+        {0.7f, 0.6f, 1.0f, 0.8f},     // 1.4, 1.2: both down by 0.4
+        {0.6f, 0.9f, 0.4f, 1.0f},     // 1.2, 1.8: both down by 0.8
+        {-0.7f, -0.6f, -1.0f, -0.8f}, // -1.4, -1.2: both up by 0.4
+        {0.4f, 0.3f, 0.8f, 0.6f},     // within range: untouched
+        {0.9f, -0.3f, 1.0f, -1.0f},   // 1.8, -0.6: 2.4 apart, centred (-0.6) then clamped
+        {0.95f, 0.9f, 1.0f, 0.9f},    // 1.9, 1.8: the PIDs' +-2 limit leaves them apart
+    };
+    for (const Case &k : cases) {
+        init(priority_config(true));
+        command(wheels(BOTLAB_DRIVE_WHEEL_PID, k.left_m_s, k.right_m_s));
+        const botlab_drive_output_t o = step(0.0f, 0.0f);
+        EXPECT_NEAR(o.duty_left, k.duty_left, 1e-6f) << k.left_m_s << ", " << k.right_m_s;
+        EXPECT_NEAR(o.duty_right, k.duty_right, 1e-6f) << k.left_m_s << ", " << k.right_m_s;
+    }
+}
+
+TEST_F(DriveTest, WithoutTurnPriorityEachDutyIsClampedAlone)
+{
+    init(priority_config(false));
+    command(wheels(BOTLAB_DRIVE_WHEEL_PID, 0.7f, 0.6f));
+    const botlab_drive_output_t o = step(0.0f, 0.0f);
+    EXPECT_EQ(o.duty_left, 1.0f);   // the turn (0.2 of duty) is lost
+    EXPECT_EQ(o.duty_right, 1.0f);
+}
+
+TEST_F(DriveTest, TurnPriorityKeepsDutiesFiniteAndInRange)
+{
+    init(priority_config(true));
+    for (float v : {1e30f, -1e30f, 1e6f}) {
+        command(wheels(BOTLAB_DRIVE_WHEEL_PID, v, -v));
+        const botlab_drive_output_t o = step(0.0f, 0.0f);
+        EXPECT_TRUE(std::isfinite(o.duty_left) && std::isfinite(o.duty_right));
+        EXPECT_LE(std::fabs(o.duty_left), 1.0f);
+        EXPECT_LE(std::fabs(o.duty_right), 1.0f);
+    }
+}
+
+// ---------------------------------------------------- the wheels' settling
+//
+// Issue 20's wheel target: a steady error below 0.5 % within 0.5 s.  A
+// first-order wheel (tau 0.1 s, the profiles' gripping time constant) whose
+// true slope is 10 % above the left line the feed-forward believes; WHEEL_PID
+// with the feed-forward, a 0.3 m/s step.  The loop's characteristic
+// polynomial (continuous time, the band aside), with a = 1.1 x 1.449 =
+// 1.594 duty per m/s the true slope,
+//     tau s^2 + (1 + Kp / a) s + Ki / a = 0,
+// has its roots at -8.8 +- 5.4i /s for Kp 1.2, Ki 16 (e^{-8.8 x 0.5} = 1.2 %
+// of the error left at 0.5 s; 0.12 % measured at 0.5 s), at -1.6 /s for
+// Ki 4 (the former heading-hold preset: e^{-0.8} = 45 %) and at -0.15 /s for
+// the report's Ki 0.4.
+namespace {
+
+float mismatched_left_inverse(float d)
+{
+    return inverse(d, 1.1f * kMbot105LeftForwardSlope, kMbot105LeftForwardIntercept,
+                   1.1f * kMbot105LeftReverseSlope, kMbot105LeftReverseIntercept);
+}
+
+// The worst relative speed error over 0.5 .. 2 s after the step.
+float worst_error_after_half_a_second(const botlab_drive_gains_t &gains)
+{
+    botlab_drive_config_t cfg = make_config(BOTLAB_GAINS_WHEEL_PID);
+    cfg.gains = gains;
+    cfg.wheel_feedforward = true;
+    botlab_drive_t d{};
+    EXPECT_EQ(botlab_drive_init(&d, &cfg), BOTLAB_OK);
+    const botlab_drive_command_t c = wheels(BOTLAB_DRIVE_WHEEL_PID, 0.3f, 0.3f);
+    EXPECT_EQ(botlab_drive_command(&d, &c), BOTLAB_OK);
+    Wheel wheel{mismatched_left_inverse, 0.1f};
+    float worst = 0.0f;
+    for (int k = 1; k <= 100; ++k) {
+        botlab_drive_output_t o{};
+        EXPECT_EQ(botlab_drive_step(&d, wheel.speed_m_s, 0.3f, &o), BOTLAB_OK);
+        wheel.apply(o.duty_left);
+        if (k * kDt >= 0.5f - 1e-6f) {
+            worst = std::fmax(worst, std::fabs(wheel.speed_m_s - 0.3f) / 0.3f);
+        }
+    }
+    return worst;
+}
+
+}  // namespace
+
+TEST(DriveWheelSettling, HeadingHoldWheelsRemoveATenPercentLineErrorWithinHalfASecond)
+{
+    EXPECT_LT(worst_error_after_half_a_second(botlab_drive_preset_gains(BOTLAB_GAINS_HEADING_HOLD)), 0.005f);
+}
+
+TEST(DriveWheelSettling, TheReportsWheelsDoNot)
+{
+    EXPECT_GT(worst_error_after_half_a_second(botlab_drive_preset_gains(BOTLAB_GAINS_FRAME_ADVANCED)), 0.02f);
 }

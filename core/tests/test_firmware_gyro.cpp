@@ -168,4 +168,86 @@ TEST(FirmwareGyroConfig, GyroPeriodIsTheFirmwaresHandedDown)
     EXPECT_EQ(r.path, "dt_s");
 }
 
+// The drive's heading hold on the gyro (firmware.h, heading_hold_gyro): with
+// the wheels' heading source the monitor and the bias still run, and the
+// drive is given gyro - bias while the IMU is trusted, NaN otherwise.
+class FirmwareHoldGyro : public ::testing::Test {
+protected:
+    botlab_firmware_t fw{};
+    uint32_t left = 1000u, right = 1000u;
+    int tick = 0;
+    void init(bool hold_gyro)
+    {
+        botlab_firmware_config_t c = gyro_config();
+        c.heading_source = BOTLAB_HEADING_ODOMETRY;
+        c.heading_hold_gyro = hold_gyro;
+        c.drive.gains = botlab_drive_preset_gains(BOTLAB_GAINS_HEADING_HOLD);
+        ASSERT_EQ(botlab_firmware_init(&fw, &c), BOTLAB_OK);
+        const botlab_imu_health_config_t health = botlab_imu_health_default_config();
+        for (uint32_t k = 0; k < health.recover_count + 2u; ++k) {
+            (void)step(0, 0, true, 0.0f);
+        }
+        botlab_drive_command_t cmd{};
+        cmd.mode = BOTLAB_DRIVE_FRAME_ADVANCED;
+        cmd.kind = BOTLAB_SETPOINT_BODY;
+        cmd.vx_m_s = 0.3f;
+        ASSERT_EQ(botlab_firmware_command(&fw, &cmd), BOTLAB_OK);
+    }
+    botlab_firmware_output_t step(int dl, int dr, bool gyro_new, float gyro_z)
+    {
+        left += (uint32_t)dl;
+        right += (uint32_t)dr;
+        const float dither = (tick++ % 2 == 0) ? 1e-6f : -1e-6f;
+        botlab_firmware_input_t in{left, right, kDt, gyro_new, gyro_z + (gyro_new ? dither : 0.0f)};
+        botlab_firmware_output_t out{};
+        EXPECT_EQ(botlab_firmware_step(&fw, &in, &out), BOTLAB_OK);
+        return out;
+    }
+};
+
+TEST_F(FirmwareHoldGyro, TrustedGyroFeedsTheHoldNotThePose)
+{
+    init(true);
+    // Equal counts (straight by the wheels) while the gyro reads -0.1 rad/s.
+    botlab_firmware_output_t out{};
+    for (int k = 1; k <= 5; ++k) {
+        out = step(3, 3, true, -0.1f);
+        ASSERT_TRUE(out.imu_trusted);
+        EXPECT_NEAR(out.hold_yaw_rate_rad_s, -0.1f - out.gyro_bias_rad_s, 2e-6f);
+        EXPECT_TRUE(out.drive.heading_from_gyro);
+        // the hold's error grows by 0.1 dt a tick (its first tick after the command at k = 1)
+        EXPECT_NEAR(out.drive.heading_error_rad, 0.002f * k, 1e-5f) << k;
+    }
+    EXPECT_EQ(out.heading_source_used, BOTLAB_GYRODOMETRY_SOURCE_ODOMETRY);
+    EXPECT_EQ(out.pose.heading_rad, 0.0f);  // the pose keeps the wheels' heading
+}
+
+TEST_F(FirmwareHoldGyro, UntrustedOrOffGivesTheWheels)
+{
+    init(true);
+    // A non-finite sample: the monitor distrusts it, the hold takes the wheels' rate.
+    const botlab_firmware_output_t bad = step(3, 3, true, std::numeric_limits<float>::quiet_NaN());
+    EXPECT_FALSE(bad.imu_trusted);
+    EXPECT_TRUE(std::isnan(bad.hold_yaw_rate_rad_s));
+    EXPECT_FALSE(bad.drive.heading_from_gyro);
+    EXPECT_EQ(bad.drive.heading_error_rad, 0.0f);  // equal counts: nothing to hold
+    init(false);
+    const botlab_firmware_output_t off = step(3, 3, true, -0.1f);
+    EXPECT_TRUE(std::isnan(off.hold_yaw_rate_rad_s));
+    EXPECT_FALSE(off.drive.heading_from_gyro);
+    EXPECT_EQ(off.imu_state, BOTLAB_IMU_STARTING);  // nothing of the gyro runs
+}
+
+TEST(FirmwareHoldGyroConfig, GyroConfigsAreCheckedForTheHoldToo)
+{
+    botlab_firmware_config_t c = gyro_config();
+    c.heading_source = BOTLAB_HEADING_ODOMETRY;
+    c.gyro_bias.time_constant_s = 0.0f;
+    EXPECT_EQ(botlab_test::refusal(botlab_firmware_validate, c).status, BOTLAB_OK);
+    c.heading_hold_gyro = true;
+    const botlab_test::Refusal r = botlab_test::refusal(botlab_firmware_validate, c);
+    EXPECT_EQ(r.status, BOTLAB_ERR_GAIN);
+    EXPECT_EQ(r.path, "gyro_bias.time_constant_s");
+}
+
 }  // namespace

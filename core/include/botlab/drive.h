@@ -29,11 +29,16 @@
  * Heading hold (both frame modes, when gains.heading.kp and .error_limit_rad
  * are > 0; every report preset has it off, the HEADING_HOLD preset on): the
  * commanded heading is the integral of the shaped w set-point, the measured
- * one the integral of the measured body rate w (forward kinematics of the
- * wheel speeds); only their difference is kept, so no large angle loses
- * float precision.  Each tick, with L = error_limit_rad, J =
+ * one the integral of the measured yaw rate r: the one given to
+ * botlab_drive_step_yaw_rate when finite (the firmware gives the gyro's,
+ * bias removed, while the IMU monitor trusts it: firmware.h), else the body
+ * rate w of the wheel speeds (forward kinematics).  Why the gyro: a wheel
+ * whose true radius is not the nominal one makes the wheels' rate lie (a
+ * 0.5 % radius error is 1.8 deg per metre), the gyro's does not.  Only the
+ * difference of the two headings is kept, so no large angle loses float
+ * precision.  Each tick, with L = error_limit_rad, J =
  * integral_limit_rad_s:
- *     e_k = clamp(e_{k-1} + (w_sp - w) dt_s, -L, L)
+ *     e_k = clamp(e_{k-1} + (w_sp - r) dt_s, -L, L)
  *     I_k = clamp(I_{k-1} + ki e_k dt_s, -J, J)
  *     w_cmd = [w_sp] + PID_w(w_sp - w) + kp e_k + I_k
  * The correction kp e + I enters the turn PID as feed-forward, inside its
@@ -49,6 +54,17 @@
  * 0.05 m/s, limit 0.2) remove a wheel's error at about
  * Ki / (slope + Kp) = 0.4 / 2.7 per second, a 7 s time constant, by which
  * time the robot has turned by degrees (docs/core.md, "Heading hold").
+ *
+ * Turn priority (gains.heading.turn_priority, any velocity mode): the wheel
+ * loops' outputs are limited to +-2 instead of +-1, and then, with dL, dR
+ * the two duties and hi, lo the larger and the smaller:
+ *     hi > 1 (and hi - lo < 2):   dL -= hi - 1,  dR -= hi - 1
+ *     lo < -1 (and hi - lo < 2):  dL += -1 - lo, dR += -1 - lo
+ *     hi - lo >= 2:               dL, dR -= (hi + lo) / 2, then clamped
+ * so dR - dL, the turn, is kept and forward speed given up.  Why: a step that
+ * asks more than the motors give (0.5 m/s on sand) saturates both duties at 1
+ * and, clamped one by one, no loop can steer while the wheels slip
+ * differently.  Without it each duty is clamped to [-1, 1] alone.
  *
  * Adding a drive mode: one row in BOTLAB_DRIVE_MODE_VALUES below (the next
  * value, before the count) and one row in k_modes (drive.c, indexed by the
@@ -222,7 +238,9 @@ typedef struct {
     F(float, error_limit_rad, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "rad", \
       "the heading error is clamped to +-this (anti-windup); 0 = no heading hold") \
     F(float, integral_limit_rad_s, 0.0f, 0.0f, BOTLAB_INF_F, BOTLAB_BOUNDS_CLOSED, BOTLAB_ERR_LIMITS, "rad/s", \
-      "the integral term is clamped to +-this (anti-windup)")
+      "the integral term is clamped to +-this (anti-windup)") \
+    F(bool, turn_priority, false, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
+      "a duty beyond +-1 shifts both duties, keeping their difference (speed is given up, not the turn)")
 
 typedef struct {
     BOTLAB_DECLARE_FIELDS(BOTLAB_DRIVE_HEADING_GAINS_FIELDS)
@@ -286,6 +304,7 @@ typedef struct {
     float v_m_s, w_rad_s;                        /* measured body velocity (FK) */
     float v_target_m_s, w_target_rad_s;          /* body set-point after shaping */
     float heading_error_rad;                     /* the heading hold's error after this tick */
+    bool heading_from_gyro;                      /* the hold integrated the given yaw rate this tick */
     bool timed_out;
 } botlab_drive_output_t;
 
@@ -337,9 +356,15 @@ botlab_status_t botlab_drive_init(botlab_drive_t *drive, const botlab_drive_conf
 void botlab_drive_reset(botlab_drive_t *drive);
 /* Accepts a new command and restarts its age. */
 botlab_status_t botlab_drive_command(botlab_drive_t *drive, const botlab_drive_command_t *cmd);
-/* One control tick from measured rim speeds (m/s). */
+/* One control tick from measured rim speeds (m/s): the heading hold
+ * integrates the wheels' yaw rate (botlab_drive_step_yaw_rate with NaN). */
 botlab_status_t botlab_drive_step(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
                                   botlab_drive_output_t *out);
+/* The same with a measured yaw rate (rad/s, CCW positive: a bias-corrected
+ * gyro) for the heading hold; a non-finite one (NaN = none) is no fault: the
+ * hold falls back to the wheels' rate (header, "Heading hold"). */
+botlab_status_t botlab_drive_step_yaw_rate(botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
+                                           float yaw_rate_rad_s, botlab_drive_output_t *out);
 
 #ifdef __cplusplus
 }

@@ -12,8 +12,18 @@
  *                 ->  drive    (command, speeds -> duties)
  *   apply duties
  *
- * With heading_source ODOMETRY the gyro is ignored (and its configs are
- * neither validated nor used): the MBot firmware's behaviour.  The gyro
+ * With heading_source ODOMETRY and heading_hold_gyro false the gyro is
+ * ignored (and its configs are neither validated nor used): the MBot
+ * firmware's behaviour.
+ *
+ * The drive's yaw rate (heading_hold_gyro): with it, the IMU monitor and the
+ * gyro bias run (with either heading source) and the drive step is given
+ *     yaw_rate = gyro_z - bias    while the monitor trusts the IMU,
+ *     NaN (none: the wheels' rate) otherwise,
+ * for its heading hold (drive.h, "Heading hold"); the pose's heading is
+ * still the heading source's.  Why: the odometry's heading is only as good
+ * as its wheel radii, and holding it turns a robot whose radii are not the
+ * nominal ones (mbot-26: 0.48 %, 1.8 deg per metre; docs/core.md).  The gyro
  * input is the latest sample the IMU delivered; gyro_new_sample says whether
  * it arrived since the previous tick (the health monitor needs that to see a
  * stale or frozen IMU).  A measured dt that is not finite or <= 0 is
@@ -91,7 +101,9 @@ typedef enum {
  *   configs (drive, odometry, encoder) keep their fields for standalone use.
  * WHEELS: always validated, in row order; nested paths are full
  *   ("drive.gains.left_wheel.kp", "left_encoder.polarity").
- * GYRO: validated and used only with heading_source GYRODOMETRY.
+ * GYRO: validated and used only with heading_source GYRODOMETRY or
+ *   heading_hold_gyro (the monitor and the bias estimator; gyrodometry
+ *   itself only with GYRODOMETRY).
  * By hand in validate: a motor polarity of 0 (POLARITY). */
 #define BOTLAB_FIRMWARE_SHARED_FIELDS(F, E, S) \
     BOTLAB_CONTROL_PERIOD_FIELDS(F, E, S) \
@@ -109,7 +121,9 @@ typedef enum {
     E(botlab_heading_source_t, heading_source, BOTLAB_HEADING_ODOMETRY, BOTLAB_HEADING_SOURCE_COUNT, \
       "where the heading increment comes from", \
       BOTLAB_PROFILE_KEY(control, BOTLAB_BOUNDS_ANY, 0.0, 0.0, \
-                         "wheels only, or Algorithm 1 with the IMU monitor (docs/gyrodometry.md)"))
+                         "wheels only, or Algorithm 1 with the IMU monitor (docs/gyrodometry.md)")) \
+    F(bool, heading_hold_gyro, false, false, true, BOTLAB_BOUNDS_ANY, BOTLAB_OK, "", \
+      "the drive's heading hold takes the gyro's yaw rate (bias removed) while the IMU monitor trusts it")
 
 #define BOTLAB_FIRMWARE_GYRO_FIELDS(F, E, S) \
     S(botlab_imu_health_config_t, imu_health, imu_health, "IMU monitor, used with GYRODOMETRY") \
@@ -152,6 +166,7 @@ typedef struct {
     botlab_encoder_sample_t left, right;/* this tick's encoder samples */
     botlab_pose_t pose;                 /* odometry */
     botlab_drive_output_t drive;
+    float hold_yaw_rate_rad_s;          /* given to the drive's heading hold; NaN = the wheels' */
     float dtheta_odometry_rad;          /* the wheels' heading increment */
     float dtheta_gyro_rad;              /* the gyro's, bias removed (0 without fusion) */
     float dtheta_rad;                   /* the increment that moved the pose */

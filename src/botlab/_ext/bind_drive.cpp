@@ -53,6 +53,7 @@ void bind_drive(nb::module_ &m)
         .def_ro("v_target_m_s", &botlab_drive_output_t::v_target_m_s)
         .def_ro("w_target_rad_s", &botlab_drive_output_t::w_target_rad_s)
         .def_ro("heading_error_rad", &botlab_drive_output_t::heading_error_rad)
+        .def_ro("heading_from_gyro", &botlab_drive_output_t::heading_from_gyro)
         .def_ro("timed_out", &botlab_drive_output_t::timed_out);
     nb::class_<Drive>(m, "DriveC")
         .def("__init__", [](Drive *self, const botlab_drive_config_t &cfg) {
@@ -63,6 +64,11 @@ void bind_drive(nb::module_ &m)
         .def("step", [](Drive &d, float l, float r) {
             botlab_drive_output_t out{};
             botlab_status_t st = botlab_drive_step(&d.state, l, r, &out);
+            return nb::make_tuple(st, out);
+        })
+        .def("step_yaw_rate", [](Drive &d, float l, float r, float yaw_rate_rad_s) {
+            botlab_drive_output_t out{};
+            botlab_status_t st = botlab_drive_step_yaw_rate(&d.state, l, r, yaw_rate_rad_s, &out);
             return nb::make_tuple(st, out);
         })
         .def_prop_ro("max_wheel_speed_m_s", [](const Drive &d) { return d.state.max_wheel_speed_m_s; });

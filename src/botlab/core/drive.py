@@ -55,9 +55,13 @@ class Drive:
     def command(self, command: DriveCommand) -> _core.Status:
         return self._c.command(to_c(command))
 
-    def step(self, speed_left_m_s: float, speed_right_m_s: float):
-        """Returns (status, output) with output.duty_left, .duty_right, ..."""
-        return self._c.step(speed_left_m_s, speed_right_m_s)
+    def step(self, speed_left_m_s: float, speed_right_m_s: float, yaw_rate_rad_s: float | None = None):
+        """Returns (status, output) with output.duty_left, .duty_right, ...
+        yaw_rate_rad_s: a measured yaw rate for the heading hold (a gyro's,
+        bias removed); None or non-finite: the wheels' rate (drive.h)."""
+        if yaw_rate_rad_s is None:
+            return self._c.step(speed_left_m_s, speed_right_m_s)
+        return self._c.step_yaw_rate(speed_left_m_s, speed_right_m_s, yaw_rate_rad_s)
 
     def reset(self) -> None:
         self._c.reset()

@@ -78,6 +78,11 @@ def firmware_config(profile: RobotProfile, calibration: Calibration | None = Non
                            right_radius_factor=factors.right_radius_factor * factors.distance_scale,
                            wheel_base_factor=factors.wheel_base_factor)
     settings = control_settings(profile, _core.FirmwareConfigC)
+    drive = drive_config(profile, calibration, gains)
+    # Every MBot has its IMU: a heading hold takes the gyro's yaw rate while
+    # the monitor trusts it (firmware.h).  Without a hold the rate is unused,
+    # and the gyro stays off as on the MBot firmware (the report's presets).
+    settings["heading_hold_gyro"] = drive.gains.heading.kp > 0.0 and drive.gains.heading.error_limit_rad > 0.0
     if heading_source:
         settings["heading_source"] = heading_source
     return FirmwareConfig(
@@ -85,7 +90,7 @@ def firmware_config(profile: RobotProfile, calibration: Calibration | None = Non
         left_encoder=encoder(polarity.left_encoder if polarity else g.left_encoder_polarity),
         right_encoder=encoder(polarity.right_encoder if polarity else g.right_encoder_polarity),
         odometry=odometry,
-        drive=drive_config(profile, calibration, gains),
+        drive=drive,
         left_motor_polarity=polarity.left_motor if polarity else g.left_motor_polarity,
         right_motor_polarity=polarity.right_motor if polarity else g.right_motor_polarity,
         gyrodometry=GyrodometryConfig(threshold_per_step_rad=0.0, use_health=gyro_use_health,
