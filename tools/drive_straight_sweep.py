@@ -1,6 +1,6 @@
 """Drive straight: the heading change and cross-track offset of a 1 m straight
 step, per robot, speed, terrain and calibration, for a set of drive gains
-(docs/core.md, "The default preset"; docs/lab.md, "Driving straight").
+(docs/core.md, "Heading hold"; docs/lab.md, "Driving straight").
 
     .venv/bin/python tools/drive_straight_sweep.py                        # the default preset vs the report's
     .venv/bin/python tools/drive_straight_sweep.py --sweep                # the grid the default was chosen on
@@ -9,7 +9,9 @@ step, per robot, speed, terrain and calibration, for a set of drive gains
 The robots: the shipped profiles on their own (uncalibrated) lines, the same
 with a calibration made on the mat, and mbot-105 with another +-5 % slope
 mismatch between its true motors and those lines (left slopes x1.05, right
-x0.95, and the mirror).  Every figure is on the simulator's true pose.
+x0.95, and the mirror).  Every figure is on the simulator's true pose; a
+preset with a heading hold runs it on the gyro (firmware heading_hold_gyro,
+as botlab.robot.config sets it).
 """
 
 from __future__ import annotations
@@ -128,12 +130,12 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, list[Drift]] = {}
     if args.sweep:
         base = preset_gains("heading-hold")
-        # (wheel kp, wheel ki, heading kp, heading ki, error limit rad): the
-        # points measured when heading-hold was chosen (docs/core.md)
-        grid = [(1.2, 4, 5, 0, 0.1), (1.2, 2, 5, 10, 0.1), (1.2, 4, 5, 10, 0.1), (1.2, 8, 5, 10, 0.1),
-                (2.0, 4, 5, 10, 0.1), (1.2, 4, 10, 10, 0.1), (1.2, 4, 10, 20, 0.1), (2.0, 6, 10, 20, 0.1),
-                (1.2, 4, 3, 5, 0.3), (1.2, 4, 5, 5, 0.1), (1.2, 4, 5, 20, 0.1), (1.2, 4, 5, 10, 0.05),
-                (1.2, 4, 5, 10, 0.3), (1.2, 8, 5, 10, 0.3)]
+        # (wheel kp, wheel ki, heading kp, heading ki, error limit rad), on the
+        # gyro's rate with turn priority: the points measured when heading-hold
+        # was chosen (docs/core.md, "Heading hold"; the preset is 1.2, 16, 20, 100, 0.1)
+        grid = [(1.2, 4, 5, 20, 0.1), (1.2, 4, 10, 40, 0.1), (1.2, 4, 20, 100, 0.1), (1.2, 12, 20, 100, 0.1),
+                (1.2, 16, 20, 100, 0.1), (1.2, 16, 15, 60, 0.1), (1.2, 16, 25, 150, 0.1), (1.5, 16, 20, 100, 0.1),
+                (2.0, 16, 20, 100, 0.1), (2.0, 16, 25, 150, 0.1), (2.0, 20, 20, 100, 0.1), (3.0, 30, 20, 100, 0.1)]
         for wheel_kp, wheel_ki, heading_kp, heading_ki, limit in grid:
             gains = with_hold(base, wheel_kp, wheel_ki, heading_kp, heading_ki, limit)
             drifts = sweep_drifts(gains, args.seeds, profiles, cals, calibrated=(False,))
