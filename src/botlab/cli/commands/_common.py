@@ -22,6 +22,11 @@ if TYPE_CHECKING:
 def add_calibration_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration file from `botlab calibrate` (default: the profile's uncalibrated lines)")
+    add_force_argument(parser)
+
+
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    """--force: the one way past check_calibration_robot, for every command with --calibration."""
     parser.add_argument("--force", action="store_true",
                         help="use a --calibration made on another robot than --robot (refused otherwise)")
 

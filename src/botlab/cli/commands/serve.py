@@ -17,7 +17,8 @@ import argparse
 import math
 import sys
 
-from botlab.cli.commands._common import add_view_arguments, declare_output, load_robot, view_session
+from botlab.cli.commands._common import (add_force_argument, add_view_arguments, declare_output, load_robot,
+                                         view_session)
 
 NAME = "serve"
 HELP = "serve the simulated robot as an MBot board (serial pseudo-terminal or LCM)"
@@ -54,8 +55,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     calibration.add_argument("--uncalibrated", action="store_true",
                              help="serve a board that was never calibrated: its loops use the profile's nominal "
                                   "motor lines")
-    parser.add_argument("--force", action="store_true",
-                        help="use a --calibration made on another robot than --robot (refused otherwise)")
+    add_force_argument(parser)
     add_view_arguments(parser, rate=False)  # serving paces itself (--rate above)
     declare_output(parser, "--serial-link", kind="link")
 

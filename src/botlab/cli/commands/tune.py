@@ -16,8 +16,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from botlab.cli.commands._common import (add_link_arguments, add_terrain_argument, check_output_file, factory_for,
-                                         progress)
+from botlab.cli.commands._common import (add_force_argument, add_link_arguments, add_terrain_argument,
+                                         check_output_file, factory_for, progress)
 
 NAME = "tune"
 HELP = "tune the wheel or frame loop: identify, SIMC, refine in the simulator; gains into the calibration file"
@@ -45,8 +45,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE",
                         help="the robot's calibration file: its lines feed the feed-forward, and the tuned gains "
                              "are written back into it unless --out is given")
-    parser.add_argument("--force", action="store_true",
-                        help="use a --calibration made on another robot than --robot (refused otherwise)")
+    add_force_argument(parser)
     parser.add_argument("--out", metavar="FILE",
                         help="calibration file to write (default: the --calibration file, in place)")
     from botlab.cli.commands._common import declare_output
