@@ -1,4 +1,4 @@
-"""botlab on a host, driving `botlab serve` over the board's serial link, against
+"""botlab on a host, driving a served board over the board's serial link, against
 the same experiment on the simulator directly (docs/mbot.md).
 
 The served board runs its main loop at 220 Hz; the host runs botlab's core at
@@ -6,7 +6,16 @@ the profile's 50 Hz from the board's ENCODERS, so its samples fall between the
 board's passes (every 4 or 5 of them) and its duties reach the motors one
 pass (4.5 ms) later than in the direct run, where the core and the plant share
 one clock.  Tolerances below are set by that, with the margin stated at each.
-`--rate 5` runs the board's clock five times faster than the wall clock.
+
+The experiments run host and board in lockstep in this process, over a real
+pseudo-terminal with the serial framing (tests/lockstep.py): the board runs one
+pass per read of the host, so nothing depends on the machine's load, and each
+run is the same (the figures measured below were the same with the machine
+loaded).  Paced by the wall clock (`botlab serve --rate 5` and a host in
+another process), a host not scheduled for some 20 ms lost 0.1 s of the
+board's clock, and the run was failed, rightly.  The CLI's own path keeps
+subprocess tests (a step over a served pseudo-terminal at --rate 1, a port
+with no board, UMBmark's refusal), none judging the timing of a run.
 """
 
 from __future__ import annotations
@@ -21,20 +30,17 @@ import sys
 import time
 
 import pytest
+from lockstep import PASS_S, lockstep_link
 
-RATE = "5"
+from botlab.mbot.link import link_robot_factory
+from botlab.robot.profile import load_profile
+from botlab.sim.robot import sim_robot_factory
 
 
 def _botlab(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    # no terminal to ask on: a command that would prompt is refused instead
     return subprocess.run([sys.executable, "-m", "botlab.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
-@pytest.fixture(scope="module")
-def served_port(tmp_path_factory):
-    """A served mbot-105 on a pseudo-terminal at tmp/mbot_lcm for the module."""
-    with _serving(tmp_path_factory.mktemp("link") / "mbot_lcm", RATE) as port:
-        yield port
+                          stdin=subprocess.DEVNULL, timeout=timeout)
 
 
 @contextlib.contextmanager
@@ -64,13 +70,21 @@ def _json(result: subprocess.CompletedProcess) -> dict:
     return json.loads(result.stdout)
 
 
-def test_calibrate_over_the_link_finds_the_lines_the_simulator_finds(served_port, tmp_path):
-    """Measured: slopes within 0.05 %, intercepts within 0.0003 duty of the
-    direct run: the sweep's 0.5 s plateaus average over the link's sampling.
-    Bounds: 1 % and 0.003 (about 10x)."""
-    link = _json(_botlab("calibrate", "--link", f"serial:{served_port}", "--out", str(tmp_path / "l.toml"),
-                         "--json"))
-    sim = _json(_botlab("calibrate", "--out", str(tmp_path / "s.toml"), "--json"))
+MBOT_105 = load_profile("mbot-105")
+
+
+def test_calibrate_over_the_link_finds_the_lines_the_simulator_finds(tmp_path):
+    """`botlab calibrate --link serial:P` (run_calibration on the link's
+    robots, its --json's calibration_metrics) against `botlab calibrate`.
+    Measured (lockstep): slopes within 0.08 %, intercepts within 0.0004 duty
+    of the direct run: the sweep's 0.5 s plateaus average over the link's
+    sampling.  Bounds: 1 % and 0.003 (about 10x)."""
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.experiments.calibrate.section import calibration_metrics
+
+    with lockstep_link(tmp_path / "mbot_lcm") as (_, host):
+        link = calibration_metrics(run_calibration(link_robot_factory(host, MBOT_105), MBOT_105, seed=1))
+    sim = calibration_metrics(run_calibration(sim_robot_factory(MBOT_105), MBOT_105, seed=1))
     for side in ("left", "right"):
         for direction in ("forward", "reverse"):
             a, b = link[side][direction], sim[side][direction]
@@ -80,16 +94,19 @@ def test_calibrate_over_the_link_finds_the_lines_the_simulator_finds(served_port
 
 
 def test_a_frame_advanced_step_over_the_link_runs_and_leaves_the_robot_stopped(tmp_path):
-    """The plumbing over a served pseudo-terminal: the host connects, the step
-    exits 0 with the direct run's JSON keys (no truth on a link, the link's
-    own object added), and the board reports zero duties after it.  No figure
-    of the step's response is judged here: the board runs on the wall clock,
-    so the host's scheduling delay is inside the control loop, and under load
-    (load average 5 and more) the overshoot took 10.5-36 %; the agreement
-    is measured with host and board in lockstep, below.  The board serves at
-    --rate 1 here: its watchdog (1 s of its clock without TIMESYNC) is then
-    1 s of wall time, the longest stall of the host the link survives by
-    design (at the module's --rate 5, 0.2 s: a loaded run exited 2)."""
+    """The CLI's path over a served pseudo-terminal (`botlab serve` and
+    `botlab step --link serial:P`, two processes): the host connects, the
+    step exits 0 with the direct run's JSON keys (no truth on a link, the
+    link's own object added), and the board reports zero duties after it.
+    No figure of the step's response is judged here: the board runs on the
+    wall clock, so the host's scheduling delay is inside the control loop
+    (under load, average 5 and more, the overshoot took 10.5-36 %); the
+    agreement is measured in lockstep, below.  The board serves at --rate 1,
+    so the host survives a stall of about 0.36 s, some 10x the loaded
+    machine's: the port holds 16.5 KB, 0.26 s of the board's 292 bytes a pass
+    (measured), before frames are dropped, and a run fails for 0.1 s of them
+    lost in a row; the board's watchdog allows 1 s without TIMESYNC (at
+    --rate 5 all these are five times shorter: a loaded run exited 2)."""
     args = ("step", "--controller", "frame-advanced", "--vx", "0.3", "--json")
     with _serving(tmp_path / "mbot_lcm", "1") as served_port:
         link = _json(_botlab(*args, "--link", f"serial:{served_port}"))
@@ -125,7 +142,6 @@ def _board_duties(port: str) -> list[float]:
 # pass later than in the direct run, and its 50 Hz tick is stamped on the
 # 220 Hz ENCODERS grid (windows of 4 or 5 passes), so its sample can be up to one
 # pass older: at most two passes of delay.
-PASS_S = 1.0 / 220.0
 LINK_DELAY_S = 2 * PASS_S
 
 
@@ -234,36 +250,65 @@ def test_a_square_over_the_link_takes_the_time_and_ends_where_the_direct_run_doe
     assert link["true_end_position_error_m"] is None and sim["true_end_position_error_m"] is not None
 
 
-def test_the_odometry_check_over_the_link_reports_odometry_without_a_truth(served_port):
-    link = _json(_botlab("odometry-check", "--link", f"serial:{served_port}", "--json"))
-    sim = _json(_botlab("odometry-check", "--json"))
-    for a, b in zip(link["trials"], sim["trials"]):
-        assert a["truth"] is None and a["error_pct"] is None
-        assert a["odometry"] == pytest.approx(b["odometry"], rel=0.02)
+def test_the_odometry_check_over_the_link_reports_odometry_without_a_truth(tmp_path):
+    """`botlab odometry-check --link serial:P` (no terminal: nothing asked)
+    against the direct run: no truth on a link, and the odometry of each
+    trial within 2 % of the direct run's (measured in lockstep: within
+    0.05 %; paced at --rate 5 the host's scheduling was in the loop)."""
+    from botlab.experiments.odometry_check.run import run_odometry_check
+
+    with lockstep_link(tmp_path / "mbot_lcm") as (_, host):
+        link = run_odometry_check(link_robot_factory(host, MBOT_105), MBOT_105, seed=1)
+    sim = run_odometry_check(sim_robot_factory(MBOT_105), MBOT_105, seed=1)
+    assert len(link) == len(sim) == 5
+    for a, b in zip(link, sim):
+        assert a.truth is None and a.error_pct is None
+        assert a.odometry == pytest.approx(b.odometry, rel=0.02), a.kind
 
 
-def test_board_control_drives_the_served_board_with_its_own_controller(served_port):
+def test_board_control_drives_the_served_board_with_its_own_controller(tmp_path):
     """--board-control: VEL_CMD to the board, whose frame-advanced loop
-    reaches the set-point: steady state within 3 % of 0.3 m/s."""
-    link = _json(_botlab("step", "--controller", "frame-advanced", "--vx", "0.3", "--json", "--board-control",
-                         "--link", f"serial:{served_port}"))
-    assert abs(link["steady_state_error"]) < 0.03 * 0.3
+    reaches the set-point: steady state within 3 % of 0.3 m/s (measured in
+    lockstep: 0.05 mm/s off; 0.4 mm/s with the board uncalibrated).  The board
+    carries the calibration `botlab serve` gives it by default (its own, made
+    at start)."""
+    import argparse
+
+    from botlab.cli.commands.serve import board_calibration
+    from botlab.experiments.step.run import run_step
+
+    calibration, _ = board_calibration(argparse.Namespace(uncalibrated=False, calibration=None, seed=1), MBOT_105)
+    with lockstep_link(tmp_path / "mbot_lcm", calibration=calibration) as (_, host):
+        link = run_step(link_robot_factory(host, MBOT_105, board_control=True), MBOT_105, "frame-advanced",
+                        vx_m_s=0.3, wz_rad_s=0.0, duration_s=2.0, seed=1, terrain="mat", calibration=None).metrics
+    assert abs(link.steady_state_error) < 0.03 * 0.3
 
 
 def test_no_board_on_the_port_fails_naming_it_within_three_seconds(tmp_path):
+    """A port no board answers on: the host gives up after CONNECT_TIMEOUT_S
+    (3 s, timed by the host from its `connecting` line, so the interpreter's
+    start is not in it), exit 2, naming the port.  At least the 3 s (the
+    wait is the rule's, not cut short); at most 3 s plus 2 s for the exit
+    (its clean-up takes some 0.1 s unloaded: a margin of 20x for a loaded
+    machine)."""
     master, slave = os.openpty()
     port = tmp_path / "silent"
     port.symlink_to(os.ttyname(slave))
     try:
-        start = time.monotonic()
-        result = _botlab("step", "--controller", "wheel-pid", "--vx", "0.2", "--link", f"serial:{port}")
-        elapsed = time.monotonic() - start
+        host = subprocess.Popen([sys.executable, "-m", "botlab.cli", "step", "--controller", "wheel-pid", "--vx",
+                                 "0.2", "--link", f"serial:{port}"], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        first = host.stderr.readline()
+        connecting = time.monotonic()
+        _, err = host.communicate(timeout=60)
+        elapsed = time.monotonic() - connecting
     finally:
         os.close(master)
         os.close(slave)
-    assert result.returncode == 2
-    assert f"no MBot board answering on serial:{port}" in result.stderr
-    assert elapsed < 3.0 + 2.0  # the 3 s wait plus the interpreter's start
+    assert first.strip() == f"botlab: connecting to serial:{port} ...", first + err
+    assert host.returncode == 2
+    assert f"no MBot board answering on serial:{port}" in err
+    assert 3.0 <= elapsed < 3.0 + 2.0
 
 
 def test_the_lcm_link_drives_a_board_served_on_the_same_bus():
@@ -297,37 +342,96 @@ def test_the_lcm_link_drives_a_board_served_on_the_same_bus():
     assert truth["x_m"] == pytest.approx(log.odo_x_m[-1], rel=0.02)
 
 
-def test_umbmark_over_the_link_takes_the_tape_measured_ends(served_port, tmp_path):
+def test_umbmark_over_the_link_takes_the_tape_measured_ends(tmp_path):
     """No truth on a link: the end positions come from --measured (here a
     made-up tape reading of one run per direction) and the analysis uses
-    them; without them and without a terminal to ask on, it is refused
-    before the robot moves."""
-    calibration = tmp_path / "calibration.toml"
-    _json(_botlab("calibrate", "--out", str(calibration), "--json"))
+    them (run_umbmark on the link's robots, as `botlab umbmark --link
+    serial:P --measured F --measured-distance 1`); without them and without a
+    terminal to ask on, `botlab umbmark` is refused before the robot moves."""
+    from botlab.calibration.store import load_calibration, write_calibration
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.experiments.umbmark.analysis import read_measured_positions
+    from botlab.experiments.umbmark.run import has_odometry_factors, run_umbmark
+
+    calibration_path = tmp_path / "calibration.toml"
+    calibration = run_calibration(sim_robot_factory(MBOT_105), MBOT_105, seed=1).calibration
+    write_calibration(calibration_path, calibration)  # `botlab calibrate --out`
     measured = tmp_path / "ends.csv"
     measured.write_text("direction,run,x_m,y_m\ncw,1,0.004,0.010\nccw,1,0.003,-0.008\n")
     out = tmp_path / "umbmark.toml"
-    result = _json(_botlab("umbmark", "--link", f"serial:{served_port}", "--calibration", str(calibration),
-                           "--out", str(out), "--side", "1", "--runs", "1", "--measured", str(measured),
-                           "--measured-distance", "1.0", "--json"))
+    with lockstep_link(tmp_path / "mbot_lcm") as (_, host):
+        run = run_umbmark(link_robot_factory(host, MBOT_105), MBOT_105, calibration, side_m=1.0, runs=1, seed=1,
+                          measured=read_measured_positions(measured, runs=1), measured_distance_m=1.0,
+                          measured_source=f"measured: {measured}")
+        write_calibration(out, run.calibration)
+        refused = _botlab("umbmark", "--link", f"serial:{tmp_path / 'mbot_lcm'}", "--calibration",
+                          str(calibration_path), "--out", str(tmp_path / "x.toml"), "--side", "1", "--runs", "1")
+    result = run.as_dict()
     assert result["source"] == "measured" and result["emax_syst_after_m"] is None
     # the centroids are the tape's ends less the odometry's, and the odometry of
-    # a 1 m square ends within 2 cm of its start (13.7 mm in the square test)
+    # a 1 m square ends within 2 cm of its start (13.7 mm in the square test,
+    # each coordinate within 3.1 mm here)
     assert result["centroid_cw_before_m"] == pytest.approx([0.004, 0.010], abs=0.02)
     assert result["centroid_ccw_before_m"] == pytest.approx([0.003, -0.008], abs=0.02)
-    assert out.is_file()
-    refused = _botlab("umbmark", "--link", f"serial:{served_port}", "--calibration", str(calibration),
-                      "--out", str(tmp_path / "x.toml"), "--side", "1", "--runs", "1")
+    assert has_odometry_factors(load_calibration(out))  # the corrections written, as the CLI writes them
     assert refused.returncode == 2
     assert "needs the tape-measured end positions" in refused.stderr
     assert "connecting" not in refused.stderr  # refused before the link opened
 
 
-def test_the_maze_path_follower_drives_the_served_robot_to_the_goal(served_port):
-    """The follower steers by the host's odometry; the served board has no
-    walls (a real robot has its own), so only the robot's own metrics exist."""
-    result = _botlab("maze", "--link", f"serial:{served_port}", "--json")
-    data = json.loads(result.stdout)
-    assert data["completed"] is True and result.returncode == 0
+def test_the_maze_path_follower_drives_the_served_robot_to_the_goal(tmp_path):
+    """The follower steers by the host's odometry (run_maze on the link's
+    robot, as `botlab maze --link serial:P`); the served board has no walls
+    (a real robot has its own), so only the robot's own metrics exist."""
+    from botlab.experiments.maze.options import DEFAULT_TIMEOUT_S
+    from botlab.experiments.maze.run import run_maze
+    from botlab.experiments.maze.world import load_maze
+
+    with lockstep_link(tmp_path / "mbot_lcm") as (_, host):
+        result = run_maze(link_robot_factory(host, MBOT_105), MBOT_105, load_maze("botlab"), "pursuit", "slow",
+                          seed=1, timeout_s=DEFAULT_TIMEOUT_S)
+    data = result.as_dict()
+    assert data["completed"] is True
     assert data["collisions"] is None and data["final_position_error_m"] is None
-    assert 50.0 < data["time_s"] < 100.0  # about 71 s at the slow limits
+    assert 50.0 < data["time_s"] < 100.0  # about 71 s at the slow limits (71.1 s measured)
+
+
+def test_the_lockstep_link_waits_for_the_bytes_a_pty_hands_over_late(tmp_path):
+    """A pseudo-terminal hands bytes over asynchronously: with the machine
+    loaded, 0.75 % of the reads right after a write found the bytes not all
+    there (measured: 375 of 50,000).  In lockstep the board handles every
+    byte the host wrote before its pass, and the host reads every byte of
+    the pass, however late they come (here 0.2 s): else the pass runs without
+    the host's frames, and the host steps without the board's, by as much as
+    the machine's load delays them."""
+    import threading
+    from types import SimpleNamespace
+
+    from lockstep import WholePasses, pump_one_pass
+
+    from botlab.mbot import frame
+    from botlab.mbot.serve import serve_serial
+    from botlab.mbot.transport import open_serial
+
+    served = serve_serial(tmp_path / "mbot_lcm", "mbot-105", 1)
+    port = open_serial(str(tmp_path / "mbot_lcm"))
+    try:
+        sync = frame.encode("MBOT_TIMESYNC", {"utime": 1_000_000})
+        late = threading.Timer(0.2, os.write, (port.fd, sync))  # the host's TIMESYNC, delivered late
+        late.start()
+        pump_one_pass(served, SimpleNamespace(bytes_written=len(sync)))
+        late.join()
+        assert served.board.received["MBOT_TIMESYNC"] == 1
+        assert served.board.published["MBOT_ENCODERS"] >= 1  # the pass saw it: the board is up
+        extra = frame.encode("MBOT_TIMESYNC", {"utime": 2_000_000})  # any frame: the board's end writes it late
+        board_end = SimpleNamespace(bytes_written=served.transport.bytes_written + len(extra))
+        late = threading.Timer(0.2, os.write, (served.transport.fd, extra))
+        late.start()
+        messages = WholePasses(port, board_end).receive(0.0)
+        late.join()
+        channels = [channel for channel, _ in messages]
+        assert channels[-1] == "MBOT_TIMESYNC"  # the late frame, and every one the board published before it
+        assert len(channels) == 1 + served.board.published.total()
+    finally:
+        port.close()
+        served.close()

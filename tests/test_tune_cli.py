@@ -271,42 +271,37 @@ def test_unstable_gains_are_never_written(tmp_path, calibration_file, monkeypatc
 
 # ------------------------------------------------------------------ --link
 
-def test_identification_over_the_link_agrees_with_the_simulator(tmp_path, calibration_file):
-    """--link: the steps run on `botlab serve` (the simulator as an MBot board,
-    over a pseudo-terminal, its clock at 5x), the tune in the simulator on the
-    identified model.  The link's model agrees with the direct run's: gains
-    within 2 %, time constants within 15 %; its dead time is longer by the
-    board's pass (4.5 ms) and the host's sampling, within 2 ticks.  Not by the
-    link's latency, which grows with the machine's load: the step is timed from
-    the board's report of driving it (LinkRobot.duty_latency_s; measured
-    0.027-0.033 s at load 2-7, latencies 4-27 ms; the latency's independence
-    is tested deterministically in tests/test_mbot_link_losses.py)."""
-    import os
-    import signal
+def test_identification_over_the_link_agrees_with_the_simulator(tmp_path, calibration_file, mbot105):
+    """--link: the steps run on a served board (the simulator as an MBot
+    board, over a pseudo-terminal with the serial framing, in lockstep with
+    the host: tests/lockstep.py), the tune in the simulator on the identified
+    model, as `botlab tune --link serial:P` (tune with the link's robots,
+    on_link).  The link's model agrees with the direct run's: gains within
+    2 %, time constants within 15 %; its dead time is longer by the board's
+    pass (4.5 ms) and the host's sampling, within 2 ticks (0.04 s).  Not by
+    the link's latency: the step is timed from the board's report of driving
+    it (LinkRobot.duty_latency_s; paced by the wall clock, at load 2-7, the
+    latencies were 4-27 ms and the dead time 0.027-0.033 s; the latency's
+    independence is tested deterministically in tests/test_mbot_link_losses.py).
+    Measured in lockstep: gains within 0.12 %, time constants within 1.3 %,
+    dead times 0.025-0.032 s against 0.009-0.030 s (longer by 0.023 s at most)."""
+    from lockstep import lockstep_link
 
-    port = tmp_path / "mbot_lcm"
-    board = subprocess.Popen([sys.executable, "-m", "botlab.cli", "serve", "--robot", "mbot-105", "--serial-link",
-                              str(port), "--rate", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        line = board.stderr.readline()
-        assert line.strip() == f"serving mbot-105 on {port}", line
-        args = ("--robot", "mbot-105", "--loop", "wheel", "--calibration", str(calibration_file), "--json",
-                "--max-evaluations", "10")
-        link = run_cli(*args, "--link", f"serial:{port}", "--out", str(tmp_path / "link.toml"))
-        assert link.returncode == 0, link.stderr
-    finally:
-        board.send_signal(signal.SIGTERM)
-        board.communicate(timeout=30)
-    assert not os.path.lexists(port)
-    sim = run_cli(*args, "--out", str(tmp_path / "sim.toml"))
-    assert sim.returncode == 0, sim.stderr
-    a, b = json.loads(link.stdout)["fit"], json.loads(sim.stdout)["fit"]
+    from botlab.mbot.link import link_robot_factory
+
+    calibration = load_calibration(calibration_file)
+    options = dict(calibration=calibration, terrain="mat", seed=1, max_evaluations=10, workers=1)
+    with lockstep_link(tmp_path / "mbot_lcm") as (_, host):
+        link = tune(mbot105, "wheel", robot_factory=link_robot_factory(host, mbot105), on_link=True, **options)
+    sim = tune(mbot105, "wheel", robot_factory=sim_robot_factory(mbot105), **options)
+    a, b = link.as_dict()["fit"], sim.as_dict()["fit"]
     for wheel in ("left", "right"):
         for direction in ("forward", "reverse"):
             x, y = a[wheel][direction], b[wheel][direction]
             assert x["gain_m_s_per_duty"] == pytest.approx(y["gain_m_s_per_duty"], rel=0.02), (wheel, direction)
             assert x["tau_s"] == pytest.approx(y["tau_s"], rel=0.15), (wheel, direction)
             assert 0.0 <= x["dead_time_s"] <= y["dead_time_s"] + 0.04, (wheel, direction)
+    write_calibration(tmp_path / "link.toml", calibration.with_gains(link.gains))  # as the CLI writes them
     assert load_calibration(tmp_path / "link.toml").gains is not None
 
 
