@@ -14,6 +14,7 @@ import pytest
 from botlab.calibration.lines import DIRECTIONS
 import botlab.experiments.step.run as step_run
 from botlab.core.drive import preset_gains
+from botlab.core.gyro import GyroBiasConfig
 from botlab.experiments.calibrate.run import run_calibration
 from botlab.experiments.step.run import run_step
 from botlab.experiments.step.section import step_metrics_document
@@ -53,6 +54,15 @@ def gyro_hold_off(monkeypatch):
     monkeypatch.setattr(step_run, "firmware_config", config)
 
 
+@pytest.fixture
+def power_up_off(monkeypatch):
+    """The hold's gyro without gyro_bias.from_power_up: the bias learnt only
+    after the settle time, and the wheels' rate until the monitor trusts."""
+    def config(*args, **kwargs):
+        return replace(firmware_config(*args, **kwargs), gyro_bias=GyroBiasConfig(from_power_up=False))
+    monkeypatch.setattr(step_run, "firmware_config", config)
+
+
 def test_straight_drift_closed_form():
     # From (1, 2) facing +y (pi/2) to (0.9, 3) facing pi/2 + 0.1: the end is
     # 0.1 m to the start line's left (-x), and the heading changed by 0.1.
@@ -66,14 +76,14 @@ def test_straight_drift_closed_form():
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("speed_m_s, terrain", [(0.2, "mat"), (0.5, "mat"), (0.2, "sand"), (0.5, "sand")])
 def test_heading_hold_drives_a_metre_straight_on_mismatched_lines(robot, speed_m_s, terrain):
-    # Measured (tools/drive_straight_sweep.py --seeds 1 2 3, docs/core.md):
-    # at most 0.78 deg and 0.77 cm on the mat, 0.88 deg and 1.12 cm on sand
-    # (mbot-26 at 0.2 m/s: the gyro's bias, unlearnt in the step's 0.2 s lead,
-    # turns it by 0.57 deg in 5 s); the report's gains: 2.2-36.8 deg, 2-29 cm.
-    # Bounds: 0.9 deg and 0.9 cm on the mat (15 % above the worst), 1.0 deg
-    # and 1.25 cm on sand (12 %).
+    # Measured (tools/drive_straight_sweep.py --seeds 1 2 3, docs/core.md),
+    # with the gyro's bias learnt from power-up: at most 0.43 deg and 0.36 cm
+    # on the mat, 0.71 deg and 0.88 cm on sand (mbot-105 -5/+5 % at 0.5 m/s);
+    # the report's gains: 2.2-36.8 deg, 2-29 cm.  Bounds: 0.55 deg and 0.5 cm
+    # on the mat (28 % and 39 % above the worst), 0.85 deg and the issue's
+    # 1 cm on sand (20 %, 14 %).
     profile = ROBOTS[robot]()
-    heading_bound, cross_bound = (0.9, 0.009) if terrain == "mat" else (1.0, 0.0125)
+    heading_bound, cross_bound = (0.55, 0.005) if terrain == "mat" else (0.85, 0.010)
     for seed in SEEDS:
         drift = _straight(profile, speed_m_s, terrain, seed, preset_gains("heading-hold")).drift
         assert abs(math.degrees(drift.heading_change_rad)) <= heading_bound, (seed, drift)
@@ -81,7 +91,7 @@ def test_heading_hold_drives_a_metre_straight_on_mismatched_lines(robot, speed_m
 
 
 def test_calibrated_mbot105_is_no_worse():
-    # A mat calibration (botlab calibrate's procedure, seed 1): -0.65 .. -0.52 deg
+    # A mat calibration (botlab calibrate's procedure, seed 1): -0.68 .. +0.21 deg
     # measured at 0.2 m/s on the mat (the report's gains: -0.76 .. -0.58);
     # bound: the issue's 0.7 deg.
     profile = load_profile("mbot-105")
@@ -104,7 +114,7 @@ def test_without_the_gyro_mbot26_turns_with_its_odometry(gyro_hold_off, speed_m_
 
 def test_without_turn_priority_the_saturated_step_on_sand_drifts():
     # mbot-105 -5/+5 % at 0.5 m/s on sand, where both duties reach 1 in the
-    # rise: 1.46 cm of cross-track at worst without turn priority, 0.99 cm
+    # rise: 1.57 cm of cross-track at worst without turn priority, 0.88 cm
     # with it (measured, seeds 1-3).  Bound between them: 1.2 cm.
     gains = preset_gains("heading-hold")
     off = replace(gains, heading=replace(gains.heading, turn_priority=False))
@@ -112,6 +122,40 @@ def test_without_turn_priority_the_saturated_step_on_sand_drifts():
     worst = {name: max(abs(_straight(profile, 0.5, "sand", seed, g).drift.cross_track_m) for seed in SEEDS)
              for name, g in (("on", gains), ("off", off))}
     assert worst["on"] <= 0.012 < worst["off"], worst
+
+
+def test_without_learning_from_power_up_the_gyros_bias_turns_mbot26(power_up_off):
+    # mbot-26's own lines at 0.2 m/s on sand, the step 0.2 s after power-up:
+    # without from_power_up the bias (0.002 rad/s) is never learnt and the
+    # first ticks hold on the wheels' rate, -0.88 .. -0.56 deg and
+    # -1.12 .. -0.52 cm measured; with it -0.42 .. -0.13 deg, -0.57 .. -0.23 cm
+    # (seeds 1-3).  Bound between them: the issue's 1 cm.
+    profile = load_profile("mbot-26")
+    results = [_straight(profile, 0.2, "sand", seed, preset_gains("heading-hold")) for seed in SEEDS]
+    assert max(abs(r.drift.cross_track_m) for r in results) > 0.010, [r.drift for r in results]
+    c = results[0].telemetry.columns
+    first_trusted = next(k for k, t in enumerate(c["imu_trusted"]) if t)
+    assert c["gyro_bias_rad_s"][first_trusted] == 0.0  # nothing learnt before the step
+
+
+def test_from_power_up_the_hold_ignores_the_wheels_spin_up_on_sand():
+    # mbot-105 -5/+5 % at 0.5 m/s on sand: the wheels spin in the sand in the
+    # first ticks (slip), and a hold on their rate before the monitor trusts
+    # the gyro took a -0.9 deg phantom turn that the robot then made for real
+    # (0.65 deg, 0.99 cm at worst without from_power_up; 0.71 deg / 0.88 cm
+    # with it).  And the bias the telemetry shows on the first trusted tick:
+    # the mean of the ~10 still samples since power-up, the profile's 0.002
+    # rad/s within 3 sigma of such a mean (per sample: noise 1.2e-4 * sqrt(100
+    # Hz) = 1.2e-3 and the 1.065e-3 rad/s quantisation step / sqrt(12), 1.25e-3
+    # rad/s in all; over 9 samples 4.2e-4, 3 sigma 1.25e-3; measured 0.00213,
+    # 0.00189, 0.00095).
+    profile = ROBOTS["mbot-105 -5/+5 %"]()
+    for seed in SEEDS:
+        result = _straight(profile, 0.5, "sand", seed, preset_gains("heading-hold"))
+        c = result.telemetry.columns
+        first_trusted = next(k for k, t in enumerate(c["imu_trusted"]) if t)
+        assert abs(c["gyro_bias_rad_s"][first_trusted] - 0.002) <= 1.25e-3, (seed, c["gyro_bias_rad_s"][first_trusted])
+        assert abs(result.drift.cross_track_m) <= 0.010, (seed, result.drift)
 
 
 def test_without_the_heading_hold_the_same_robot_curves():
@@ -128,7 +172,7 @@ def test_without_the_heading_hold_the_same_robot_curves():
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_heading_hold_keeps_the_frame_step_within_the_reports_figures(seed):
-    # 0.5 m/s on mbot-105: settling 0.209-0.217 s, overshoot 1.55-1.98 %
+    # 0.5 m/s on mbot-105: settling 0.211-0.217 s, overshoot 1.16-1.82 %
     # measured (seeds 1-3); the report's figures: settling <= 0.3 s,
     # overshoot <= 5 %.
     profile = load_profile("mbot-105")

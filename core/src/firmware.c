@@ -164,6 +164,16 @@ static botlab_status_t first_error(botlab_status_t current, botlab_status_t next
     return current != BOTLAB_OK ? current : next;
 }
 
+/* From power-up until the monitor first trusts the IMU (gyro_bias
+ * from_power_up): a good sample while RECOVERING, no fault ever. */
+static bool power_up_gyro(const botlab_firmware_t *fw, const botlab_firmware_input_t *in)
+{
+    return fw->cfg.gyro_bias.from_power_up && in->gyro_new_sample &&
+           botlab_imu_health_state(&fw->imu_health) == BOTLAB_IMU_RECOVERING &&
+           fw->imu_health.fault_count == 0u && botlab_imu_health_good(&fw->imu_health) &&
+           botlab_gyro_bias_samples(&fw->gyro_bias) == 0u;
+}
+
 /* Moves the pose by this tick's distance and heading increment, fusing the
  * gyro when configured (order of firmware.h). */
 static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware_input_t *in,
@@ -189,8 +199,10 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
         }
         out->imu_state = botlab_imu_health_step(&fw->imu_health, in->gyro_new_sample, in->gyro_z_rad_s, dt_s);
         out->imu_trusted = botlab_imu_health_trusted(&fw->imu_health);
-        bias = botlab_gyro_bias_step(&fw->gyro_bias, in->gyro_z_rad_s,
-                                     out->imu_trusted && in->gyro_new_sample, still);
+        bias = botlab_gyro_bias_step_power_up(&fw->gyro_bias, in->gyro_z_rad_s,
+                                              out->imu_trusted && in->gyro_new_sample,
+                                              in->gyro_new_sample && botlab_imu_health_good(&fw->imu_health),
+                                              botlab_imu_state_is_fault(out->imu_state), still);
         out->gyro_bias_rad_s = bias;
         /* An untrusted or non-finite reading still yields an increment here;
          * gyrodometry refuses it (and never lets NaN through). */
@@ -198,6 +210,10 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
         if (fw->cfg.heading_hold_gyro && out->imu_trusted) {
             /* Non-finite is the drive's rule: the wheels' rate then. */
             out->hold_yaw_rate_rad_s = in->gyro_z_rad_s - bias;
+        } else if (fw->cfg.heading_hold_gyro && power_up_gyro(fw, in)) {
+            /* Not yet trusted, never faulted since power-up (firmware.h): the
+             * wheels' rate of a first spin-up on sand is no turn at all. */
+            out->hold_yaw_rate_rad_s = in->gyro_z_rad_s - botlab_gyro_bias_provisional(&fw->gyro_bias);
         }
     }
     if (gyro_fusion(fw)) {

@@ -56,6 +56,9 @@ void botlab_gyro_bias_reset(botlab_gyro_bias_t *b)
     b->still_ticks = 0u;
     b->samples = 0u;
     b->bias_rad_s = 0.0f;
+    b->moved = false;
+    b->held = 0u;
+    b->held_mean_rad_s = 0.0f;
 }
 
 float botlab_gyro_bias_step(botlab_gyro_bias_t *b, float gyro_z_rad_s, bool sample_trusted,
@@ -80,6 +83,68 @@ float botlab_gyro_bias_step(botlab_gyro_bias_t *b, float gyro_z_rad_s, bool samp
     if (a < b->alpha) a = b->alpha;
     b->bias_rad_s += a * (gyro_z_rad_s - b->bias_rad_s);
     return b->bias_rad_s;
+}
+
+/* One update of weight max(m / (n + m), alpha) towards the mean of m
+ * samples (m = 1: the single-sample rule of gyro_bias.h). */
+static void take(botlab_gyro_bias_t *b, float mean_rad_s, uint32_t m)
+{
+    const uint32_t before = b->samples;
+    float a;
+    b->samples = (before <= UINT32_MAX - m) ? before + m : UINT32_MAX;
+    a = (b->samples <= b->mean_samples) ? (float)m / (float)b->samples : b->alpha;
+    if (a < b->alpha) a = b->alpha;
+    b->bias_rad_s += a * (mean_rad_s - b->bias_rad_s);
+}
+
+float botlab_gyro_bias_step_power_up(botlab_gyro_bias_t *b, float gyro_z_rad_s, bool sample_trusted,
+                                     bool sample_good, bool imu_fault, bool wheels_still)
+{
+    /* NaN fails the comparison: never held, never taken. */
+    const bool plausible = fabsf(gyro_z_rad_s) <= (b != NULL ? b->cfg.max_abs_rate_rad_s : 0.0f);
+    if (b == NULL) return 0.0f;
+    if (!b->cfg.from_power_up) {
+        return botlab_gyro_bias_step(b, gyro_z_rad_s, sample_trusted, wheels_still);
+    }
+    if (!wheels_still) b->moved = true;
+    if (imu_fault) {
+        b->held = 0u; /* the monitor condemned what it had not yet trusted */
+        b->held_mean_rad_s = 0.0f;
+    }
+    if (!b->moved && sample_good && !sample_trusted && plausible) {
+        if (b->held < UINT32_MAX) b->held++;
+        b->held_mean_rad_s += (gyro_z_rad_s - b->held_mean_rad_s) / (float)b->held;
+        if (b->still_ticks < UINT32_MAX) b->still_ticks++;
+        return b->bias_rad_s;
+    }
+    if (sample_trusted && b->held > 0u) {
+        /* Still samples from before the first wheel turn: commit them now. */
+        take(b, b->held_mean_rad_s, b->held);
+        b->held = 0u;
+        b->held_mean_rad_s = 0.0f;
+    }
+    if (!b->moved) {
+        /* Still since power-up: nothing to settle. */
+        if (b->still_ticks < UINT32_MAX) b->still_ticks++;
+        if (sample_trusted && plausible) take(b, gyro_z_rad_s, 1u);
+        return b->bias_rad_s;
+    }
+    return botlab_gyro_bias_step(b, gyro_z_rad_s, sample_trusted, wheels_still);
+}
+
+float botlab_gyro_bias_provisional(const botlab_gyro_bias_t *b)
+{
+    botlab_gyro_bias_t copy;
+    if (b == NULL) return 0.0f;
+    if (b->held == 0u) return b->bias_rad_s;
+    copy = *b;
+    take(&copy, copy.held_mean_rad_s, copy.held);
+    return copy.bias_rad_s;
+}
+
+uint32_t botlab_gyro_bias_held(const botlab_gyro_bias_t *b)
+{
+    return (b != NULL) ? b->held : 0u;
 }
 
 float botlab_gyro_bias_estimate(const botlab_gyro_bias_t *b)

@@ -48,6 +48,7 @@ void botlab_imu_health_reset(botlab_imu_health_t *mon)
     mon->since_sample_s = 0.0f;
     mon->fault_count = 0u;
     mon->provisional = false;
+    mon->good = false;
 }
 
 bool botlab_imu_state_is_fault(botlab_imu_state_t state)
@@ -104,6 +105,7 @@ static void judge_sample(botlab_imu_health_t *mon, float gyro_z_rad_s)
     mon->have_previous = true;
     mon->previous_bits = bits;
     mon->identical_count = 1u;
+    mon->good = true;
     if (mon->state != BOTLAB_IMU_OK) {
         if (mon->state != BOTLAB_IMU_RECOVERING) {
             mon->state = BOTLAB_IMU_RECOVERING;
@@ -137,6 +139,7 @@ botlab_imu_state_t botlab_imu_health_step(botlab_imu_health_t *mon, bool new_sam
     before = mon->state;
     mon->trusted = false;
     mon->provisional = false;
+    mon->good = false;
     if (new_sample) {
         judge_sample(mon, gyro_z_rad_s);
     } else {
@@ -159,6 +162,11 @@ bool botlab_imu_health_trusted(const botlab_imu_health_t *mon)
 bool botlab_imu_health_provisional(const botlab_imu_health_t *mon)
 {
     return (mon != NULL) && mon->provisional;
+}
+
+bool botlab_imu_health_good(const botlab_imu_health_t *mon)
+{
+    return (mon != NULL) && mon->good;
 }
 
 const char *botlab_imu_state_name(botlab_imu_state_t state)

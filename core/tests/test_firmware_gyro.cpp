@@ -250,4 +250,55 @@ TEST(FirmwareHoldGyroConfig, GyroConfigsAreCheckedForTheHoldToo)
     EXPECT_EQ(r.path, "gyro_bias.time_constant_s");
 }
 
+
+// From power-up (gyro_bias.from_power_up, firmware.h): a step commanded
+// before the monitor trusts the IMU holds on the gyro, less the bias of the
+// samples held since power-up, not on the wheels' rate.
+TEST(FirmwareHoldGyroPowerUp, BeforeTheMonitorTrustsTheHoldTakesTheProvisionalGyro)
+{
+    for (const bool from_power_up : {true, false}) {
+        botlab_firmware_config_t c = gyro_config();
+        c.heading_source = BOTLAB_HEADING_ODOMETRY;
+        c.heading_hold_gyro = true;
+        c.gyro_bias.from_power_up = from_power_up;
+        c.drive.gains = botlab_drive_preset_gains(BOTLAB_GAINS_HEADING_HOLD);
+        botlab_firmware_t fw{};
+        ASSERT_EQ(botlab_firmware_init(&fw, &c), BOTLAB_OK);
+        uint32_t left = 1000u, right = 1000u;
+        int tick = 0;
+        auto step = [&](int dl, int dr, float gyro_z) {
+            left += (uint32_t)dl;
+            right += (uint32_t)dr;
+            const float dither = (tick++ % 2 == 0) ? 1e-6f : -1e-6f;
+            botlab_firmware_input_t in{left, right, kDt, true, gyro_z + dither};
+            botlab_firmware_output_t out{};
+            EXPECT_EQ(botlab_firmware_step(&fw, &in, &out), BOTLAB_OK);
+            return out;
+        };
+        // Four still ticks of a gyro reading its bias 0.002 rad/s (recover_count 10: not trusted).
+        for (int k = 0; k < 4; ++k) {
+            (void)step(0, 0, 0.002f);
+        }
+        botlab_drive_command_t cmd{};
+        cmd.mode = BOTLAB_DRIVE_FRAME_ADVANCED;
+        cmd.kind = BOTLAB_SETPOINT_BODY;
+        cmd.vx_m_s = 0.3f;
+        ASSERT_EQ(botlab_firmware_command(&fw, &cmd), BOTLAB_OK);
+        // The wheels spin up unequally (a turn by their counts) while the gyro sees none.
+        const botlab_firmware_output_t out = step(1, 4, 0.002f);
+        ASSERT_FALSE(out.imu_trusted);
+        if (from_power_up) {
+            EXPECT_EQ(botlab_gyro_bias_held(&fw.gyro_bias), 4u);
+            EXPECT_TRUE(out.drive.heading_from_gyro);
+            EXPECT_NEAR(out.hold_yaw_rate_rad_s, 0.0f, 2e-6f);  // 0.002 - the held mean 0.002
+            EXPECT_NEAR(out.drive.heading_error_rad, 0.0f, 1e-7f);
+        } else {
+            EXPECT_TRUE(std::isnan(out.hold_yaw_rate_rad_s));
+            EXPECT_FALSE(out.drive.heading_from_gyro);
+            // the wheels' phantom turn: (4 - 1) a / b rad/s for one tick
+            EXPECT_NEAR(out.drive.heading_error_rad, -3.0 * kArc / 0.15, 1e-6);
+        }
+    }
+}
+
 }  // namespace

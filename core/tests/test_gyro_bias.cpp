@@ -291,3 +291,94 @@ TEST(GyroBiasConfig, InitLeavesStateUntouchedOnError)
     EXPECT_EQ(botlab_gyro_bias_init(&b, &cfg), BOTLAB_ERR_GAIN);
     EXPECT_EQ(std::memcmp(&before, &b, sizeof b), 0);
 }
+
+// From power-up (from_power_up, gyro_bias.h): good samples the monitor does
+// not trust yet are held while the robot has not moved, and the first
+// trusted sample commits them as their running mean.
+namespace {
+
+botlab_gyro_bias_t make_power_up(float settle_time_s = 0.2f)
+{
+    botlab_gyro_bias_config_t cfg = test_config(settle_time_s);
+    cfg.from_power_up = true;
+    return make(cfg);
+}
+
+} // namespace
+
+TEST(GyroBiasPowerUp, HeldSamplesCommitOnTheFirstTrustedOneEvenWhileMoving)
+{
+    botlab_gyro_bias_t b = make_power_up();
+    // Five good, untrusted, still samples: 0.002 + noise(0..4), mean 0.002 + 0.4e-3.
+    for (int k = 0; k < 5; ++k) {
+        EXPECT_EQ(botlab_gyro_bias_step_power_up(&b, 0.002f + noise(k), false, true, false, true), 0.0f);
+    }
+    EXPECT_EQ(botlab_gyro_bias_held(&b), 5u);
+    EXPECT_EQ(botlab_gyro_bias_samples(&b), 0u);
+    EXPECT_NEAR(botlab_gyro_bias_provisional(&b), 0.0024, 1e-7);
+    // The wheels turn: nothing more is held (a turning robot's rate is no bias) ...
+    (void)botlab_gyro_bias_step_power_up(&b, 0.05f, false, true, false, false);
+    EXPECT_EQ(botlab_gyro_bias_held(&b), 5u);
+    // ... and the first trusted sample, while moving, commits the five only.
+    EXPECT_NEAR(botlab_gyro_bias_step_power_up(&b, 0.05f, true, true, false, false), 0.0024, 1e-7);
+    EXPECT_EQ(botlab_gyro_bias_samples(&b), 5u);
+    EXPECT_EQ(botlab_gyro_bias_held(&b), 0u);
+}
+
+TEST(GyroBiasPowerUp, NoSettleTimeUntilTheWheelsFirstTurn)
+{
+    // settle 0.2 s = 10 ticks: without from_power_up the first 10 still ticks
+    // take nothing; from power-up every trusted still tick counts.
+    botlab_gyro_bias_t plain = make(test_config(0.2f));
+    botlab_gyro_bias_t up = make_power_up(0.2f);
+    double sum = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        (void)botlab_gyro_bias_step_power_up(&plain, 0.002f + noise(k), true, true, false, true);
+        (void)botlab_gyro_bias_step_power_up(&up, 0.002f + noise(k), true, true, false, true);
+        sum += 0.002 + noise(k);
+    }
+    EXPECT_EQ(botlab_gyro_bias_samples(&plain), 0u);
+    EXPECT_EQ(botlab_gyro_bias_samples(&up), 4u);
+    EXPECT_NEAR(botlab_gyro_bias_estimate(&up), sum / 4.0, 1e-7);
+    // Once moved, the settle rule is back: 10 still ticks before a sample.
+    (void)botlab_gyro_bias_step_power_up(&up, 0.0f, true, true, false, false);
+    for (int k = 0; k < 10; ++k) {
+        (void)botlab_gyro_bias_step_power_up(&up, 0.01f, true, true, false, true);
+    }
+    EXPECT_EQ(botlab_gyro_bias_samples(&up), 4u);
+    (void)botlab_gyro_bias_step_power_up(&up, 0.01f, true, true, false, true);
+    EXPECT_EQ(botlab_gyro_bias_samples(&up), 5u);
+}
+
+TEST(GyroBiasPowerUp, AFaultDropsTheHeldSamples)
+{
+    botlab_gyro_bias_t b = make_power_up();
+    for (int k = 0; k < 5; ++k) {
+        (void)botlab_gyro_bias_step_power_up(&b, 0.002f, false, true, false, true);
+    }
+    (void)botlab_gyro_bias_step_power_up(&b, kNaN, false, false, true, true);
+    EXPECT_EQ(botlab_gyro_bias_held(&b), 0u);
+    (void)botlab_gyro_bias_step_power_up(&b, 0.05f, false, true, false, false);
+    EXPECT_EQ(botlab_gyro_bias_step_power_up(&b, 0.05f, true, true, false, false), 0.0f);
+    EXPECT_EQ(botlab_gyro_bias_samples(&b), 0u);
+    // An implausible rate (a hand turn) or NaN is never held either.
+    botlab_gyro_bias_t c = make_power_up();
+    (void)botlab_gyro_bias_step_power_up(&c, 0.5f, false, true, false, true);
+    (void)botlab_gyro_bias_step_power_up(&c, kNaN, false, true, false, true);
+    EXPECT_EQ(botlab_gyro_bias_held(&c), 0u);
+}
+
+TEST(GyroBiasPowerUp, OffIsThePlainStep)
+{
+    botlab_gyro_bias_t a = make(test_config(0.2f));
+    botlab_gyro_bias_t b = make(test_config(0.2f));
+    for (int k = 0; k < 30; ++k) {
+        const bool still = (k % 7) != 3;
+        const float z = 0.002f + noise(k);
+        EXPECT_EQ(botlab_gyro_bias_step_power_up(&a, z, k > 5, true, false, still),
+                  botlab_gyro_bias_step(&b, z, k > 5, still)) << k;
+    }
+    EXPECT_EQ(botlab_gyro_bias_held(&a), 0u);
+    EXPECT_EQ(botlab_gyro_bias_step_power_up(nullptr, 0.0f, true, true, false, true), 0.0f);
+    EXPECT_EQ(botlab_gyro_bias_provisional(nullptr), 0.0f);
+}

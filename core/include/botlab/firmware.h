@@ -4,7 +4,8 @@
  *                 ->  odometry increments (arcs -> dd, dtheta_odo)
  *                 ->  [heading_source GYRODOMETRY]
  *                       IMU health (is the gyro alive?)
- *                       gyro bias (learnt while both wheels are still)
+ *                       gyro bias (learnt while both wheels are still;
+ *                       from power-up: gyro_bias.h)
  *                       dtheta_gyro = (gyro_z - bias) * measured_dt
  *                       gyrodometry (Algorithm 1 on the increments; a tick the
  *                       monitor cannot judge yet is held aside: imu_health.h)
@@ -20,7 +21,14 @@
  * gyro bias run (with either heading source) and the drive step is given
  *     yaw_rate = gyro_z - bias    while the monitor trusts the IMU,
  *     NaN (none: the wheels' rate) otherwise,
- * for its heading hold (drive.h, "Heading hold"); the pose's heading is
+ * for its heading hold (drive.h, "Heading hold"), and with
+ * gyro_bias.from_power_up, until the monitor first trusts the IMU,
+ *     yaw_rate = gyro_z - provisional bias   (botlab_gyro_bias_provisional)
+ * on a tick whose sample is good while the monitor is RECOVERING with no
+ * fault since power-up and no sample yet committed: a step commanded
+ * before the monitor trusts (0.2 s after power-up in the lab) would else
+ * hold the wheels' rate of a first spin-up, which on sand is no turn at
+ * all (docs/core.md, "From power-up"); the pose's heading is
  * still the heading source's.  Why: the odometry's heading is only as good
  * as its wheel radii, and holding it turns a robot whose radii are not the
  * nominal ones (mbot-26: 0.48 %, 1.8 deg per metre; docs/core.md).  The gyro

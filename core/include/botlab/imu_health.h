@@ -107,6 +107,7 @@ typedef struct {
     botlab_imu_state_t state;
     bool trusted;
     bool provisional;       /* see above */
+    bool good;              /* this tick's new sample was judged good (trusted or not yet) */
     bool changed;
     bool started;           /* a sample arrived since init/reset */
     bool have_previous;     /* previous_bits holds a valid sample */
@@ -134,6 +135,11 @@ botlab_imu_state_t botlab_imu_health_state(const botlab_imu_health_t *mon);
 /* May this tick's gyro sample be used?  false for a NULL mon. */
 bool botlab_imu_health_trusted(const botlab_imu_health_t *mon);
 bool botlab_imu_health_provisional(const botlab_imu_health_t *mon);
+/* Was this tick's new sample good (finite, in range, not a repeat), whether
+ * or not the state trusts it yet (RECOVERING counts it)?  The bias
+ * estimator holds such samples from power-up until the monitor trusts the
+ * IMU (gyro_bias.h, from_power_up).  false for a NULL mon. */
+bool botlab_imu_health_good(const botlab_imu_health_t *mon);
 /* true for NOT_STARTED, STALE, FROZEN, OUT_OF_RANGE, NONFINITE. */
 bool botlab_imu_state_is_fault(botlab_imu_state_t state);
 /* Stable name ("ok", "starting", "not_started", "stale", "frozen",

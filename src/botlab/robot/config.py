@@ -12,7 +12,7 @@ from botlab.calibration.store import Calibration, Polarity
 from botlab.core import params
 from botlab.core.drive import DriveConfig, DriveGains, preset_gains
 from botlab.core.firmware import FirmwareConfig
-from botlab.core.gyro import GyrodometryConfig
+from botlab.core.gyro import GyroBiasConfig, GyrodometryConfig
 from botlab.core.odometry import EncoderConfig, OdometryConfig
 from botlab.robot.description import CONTROL, RobotProfile
 
@@ -82,7 +82,13 @@ def firmware_config(profile: RobotProfile, calibration: Calibration | None = Non
     # Every MBot has its IMU: a heading hold takes the gyro's yaw rate while
     # the monitor trusts it (firmware.h).  Without a hold the rate is unused,
     # and the gyro stays off as on the MBot firmware (the report's presets).
-    settings["heading_hold_gyro"] = drive.gains.heading.kp > 0.0 and drive.gains.heading.error_limit_rad > 0.0
+    hold_gyro = drive.gains.heading.kp > 0.0 and drive.gains.heading.error_limit_rad > 0.0
+    settings["heading_hold_gyro"] = hold_gyro
+    # The hold's gyro learns its bias from power-up, as a stock MBot
+    # calibrates its gyro at boot (gyro_bias.h, from_power_up): a step
+    # commanded before the monitor trusts the IMU otherwise holds a heading
+    # that turns at the bias.  Without a hold the estimator is as it was.
+    gyro_bias = GyroBiasConfig(from_power_up=hold_gyro)
     if heading_source:
         settings["heading_source"] = heading_source
     return FirmwareConfig(
@@ -93,6 +99,7 @@ def firmware_config(profile: RobotProfile, calibration: Calibration | None = Non
         drive=drive,
         left_motor_polarity=polarity.left_motor if polarity else g.left_motor_polarity,
         right_motor_polarity=polarity.right_motor if polarity else g.right_motor_polarity,
+        gyro_bias=gyro_bias,
         gyrodometry=GyrodometryConfig(threshold_per_step_rad=0.0, use_health=gyro_use_health,
                                       **control_settings(profile, _core.GyrodometryConfigC)),
     )
