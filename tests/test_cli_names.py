@@ -70,7 +70,7 @@ def test_one_spelling_everywhere():
     # what botlab lists, the profile holds and the CLI takes: words joined by '-'
     for names in (DRIVE_MODES, GAINS_PRESETS, ODOMETRY_INTEGRATORS, IMU_FAULTS, TERRAINS, tuple(CONTROLLER_NAMES)):
         assert all("_" not in n for n in names), names
-    assert load_profile("mbot-105").control.gains_preset == "frame-advanced"
+    assert load_profile("mbot-105").control.gains_preset == "heading-hold"
     assert "frame-advanced" in DRIVE_MODES and "exact-arc" in ODOMETRY_INTEGRATORS and "never-starts" in IMU_FAULTS
 
 
@@ -84,7 +84,7 @@ def test_sim_and_step_take_the_same_spelling_and_the_alias(spelling, capsys):
 
 def test_a_profile_written_with_underscores_still_loads(tmp_path):
     body = pathlib.Path(load_profile("mbot-105").path).read_text()
-    body = body.replace('gains_preset = "frame-advanced"', 'gains_preset = "frame_advanced"')
+    body = body.replace('gains_preset = "heading-hold"', 'gains_preset = "frame_advanced"')
     body = body.replace('odometry_integrator = "midpoint"', 'odometry_integrator = "exact_arc"')
     path = tmp_path / "old-spelling.toml"
     path.write_text(body)

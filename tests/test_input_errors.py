@@ -150,7 +150,7 @@ def test_a_binary_file_is_refused_naming_the_file_and_line(loader, suffix, tmp_p
 @pytest.mark.parametrize("old, new, key, reason", [
     ("gear_ratio = 78.0", "gear_ratio = 1e308", "geometry.gear_ratio", "must be <= 1000, got 1e+308"),
     ("control_rate_hz = 50.0", "control_rate_hz = 1e-6", "control_rate_hz",
-     "must be > 40 Hz, twice the 20 Hz derivative-filter cutoff of gains_preset frame-advanced"),
+     "must be > 40 Hz, twice the 20 Hz derivative-filter cutoff of gains_preset heading-hold"),
     ("encoder_resolution = 20 ", "encoder_resolution = 2000000000 ", "geometry.encoder_resolution",
      "must be <= 20000"),
     ("wheel_radius_m = 0.042", "wheel_radius_m = 1e30", "geometry.wheel_radius_m", "must be <= 0.25"),

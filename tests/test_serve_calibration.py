@@ -109,3 +109,22 @@ def test_serve_says_which_calibration_on_stderr_and_in_json(tmp_path):
     done = subprocess.run([sys.executable, "-m", "botlab.cli", "serve", "--lcm", "memq://", "--calibration",
                            str(missing)], capture_output=True, text=True, timeout=60)
     assert done.returncode != 0 and str(missing) in done.stderr
+
+
+@pytest.mark.parametrize("robot", ["mbot-105", "mbot-26"])
+def test_with_the_default_preset_the_board_drives_straight_calibrated_or_not(robot):
+    """The profiles' default preset (heading-hold: the hold on the gyro,
+    learnt from power-up) on the board's own VEL_CMD loop, the MBot API's
+    drive(0.2, 0, 0) for 2 s: measured over seeds 1-3, self-calibrated
+    -0.13 .. +0.93 deg (mbot-105), -0.85 .. +0.22 deg (mbot-26); uncalibrated
+    -0.30 .. +0.18 and -0.62 .. -0.12 deg (the report's gains: up to 12.5
+    deg).  Bound: issue 20's 2 deg (twice the worst)."""
+    profile = load_profile(robot)
+    assert profile.control.gains_preset == "heading-hold"
+    for seed in SEEDS:
+        calibration, info = board_calibration(_args(robot=robot, seed=seed), profile)
+        assert info["source"] == "self"
+        for lines, cal in (("self-calibrated", calibration), ("uncalibrated", None)):
+            heading_deg, distance_m = _drive_straight(profile, seed, cal)
+            assert abs(heading_deg) < 2.0, (robot, seed, lines, heading_deg)
+            assert 0.37 < distance_m < 0.41, (robot, seed, lines, distance_m)

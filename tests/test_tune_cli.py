@@ -51,7 +51,11 @@ def mbot105():
 
 @pytest.fixture(scope="module")
 def tuned(mbot105):
-    return tune(mbot105, "wheel", max_evaluations=40)
+    # from the report's gains (the profiles' default is heading-hold since issue 20)
+    import dataclasses
+
+    report = dataclasses.replace(mbot105, control=dataclasses.replace(mbot105.control, gains_preset="frame-advanced"))
+    return tune(report, "wheel", max_evaluations=40)
 
 
 @pytest.fixture(scope="module")

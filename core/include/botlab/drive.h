@@ -262,7 +262,7 @@ typedef struct {
     V(BOTLAB_GAINS_, WHEEL_PID, 0, "report table 1") \
     V(BOTLAB_GAINS_, FRAME_SIMPLE, 1, "report table 3") \
     V(BOTLAB_GAINS_, FRAME_ADVANCED, 2, "report table 4, with integral saturation") \
-    V(BOTLAB_GAINS_, HEADING_HOLD, 3, "table 4 with faster wheel integrals and the heading hold (not yet the default)")
+    V(BOTLAB_GAINS_, HEADING_HOLD, 3, "table 4 with faster wheel integrals and the heading hold (the profiles' default: docs/core.md)")
 typedef enum {
     BOTLAB_GAINS_PRESET_VALUES(BOTLAB_DECLARE_ENUM_VALUE)
     BOTLAB_GAINS_PRESET_COUNT
