@@ -191,3 +191,59 @@ def test_step_document_carries_the_drift():
     turn = run_step(sim_robot_factory(profile), profile, "frame-advanced", wz_rad_s=1.0, duration_s=1.0)
     doc = step_metrics_document(turn)
     assert doc["heading_change_deg"] is None and doc["cross_track_m"] is None
+
+
+PASS_S = 1.0 / 220.0  # one main-loop pass of the served board (tests/test_mbot_end_to_end.py)
+
+
+def _straight_over_the_link(monkeypatch, profile, speed_m_s, seed):
+    """The same step with the host's firmware over the link, host and board in
+    lockstep on memq:// (as tests/test_mbot_end_to_end.py's lockstep step);
+    the true heading change over the step's leg from the served board's truth
+    at each of the host's control ticks (a link robot has no truth)."""
+    import lcm
+
+    from botlab.mbot import serve
+    from botlab.mbot.link import Link, LinkRobot, link_robot_factory
+    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+
+    lc = lcm.LCM("memq://")
+    served = serve(lc, robot=profile.name, seed=seed)
+    truth: list[float] = []
+    plain_step = LinkRobot._step
+
+    def recording_step(self):
+        row = plain_step(self)
+        truth.append(served.board.truth["heading_unwrapped_rad"])
+        return row
+
+    monkeypatch.setattr(LinkRobot, "_step", recording_step)
+    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
+                pump=lambda: served.advance(PASS_S), encoder_timeout_s=5.0)  # the pump paces the board
+    try:
+        host.wait_for_board(3.0, "no board")
+        result = run_step(link_robot_factory(host, profile), profile, "frame-advanced", vx_m_s=speed_m_s,
+                          duration_s=1.0 / speed_m_s, seed=seed, gains=preset_gains("heading-hold"))
+    finally:
+        host.close()
+        served.close()
+    leg = [k for k, v in enumerate(result.telemetry.columns["v_target_m_s"]) if v > 0.0]
+    # from the tick before the command, as run_step's drift on the direct run
+    return truth[leg[-1]] - truth[max(leg[0] - 1, 0)], result
+
+
+@pytest.mark.parametrize("robot", ["mbot-105", "mbot-26"])
+@pytest.mark.parametrize("speed_m_s", [0.2, 0.5])
+def test_over_the_link_the_host_holds_the_heading_as_the_direct_run(monkeypatch, robot, speed_m_s):
+    # Issue 20, item 4: the host's firmware over the link takes the gyro rate
+    # from MBOT_IMU (LinkRobot) into the same hold as the board's.  Measured
+    # (seeds 1-3, mat): -0.44 .. +0.16 deg over the link (mbot-105 -0.44 ..
+    # -0.23 at 0.2 m/s, -0.06 .. +0.16 at 0.5; mbot-26 -0.09 .. +0.04), the
+    # direct run -0.36 .. +0.08; without the gyro on the host (heading_hold_gyro
+    # off) mbot-26 turns -1.79 .. -1.55 deg over the link, with the report's
+    # gains +19.9 deg.  Bound: the direct run's, 0.55 deg on the mat
+    # (test_heading_hold_drives_a_metre_straight_on_mismatched_lines).
+    profile = load_profile(robot)
+    for seed in SEEDS:
+        heading_rad, result = _straight_over_the_link(monkeypatch, profile, speed_m_s, seed)
+        assert abs(math.degrees(heading_rad)) <= 0.55, (robot, speed_m_s, seed, math.degrees(heading_rad))
