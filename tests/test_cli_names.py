@@ -54,7 +54,7 @@ def _help(command: str, capsys) -> str:
 @pytest.mark.parametrize("command, flag, values", [
     ("sim", "--mode", [m for m in DRIVE_MODES if m != "pwm"]),
     ("sim", "--terrain", TERRAINS),
-    ("step", "--controller", ["open-loop", "wheel-pid", "frame-simple", "frame-advanced"]),
+    ("step", "--controller", ["open-loop", "wheel-pid", "frame-simple", "frame-advanced", "heading-hold"]),
     ("step", "--terrain", TERRAINS),
     ("square", "--heading", ["odometry", "gyrodometry"]),
     ("maze", "--controller", list(CONTROLLER_NAMES)),

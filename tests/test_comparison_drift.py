@@ -73,3 +73,15 @@ def test_the_section_keeps_its_keys_and_adds_the_uncalibrated_rows(rows):
     assert set(entry) == {"steady_state_error", "settling_time_s", "iae", "heading_change_deg", "cross_track_m"}
     table = section.tables[0]
     assert table.columns[3] == "lines" and {row[3] for row in table.rows} == {"calibrated", "profile's"}
+
+
+def test_the_default_heading_hold_drives_straight_calibrated_or_not(rows):
+    """The profiles' default (heading-hold), measured (seed 1, 1.5 m at
+    0.5 m/s, mbot-105): 0.05 / 0.13 deg on the mat and 0.23 / 0.30 deg on
+    sand (calibrated / not), cross-track 0.1-0.7 cm.  Bounds: issue 20's 1 deg
+    and 1 cm (its 1 m target; this step is longer)."""
+    _, _, found = rows
+    for r in found:
+        if r.controller == "heading-hold":
+            assert abs(r.heading_change_deg) < 1.0, (r.terrain, r.calibrated, r.heading_change_deg)
+            assert abs(r.cross_track_m) < 0.01, (r.terrain, r.calibrated, r.cross_track_m)

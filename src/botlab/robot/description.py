@@ -45,7 +45,7 @@ GEOMETRY = {**row_keys(_FW, "geometry"), **{key.leaf: key for key in (
 )}}
 CONTROL = {**{key.leaf: key for key in (
     Key("control.gains_preset", declared("gains_preset", _core.GainsPreset,
-                                         "the gain table the drive starts with (docs/core.md)"), "frame-advanced"),
+                                         "the gain table the drive starts with (docs/core.md)"), "heading-hold"),
 )}, **row_keys(_FW, "control")}
 
 

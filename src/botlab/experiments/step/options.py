@@ -9,4 +9,6 @@ CONTROLLERS: dict[str, tuple[str, str]] = {
     "wheel-pid": ("wheel-pid", "wheel-pid"),
     "frame-simple": ("frame-simple", "frame-simple"),
     "frame-advanced": ("frame-advanced", "frame-advanced"),
+    # the frame-advanced loops with the heading hold: the profiles' default (issue 20; docs/core.md)
+    "heading-hold": ("frame-advanced", "heading-hold"),
 }
