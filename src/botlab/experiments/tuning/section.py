@@ -32,11 +32,12 @@ def _fit_table(run: TuningRun) -> Table:
 
 
 def _gains_table(run: TuningRun) -> Table:
-    sets = {"report": run.tuned.before, "SIMC start": run.tuned.simc, "tuned": run.tuned.gains,
+    sets = {"profile's preset": run.tuned.before, "SIMC start": run.tuned.simc, "tuned": run.tuned.gains,
             "robust": run.robust.gains}
     rows = [[name, loop, *(getattr(getattr(gains, loop), f) for f in GAIN_FIELDS)]
             for name, gains in sets.items() for loop in TUNED_LOOPS["wheel"]]
-    return Table("Wheel-loop gains (duty per m/s): the report's (the profile's preset), the SIMC rule's start, "
+    return Table("Wheel-loop gains (duty per m/s): the profile's preset the tune starts from (its \"report\" "
+                 "row in metrics.json; the report's gains before issue 20, heading-hold's now), the SIMC rule's start, "
                  "the nominal tune's and the robust tune's.",
                  ["gains", "loop", "Kp", "Ki", "Kd", "D cutoff (Hz)", "integral limit (duty)", "tracking time (s)"],
                  rows)
@@ -97,7 +98,8 @@ def tuning_section(experiment: Experiment, run: TuningRun) -> Section:
         "direction, the SIMC rule gives a start, and Nelder-Mead minimises the ITAE of the report's step set "
         "in the simulator, with penalties for overshoot above 5 %, saturation and duty noise, within a gain "
         "margin of 2 and a phase margin of 35 degrees on the identified models.",
-        f"On the lab's calibrated robot the tuned gains' ITAE is {change:.0f} % below the report's "
+        f"On the lab's calibrated robot the tuned gains' ITAE is {abs(change):.1f} % "
+        f"{'below' if change >= 0 else 'above'} the profile's preset's "
         f"({tuned.itae_before:.3g} to {tuned.itae_after:.3g} s^2, overshoot {tuned.overshoot_after_pct:.2g} %): "
         "the calibration feed-forward already carries most of each step, and the fastest steps are at full duty "
         "whatever the gains. The robust gains minimise the worst case over "
