@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from scopes import module_scope_unless_mutating
 
 from botlab.experiments.calibrate.run import run_calibration
 from botlab.experiments.compare.run import run_comparison
@@ -16,7 +17,7 @@ from botlab.robot.profile import load_profile
 from botlab.sim.robot import sim_robot_factory
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_scope_unless_mutating)
 def rows():
     profile = load_profile("mbot-105")
     factory = sim_robot_factory(profile)

@@ -3,11 +3,11 @@ and the profiles' truth (the numbers the experiments must recover)."""
 
 import json
 import math
-import os
 import subprocess
 import sys
 
 import pytest
+from scopes import module_scope_unless_mutating
 
 from botlab.experiments.calibrate.run import run_calibration
 from botlab.experiments.odometry_check.run import run_odometry_check
@@ -20,11 +20,6 @@ from botlab.sim.robot import sim_robot_factory
 @pytest.fixture(scope="module")
 def mbot105():
     return load_profile("mbot-105")
-
-
-def module_scope_unless_mutating(fixture_name, config):
-    """Module scope, but function scope under mutmut (tests/test_strength_calibration.py: why)."""
-    return "function" if "MUTANT_UNDER_TEST" in os.environ else "module"
 
 
 @pytest.fixture(scope=module_scope_unless_mutating)

@@ -16,10 +16,10 @@ What the bounds catch (measured by applying each mutation by hand, seeds 1-10):
 
 from __future__ import annotations
 
-import os
 
 import numpy as np
 import pytest
+from scopes import module_scope_unless_mutating
 
 from botlab.calibration.fit import fit_line
 from botlab.experiments.calibrate.run import SweepPoints, fastest_of, run_calibration
@@ -32,13 +32,6 @@ SEEDS = range(1, 11)
 #   mbot-105: 0.45 % -> 0.6 % (1.33x), 0.0009 -> 0.0012 (1.33x)
 #   mbot-26:  1.0 %  -> 1.3 % (1.3x),  0.0022 -> 0.003  (1.36x)
 BOUNDS = {"mbot-105": (0.006, 0.0012), "mbot-26": (0.013, 0.003)}
-
-
-def module_scope_unless_mutating(fixture_name, config):
-    """Module scope, except under mutmut (which sets MUTANT_UNDER_TEST): mutmut ties a
-    test to the code it ran, and a module fixture runs the code only in the first
-    test that asks for it, so the others would never be run against a mutant."""
-    return "function" if "MUTANT_UNDER_TEST" in os.environ else "module"
 
 
 @pytest.fixture(scope=module_scope_unless_mutating)
