@@ -82,3 +82,30 @@ def lockstep_link(path, robot: str = "mbot-105", seed: int = 1, calibration=None
             link.close()
     finally:
         served.close()
+
+
+@contextlib.contextmanager
+def memq_lockstep(robot: str = "mbot-105", seed: int = 1, passes_per_read: int = 1) -> Iterator[tuple]:
+    """(served, link) on an in-process LCM bus (memq://): the board serves
+    `passes_per_read` passes for each read of the host (more than one: the
+    host's commands reach the motors that much later).  Connected; both closed
+    at the end, the host's stop first."""
+    import lcm
+
+    from botlab.mbot import serve
+    from botlab.mbot.link import Link
+    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+
+    lc = lcm.LCM("memq://")
+    served = serve(lc, robot=robot, seed=seed)
+    try:
+        link = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
+                    pump=lambda: served.advance(passes_per_read * PASS_S),
+                    encoder_timeout_s=LOCKSTEP_ENCODER_TIMEOUT_S)
+        try:
+            link.wait_for_board(3.0, "no board")
+            yield served, link
+        finally:
+            link.close()
+    finally:
+        served.close()

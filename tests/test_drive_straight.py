@@ -193,40 +193,26 @@ def test_step_document_carries_the_drift():
     assert doc["heading_change_deg"] is None and doc["cross_track_m"] is None
 
 
-PASS_S = 1.0 / 220.0  # one main-loop pass of the served board (tests/test_mbot_end_to_end.py)
-
-
 def _straight_over_the_link(monkeypatch, profile, speed_m_s, seed):
     """The same step with the host's firmware over the link, host and board in
     lockstep on memq:// (as tests/test_mbot_end_to_end.py's lockstep step);
     the true heading change over the step's leg from the served board's truth
     at each of the host's control ticks (a link robot has no truth)."""
-    import lcm
+    from lockstep import memq_lockstep
 
-    from botlab.mbot import serve
-    from botlab.mbot.link import Link, LinkRobot, link_robot_factory
-    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+    from botlab.mbot.link import LinkRobot, link_robot_factory
 
-    lc = lcm.LCM("memq://")
-    served = serve(lc, robot=profile.name, seed=seed)
     truth: list[float] = []
     plain_step = LinkRobot._step
+    with memq_lockstep(profile.name, seed=seed) as (served, host):  # the pump paces the board
+        def recording_step(self):
+            row = plain_step(self)
+            truth.append(served.board.truth["heading_unwrapped_rad"])
+            return row
 
-    def recording_step(self):
-        row = plain_step(self)
-        truth.append(served.board.truth["heading_unwrapped_rad"])
-        return row
-
-    monkeypatch.setattr(LinkRobot, "_step", recording_step)
-    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
-                pump=lambda: served.advance(PASS_S), encoder_timeout_s=5.0)  # the pump paces the board
-    try:
-        host.wait_for_board(3.0, "no board")
+        monkeypatch.setattr(LinkRobot, "_step", recording_step)
         result = run_step(link_robot_factory(host, profile), profile, "frame-advanced", vx_m_s=speed_m_s,
                           duration_s=1.0 / speed_m_s, seed=seed, gains=preset_gains("heading-hold"))
-    finally:
-        host.close()
-        served.close()
     leg = [k for k, v in enumerate(result.telemetry.columns["v_target_m_s"]) if v > 0.0]
     # from the tick before the command, as run_step's drift on the direct run
     return truth[leg[-1]] - truth[max(leg[0] - 1, 0)], result

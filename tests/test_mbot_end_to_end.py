@@ -30,7 +30,7 @@ import sys
 import time
 
 import pytest
-from lockstep import PASS_S, lockstep_link
+from lockstep import PASS_S, lockstep_link, memq_lockstep
 
 from botlab.mbot.link import link_robot_factory
 from botlab.robot.profile import load_profile
@@ -182,27 +182,16 @@ def test_a_frame_advanced_step_over_the_link_agrees_with_the_direct_run():
     each crossing by up to a pass); steady state within 3 mm/s (the integral
     holds the mean whatever the delay; a count in a 20 ms window is 8.5 mm/s,
     a 2 s tail averages it down)."""
-    import lcm
 
     from botlab.experiments.step.run import run_step
-    from botlab.mbot import serve
-    from botlab.mbot.link import Link, link_robot_factory
-    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+    from botlab.mbot.link import link_robot_factory
     from botlab.robot.profile import load_profile
     from botlab.sim.robot import sim_robot_factory
 
     profile, vx_m_s = load_profile("mbot-105"), 0.3
     step = dict(vx_m_s=vx_m_s, wz_rad_s=0.0, duration_s=2.0, seed=1, terrain="mat", calibration=None)
-    lc = lcm.LCM("memq://")
-    served = serve(lc, robot="mbot-105", seed=1)
-    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
-                pump=lambda: served.advance(PASS_S), encoder_timeout_s=5.0)  # the pump paces the board
-    try:
-        host.wait_for_board(3.0, "no board")
+    with memq_lockstep("mbot-105", seed=1) as (_, host):  # the pump paces the board
         link = run_step(link_robot_factory(host, profile), profile, "frame-advanced", **step).metrics
-    finally:
-        host.close()
-        served.close()
     sim = run_step(sim_robot_factory(profile), profile, "frame-advanced", **step).metrics
     bound_pct = _second_order_overshoot_bound(sim.overshoot_pct, sim.rise_time_s, LINK_DELAY_S)
     assert sim.overshoot_pct <= link.overshoot_pct <= bound_pct
@@ -224,26 +213,15 @@ def test_a_square_over_the_link_takes_the_time_and_ends_where_the_direct_run_doe
     measured: the link's two passes of delay move each of the eight stops of
     the legs and turns by up to 0.25 m/s * 9.1 ms = 2.3 mm, and they partly
     cancel round the square)."""
-    import lcm
 
     from botlab.experiments.square.run import run_square
-    from botlab.mbot import serve
-    from botlab.mbot.link import Link, link_robot_factory
-    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+    from botlab.mbot.link import link_robot_factory
     from botlab.robot.profile import load_profile
     from botlab.sim.robot import sim_robot_factory
 
     profile = load_profile("mbot-105")
-    lc = lcm.LCM("memq://")
-    served = serve(lc, robot="mbot-105", seed=1)
-    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
-                pump=lambda: served.advance(PASS_S), encoder_timeout_s=5.0)  # the pump paces the board
-    try:
-        host.wait_for_board(3.0, "no board")
+    with memq_lockstep("mbot-105", seed=1) as (_, host):  # the pump paces the board
         link = run_square(link_robot_factory(host, profile), profile).as_dict()
-    finally:
-        host.close()
-        served.close()
     sim = run_square(sim_robot_factory(profile), profile).as_dict()
     assert link["time_s"] == pytest.approx(sim["time_s"], rel=0.01)
     assert abs(link["odometry_end_position_error_m"] - sim["odometry_end_position_error_m"]) < 0.005
@@ -314,28 +292,19 @@ def test_no_board_on_the_port_fails_naming_it_within_three_seconds(tmp_path):
 def test_the_lcm_link_drives_a_board_served_on_the_same_bus():
     """In one process on memq://: the host's Link pumps the served board one
     pass at a time (a board in another process would run on its own)."""
-    import lcm
 
     from botlab.core.drive import DriveCommand
-    from botlab.mbot import serve
-    from botlab.mbot.link import Link, LinkRobot
-    from botlab.mbot.transport import BOARD_CHANNELS, LcmTransport
+    from botlab.mbot.link import LinkRobot
     from botlab.robot.config import firmware_config
     from botlab.robot.profile import load_profile
 
-    lc = lcm.LCM("memq://")
-    served = serve(lc, robot="mbot-105", seed=1)
-    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
-                pump=lambda: served.advance(1.0 / 220.0))
-    host.encoder_timeout_s = 5.0  # the pump, not a clock, paces this board
-    host.wait_for_board(3.0, "no board")
-    profile = load_profile("mbot-105")
-    robot = LinkRobot(host, profile, firmware_config(profile))
-    robot.command(DriveCommand.body("frame-advanced", 0.3, 0.0))
-    log = robot.advance(2.0)
-    host.close()
-    truth = served.board.truth
-    served.close()
+    with memq_lockstep("mbot-105", seed=1) as (served, host):  # the pump, not a clock, paces this board
+        profile = load_profile("mbot-105")
+        robot = LinkRobot(host, profile, firmware_config(profile))
+        robot.command(DriveCommand.body("frame-advanced", 0.3, 0.0))
+        log = robot.advance(2.0)
+        host.close()
+        truth = served.board.truth
     assert len(log) == 100
     assert log.measured_v_m_s[-10:].mean() == pytest.approx(0.3, rel=0.03)
     # the board drove forward as far as the host's odometry says, within 2 %

@@ -15,6 +15,7 @@ import time
 
 import lcm
 import pytest
+from lockstep import memq_lockstep
 
 from botlab.core.drive import DriveCommand
 from botlab.experiments.step.run import run_step
@@ -197,17 +198,8 @@ def _identified_dead_times(lag_passes: int, robot_class=LinkRobot):
     for each host read: the host's duties reach the motors that much later."""
     from botlab.tune.identify import identify
 
-    lc = lcm.LCM("memq://")
-    served = serve(lc, robot="mbot-105", seed=1)
-    host = Link(LcmTransport(lc, BOARD_CHANNELS, name="lcm:memq://"), send_timesync=True,
-                pump=lambda: served.advance((1 + lag_passes) * PASS_S), encoder_timeout_s=5.0)
-    host.wait_for_board(3.0, "no board")
-    robot = robot_class(host, PROFILE, firmware_config(PROFILE))
-    try:
-        models = identify(robot, "link")
-    finally:
-        host.close()
-        served.close()
+    with memq_lockstep("mbot-105", seed=1, passes_per_read=1 + lag_passes) as (_, host):
+        models = identify(robot_class(host, PROFILE, firmware_config(PROFILE)), "link")
     return {(w, d): models.model(w, d).dead_time_s for w in ("left", "right") for d in ("forward", "reverse")}
 
 
