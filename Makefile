@@ -28,6 +28,14 @@ RUN_DEBS := cmake:cmake ninja-build:ninja g++:g++ python3-venv:py:ensurepip pyth
 TEST_DEBS := libgtest-dev:/usr/include/gtest/gtest.h
 CHROMIUM_DEBS := chromium:/usr/bin/chromium
 ARM_DEBS := gcc-arm-none-eabi:arm-none-eabi-gcc libnewlib-arm-none-eabi:/usr/lib/arm-none-eabi/newlib/nano.specs
+# The board image's Rust: Debian's rustc-web (bookworm-security), which builds
+# core for thumbv6m from rust-web-src (docs/firmware.md, "Build").  Probed by
+# path: a rustup toolchain earlier on PATH is not the one the image needs.
+RUST_DEBS := rustc-web:/usr/bin/rustc cargo-web:/usr/bin/cargo \
+  rust-web-src:/usr/lib/rustlib/src/rust/library/core/Cargo.toml
+# The emulator that runs the image in the tests (firmware/emulator, rp2040js).
+NODE_DEBS := nodejs:node npm:npm
+EMULATOR := firmware/emulator
 # libFuzzer ships in compiler-rt; its path is only known once clang is there
 # (before that the probe fails and both packages install together).
 FUZZER_RT = $(shell clang --print-runtime-dir 2>/dev/null)/libclang_rt.fuzzer-$(shell uname -m).a
@@ -94,7 +102,7 @@ asan-ctest: $(ASAN_BUILD)/build.ninja
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir $(ASAN_BUILD) --output-on-failure -j2
 
-pytest: install chromium arm-toolchain
+pytest: install chromium arm-toolchain firmware emulator
 	$(PY) -m pytest
 
 bench: install firmware
@@ -107,17 +115,28 @@ chromium:
 
 # Cross build of core for the RP2040 (firmware/Makefile; docs/firmware.md).
 # The toolchain is installed only when the compiler or newlib-nano is missing.
-.PHONY: arm-toolchain firmware
+.PHONY: arm-toolchain rust-toolchain firmware emulator
 arm-toolchain:
 	@$(APT_INSTALL) $(ARM_DEBS)
+rust-toolchain:
+	@$(APT_INSTALL) $(RUST_DEBS)
+
+# rp2040js, pinned by the lock file (npm ci); reinstalled when the lock changes.
+emulator: $(EMULATOR)/node_modules/.installed
+$(EMULATOR)/node_modules/.installed: $(EMULATOR)/package-lock.json $(EMULATOR)/package.json
+	@$(APT_INSTALL) $(NODE_DEBS)
+	cd $(EMULATOR) && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
 
 # The image's config is generated from ROBOT (a profile's name or path, default
 # mbot-105) and CALIBRATION (optional) by the venv's botlab:
 #   make firmware ROBOT=mbot-26 CALIBRATION=cal.toml
 # A path is made absolute here, since firmware/Makefile runs in firmware/.
 fw_path = $(if $(wildcard $(1)),$(abspath $(1)),$(1))
-firmware: arm-toolchain install
-	$(MAKE) -C firmware PYTHON=$(abspath $(PY)) $(if $(ROBOT),ROBOT='$(call fw_path,$(ROBOT))') \
+# Two images: the bench's control-loop image (botlab_firmware.elf) and the
+# board's (botlab-mbot.elf, botlab-mbot.uf2).
+firmware: arm-toolchain rust-toolchain install
+	$(MAKE) -C firmware all board PYTHON=$(abspath $(PY)) $(if $(ROBOT),ROBOT='$(call fw_path,$(ROBOT))') \
 	  $(if $(CALIBRATION),CALIBRATION='$(call fw_path,$(CALIBRATION))')
 
 # clang and libFuzzer, for the fuzz harnesses only.

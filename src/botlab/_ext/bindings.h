@@ -26,6 +26,7 @@ void bind_drive(nb::module_ &m);
 void bind_firmware(nb::module_ &m);
 void bind_gyro(nb::module_ &m);
 void bind_mbot(nb::module_ &m);
+void bind_mbot_board(nb::module_ &m);
 void bind_path(nb::module_ &m);
 void bind_plan(nb::module_ &m);
 void bind_sim(nb::module_ &m);

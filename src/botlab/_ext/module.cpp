@@ -11,6 +11,7 @@ NB_MODULE(_core, m)
     bind_path(m);
     bind_plan(m); // after path's follower and maneuver config, which its steps hold
     bind_mbot(m);
+    bind_mbot_board(m);
 #ifdef BOTLAB_HAVE_SIM
     bind_sim(m);
 #endif

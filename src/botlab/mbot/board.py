@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
-from dataclasses import replace
 from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
 from botlab.core.drive import Drive, DriveCommand
 from botlab.mbot.wheels import LEFT, RIGHT, motor_polarity, to_link
-from botlab.robot.profile import RobotProfile, load_profile
+from botlab.robot.profile import BOARD_RATE_HZ, RobotProfile, board_profile  # re-exported
 from botlab.sim.log import LOG_COLUMNS, SimLog
 from botlab.sim.simulator import Simulator
 
@@ -34,8 +33,6 @@ if TYPE_CHECKING:
 
 Message = tuple[str, dict[str, Any]]
 
-#: The stock board's main-loop rate, Hz (its odometry integrates 1/220 s).
-BOARD_RATE_HZ = 220.0
 #: No TIMESYNC for longer than this (sim time) stops the motors and publishing.
 TIMEOUT_S = 1.0
 #: A speed command this many times what the wheels can reach is refused as absurd
@@ -93,15 +90,6 @@ def _finite(channel: str, name: str, value: float, limit: float) -> float:
     if abs(value) > limit:
         raise Refused(f"{channel}: {name} is {value}, out of range (|{name}| <= {limit:g})")
     return value
-
-
-def board_profile(robot: RobotProfile | str, rate_hz: float = BOARD_RATE_HZ) -> RobotProfile:
-    """The profile with the firmware's control rate set to the board's main loop."""
-    profile = robot if isinstance(robot, RobotProfile) else load_profile(robot)
-    rate_hz = float(rate_hz)
-    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-        raise ValueError(f"the board's loop rate must be a finite number of Hz > 0, got {rate_hz}")
-    return replace(profile, control_rate_hz=rate_hz)
 
 
 class Board:

@@ -63,13 +63,17 @@ def initializer(c_config: object, depth: int = 1) -> str:
     return "{ \\\n" + " \\\n".join(lines) + f" \\\n{INDENT * (depth - 1)}}}"
 
 
-def header(robot: str, calibration: str | None) -> str:
-    """The header's text for a profile (name or path) and a calibration file."""
+def header(robot: str, calibration: str | None, *, board: bool = False) -> str:
+    """The header's text for a profile (name or path) and a calibration file;
+    board: the board image's, whose control tick is the stock main loop's pass
+    (botlab.robot.profile.BOARD_RATE_HZ) rather than the profile's control rate."""
     from botlab.calibration.store import load_calibration
     from botlab.robot.config import firmware_config
-    from botlab.robot.profile import load_profile, resolve_profile_path
+    from botlab.robot.profile import board_profile, load_profile, resolve_profile_path
 
     profile = load_profile(robot)
+    if board:
+        profile = board_profile(profile)
     cal = load_calibration(calibration) if calibration else None
     c_config = to_c(firmware_config(profile, cal))
     _core.FirmwareC(c_config)  # the firmware accepts it, or the error names the field
@@ -110,9 +114,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", default="mbot-105", help="a shipped profile's name or a TOML path")
     parser.add_argument("--calibration", default=None, help="a calibration file (botlab calibrate)")
     parser.add_argument("--out", required=True, type=Path, help="the header to write")
+    parser.add_argument("--board", action="store_true",
+                        help="the board image's config: one control tick per pass of the stock 220 Hz main loop")
     args = parser.parse_args(argv)
     try:
-        text = header(args.robot, args.calibration or None)
+        text = header(args.robot, args.calibration or None, board=args.board)
         write_if_changed(args.out, text)
     except (ValueError, OSError) as error:  # a profile, calibration or config refused
         print(f"{parser.prog}: {error}", file=sys.stderr)

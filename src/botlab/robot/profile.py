@@ -86,7 +86,25 @@ def check_buildable(profile: RobotProfile) -> None:
                                                   f"{error}") from None
 
 
+#: The stock MBot board's main-loop rate, Hz (its odometry integrates 1/220 s):
+#: the control rate of the served board (botlab.mbot.board) and of the board
+#: image (botlab.robot.firmware_config --board).
+BOARD_RATE_HZ = 220.0
+
+
+def board_profile(robot: RobotProfile | str, rate_hz: float = BOARD_RATE_HZ) -> RobotProfile:
+    """The profile with the firmware's control rate set to the board's main loop."""
+    import math
+    from dataclasses import replace
+
+    profile = robot if isinstance(robot, RobotProfile) else load_profile(robot)
+    rate_hz = float(rate_hz)
+    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValueError(f"the board's loop rate must be a finite number of Hz > 0, got {rate_hz}")
+    return replace(profile, control_rate_hz=rate_hz)
+
+
 __all__ = [
-    "ConfigFileError", "ControlSettings", "DIRECTIONS", "DRIVE_MODES", "Geometry", "MotorLines", "RobotProfile",
+    "BOARD_RATE_HZ", "board_profile", "ConfigFileError", "ControlSettings", "DIRECTIONS", "DRIVE_MODES", "Geometry", "MotorLines", "RobotProfile",
     "WHEELS", "load_profile", "parse_profile", "read_motor_lines", "resolve_profile_path", "shipped_profiles",
 ]
