@@ -1,0 +1,234 @@
+// The emulated MBot control board: an RP2040 (rp2040js) running the image's ELF
+// without a bootrom, with the board around it: the FRAM on I2C0, the battery
+// divider on ADC channel 3, two (plus the spare) motors with quadrature
+// encoders, and a USB host on the chip's USB port. Time is board time: virtual,
+// in ns since the first boot, carried across watchdog resets.
+
+import { RP2040 } from 'rp2040js';
+import { ChipLogger } from './chip-logger.mjs';
+import { signedDuty, pwmDuty, pinLevel } from './drive.mjs';
+import { FLASH_BASE, loadFlashSegments, parseElf } from './elf.mjs';
+import { Fram } from './fram.mjs';
+import { I2CBus } from './i2c-bus.mjs';
+import { WheelModel } from './motor.mjs';
+import { UsbHost } from './usb-host.mjs';
+
+// Boot stage 2 fills the first 256 bytes of flash; the vector table follows.
+export const VECTOR_TABLE = FLASH_BASE + 0x100;
+const WATCHDOG_PERIPHERAL = 0x40058; // rp2040js's key for WATCHDOG_BASE
+const BATTERY_ADC_CHANNEL = 3;
+const MAX_SLICE_NS = 20_000; // the longest the CPU runs between two looks at the pins
+const EDGE_HORIZON_NS = 1_000_000; // how far ahead one edge search looks
+
+export const WHEEL_PINS = Object.freeze([
+  { name: 'left', pwmPin: 2, dirPin: 14, encA: 6, encB: 7 },
+  { name: 'right', pwmPin: 3, dirPin: 15, encA: 8, encB: 9 },
+  { name: 'spare', pwmPin: 12, dirPin: 13, encA: 10, encB: 11 },
+]);
+
+export const CDC0_IN = 2; // console
+export const CDC0_OUT = 2;
+export const CDC1_IN = 5; // frames
+export const CDC1_OUT = 5;
+
+export class EmulatedBoard {
+  /**
+   * @param {object} o
+   * @param {Uint8Array} o.elf the image
+   * @param {Uint8Array} [o.fram] 512 bytes of FRAM contents
+   * @param {number} [o.batteryCode] 12-bit ADC code on channel 3
+   * @param {object} [o.wheels] per wheel name: WheelModel params and forwardDirLevel
+   */
+  constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null } = {}) {
+    this.elf = parseElf(elf);
+    this.fram = new Fram(fram);
+    this.bus = new I2CBus([this.fram]); // the IMU is absent: its address is NACKed
+    this.batteryCode = 0;
+    this.setBatteryCode(batteryCode);
+    this.logger = new ChipLogger({ sink: logSink });
+    this.onConsole = () => {};
+    this.onFrames = () => {};
+    this.onEnumerated = () => {};
+    this.onReset = () => {};
+    this.usbErrors = [];
+    this.usb = new UsbHost({
+      onData: (ep, bytes) => this.usbData(ep, bytes),
+      onEnumerated: (d) => this.onEnumerated(d, this.nowNs),
+      onError: (m) => this.usbErrors.push({ t_us: this.nowNs / 1000, message: m }),
+    });
+    this.wheels = WHEEL_PINS.map((pins) => {
+      const { forwardDirLevel = 1, ...params } = wheels[pins.name] || {};
+      return { ...pins, forwardDirLevel, model: new WheelModel(params), next: null, searchedUntilNs: -1 };
+    });
+    this.epochNs = 0; // board time at the current chip's boot
+    this.resets = [];
+    this.resetPending = null;
+    this.watchdogCarry = null;
+    this.boot();
+  }
+
+  get nowNs() {
+    return this.epochNs + this.chip.clock.nanos;
+  }
+
+  get nowUs() {
+    return this.nowNs / 1000;
+  }
+
+  setBatteryCode(code) {
+    if (!Number.isInteger(code) || code < 0 || code > 4095) {
+      throw new RangeError(`battery code must be an integer 0..4095, got ${code}`);
+    }
+    this.batteryCode = code;
+    if (this.chip) this.chip.adc.channelValues[BATTERY_ADC_CHANNEL] = code;
+  }
+
+  setWheelLoad(name, load) {
+    const w = this.wheel(name);
+    w.model.beginSegment(this.nowNs, w.model.duty);
+    w.model.setLoad(load);
+    w.model.beginSegment(this.nowNs, w.model.duty);
+    w.next = null;
+    w.searchedUntilNs = -1;
+  }
+
+  wheel(name) {
+    const w = this.wheels.find((x) => x.name === name);
+    if (!w) throw new RangeError(`no wheel ${name}`);
+    return w;
+  }
+
+  /** A fresh chip, as after power-on or a watchdog reset: flash loaded, core at the reset vector. */
+  boot() {
+    const chip = new RP2040();
+    chip.logger = this.logger;
+    loadFlashSegments(this.elf, chip.flash);
+    // No bootrom: start as the bootrom would hand over after boot stage 2.
+    chip.core.VTOR = VECTOR_TABLE;
+    chip.core.reset(); // SP, PC (thumb bit cleared) from the vector table
+    const watchdog = chip.peripherals[WATCHDOG_PERIPHERAL];
+    if (this.watchdogCarry) {
+      // Scratch registers and the reason survive a watchdog reset (datasheet 4.7).
+      watchdog.scratchData.set(this.watchdogCarry.scratch);
+      watchdog.reason = this.watchdogCarry.reason;
+    }
+    watchdog.onWatchdogTrigger = () => {
+      // The chip resets here. Stop the watchdog's timer first: rp2040js keeps it
+      // running, and its periodic alarm would fire again at the same instant.
+      watchdog.alarm.enable = false;
+      watchdog.timer.enable = false;
+      this.resetPending = { reason: watchdog.reason, scratch: Uint32Array.from(watchdog.scratchData) };
+    };
+    this.bus.attach(chip, 0);
+    this.usb.attach(chip);
+    chip.adc.channelValues[BATTERY_ADC_CHANNEL] = this.batteryCode;
+    this.chip = chip;
+    for (const w of this.wheels) this.driveEncoderPins(w);
+  }
+
+  resetChip() {
+    const { reason, scratch } = this.resetPending;
+    this.resetPending = null;
+    const tNs = this.nowNs;
+    const pc = this.chip.core.PC;
+    this.epochNs = tNs;
+    this.watchdogCarry = { reason, scratch };
+    this.resets.push({ t_us: tNs / 1000, reason: reason === 2 ? 'force' : 'timer', pc });
+    this.boot();
+    this.onReset(this.resets[this.resets.length - 1]);
+  }
+
+  driveEncoderPins(w) {
+    const { a, b } = w.model.pins();
+    const pa = this.chip.gpio[w.encA];
+    const pb = this.chip.gpio[w.encB];
+    if (pa.rawInputValue !== !!a) pa.setInputValue(!!a);
+    if (pb.rawInputValue !== !!b) pb.setInputValue(!!b);
+  }
+
+  usbData(ep, bytes) {
+    if (ep === CDC0_IN) this.onConsole(bytes, this.nowNs);
+    else if (ep === CDC1_IN) this.onFrames(bytes, this.nowNs);
+  }
+
+  writeCdc(index, bytes) {
+    this.usb.write(index === 0 ? CDC0_OUT : CDC1_OUT, bytes);
+  }
+
+  /** Runs the board until board time tNs; exact to one instruction. */
+  runUntilNs(tNs) {
+    while (this.nowNs < tNs) {
+      if (this.resetPending) this.resetChip();
+      let sliceEnd = Math.min(tNs, this.nowNs + MAX_SLICE_NS);
+      for (const w of this.wheels) {
+        if (w.next && w.next.tNs < sliceEnd) sliceEnd = Math.max(w.next.tNs, this.nowNs);
+      }
+      this.runChip(sliceEnd);
+      this.serviceWheels();
+    }
+    if (this.resetPending) this.resetChip();
+  }
+
+  runUntilUs(tUs) {
+    this.runUntilNs(tUs * 1000);
+  }
+
+  runForUs(dtUs) {
+    this.runUntilNs(this.nowNs + dtUs * 1000);
+  }
+
+  runChip(endNs) {
+    const { chip } = this;
+    const { core, clock } = chip;
+    const endLocal = endNs - this.epochNs;
+    const cycleNs = 1e9 / chip.clkSys;
+    while (clock.nanos < endLocal && !this.resetPending) {
+      if (core.waiting) {
+        // WFI/WFE: jump to the next event, but not past the slice.
+        const toAlarm = clock.nextAlarm ? clock.nanosToNextAlarm : Infinity;
+        clock.tick(Math.max(0, Math.min(toAlarm, endLocal - clock.nanos)));
+      } else {
+        clock.tick(core.executeInstruction() * cycleNs);
+      }
+    }
+  }
+
+  serviceWheels() {
+    const now = this.nowNs;
+    for (const w of this.wheels) {
+      const m = w.model;
+      // Edges due up to now, with the drive that held until now.
+      while (w.next && w.next.tNs <= now) {
+        m.takeEdge(w.next.dir);
+        this.driveEncoderPins(w);
+        w.next = m.nextEdge(w.next.tNs, w.next.tNs + EDGE_HORIZON_NS);
+        w.searchedUntilNs = w.next ? w.next.tNs : now + EDGE_HORIZON_NS;
+      }
+      const duty = signedDuty(this.chip, w.pwmPin, w.dirPin, w.forwardDirLevel);
+      if (duty !== m.duty) {
+        m.beginSegment(now, duty);
+        w.next = null;
+        w.searchedUntilNs = -1;
+      }
+      if (!w.next && now + MAX_SLICE_NS > w.searchedUntilNs) {
+        w.next = m.nextEdge(now, now + EDGE_HORIZON_NS);
+        w.searchedUntilNs = w.next ? w.next.tNs : now + EDGE_HORIZON_NS;
+      }
+    }
+  }
+
+  /** What the image drives on the motor pins now, and the true encoder counts. */
+  sampleDrives() {
+    return this.wheels.map((w) => ({
+      wheel: w.name,
+      pwm_duty: pwmDuty(this.chip, w.pwmPin),
+      dir: pinLevel(this.chip, w.dirPin),
+      true_count: w.model.trueCount,
+      speed_counts_per_s: w.model.speedAt(this.nowNs),
+    }));
+  }
+
+  trueCounts() {
+    return Object.fromEntries(this.wheels.map((w) => [w.name, w.model.trueCount]));
+  }
+}
