@@ -17,6 +17,7 @@
 #include <vector>
 
 extern "C" {
+#include "botlab/mbot_board.h"
 #include "botlab/mbot_serial.h"
 }
 
@@ -214,9 +215,33 @@ struct FrameDecoder {
     FrameDecoder(const FrameDecoder &) = delete;
     FrameDecoder &operator=(const FrameDecoder &) = delete;
 
+    // Whether feed hands f out: a stock topic at its size (classify, which
+    // counts the others), or with board_topics one of botlab's board topics
+    // at its size; a board topic of another size is counted as classify
+    // counts a stock one's, in dropped_wrong_size (not as an unknown topic).
+    bool keep(const botlab_mbot_frame_t &f, bool board_topics)
+    {
+        if (board_topics) {
+#define BOARD_TOPIC_SIZE(id, channel, bytes, direction)   \
+    if (f.topic_id == (id)) {                             \
+        if (f.payload_bytes == (bytes)) {                 \
+            return true;                                  \
+        }                                                 \
+        state.counters.dropped_wrong_size += 1u;          \
+        return false;                                     \
+    }
+            BOTLAB_MBOT_BOARD_TOPICS(BOARD_TOPIC_SIZE)
+#undef BOARD_TOPIC_SIZE
+        }
+        return botlab_mbot_decoder_classify(&state, &f) != nullptr;
+    }
+
     // Every complete frame in the bytes held plus data; known_only drops (and
-    // counts) unknown topics and wrong sizes.
-    nb::list feed(nb::bytes data, bool known_only)
+    // counts) unknown topics and wrong sizes.  board_topics: botlab's own
+    // topics (mbot_board.h) are known too, as mbot_board's dispatch knows
+    // them (a wrong size in dropped_wrong_size), so a host can read a botlab
+    // board's status and a stock board's frames through one decoder.
+    nb::list feed(nb::bytes data, bool known_only, bool board_topics)
     {
         nb::list frames;
         const auto *p = static_cast<const uint8_t *>(data.data());
@@ -227,7 +252,7 @@ struct FrameDecoder {
             n -= taken;
             botlab_mbot_frame_t f{};
             while (botlab_mbot_decoder_next(&state, &f)) {
-                if (known_only && botlab_mbot_decoder_classify(&state, &f) == nullptr) {
+                if (known_only && !keep(f, board_topics)) {
                     continue;
                 }
                 frames.append(nb::make_tuple(f.topic_id, nb::bytes(f.payload, f.payload_bytes)));
@@ -286,7 +311,9 @@ void bind_mbot(nb::module_ &m)
     nb::class_<FrameDecoder>(m, "MbotFrameDecoderC")
         .def(nb::init<long long>(), nb::arg("max_payload_bytes") = BOTLAB_MBOT_MAX_PAYLOAD_BYTES)
         .def("feed", &FrameDecoder::feed, nb::arg("data"), nb::arg("known_only") = false,
-             "[(topic id, payload bytes)] of the frames completed by data")
+             nb::arg("board_topics") = false,
+             "[(topic id, payload bytes)] of the frames completed by data (known_only: the stock topics at "
+             "their sizes, and with board_topics botlab's board topics too)")
         .def("reset", [](FrameDecoder &d) { botlab_mbot_decoder_reset(&d.state); })
         .def_prop_ro("counters", [](const FrameDecoder &d) { return counters_dict(d.state.counters); })
         .def_prop_ro("pending_bytes", [](const FrameDecoder &d) { return botlab_mbot_decoder_pending(&d.state); })

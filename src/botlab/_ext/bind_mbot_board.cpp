@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 
 extern "C" {
 #include "botlab/mbot_board.h"
@@ -25,14 +26,17 @@ namespace {
     throw nb::value_error((std::string(what) + "." + key + ": " + why).c_str());
 }
 
-float get_float(nb::dict d, const char *what, const std::string &key)
+// d[key] as a float; path names it in an error (the key within its nested
+// tables: "left.forward.slope"), key itself when empty.
+float get_float(nb::dict d, const char *what, const std::string &key, const std::string &path = {})
 {
+    const std::string &named = path.empty() ? key : path;
     if (!d.contains(key.c_str())) {
-        key_error(what, key, "missing");
+        key_error(what, named, "missing");
     }
     double v = 0.0;
     if (!nb::try_cast<double>(d[key.c_str()], v)) {
-        key_error(what, key, "a number is needed");
+        key_error(what, named, "a number is needed");
     }
     return static_cast<float>(v);
 }
@@ -67,10 +71,10 @@ botlab_mbot_calibration_t calibration_from_py(nb::dict d)
         nb::dict wheel = section(d, name);
         botlab_wheel_calibration_config_t &w = side == 0 ? cal.left : cal.right;
         nb::dict fwd = section(wheel, "forward"), rev = section(wheel, "reverse");
-        w.forward.slope = get_float(fwd, what, std::string(name) + ".forward.slope");
-        w.forward.intercept = get_float(fwd, what, std::string(name) + ".forward.intercept");
-        w.reverse.slope = get_float(rev, what, std::string(name) + ".reverse.slope");
-        w.reverse.intercept = get_float(rev, what, std::string(name) + ".reverse.intercept");
+        w.forward.slope = get_float(fwd, what, "slope", std::string(name) + ".forward.slope");
+        w.forward.intercept = get_float(fwd, what, "intercept", std::string(name) + ".forward.intercept");
+        w.reverse.slope = get_float(rev, what, "slope", std::string(name) + ".reverse.slope");
+        w.reverse.intercept = get_float(rev, what, "intercept", std::string(name) + ".reverse.intercept");
     }
     nb::dict pol = section(d, "polarity");
     cal.left_encoder_polarity = get_polarity(pol, what, "left_encoder");
@@ -79,12 +83,12 @@ botlab_mbot_calibration_t calibration_from_py(nb::dict d)
     cal.right_motor_polarity = get_polarity(pol, what, "right_motor");
     nb::dict gains = section(d, "gains");
     nb::dict lg = section(gains, "left"), rg = section(gains, "right");
-    cal.left_kp = get_float(lg, what, "gains.left.kp");
-    cal.left_ki = get_float(lg, what, "gains.left.ki");
-    cal.left_kd = get_float(lg, what, "gains.left.kd");
-    cal.right_kp = get_float(rg, what, "gains.right.kp");
-    cal.right_ki = get_float(rg, what, "gains.right.ki");
-    cal.right_kd = get_float(rg, what, "gains.right.kd");
+    cal.left_kp = get_float(lg, what, "kp", "gains.left.kp");
+    cal.left_ki = get_float(lg, what, "ki", "gains.left.ki");
+    cal.left_kd = get_float(lg, what, "kd", "gains.left.kd");
+    cal.right_kp = get_float(rg, what, "kp", "gains.right.kp");
+    cal.right_ki = get_float(rg, what, "ki", "gains.right.ki");
+    cal.right_kd = get_float(rg, what, "kd", "gains.right.kd");
     return cal;
 }
 
@@ -162,6 +166,75 @@ nb::dict status_to_py(const botlab_mbot_status_t &st)
     return d;
 }
 
+// The inverse of status_to_py (the same keys), for a host that plays a
+// botlab board (tests): each key must be there; integers are range-checked
+// by their cast, the commit is up to 8 printable characters.
+botlab_mbot_status_t status_from_py(nb::dict d)
+{
+    const char *what = "status";
+    auto item = [&](nb::dict parent, const char *key) -> nb::object {
+        if (!parent.contains(key)) {
+            key_error(what, key, "missing");
+        }
+        return parent[key];
+    };
+    auto integer = [&](nb::dict parent, const char *key, auto *out) {
+        using T = std::remove_pointer_t<decltype(out)>;
+        if (!nb::try_cast<T>(item(parent, key), *out)) {
+            key_error(what, key, "an integer in the field's range is needed");
+        }
+    };
+    botlab_mbot_status_t st{};
+    integer(d, "utime", &st.utime);
+    nb::object version = item(d, "version");
+    if (!nb::isinstance<nb::sequence>(version) || nb::len(version) != 3) {
+        key_error(what, "version", "3 values (major, minor, patch) are needed");
+    }
+    for (size_t i = 0; i < 3; ++i) {
+        if (!nb::try_cast<uint8_t>(version[i], st.version[i])) {
+            key_error(what, "version", "integers in 0..255 are needed");
+        }
+    }
+    std::string commit;
+    if (!nb::try_cast<std::string>(item(d, "commit"), commit) || commit.size() > sizeof st.commit) {
+        key_error(what, "commit", "a string of up to 8 characters is needed");
+    }
+    for (size_t i = 0; i < commit.size(); ++i) {
+        st.commit[i] = static_cast<uint8_t>(commit[i]);
+    }
+    integer(d, "passes", &st.passes);
+    integer(d, "overruns", &st.overruns);
+    integer(d, "max_pass_us", &st.max_pass_us);
+    nb::object decoder = item(d, "decoder");
+    if (!nb::isinstance<nb::dict>(decoder)) {
+        key_error(what, "decoder", "a table of the decoder's counters is needed");
+    }
+#define STATUS_COUNTER_FROM(name, doc) integer(nb::cast<nb::dict>(decoder), #name, &st.decoder.name);
+    BOTLAB_MBOT_COUNTERS(STATUS_COUNTER_FROM)
+#undef STATUS_COUNTER_FROM
+    integer(d, "refused", &st.refused);
+    integer(d, "ignored", &st.ignored);
+    integer(d, "last_refused_topic", &st.last_refused_topic);
+    integer(d, "last_refusal", &st.last_refusal);
+    integer(d, "calibrations_accepted", &st.calibrations_accepted);
+    integer(d, "calibrations_refused", &st.calibrations_refused);
+    integer(d, "persist_failures", &st.persist_failures);
+    bool flag = false;
+    if (!nb::try_cast<bool>(item(d, "link_up"), flag)) {
+        key_error(what, "link_up", "true or false is needed");
+    }
+    st.link_up = flag ? 1u : 0u;
+    integer(d, "stopped_by", &st.stopped_by);
+    integer(d, "drive_mode", &st.drive_mode);
+    integer(d, "calibration_source", &st.calibration_source);
+    if (!nb::try_cast<bool>(item(d, "watchdog_reset"), flag)) {
+        key_error(what, "watchdog_reset", "true or false is needed");
+    }
+    st.watchdog_reset = flag ? 1u : 0u;
+    st.battery_v = get_float(d, what, "battery_v");
+    return st;
+}
+
 botlab_mbot_stock_params_t stock_from_py(nb::dict d)
 {
     botlab_mbot_stock_params_t p{};
@@ -205,6 +278,14 @@ void bind_mbot_board(nb::module_ &m)
         "the MBot board's link watchdog, battery check and status rate (mbot_board.h)");
     BOTLAB_BIND_FIELDS(board_config, botlab_mbot_board_config_t, BOTLAB_MBOT_BOARD_CONFIG_FIELDS);
     m.def("mbot_board_default_config", &botlab_mbot_board_default_config);
+    // the status's small-integer fields, by name (a host names them in its messages)
+    BOTLAB_BIND_ENUM(m, botlab_mbot_stop_t, "MbotStop", "where the board's stop comes from (status stopped_by)",
+                     BOTLAB_MBOT_STOP_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_mbot_refusal_t, "MbotRefusal", "why the board refused a message (status last_refusal)",
+                     BOTLAB_MBOT_REFUSAL_VALUES);
+    BOTLAB_BIND_ENUM(m, botlab_mbot_calibration_source_t, "MbotCalibrationSource",
+                     "where the board's calibration came from (status calibration_source)",
+                     BOTLAB_MBOT_CALIBRATION_SOURCE_VALUES);
 
     nb::list topics;
 #define BOARD_TOPIC(id, channel, bytes, direction) \
@@ -224,6 +305,12 @@ void bind_mbot_board(nb::module_ &m)
         }
         return status_to_py(st);
     }, nb::arg("data"), "The dict of a BOTLAB_STATUS payload");
+    m.def("mbot_status_pack", [](nb::dict d) {
+        const botlab_mbot_status_t st = status_from_py(d);
+        uint8_t out[BOTLAB_MBOT_STATUS_BYTES];
+        botlab_check(botlab_mbot_status_pack(&st, out, sizeof out), "status", nullptr);
+        return nb::bytes(out, sizeof out);
+    }, nb::arg("status"), "The BOTLAB_STATUS payload of a status dict (mbot_status_unpack's keys)");
     m.def("mbot_calibration_pack", [](nb::dict d) {
         const botlab_mbot_calibration_t cal = calibration_from_py(d);
         uint8_t out[BOTLAB_MBOT_CALIBRATION_BYTES];

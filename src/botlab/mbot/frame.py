@@ -15,7 +15,7 @@ dict keyed by its LCM field names (docs/mbot.md, "The pieces").
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from botlab import _core
 from botlab.core._convert import owns_c
@@ -49,6 +49,21 @@ TOPICS: dict[str, Topic] = {
 }
 #: topic id -> Topic.
 TOPICS_BY_ID: dict[int, Topic] = {topic.id: topic for topic in TOPICS.values()}
+#: botlab's own topics (the board image's: core's mbot_board.h), channel ->
+#: Topic: not in the stock table (a stock host ignores their ids), their
+#: payload the C struct each packs, as a dict (botlab._core.mbot_status_unpack
+#: and mbot_calibration_pack's keys).  docs/mbot.md, "botlab's board topics".
+BOARD_TOPICS: dict[str, Topic] = {
+    channel: Topic(topic_id, channel, f"botlab_mbot_{channel.removeprefix('BOTLAB_').lower()}_t", size,
+                   spelling(direction.name))
+    for topic_id, channel, size, direction in _core.MBOT_BOARD_TOPICS
+}
+BOARD_TOPICS_BY_ID: dict[int, Topic] = {topic.id: topic for topic in BOARD_TOPICS.values()}
+#: A board topic's payload type -> (pack, unpack), the C side's own.
+_BOARD_CODECS: dict[str, tuple[Callable[[dict], bytes], Callable[[bytes], dict]]] = {
+    "botlab_mbot_status_t": (_core.mbot_status_pack, _core.mbot_status_unpack),
+    "botlab_mbot_calibration_t": (_core.mbot_calibration_pack, _core.mbot_calibration_unpack),
+}
 #: LCM type -> its fields in order, each (name, C type, array length or 0).
 PAYLOAD_FIELDS: dict[str, tuple[tuple[str, str, int], ...]] = {
     lcm_type: members for lcm_type, _, members in _core.MBOT_PAYLOADS
@@ -60,25 +75,32 @@ COUNTERS: dict[str, str] = dict(_core.MBOT_COUNTERS)
 
 
 def topic(channel_or_topic: str | Topic) -> Topic:
-    """The Topic of a channel name ("MBOT_ENCODERS"), or the Topic itself."""
+    """The Topic of a channel name ("MBOT_ENCODERS", or one of botlab's
+    BOARD_TOPICS), or the Topic itself."""
     if isinstance(channel_or_topic, Topic):
         return channel_or_topic
     try:
-        return TOPICS[channel_or_topic]
+        return TOPICS.get(channel_or_topic) or BOARD_TOPICS[channel_or_topic]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown MBot channel {channel_or_topic!r}; valid: {', '.join(TOPICS)}") from None
+        raise ValueError(f"unknown MBot channel {channel_or_topic!r}; valid: "
+                         f"{', '.join([*TOPICS, *BOARD_TOPICS])}") from None
 
 
 def pack(payload: str, fields: Mapping[str, Any]) -> bytes:
     """The packed payload of type ``payload`` ("pose2D_t"): fields must hold
     exactly the type's LCM field names; ValueError names a missing, unknown
-    or out-of-range field."""
+    or out-of-range field.  A board topic's payload ("botlab_mbot_status_t")
+    takes its nested dict (BOARD_TOPICS)."""
+    if payload in _BOARD_CODECS:
+        return _BOARD_CODECS[payload][0](dict(fields))
     return _core.mbot_pack(payload, dict(fields))
 
 
 def unpack(payload: str, data: bytes) -> dict[str, Any]:
     """The fields of a packed payload of type ``payload``; ValueError when
     data is not exactly the type's size."""
+    if payload in _BOARD_CODECS:
+        return _BOARD_CODECS[payload][1](bytes(data))
     return _core.mbot_unpack(payload, bytes(data))
 
 
@@ -101,9 +123,11 @@ def encode(channel_or_topic: str | Topic, fields: Mapping[str, Any]) -> bytes:
 class FrameDecoder:
     """Frames out of a byte stream, in any chunking, as (channel, fields).
 
-    Garbage, frames with a bad header or checksum, frames longer than
-    ``max_payload_bytes``, unknown topic ids and known topics of the wrong
-    payload size are dropped and counted (``counters``); the search resumes
+    The stock topics (TOPICS) and botlab's board topics (BOARD_TOPICS: a
+    botlab board's BOTLAB_STATUS) are known.  Garbage, frames with a bad
+    header or checksum, frames longer than ``max_payload_bytes``, unknown
+    topic ids and known topics of the wrong payload size (a board topic's
+    too) are dropped and counted (``counters``); the search resumes
     right after a dropped frame's first byte, so a real frame hidden inside a
     false start is still found.
 
@@ -121,8 +145,11 @@ class FrameDecoder:
     def feed(self, data: bytes) -> list[tuple[str, dict[str, Any]]]:
         """The messages completed by ``data`` (with the bytes held from before),
         in stream order; never raises on any byte content."""
-        return [(TOPICS_BY_ID[topic_id].channel, unpack(TOPICS_BY_ID[topic_id].payload, payload))
-                for topic_id, payload in self._c.feed(bytes(data), known_only=True)]
+        out = []
+        for topic_id, payload in self._c.feed(bytes(data), known_only=True, board_topics=True):
+            t = TOPICS_BY_ID.get(topic_id) or BOARD_TOPICS_BY_ID[topic_id]
+            out.append((t.channel, unpack(t.payload, payload)))
+        return out
 
     @property
     def counters(self) -> dict[str, int]:

@@ -149,6 +149,9 @@ def parse_link(spec: str) -> tuple[str, str | None]:
 _OPEN_LINKS: "set[Link]" = set()
 #: The losses of each link Link.open opened, until report_losses takes them.
 _OPENED_LOSSES: list[tuple[str, "LinkLosses"]] = []
+#: The links Link.open opened, beside their losses: a botlab board's last
+#: status goes into the --json ``link`` object with them (report_losses).
+_OPENED_LINKS: list["Link"] = []
 
 
 def report_losses(result: Any) -> Any:
@@ -158,7 +161,9 @@ def report_losses(result: Any) -> Any:
     import sys
 
     taken = list(_OPENED_LOSSES)
+    links = list(_OPENED_LINKS)
     _OPENED_LOSSES.clear()
+    _OPENED_LINKS.clear()
     if not taken:
         return result
     for name, losses in taken:
@@ -170,8 +175,20 @@ def report_losses(result: Any) -> Any:
                   file=sys.stderr, flush=True)
     if isinstance(result, dict):
         name, losses = taken[-1]
-        result = {**result, "link": {"name": name, **losses.as_dict()}}
+        entry = {"name": name, **losses.as_dict()}
+        status = next((link.board_status for link in links if link.losses is losses), None)
+        if status is not None:  # a botlab board (a stock one never reports: no key, as before)
+            from botlab.mbot.board_status import board_summary
+
+            entry["board"] = board_summary(status)
+        result = {**result, "link": entry}
     return result
+
+
+def last_opened_link() -> "Link | None":
+    """The link Link.open opened last in this command (None: none), for a
+    command that talks to the board beyond its robots (calibrate --to-board)."""
+    return _OPENED_LINKS[-1] if _OPENED_LINKS else None
 
 
 def forget_opened_losses() -> None:
@@ -180,6 +197,7 @@ def forget_opened_losses() -> None:
     from a script or a test that opened links of its own) reports its own
     links' losses only."""
     _OPENED_LOSSES.clear()
+    _OPENED_LINKS.clear()
 
 
 def close_open_links() -> None:
@@ -242,6 +260,10 @@ class Link:
         self.last_command: dict[str, dict] = {}
         self.received: Counter = Counter()   # messages by channel
         self.read_at_s = 0.0                 # monotonic time the last batch was read
+        #: the last BOTLAB_STATUS of a board running botlab's image (None: a
+        #: stock board, or none yet); the first is announced on stderr
+        self.board_status: dict[str, Any] | None = None
+        self.announce_board = True
         _OPEN_LINKS.add(self)
 
     # --- opening -------------------------------------------------------------
@@ -267,6 +289,7 @@ class Link:
         else:
             raise ValueError("--link sim is the simulator, not a link")
         _OPENED_LOSSES.append((link.name, link.losses))
+        _OPENED_LINKS.append(link)
         try:
             link.wait_for_board(connect_timeout_s, missing)
         except BaseException:
@@ -303,7 +326,22 @@ class Link:
                 if interval_us is not None:
                     self.board_time_s += interval_us * 1e-6
                 self._sync()
+            elif channel == "BOTLAB_STATUS":
+                self._on_board_status(fields)
         return messages
+
+    def _on_board_status(self, fields: dict[str, Any]) -> None:
+        """Keeps a botlab board's status; its first says which image the
+        board runs (docs/mbot.md: "botlab prints the board's version when it
+        connects")."""
+        first = self.board_status is None
+        self.board_status = fields
+        if first and self.announce_board:
+            import sys
+
+            from botlab.mbot.board_status import version_line
+
+            print(version_line(fields), file=sys.stderr, flush=True)
 
     def _interval_us(self, fields: dict) -> int | None:
         """The board time (µs) this ENCODERS message covers since the previous

@@ -3,9 +3,12 @@
 Polarity check, a duty sweep per wheel forward and reverse, and a
 least-squares fit of duty = slope * speed + intercept per wheel and direction.
 Writes the calibration file every controller reads with --calibration.  A
-failed calibration never touches the previous file.
+failed calibration never touches the previous file.  --to-board also writes
+it to the FRAM of a board running botlab's image (docs/mbot.md, "botlab's
+board topics").
 
     botlab calibrate --robot mbot-105 --out calib.toml
+    botlab calibrate --robot mbot-105 --link serial:/dev/mbot_lcm --out calib.toml --to-board
 """
 
 from __future__ import annotations
@@ -27,6 +30,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     declare_output(parser, "--out")
     parser.add_argument("--duty-step", type=float, default=0.05, help="duty increment of the sweep (default 0.05)")
     parser.add_argument("--step-time", type=float, default=0.5, help="seconds per duty step (default 0.5)")
+    parser.add_argument("--to-board", action="store_true",
+                        help="with --link serial:PATH to a board running botlab's image: after the file, send the "
+                             "calibration (lines, polarities, wheel gains) to the board, which keeps it in its FRAM")
     add_terrain_argument(parser)
     add_html_argument(parser)
 
@@ -39,6 +45,7 @@ def run(args: argparse.Namespace) -> dict:
 
     check_output_file(args.out, "--out")
     check_html_argument(args)  # a bad --html path is refused before the robot moves
+    check_to_board(args)       # so is --to-board without a board to write to
     profile = load_robot(args.robot)
     check_step_time(args.step_time, profile.control_rate_hz, "--step-time")  # before the robot moves
     try:
@@ -56,7 +63,43 @@ def run(args: argparse.Namespace) -> dict:
         print(f"wrote {path}", file=sys.stderr)
     if args.html:
         write_html_page(args, profile, [calibrate_page_section(args, profile, result)])
+    if args.to_board:
+        metrics = {**metrics, "to_board": to_board(args, profile, result.calibration, metrics)}
     return metrics
+
+
+def check_to_board(args: argparse.Namespace) -> None:
+    """--to-board needs the board's own port: the simulator has no FRAM, and
+    the stock bridge (lcm) does not pass botlab's topics."""
+    from botlab.mbot.link import parse_link
+
+    if not getattr(args, "to_board", False):
+        return
+    spec = getattr(args, "link", "sim") or "sim"
+    if parse_link(spec)[0] != "serial":
+        raise ValueError(f"--to-board writes to the FRAM of a board running botlab's image, on its port: it needs "
+                         f"--link serial:PATH, not --link {spec}")
+
+
+def to_board(args: argparse.Namespace, profile, calibration, metrics: dict) -> dict:
+    """The fitted calibration sent to the board (botlab.mbot.board_calibration);
+    exit 1, the file kept, when the board did not take it."""
+    from botlab.errors import ExperimentFailed
+    from botlab.mbot.board_calibration import calibration_payload, wheel_gains, write_to_board
+    from botlab.mbot.link import last_opened_link
+
+    link = last_opened_link()
+    if link is None:  # check_to_board let only a serial link through, which factory_for opened
+        raise RuntimeError("--to-board: the link to the board is not open")
+    answer = write_to_board(link, calibration_payload(calibration, profile))
+    answer["gains_source"] = wheel_gains(calibration, profile)[2]
+    if not answer["accepted"]:
+        unchanged = ", the board was not changed" if answer["outcome"] in ("no-status", "refused") else ""
+        raise ExperimentFailed(f"{answer['message']}: the calibration file was written{unchanged}",
+                               {**metrics, "to_board": answer})
+    if not args.json:
+        print("wrote the calibration to the board's FRAM", file=sys.stderr)
+    return answer
 
 
 def calibrate_page_section(args: argparse.Namespace, profile, result):
