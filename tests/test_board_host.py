@@ -348,3 +348,61 @@ def test_the_served_board_a_stock_protocol_one_is_named_and_keeps_its_link(tmp_p
         assert host.received["MBOT_ENCODERS"] > encoders_before
         assert served.board.ignored["BOTLAB_CALIBRATION"] == 1
     assert "runs botlab-mbot" not in capsys.readouterr().err
+
+
+# --- the CLI's wiring, the robot the simulator and the board a fake -----------------
+
+def _calibrate_against(monkeypatch, answer: str, tmp_path, *extra):
+    """`botlab calibrate --link serial:/dev/fake --to-board`: the sweep on the
+    simulator (the link's robots are tested in test_mbot_end_to_end), the
+    board the fake."""
+    import json
+
+    from botlab.cli.commands import calibrate
+    from botlab.sim.robot import sim_robot_factory
+
+    link, board = fake_link(answer)
+    monkeypatch.setattr(calibrate, "factory_for", lambda profile, args: sim_robot_factory(profile))
+    monkeypatch.setattr(link_module, "last_opened_link", lambda: link)
+    out = tmp_path / "c.toml"
+    code = app.main(["calibrate", "--link", "serial:/dev/fake", "--out", str(out), "--to-board", *extra])
+    link.close()
+    return code, out, board, json
+
+
+def test_calibrate_to_board_accepted(monkeypatch, tmp_path, capsys):
+    code, out, board, json = _calibrate_against(monkeypatch, "accept", tmp_path, "--json")
+    captured = capsys.readouterr()
+    assert code == 0 and out.exists()
+    to_board = json.loads(captured.out)["to_board"]
+    assert to_board["accepted"] is True and to_board["calibration_source"] == "botlab-fram"
+    assert to_board["gains_source"] == "preset heading-hold"
+    from botlab.calibration.store import load_calibration
+
+    written = load_calibration(out)
+    (_, sent), = [m for m in board.received if m[0] == "BOTLAB_CALIBRATION"]
+    for side in ("left", "right"):
+        for direction in ("forward", "reverse"):
+            assert sent[side][direction]["slope"] == pytest.approx(written.lines[side][direction].slope, rel=1e-6)
+            assert sent[side][direction]["intercept"] == pytest.approx(
+                written.lines[side][direction].intercept, rel=1e-6, abs=1e-7)
+
+
+def test_calibrate_to_board_says_so_without_json(monkeypatch, tmp_path, capsys):
+    code, _, _, _ = _calibrate_against(monkeypatch, "accept", tmp_path)
+    assert code == 0 and "wrote the calibration to the board's FRAM" in capsys.readouterr().err
+
+
+def test_calibrate_to_a_stock_board_exits_1_with_the_file_written(monkeypatch, tmp_path, capsys):
+    code, out, _, _ = _calibrate_against(monkeypatch, "stock", tmp_path)
+    assert code == 1 and out.exists()
+    assert ("the board on serial:/dev/fake does not run botlab's firmware (no BOTLAB_STATUS): the calibration "
+            "file was written, the board was not changed") in capsys.readouterr().err
+
+
+def test_calibrate_to_a_refusing_board_exits_1_naming_the_refusal(monkeypatch, tmp_path, capsys):
+    code, out, _, json = _calibrate_against(monkeypatch, "refuse", tmp_path, "--json")
+    captured = capsys.readouterr()
+    assert code == 1 and out.exists()
+    assert "refused the calibration (last refusal: calibration)" in captured.err
+    assert json.loads(captured.out)["to_board"]["outcome"] == "refused"
