@@ -157,6 +157,8 @@ export class EmulatedBoard {
 
   /** Runs the board until board time tNs; exact to one instruction. */
   runUntilNs(tNs) {
+    // Pick up what changed outside the CPU's run (a register poked from here).
+    this.serviceWheels();
     while (this.nowNs < tNs) {
       if (this.resetPending) this.resetChip();
       let sliceEnd = Math.min(tNs, this.nowNs + MAX_SLICE_NS);

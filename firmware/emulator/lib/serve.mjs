@@ -1,0 +1,64 @@
+// Serve mode: the board runs paced to real time (never ahead of the wall clock:
+// it sleeps when ahead, and otherwise runs as fast as it can), CDC1 is bridged
+// to an open pseudo-terminal master fd, CDC0's console lines go to stderr.
+
+import tty from 'node:tty';
+import { setTimeout as sleep } from 'node:timers/promises';
+
+const CHUNK_NS = 1_000_000; // board time run between two turns of the event loop
+const MAX_QUEUED_OUT = 1 << 20; // bytes held for a pty nobody reads, then dropped
+
+export async function serve(board, { ptyFd, readyExtra = {}, readyTimeoutUs = 10_000_000, durationUs = Infinity,
+  log = (line) => process.stderr.write(line + '\n'), stop = { requested: false } }) {
+  const pty = ptyFd != null ? new tty.ReadStream(ptyFd) : null;
+  let dropped = 0;
+  if (pty) {
+    pty.on('data', (d) => board.writeCdc(1, d));
+    // EIO once the other side closed the slave: the bridge is over, the board goes on.
+    pty.on('error', (e) => log(`[emulator] pty: ${e.code || e.message}`));
+  }
+  board.onFrames = (bytes) => {
+    if (!pty) return;
+    if (pty.writableLength > MAX_QUEUED_OUT) { dropped += bytes.length; return; }
+    pty.write(Buffer.from(bytes));
+  };
+  let consoleLine = '';
+  board.onConsole = (bytes) => {
+    consoleLine += Buffer.from(bytes).toString('utf8');
+    let nl;
+    while ((nl = consoleLine.indexOf('\n')) >= 0) {
+      log(`[board] ${consoleLine.slice(0, nl).replace(/\r$/, '')}`);
+      consoleLine = consoleLine.slice(nl + 1);
+    }
+  };
+  let ready = false;
+  board.onEnumerated = (d, tNs) => {
+    ready = true;
+    const line = {
+      ready: true, t_us: tNs / 1000,
+      vid: d.device.idVendor, pid: d.device.idProduct,
+      manufacturer: d.strings[d.device.iManufacturer] ?? null,
+      product: d.strings[d.device.iProduct] ?? null,
+      ...readyExtra,
+    };
+    process.stdout.write(JSON.stringify(line) + '\n');
+  };
+  board.onReset = (r) => log(`[emulator] watchdog reset at ${r.t_us} us (${r.reason})`);
+  const wallStart = process.hrtime.bigint();
+  const boardStartNs = board.nowNs;
+  while (!stop.requested && board.nowNs - boardStartNs < durationUs * 1000) {
+    if (!ready && board.nowNs - boardStartNs > readyTimeoutUs * 1000) {
+      const errors = board.usbErrors.map((e) => e.message);
+      process.stdout.write(JSON.stringify({ ready: false, error: 'USB not enumerated', t_us: board.nowUs, usb_errors: errors }) + '\n');
+      return 3;
+    }
+    board.runUntilNs(board.nowNs + CHUNK_NS);
+    const wallNs = Number(process.hrtime.bigint() - wallStart);
+    const aheadNs = board.nowNs - boardStartNs - wallNs;
+    if (aheadNs > 1_000_000) await sleep(aheadNs / 1e6);
+    else await new Promise((r) => setImmediate(r));
+  }
+  if (dropped) log(`[emulator] ${dropped} bytes of CDC1 dropped: nobody read the pty`);
+  if (pty) pty.destroy();
+  return 0;
+}

@@ -1,0 +1,130 @@
+#!/usr/bin/env node
+// botlab's MBot board emulator (docs/firmware.md, "The emulator").
+//   node firmware/emulator/run.mjs --script FILE.json     one JSON document on stdout
+//   node firmware/emulator/run.mjs --pty-fd N             CDC1 bridged to fd N, paced
+// Run with --help for the options.
+
+import { readFileSync, writeFileSync, existsSync } from 'node:fs';
+import { parseArgs } from 'node:util';
+import { EmulatedBoard } from './lib/board.mjs';
+import { runScript } from './lib/script.mjs';
+import { serve } from './lib/serve.mjs';
+import { FRAM_SIZE_BYTES } from './lib/fram.mjs';
+
+const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N | --duration-us N) [options]
+  --elf PATH              the image (default build/firmware/botlab-mbot.elf)
+  --fram FILE             512 bytes loaded into the FRAM at start (default: all 0xFF... zeros)
+  --fram-save             write the FRAM back to --fram at exit
+  --battery-code N        ADC channel 3 code, 0..4095 (default 2048)
+  --battery-v V           or the battery voltage, with --battery-divider (default 3, as VSYS/3
+                          on GPIO29) and --adc-vref (default 3.3)
+  --free-speed C          motor free speed, quadrature edges/s at |duty| 1 (default 20000)
+  --time-constant-s S     motor time constant (default 0.05)
+  --deadband D            |duty| below which a wheel does not turn (default 0.05)
+  --left-wiring-sign S    1 or -1 (-1: A/B swapped), also --right-wiring-sign, --spare-wiring-sign
+  --dir-forward-level L   DIR level for forward, 0 or 1 (default 1)
+  --ready-timeout-us N    board time to wait for USB enumeration in --pty-fd mode (default 10000000)
+  --chip-log              pass rp2040js's warnings to stderr`;
+
+function fail(message, code = 2) {
+  process.stderr.write(`run.mjs: ${message}\n`);
+  process.exit(code);
+}
+
+const { values: opt } = parseArgs({
+  options: {
+    elf: { type: 'string', default: 'build/firmware/botlab-mbot.elf' },
+    fram: { type: 'string' },
+    'fram-save': { type: 'boolean', default: false },
+    'battery-code': { type: 'string' },
+    'battery-v': { type: 'string' },
+    'battery-divider': { type: 'string', default: '3' },
+    'adc-vref': { type: 'string', default: '3.3' },
+    'free-speed': { type: 'string' },
+    'time-constant-s': { type: 'string' },
+    deadband: { type: 'string' },
+    'left-wiring-sign': { type: 'string' },
+    'right-wiring-sign': { type: 'string' },
+    'spare-wiring-sign': { type: 'string' },
+    'dir-forward-level': { type: 'string' },
+    script: { type: 'string' },
+    'pty-fd': { type: 'string' },
+    'duration-us': { type: 'string' },
+    'ready-timeout-us': { type: 'string', default: '10000000' },
+    'chip-log': { type: 'boolean', default: false },
+    help: { type: 'boolean', default: false },
+  },
+  strict: true,
+});
+if (opt.help) { process.stdout.write(HELP + '\n'); process.exit(0); }
+
+const num = (name) => {
+  if (opt[name] === undefined) return undefined;
+  const v = Number(opt[name]);
+  if (!Number.isFinite(v)) fail(`--${name} must be a number, got ${JSON.stringify(opt[name])}`);
+  return v;
+};
+
+if (!existsSync(opt.elf)) fail(`no image at ${opt.elf} (build it: make firmware-board)`);
+let fram = null;
+if (opt.fram && existsSync(opt.fram)) {
+  fram = readFileSync(opt.fram);
+  if (fram.length !== FRAM_SIZE_BYTES) fail(`--fram ${opt.fram}: ${fram.length} bytes, want ${FRAM_SIZE_BYTES}`);
+} else if (opt.fram && !opt['fram-save']) {
+  fail(`--fram ${opt.fram}: no such file`);
+}
+let batteryCode = num('battery-code');
+if (opt['battery-v'] !== undefined) {
+  const v = num('battery-v') / num('battery-divider');
+  batteryCode = Math.max(0, Math.min(4095, Math.round((v / num('adc-vref')) * 4096)));
+}
+const motor = {};
+if (num('free-speed') !== undefined) motor.freeSpeedCountsPerS = num('free-speed');
+if (num('time-constant-s') !== undefined) motor.timeConstantS = num('time-constant-s');
+if (num('deadband') !== undefined) motor.deadband = num('deadband');
+if (num('dir-forward-level') !== undefined) motor.forwardDirLevel = num('dir-forward-level');
+const wheels = {};
+for (const name of ['left', 'right', 'spare']) {
+  wheels[name] = { ...motor };
+  const s = num(`${name}-wiring-sign`);
+  if (s !== undefined) wheels[name].wiringSign = s;
+}
+
+let board;
+try {
+  board = new EmulatedBoard({
+    elf: readFileSync(opt.elf), fram, batteryCode: batteryCode ?? 2048, wheels,
+    logSink: opt['chip-log'] ? (m) => process.stderr.write(`[rp2040js] ${m}\n`) : null,
+  });
+} catch (e) {
+  fail(`${opt.elf}: ${e.message}`);
+}
+
+function saveFram() {
+  if (opt.fram && opt['fram-save']) writeFileSync(opt.fram, board.fram.memory);
+}
+
+if (opt.script) {
+  let script;
+  try {
+    script = JSON.parse(readFileSync(opt.script, 'utf8'));
+  } catch (e) {
+    fail(`--script ${opt.script}: ${e.message}`);
+  }
+  let result;
+  try {
+    result = runScript(board, script);
+  } catch (e) {
+    fail(`--script ${opt.script}: ${e.message}`);
+  }
+  saveFram();
+  process.stdout.write(JSON.stringify(result) + '\n');
+} else {
+  const stop = { requested: false };
+  for (const sig of ['SIGTERM', 'SIGINT']) process.on(sig, () => { stop.requested = true; });
+  const ptyFd = opt['pty-fd'] !== undefined ? num('pty-fd') : null;
+  const durationUs = num('duration-us') ?? Infinity;
+  const code = await serve(board, { ptyFd, stop, durationUs, readyTimeoutUs: num('ready-timeout-us') });
+  saveFram();
+  process.exit(code);
+}

@@ -1,0 +1,146 @@
+// Checks of the harness's own parts on a tiny looping image, driven from outside
+// the CPU (register writes as a debugger would do them). Prints one JSON object
+// per check; tests/test_board_emulator_harness.py compares it with values it
+// derives itself.
+//   node harness-checks.mjs fram|motor|watchdog|elf-errors [json-params]
+
+import { EmulatedBoard } from '../lib/board.mjs';
+import { parseElf } from '../lib/elf.mjs';
+import { tinyLoopElf } from './tiny-elf.mjs';
+
+const I2C0 = 0x40044000;
+const IC_CON = 0x00, IC_TAR = 0x04, IC_DATA_CMD = 0x10, IC_ENABLE = 0x6c, IC_RXFLR = 0x78;
+const IC_TX_ABRT_SOURCE = 0x80, IC_CLR_TX_ABRT = 0x54;
+const CMD_READ = 1 << 8, CMD_STOP = 1 << 9, CMD_RESTART = 1 << 10;
+
+const check = process.argv[2];
+const params = process.argv[3] ? JSON.parse(process.argv[3]) : {};
+
+function i2cTransfer(board, address, commands) {
+  const w = (o, v) => board.chip.writeUint32(I2C0 + o, v);
+  const r = (o) => board.chip.readUint32(I2C0 + o);
+  w(IC_ENABLE, 0);
+  w(IC_TAR, address);
+  w(IC_ENABLE, 1);
+  const got = [];
+  for (const c of commands) {
+    w(IC_DATA_CMD, c);
+    board.runForUs(40); // a byte's bus time (9 bits at 400 kHz is 22.5 us) and margin
+    while (r(IC_RXFLR) > 0) got.push(r(IC_DATA_CMD) & 0xff);
+  }
+  board.runForUs(100);
+  while (r(IC_RXFLR) > 0) got.push(r(IC_DATA_CMD) & 0xff);
+  const abort = r(IC_TX_ABRT_SOURCE);
+  r(IC_CLR_TX_ABRT);
+  return { got, abort };
+}
+
+function framCheck() {
+  const fram = new Uint8Array(512).map((_, i) => (i * 7 + 3) & 0xff);
+  const board = new EmulatedBoard({ elf: tinyLoopElf(), fram });
+  board.runForUs(10);
+  const steps = {};
+  // Write two bytes at 0x110 (device 0x51: A8 = 1, word address 0x10).
+  steps.write = i2cTransfer(board, 0x51, [0x10, 0xa5, CMD_STOP | 0x5a]);
+  // Random read of 4 bytes from 0x10f: word address, then a restarted read.
+  steps.random_read = i2cTransfer(board, 0x51, [0x0f, CMD_RESTART | CMD_READ, CMD_READ, CMD_READ, CMD_READ | CMD_STOP]);
+  // Current-address read: continues after the last byte read (0x113).
+  steps.current_read = i2cTransfer(board, 0x51, [CMD_READ, CMD_READ | CMD_STOP]);
+  // A write across the top of memory wraps to 0.
+  steps.wrap_write = i2cTransfer(board, 0x51, [0xff, 0x11, CMD_STOP | 0x22]);
+  // Device 0x50 reads the lower page.
+  steps.low_read = i2cTransfer(board, 0x50, [0x00, CMD_RESTART | CMD_READ, CMD_READ | CMD_STOP]);
+  // Nobody at the IMU's address: NACK.
+  steps.absent = i2cTransfer(board, 0x68, [CMD_STOP | 0x75]);
+  return { initial: Array.from(fram), steps, final: Array.from(board.fram.memory) };
+}
+
+function motorCheck() {
+  const { dutyCompare = 6250, top = 12499, dirHigh = true, durationUs = 500000, wiringSign = 1,
+    freeSpeed = 20000, tau = 0.05, deadband = 0.05, load = 0 } = params;
+  const board = new EmulatedBoard({
+    elf: tinyLoopElf(),
+    wheels: { left: { freeSpeedCountsPerS: freeSpeed, timeConstantS: tau, deadband, wiringSign } },
+  });
+  if (load) board.setWheelLoad('left', load);
+  // Pin 2 to PWM (function 4), pin 14 to SIO (5) as an output; pads input-enabled.
+  board.chip.writeUint32(0x40014000 + 8 * 2 + 4, 4);
+  board.chip.writeUint32(0x40014000 + 8 * 14 + 4, 5);
+  board.chip.writeUint32(0xd0000024, 1 << 14); // GPIO_OE_SET
+  board.chip.writeUint32(dirHigh ? 0xd0000014 : 0xd0000018, 1 << 14);
+  const slice1 = 0x40050000 + 0x14;
+  board.chip.writeUint32(slice1 + 0x04, 1 << 4); // DIV 1
+  board.chip.writeUint32(slice1 + 0x10, top);
+  board.chip.writeUint32(slice1 + 0x0c, dutyCompare); // A
+  const startNs = board.nowNs;
+  board.chip.writeUint32(slice1 + 0x00, 1); // enable
+  // Record every change of the encoder pins with its board time.
+  const edges = [];
+  const a = board.chip.gpio[6];
+  const b = board.chip.gpio[7];
+  const origA = a.setInputValue.bind(a);
+  const origB = b.setInputValue.bind(b);
+  a.setInputValue = (v) => { edges.push({ t_ns: board.nowNs - startNs, pin: 'A', v: v ? 1 : 0 }); origA(v); };
+  b.setInputValue = (v) => { edges.push({ t_ns: board.nowNs - startNs, pin: 'B', v: v ? 1 : 0 }); origB(v); };
+  board.runForUs(durationUs);
+  const realStart = process.hrtime.bigint();
+  return {
+    start_ns: startNs,
+    end_ns: board.nowNs - startNs,
+    true_count: board.wheel('left').model.trueCount,
+    duty_read: board.sampleDrives()[0].pwm_duty,
+    dir_read: board.sampleDrives()[0].dir,
+    first_edges: edges.slice(0, 8),
+    edge_count: edges.length,
+    last_edge_ns: edges.length ? edges[edges.length - 1].t_ns : null,
+    pins: { a: a.rawInputValue ? 1 : 0, b: b.rawInputValue ? 1 : 0 },
+    real_ns: Number(process.hrtime.bigint() - realStart),
+  };
+}
+
+function watchdogCheck() {
+  const fram = new Uint8Array(512).fill(0x5c);
+  const board = new EmulatedBoard({ elf: tinyLoopElf(), fram });
+  board.runForUs(100);
+  board.fram.memory[7] = 0x42; // as if the image had written it
+  const WD = 0x40058000;
+  board.chip.writeUint32(WD + 0x0c, 0xcafe0001); // SCRATCH0
+  board.chip.writeUint32(WD + 0x04, 1000); // LOAD: 500 us at the model's 2 MHz decrement (RP2040-E1)
+  board.chip.writeUint32(WD + 0x00, 1 << 30); // ENABLE
+  board.runForUs(400);
+  const before = board.resets.length;
+  board.runForUs(400);
+  const after = { resets: board.resets.map((r) => ({ ...r })), scratch0: board.chip.readUint32(WD + 0x0c) >>> 0,
+    reason: board.chip.readUint32(WD + 0x08), pc: board.chip.core.PC, fram7: board.fram.memory[7] };
+  // A forced reset (CTRL.TRIGGER) too.
+  board.chip.writeUint32(WD + 0x00, 1 << 31);
+  board.runForUs(10);
+  return { before, ...after, resets_after_trigger: board.resets, now_us: board.nowUs };
+}
+
+function elfErrors() {
+  const out = {};
+  const cases = {
+    empty: new Uint8Array(0),
+    bad_magic: new Uint8Array(64).fill(1),
+    elf64: Uint8Array.from([0x7f, 0x45, 0x4c, 0x46, 2, 1, ...new Array(58).fill(0)]),
+    truncated: tinyLoopElf().subarray(0, 90),
+  };
+  for (const [name, bytes] of Object.entries(cases)) {
+    try {
+      parseElf(bytes);
+      new EmulatedBoard({ elf: bytes });
+      out[name] = null;
+    } catch (e) {
+      out[name] = e.message;
+    }
+  }
+  return out;
+}
+
+const checks = { fram: framCheck, motor: motorCheck, watchdog: watchdogCheck, 'elf-errors': elfErrors };
+if (!checks[check]) {
+  process.stderr.write(`unknown check ${check}; one of ${Object.keys(checks).join(', ')}\n`);
+  process.exit(2);
+}
+process.stdout.write(JSON.stringify(checks[check]()) + '\n');

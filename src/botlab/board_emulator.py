@@ -1,0 +1,170 @@
+"""Runs botlab's MBot board image in the RP2040 emulator (firmware/emulator/,
+docs/firmware.md "The emulator") from Python.
+
+- `run_script(actions, duration_us, ...)`: one deterministic run in board time
+  with timed actions; returns the emulator's JSON document (frames read from
+  CDC1 with their board arrival time, console text, PWM/DIR samples, true
+  encoder counts, watchdog resets, the FRAM at the end, the USB descriptors).
+- `serve_on_pty(...)`: the board paced to real time, its CDC1 bridged to a
+  pseudo-terminal; yields the slave's path for a serial client.
+
+Both need node (20 or later), the emulator's node_modules (`npm ci` in
+firmware/emulator) and the image (`make firmware`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import select
+import shutil
+import signal
+import subprocess
+import tempfile
+import termios
+import time
+import tty
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+EMULATOR_DIR = ROOT / "firmware" / "emulator"
+RUN_MJS = EMULATOR_DIR / "run.mjs"
+DEFAULT_ELF = ROOT / "build" / "firmware" / "botlab-mbot.elf"
+FRAM_SIZE_BYTES = 512
+NPM_CI = f"npm ci --prefix {EMULATOR_DIR}"
+
+
+class EmulatorUnavailable(RuntimeError):
+    """node, the emulator's packages or the image is missing; the message names
+    what and how to get it."""
+
+
+class EmulatorFailed(RuntimeError):
+    """The emulator ran but exited with an error (its stderr is in the message)."""
+
+
+def node_path() -> str:
+    node = shutil.which("node")
+    if node is None:
+        raise EmulatorUnavailable("node is not on PATH: the board emulator needs node 20 or later")
+    return node
+
+
+def check_ready(elf: Path | str | None = None) -> Path:
+    """The image's path, after checking node, node_modules and the image exist."""
+    node_path()
+    if not (EMULATOR_DIR / "node_modules" / "rp2040js").is_dir():
+        raise EmulatorUnavailable(f"{EMULATOR_DIR / 'node_modules'} has no rp2040js: run `{NPM_CI}`")
+    path = Path(elf) if elf is not None else DEFAULT_ELF
+    if not path.is_file():
+        raise EmulatorUnavailable(f"no board image at {path}: build it with `make firmware`")
+    return path
+
+
+def _common_args(elf: Path, fram: Path | None, fram_save: bool, battery_code: int | None,
+                 motor: Mapping[str, float] | None) -> list[str]:
+    args = [node_path(), str(RUN_MJS), "--elf", str(elf)]
+    if fram is not None:
+        args += ["--fram", str(fram)]
+        if fram_save:
+            args.append("--fram-save")
+    if battery_code is not None:
+        if not 0 <= battery_code <= 4095:
+            raise ValueError(f"battery_code must be 0..4095, got {battery_code}")
+        args += ["--battery-code", str(int(battery_code))]
+    for key, value in (motor or {}).items():
+        args += [f"--{key.replace('_', '-')}", str(value)]
+    return args
+
+
+def run_script(actions: Sequence[Mapping[str, Any]], duration_us: int, *, elf: Path | str | None = None,
+               fram: bytes | None = None, battery_code: int | None = None, sample_every_us: int = 0,
+               motor: Mapping[str, float] | None = None, timeout_s: float = 600.0) -> dict[str, Any]:
+    """Runs the image for `duration_us` of board time with `actions` (see
+    firmware/emulator/lib/script.mjs for their form) and returns the JSON result.
+    `fram` (512 bytes) is the FRAM at power-on; `motor` holds run.mjs's motor
+    options by name (free_speed, time_constant_s, deadband, left_wiring_sign...)."""
+    path = check_ready(elf)
+    if fram is not None and len(fram) != FRAM_SIZE_BYTES:
+        raise ValueError(f"fram must be {FRAM_SIZE_BYTES} bytes, got {len(fram)}")
+    with tempfile.TemporaryDirectory(prefix="botlab-emu-") as tmp:
+        script = Path(tmp) / "script.json"
+        script.write_text(json.dumps({"duration_us": duration_us, "sample_every_us": sample_every_us,
+                                      "actions": list(actions)}))
+        fram_path = None
+        if fram is not None:
+            fram_path = Path(tmp) / "fram.bin"
+            fram_path.write_bytes(fram)
+        args = _common_args(path, fram_path, False, battery_code, motor) + ["--script", str(script)]
+        proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, check=False)
+    if proc.returncode != 0:
+        raise EmulatorFailed(f"emulator exited {proc.returncode}: {proc.stderr.strip()}")
+    result: dict[str, Any] = json.loads(proc.stdout)
+    return result
+
+
+def _stop(proc: subprocess.Popen[bytes], grace_s: float = 3.0) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@contextlib.contextmanager
+def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = None, fram_save: bool = False,
+                 battery_code: int | None = None, motor: Mapping[str, float] | None = None,
+                 ready_timeout_s: float = 120.0) -> Iterator[tuple[str, dict[str, Any]]]:
+    """Runs the board on a pseudo-terminal: yields (slave path, ready line).
+    The node process gets the master fd; its console goes to this process's
+    stderr. On exit node is stopped (SIGTERM, then kill) and the fds closed."""
+    path = check_ready(elf)
+    master, slave = os.openpty()
+    proc: subprocess.Popen[bytes] | None = None
+    try:
+        # Raw, so frame bytes pass unchanged (no echo, no CR/LF mapping).
+        tty.setraw(slave, termios.TCSANOW)
+        tty.setraw(master, termios.TCSANOW)
+        args = _common_args(path, Path(fram) if fram is not None else None, fram_save, battery_code, motor)
+        args += ["--pty-fd", str(master)]
+        proc = subprocess.Popen(args, pass_fds=(master,), stdout=subprocess.PIPE)
+        os.close(master)
+        master = -1
+        ready = _wait_ready(proc, ready_timeout_s)
+        yield os.ttyname(slave), ready
+    finally:
+        if proc is not None:
+            _stop(proc)
+            if proc.stdout is not None:
+                proc.stdout.close()
+        if master >= 0:
+            os.close(master)
+        os.close(slave)
+
+
+def _wait_ready(proc: subprocess.Popen[bytes], timeout_s: float) -> dict[str, Any]:
+    assert proc.stdout is not None
+    deadline = time.monotonic() + timeout_s
+    fd = proc.stdout.fileno()
+    line = b""
+    while not line.endswith(b"\n"):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise EmulatorFailed(f"the emulator was not ready within {timeout_s} s")
+        readable, _, _ = select.select([fd], [], [], left)
+        if not readable:
+            continue
+        chunk = os.read(fd, 4096)
+        if not chunk:
+            raise EmulatorFailed(f"the emulator exited ({proc.wait()}) before it was ready")
+        line += chunk
+    first = line.split(b"\n", 1)[0]
+    ready: dict[str, Any] = json.loads(first)
+    if not ready.get("ready"):
+        raise EmulatorFailed(f"the emulator is not ready: {ready}")
+    return ready
