@@ -1,0 +1,126 @@
+"""The host against botlab's real board image, run by the rp2040js emulator
+(firmware/emulator/run.mjs --pty-fd: CDC1 on a pseudo-terminal) and opened as
+`--link serial:PTY` opens a board: the version line, the status, and the
+calibration exchange judged by the image's own checks (docs/mbot.md,
+"botlab's board topics").  The emulator runs the image at about 0.07 times
+real time here, so these tests exchange a few statuses, not a sweep."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import pty
+import re
+import shutil
+import subprocess
+import tty
+from pathlib import Path
+
+import pytest
+
+from botlab.mbot.board_calibration import calibration_payload, write_to_board
+from botlab.mbot.link import Link
+from botlab.robot.profile import load_profile
+
+ROOT = Path(__file__).resolve().parents[1]
+ELF = ROOT / "build" / "firmware" / "botlab-mbot.elf"
+RUN = ROOT / "firmware" / "emulator" / "run.mjs"
+PROFILE = load_profile("mbot-105")
+#: Wall time the emulated board may take to answer: at 0.07 times real time a
+#: status (every 22 passes, 0.1 s of its clock) takes 1.5 s of wall time.
+ANSWER_TIMEOUT_S = 10.0
+
+pytestmark = pytest.mark.skipif(shutil.which("node") is None or not (ROOT / "firmware/emulator/node_modules").is_dir(),
+                                reason="the emulator needs node and firmware/emulator's node_modules")
+
+
+@contextlib.contextmanager
+def emulated_board(tmp_path: Path):
+    """(Link, path) to the image on a pseudo-terminal.  This process keeps
+    both ends open: the master for node (a master whose slave no one holds
+    reads EIO), which also makes this process the port's board to
+    open_serial's holder scan, as `botlab serve` is."""
+    if not ELF.exists():
+        pytest.fail(f"no image at {ELF}: make -C firmware board")
+    master, slave = pty.openpty()
+    tty.setraw(slave)
+    log = open(tmp_path / "emulator.log", "wb")
+    proc = subprocess.Popen(["node", str(RUN), "--elf", str(ELF), "--pty-fd", str(master), "--battery-v", "12"],
+                            pass_fds=(master,), stdout=subprocess.PIPE, stderr=log, cwd=ROOT)
+    try:
+        ready = proc.stdout.readline().decode()
+        assert '"ready":true' in ready, f"the emulated board did not enumerate: {ready!r}"
+        link = Link.open(f"serial:{os.ttyname(slave)}", connect_timeout_s=ANSWER_TIMEOUT_S)
+        link.encoder_timeout_s = ANSWER_TIMEOUT_S
+        try:
+            yield link
+        finally:
+            link.close()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+        proc.stdout.close()
+        os.close(slave)
+        os.close(master)
+        log.close()
+
+
+def _first_status(link: Link) -> dict:
+    import time
+
+    deadline = time.monotonic() + ANSWER_TIMEOUT_S
+    while link.board_status is None and time.monotonic() < deadline:
+        link.receive(0.05)
+    assert link.board_status is not None, "the image sent no BOTLAB_STATUS"
+    return link.board_status
+
+
+@pytest.fixture(scope="module")
+def board(tmp_path_factory):
+    """One boot for the module (a boot and a status take 3 s of wall time):
+    (link, its first status, what the link printed on stderr meanwhile)."""
+    import io
+
+    with emulated_board(tmp_path_factory.mktemp("emulated")) as link:
+        printed = io.StringIO()
+        with contextlib.redirect_stderr(printed):
+            first = dict(_first_status(link))
+        yield link, first, printed.getvalue()
+
+
+def test_the_host_names_the_image_and_reads_its_status(board):
+    _, status, printed = board
+    assert re.fullmatch(r"botlab: the board runs botlab-mbot 0\.1\.0 \(commit [0-9a-f]{8}\)\n", printed), printed
+    assert status["version"] == (0, 1, 0) and status["link_up"] is True
+    assert status["calibration_source"] == 0  # a blank FRAM: the image's own config
+    assert status["calibrations_accepted"] == status["calibrations_refused"] == 0
+    assert math.isfinite(status["battery_v"])
+
+
+def test_the_image_refuses_a_calibration_its_firmware_cannot_use(board):
+    from test_board_host import fitted_calibration
+
+    link, _, _ = board
+    before = dict(link.board_status)
+    payload = calibration_payload(fitted_calibration(), PROFILE)
+    payload["left"]["forward"]["slope"] = math.nan
+    answer = write_to_board(link, payload, ANSWER_TIMEOUT_S)
+    assert answer["outcome"] == "refused" and answer["last_refusal"] == "calibration", answer
+    assert answer["calibrations_refused"] == before["calibrations_refused"] + 1
+    assert answer["calibrations_accepted"] == before["calibrations_accepted"]  # nothing changed
+    assert link.board_status["calibration_source"] == before["calibration_source"]
+
+
+def test_the_image_takes_the_calibrations_payload(board):
+    from test_board_host import fitted_calibration
+
+    link, _, _ = board
+    before = dict(link.board_status)
+    answer = write_to_board(link, calibration_payload(fitted_calibration(), PROFILE), ANSWER_TIMEOUT_S)
+    # its own checks passed it and its firmware runs on it; whether the FRAM
+    # write worked is the image's I/O's: accepted, or persist-failed
+    assert answer["calibrations_accepted"] == before["calibrations_accepted"] + 1, answer
+    assert answer["calibrations_refused"] == before["calibrations_refused"]
+    assert answer["calibration_source"] == "botlab-fram"
+    assert answer["outcome"] in ("accepted", "persist-failed")
