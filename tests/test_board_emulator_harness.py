@@ -69,11 +69,39 @@ CDC_UNION, CDC_CALL_MANAGEMENT = 6, 1
 MISC_CLASS, COMMON_SUBCLASS, IAD_PROTOCOL = 0xEF, 0x02, 0x01
 
 
+BATTERY_CODE = 2345
+DRIVE_FROM_US, DRIVE_UNTIL_US, RUN_US = 100_000, 500_000, 1_000_000
+BOARD_RATE_HZ = 220
+
+
 @pytest.fixture(scope="module")
 def image_run() -> dict[str, Any]:
+    """One run of the image as a host drives it: TIMESYNC every 50 ms from 50 ms
+    (the link), MBOT_MOTOR_PWM_CMD 0.5 on both wheels from 100 to 500 ms, then 0
+    so the wheels come to rest (0.5 s is 10 time constants) before the end."""
     if NODE is None or not HAVE_MODULES or not ELF.is_file():
         pytest.skip(f"needs node, the emulator's packages and the image {ELF}")
-    return board_emulator.run_script([], 200_000, sample_every_us=50_000)
+    from botlab.mbot.frame import encode
+
+    actions: list[dict[str, Any]] = []
+    for i, t_us in enumerate(range(50_000, RUN_US, 50_000)):
+        data = encode("MBOT_TIMESYNC", {"utime": t_us})
+        if t_us >= DRIVE_FROM_US:
+            pwm = [0.5, 0.5, 0.0] if t_us < DRIVE_UNTIL_US else [0.0, 0.0, 0.0]
+            data += encode("MBOT_MOTOR_PWM_CMD", {"utime": t_us, "pwm": pwm})
+        actions.append({"t_us": t_us, "action": "write", "cdc": 1, "hex": data.hex()})
+    fram = bytes(range(256)) * 2
+    return board_emulator.run_script(actions, RUN_US, sample_every_us=50_000, battery_code=BATTERY_CODE, fram=fram)
+
+
+def decoded(run: dict[str, Any]) -> tuple[list[tuple[float, str, dict[str, Any]]], dict[str, int]]:
+    from botlab.mbot.frame import FrameDecoder
+
+    decoder = FrameDecoder()
+    out = []
+    for frame in run["frames"]:
+        out += [(frame["t_us"], t, m) for t, m in decoder.feed(bytes.fromhex(frame["hex"]))]
+    return out, dict(decoder.counters)
 
 
 @needs_image
@@ -123,36 +151,65 @@ def test_the_image_has_the_stock_two_cdc_acm_layout(image_run: dict[str, Any]) -
 
 
 @needs_image
-def test_the_image_runs_without_resets_or_stray_drive(image_run: dict[str, Any]) -> None:
-    assert image_run["resets"] == []
-    assert image_run["end_us"] == pytest.approx(200_000, abs=1)
+def test_the_image_runs_without_resets_or_drive_before_commands(image_run: dict[str, Any]) -> None:
+    assert image_run["resets"] == [] and image_run["usb_errors"] == []
+    assert image_run["end_us"] == pytest.approx(RUN_US, abs=1)
     for sample in image_run["samples"]:
-        for wheel in sample["wheels"]:
-            assert wheel["pwm_duty"] == 0 and wheel["true_count"] == 0
+        if sample["t_us"] < DRIVE_FROM_US:
+            assert all(w["pwm_duty"] == 0 and w["true_count"] == 0 for w in sample["wheels"])
     assert len(bytes.fromhex(image_run["fram_hex"])) == 512
 
 
 @needs_image
-@pytest.mark.xfail(strict=True, reason="the image does not send MBOT_ENCODERS frames nor obey "
-                   "MBOT_MOTOR_PWM_CMD yet (frame protocol pending)")
-def test_the_images_encoder_count_is_the_harness_count() -> None:
-    from botlab.mbot.frame import FrameDecoder, encode
+def test_the_images_frames_arrive_at_the_board_rate_and_decode_cleanly(image_run: dict[str, Any]) -> None:
+    messages, counters = decoded(image_run)
+    assert {k: v for k, v in counters.items() if k.startswith("dropped") or k == "bytes_skipped"} == {
+        k: 0 for k in counters if k.startswith("dropped") or k == "bytes_skipped"}
+    times = [t for t, topic, _ in messages if topic == "MBOT_ENCODERS"]
+    assert times == sorted(times)
+    assert times[0] < 100_000  # the link is up after the first TIMESYNC at 50 ms
+    mean_period_us = (times[-1] - times[0]) / (len(times) - 1)
+    assert mean_period_us == pytest.approx(1e6 / BOARD_RATE_HZ, rel=0.01)
 
-    drive = encode("MBOT_MOTOR_PWM_CMD", {"utime": 0, "pwm": [0.5, 0.5, 0.0]}).hex()
-    stop = encode("MBOT_MOTOR_PWM_CMD", {"utime": 0, "pwm": [0.0, 0.0, 0.0]}).hex()
-    # Drive 1 s (commands repeated, as a host does), then stop long enough for the
-    # first-order wheel to come to rest (1 s is 20 time constants).
-    actions = [{"t_us": 100_000 + 50_000 * i, "action": "write", "cdc": 1, "hex": drive} for i in range(20)]
-    actions += [{"t_us": 1_100_000 + 50_000 * i, "action": "write", "cdc": 1, "hex": stop} for i in range(20)]
-    result = board_emulator.run_script(actions, 2_100_000, sample_every_us=100_000)
-    decoder = FrameDecoder()
-    encoders = []
-    for frame in result["frames"]:
-        encoders += [m for t, m in decoder.feed(bytes.fromhex(frame["hex"])) if t == "MBOT_ENCODERS"]
-    assert encoders, "no MBOT_ENCODERS frame"
-    true = result["true_counts"]
-    assert true["left"] > 1000 and true["right"] > 1000
-    assert encoders[-1]["ticks"][:2] == [true["left"], true["right"]]
+
+@needs_image
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the image's ADC read is a stub (pins.rs adc_codes: a fixed 3300)")
+def test_the_image_reports_the_battery_adc_code(image_run: dict[str, Any]) -> None:
+    messages, _ = decoded(image_run)
+    analog = [m for _, topic, m in messages if topic == "MBOT_ANALOG_IN"]
+    assert analog and analog[-1]["raw"][3] == BATTERY_CODE
+
+
+@needs_image
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the image's PWM output is a stub (pins.rs set_duties does nothing)")
+def test_the_image_drives_the_commanded_duty(image_run: dict[str, Any]) -> None:
+    driving = [s for s in image_run["samples"] if DRIVE_FROM_US + 50_000 <= s["t_us"] < DRIVE_UNTIL_US]
+    assert driving
+    for sample in driving:
+        left, right = sample["wheels"][:2]
+        assert left["pwm_duty"] == pytest.approx(0.5, abs=0.01)
+        assert right["pwm_duty"] == pytest.approx(0.5, abs=0.01)
+
+
+@needs_image
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the image's encoder read is a stub (pins.rs encoder_counts: zeros)")
+def test_the_images_encoder_count_is_the_harness_count(image_run: dict[str, Any]) -> None:
+    messages, _ = decoded(image_run)
+    encoders = [m for _, topic, m in messages if topic == "MBOT_ENCODERS"]
+    true = image_run["true_counts"]
+    assert abs(true["left"]) > 500 and abs(true["right"]) > 500
+    assert [abs(t) for t in encoders[-1]["ticks"][:2]] == [abs(true["left"]), abs(true["right"])]
+
+
+@needs_image
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the image's FRAM read is a stub (pins.rs fram_read: Err)")
+def test_the_image_reads_the_fram_at_boot(image_run: dict[str, Any]) -> None:
+    assert image_run["i2c0_addressed"].get("0x50", {}).get("ack", 0) >= 1
+    assert image_run["fram_bytes_read"] >= 256
 
 
 # --- the harness on its own tiny image ------------------------------------

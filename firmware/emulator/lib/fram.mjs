@@ -16,6 +16,8 @@ export class Fram {
     this.currentAddress = 0;
     this.expectWordAddress = false;
     this.writeMode = false;
+    this.bytesRead = 0; // data bytes, for tests of what the image did
+    this.bytesWritten = 0;
   }
 
   load(contents) {
@@ -52,12 +54,14 @@ export class Fram {
       return true;
     }
     this.memory[this.currentAddress] = value & 0xff;
+    this.bytesWritten++;
     this.currentAddress = (this.currentAddress + 1) % FRAM_SIZE_BYTES;
     return true;
   }
 
   readByte() {
     const value = this.memory[this.currentAddress];
+    this.bytesRead++;
     this.currentAddress = (this.currentAddress + 1) % FRAM_SIZE_BYTES;
     return value;
   }

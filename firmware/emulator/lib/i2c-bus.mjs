@@ -10,7 +10,7 @@ export class I2CBus {
   constructor(devices = []) {
     this.devices = devices;
     this.active = null;
-    this.log = []; // {t_ns, event, ...} of the last transfers, for debugging
+    this.addressed = {}; // 7-bit address -> {ack, nack}: who the image talked to
   }
 
   attach(rp2040, controller) {
@@ -38,6 +38,9 @@ export class I2CBus {
       const dev = this.devices.find((d) => d.answers(address)) || null;
       this.active = dev;
       const ack = dev ? dev.connect(address, read) : false;
+      const key = `0x${address.toString(16).padStart(2, '0')}`;
+      const seen = (this.addressed[key] ||= { ack: 0, nack: 0 });
+      seen[ack ? 'ack' : 'nack']++;
       later(9, () => i2c.completeConnect(ack));
     };
     i2c.onWriteByte = (value) => {

@@ -88,6 +88,9 @@ export function runScript(board, script) {
     true_counts: board.trueCounts(),
     resets: board.resets,
     fram_hex: bytesToHex(board.fram.memory),
+    fram_bytes_read: board.fram.bytesRead,
+    fram_bytes_written: board.fram.bytesWritten,
+    i2c0_addressed: board.bus.addressed,
     pending_out: { cdc0: board.usb.pending(2), cdc1: board.usb.pending(5) },
     chip_warnings: board.logger.summary(),
   };
