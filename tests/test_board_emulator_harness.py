@@ -10,7 +10,8 @@ simulated MBot board around rp2040js's RP2040.
   the peripherals driven from outside: the FRAM's I2C semantics against a short
   known sequence, NACK at the absent IMU's address, the motor model's
   quadrature (count and edge times against the first-order closed form, A
-  leading B forward, the wiring sign and the deadband), watchdog resets that
+  leading B forward, the wiring sign and the deadband), a PIO program that
+  sees every edge in step with the CPU, watchdog resets that
   boot the chip anew keeping FRAM and the watchdog's scratch, and malformed
   ELF files refused.
 - Features the image does not have yet are xfail(strict=True): they fail once
@@ -308,6 +309,19 @@ def test_quadrature_count_and_edge_times_follow_the_closed_form(compare: int, lo
     assert [(e["pin"], e["v"]) for e in out["first_edges"][:4]] == [("A", 1), ("B", 1), ("A", 0), ("B", 0)]
     for n, e in enumerate(out["first_edges"], start=1):
         assert e["t_ns"] == pytest.approx(edge_time_s(n, vss, TAU) * 1e9, abs=100)
+
+
+@needs_node
+def test_a_pio_state_machine_sees_every_edge_in_step_with_the_cpu() -> None:
+    """rp2040js alone runs PIO from a real-time timer (never, in a synchronous
+    run) and steps disabled machines too; the harness steps enabled ones with
+    the CPU's clock. A program counting both edges of A must see all of them."""
+    out = run_check("motor", {"pio": True, "durationUs": 200_000})
+    n = out["true_count"]
+    assert n > 1000
+    # A changes on the way into phases 1 and 3: the odd counts in 1..n
+    assert out["pio_a_edges"] == (n + 1) // 2 == -out["pio_x"]
+    assert out["sm1_rx_empty"]  # loaded but disabled: it never pushed
 
 
 @needs_node

@@ -24,6 +24,8 @@ const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N 
   --left-wiring-sign S    1 or -1 (-1: A/B swapped), also --right-wiring-sign, --spare-wiring-sign
   --dir-forward-level L   DIR level for forward, 0 or 1 (default 1)
   --ready-timeout-us N    board time to wait for USB enumeration in --pty-fd mode (default 10000000)
+  --pio-cycles-per-step N PIO state machines step once per N clk_sys cycles (default 8; 1 is the
+                          chip's rate, slower to emulate)
   --chip-log              pass rp2040js's warnings to stderr`;
 
 function fail(message, code = 2) {
@@ -51,6 +53,7 @@ const { values: opt } = parseArgs({
     'pty-fd': { type: 'string' },
     'duration-us': { type: 'string' },
     'ready-timeout-us': { type: 'string', default: '10000000' },
+    'pio-cycles-per-step': { type: 'string', default: '8' },
     'chip-log': { type: 'boolean', default: false },
     help: { type: 'boolean', default: false },
   },
@@ -94,6 +97,7 @@ let board;
 try {
   board = new EmulatedBoard({
     elf: readFileSync(opt.elf), fram, batteryCode: batteryCode ?? 2048, wheels,
+    pioCyclesPerStep: num('pio-cycles-per-step'),
     logSink: opt['chip-log'] ? (m) => process.stderr.write(`[rp2040js] ${m}\n`) : null,
   });
 } catch (e) {

@@ -9,6 +9,7 @@ import { ChipLogger } from './chip-logger.mjs';
 import { signedDuty, pwmDuty, pinLevel } from './drive.mjs';
 import { FLASH_BASE, loadFlashSegments, parseElf } from './elf.mjs';
 import { Fram } from './fram.mjs';
+import { stepPio, takeOverPio } from './pio-lockstep.mjs';
 import { I2CBus } from './i2c-bus.mjs';
 import { WheelModel } from './motor.mjs';
 import { UsbHost } from './usb-host.mjs';
@@ -39,7 +40,12 @@ export class EmulatedBoard {
    * @param {number} [o.batteryCode] 12-bit ADC code on channel 3
    * @param {object} [o.wheels] per wheel name: WheelModel params and forwardDirLevel
    */
-  constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null } = {}) {
+  constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null, pioCyclesPerStep = 8 } = {}) {
+    if (!(Number.isInteger(pioCyclesPerStep) && pioCyclesPerStep >= 1)) {
+      throw new RangeError(`pioCyclesPerStep must be an integer >= 1, got ${pioCyclesPerStep}`);
+    }
+    this.pioCyclesPerStep = pioCyclesPerStep;
+    this.pioCycleDebt = 0; // CPU cycles not yet given to the PIO
     this.elf = parseElf(elf);
     this.fram = new Fram(fram);
     this.bus = new I2CBus([this.fram]); // the IMU is absent: its address is NACKed
@@ -119,6 +125,7 @@ export class EmulatedBoard {
       watchdog.timer.enable = false;
       this.resetPending = { reason: watchdog.reason, scratch: Uint32Array.from(watchdog.scratchData) };
     };
+    this.pios = takeOverPio(chip);
     this.bus.attach(chip, 0);
     this.usb.attach(chip);
     chip.adc.channelValues[BATTERY_ADC_CHANNEL] = this.batteryCode;
@@ -184,15 +191,40 @@ export class EmulatedBoard {
     const { core, clock } = chip;
     const endLocal = endNs - this.epochNs;
     const cycleNs = 1e9 / chip.clkSys;
+    const pios = this.pios;
+    // Whether a PIO block runs is looked at once per slice (<= 20 us late).
+    if (pios[0].stopped && pios[1].stopped) {
+      while (clock.nanos < endLocal && !this.resetPending) {
+        if (core.waiting) {
+          // WFI/WFE: jump to the next event, but not past the slice.
+          const toAlarm = clock.nextAlarm ? clock.nanosToNextAlarm : Infinity;
+          clock.tick(Math.max(0, Math.min(toAlarm, endLocal - clock.nanos)));
+        } else {
+          clock.tick(core.executeInstruction() * cycleNs);
+        }
+      }
+      return;
+    }
+    const per = this.pioCyclesPerStep;
+    let debt = this.pioCycleDebt;
     while (clock.nanos < endLocal && !this.resetPending) {
       if (core.waiting) {
-        // WFI/WFE: jump to the next event, but not past the slice.
+        // Sleeping CPU, running PIO: time goes by one PIO step at a time.
         const toAlarm = clock.nextAlarm ? clock.nanosToNextAlarm : Infinity;
-        clock.tick(Math.max(0, Math.min(toAlarm, endLocal - clock.nanos)));
+        stepPio(pios, 1);
+        clock.tick(Math.max(0, Math.min(toAlarm, endLocal - clock.nanos, cycleNs * per)));
       } else {
-        clock.tick(core.executeInstruction() * cycleNs);
+        const cycles = core.executeInstruction();
+        debt += cycles;
+        if (debt >= per) {
+          const steps = Math.floor(debt / per);
+          debt -= steps * per;
+          stepPio(pios, steps);
+        }
+        clock.tick(cycles * cycleNs);
       }
     }
+    this.pioCycleDebt = debt;
   }
 
   serviceWheels() {

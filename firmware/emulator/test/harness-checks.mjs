@@ -72,6 +72,7 @@ function motorCheck() {
   board.chip.writeUint32(slice1 + 0x04, 1 << 4); // DIV 1
   board.chip.writeUint32(slice1 + 0x10, top);
   board.chip.writeUint32(slice1 + 0x0c, dutyCompare); // A
+  if (params.pio) loadEdgeCounter(board);
   const startNs = board.nowNs;
   board.chip.writeUint32(slice1 + 0x00, 1); // enable
   // Record every change of the encoder pins with its board time.
@@ -82,9 +83,22 @@ function motorCheck() {
   const origB = b.setInputValue.bind(b);
   a.setInputValue = (v) => { edges.push({ t_ns: board.nowNs - startNs, pin: 'A', v: v ? 1 : 0 }); origA(v); };
   b.setInputValue = (v) => { edges.push({ t_ns: board.nowNs - startNs, pin: 'B', v: v ? 1 : 0 }); origB(v); };
-  board.runForUs(durationUs);
   const realStart = process.hrtime.bigint();
+  let pioLast = null;
+  if (params.pio) {
+    // Drain SM0's 4-deep RX FIFO every 100 us as the image's loop would (a full
+    // FIFO drops new pushes); the last value read is the count.
+    for (let t = 0; t < durationUs; t += 100) {
+      board.runForUs(Math.min(100, durationUs - t));
+      pioLast = drainEdgeCounter(board) ?? pioLast;
+    }
+  } else {
+    board.runForUs(durationUs);
+  }
   return {
+    ...(params.pio ? { pio_a_edges: pioLast === null ? null : -pioLast,
+      pio_x: board.chip.pio[0].machines[0].x | 0,
+      sm1_rx_empty: !!(board.chip.readUint32(PIO0 + 0x004) & (1 << 9)) } : {}),
     start_ns: startNs,
     end_ns: board.nowNs - startNs,
     true_count: board.wheel('left').model.trueCount,
@@ -96,6 +110,33 @@ function motorCheck() {
     pins: { a: a.rawInputValue ? 1 : 0, b: b.rawInputValue ? 1 : 0 },
     real_ns: Number(process.hrtime.bigint() - realStart),
   };
+}
+
+// A PIO program counting both edges of A (GPIO 6) in X, pushing X after each:
+//   0: wait 1 pin 0   1: jmp x-- 2   2: mov isr, x   3: push noblock
+//   4: wait 0 pin 0   5: jmp x-- 6   6: mov isr, x   7: push noblock   (wrap 7 -> 0)
+// loaded into PIO0, run on SM0 only; SM1 gets the same program but stays
+// disabled, and must not run.
+const PIO0 = 0x50200000;
+const EDGE_COUNTER = [0x20a0, 0x0042, 0xa0c1, 0x8000, 0x2020, 0x0046, 0xa0c1, 0x8000];
+
+function loadEdgeCounter(board) {
+  const w = (o, v) => board.chip.writeUint32(PIO0 + o, v);
+  board.chip.writeUint32(0x4001c000 + 4 + 4 * 6, 0x56); // GPIO 6 pad: input enabled
+  EDGE_COUNTER.forEach((ins, i) => w(0x048 + 4 * i, ins));
+  for (const sm of [0, 1]) {
+    const base = 0x0c8 + 0x18 * sm;
+    w(base + 0x04, 7 << 12); // EXECCTRL: wrap top 7, bottom 0
+    w(base + 0x14, 6 << 15); // PINCTRL: IN_BASE 6
+  }
+  w(0x000, 1); // CTRL: SM0 enabled
+}
+
+function drainEdgeCounter(board) {
+  const r = (o) => board.chip.readUint32(PIO0 + o);
+  let last = null;
+  while (!(r(0x004) & (1 << 8))) last = r(0x020) | 0; // SM0's RX FIFO until empty
+  return last;
 }
 
 function watchdogCheck() {
