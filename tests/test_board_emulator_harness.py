@@ -174,6 +174,16 @@ def test_the_images_frames_arrive_at_the_board_rate_and_decode_cleanly(image_run
 
 
 @needs_image
+def test_after_a_watchdog_reset_the_image_boots_anew_and_enumerates_again() -> None:
+    out = run_check("image-reset", {"elf": str(ELF)})
+    assert [(r["t_us"], r["reason"]) for r in out["resets"]] == [(pytest.approx(100_000, abs=1), "force")]
+    first, second = out["enumerations_us"]
+    # a new chip from the reset vector: the same boot, so the same time to enumerate
+    assert second - 100_000 == pytest.approx(first, abs=1)
+    assert out["usb_errors"] == []
+
+
+@needs_image
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="the image's ADC read is a stub (pins.rs adc_codes: a fixed 3300)")
 def test_the_image_reports_the_battery_adc_code(image_run: dict[str, Any]) -> None:

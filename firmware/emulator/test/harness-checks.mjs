@@ -4,6 +4,7 @@
 // derives itself.
 //   node harness-checks.mjs fram|motor|watchdog|elf-errors [json-params]
 
+import { readFileSync } from 'node:fs';
 import { EmulatedBoard } from '../lib/board.mjs';
 import { parseElf } from '../lib/elf.mjs';
 import { tinyLoopElf } from './tiny-elf.mjs';
@@ -159,6 +160,19 @@ function watchdogCheck() {
   return { before, ...after, resets_after_trigger: board.resets, now_us: board.nowUs };
 }
 
+// The board image after a watchdog reset forced from outside (CTRL.TRIGGER, as
+// if the image had asked for it): the chip boots anew and the host enumerates
+// it again.
+function imageReset() {
+  const board = new EmulatedBoard({ elf: readFileSync(params.elf) });
+  const enumerations = [];
+  board.onEnumerated = (_d, tNs) => enumerations.push(tNs / 1000);
+  board.runUntilUs(100_000);
+  board.chip.writeUint32(0x40058000, 1 << 31);
+  board.runUntilUs(300_000);
+  return { enumerations_us: enumerations, resets: board.resets, usb_errors: board.usbErrors };
+}
+
 function elfErrors() {
   const out = {};
   const cases = {
@@ -179,7 +193,7 @@ function elfErrors() {
   return out;
 }
 
-const checks = { fram: framCheck, motor: motorCheck, watchdog: watchdogCheck, 'elf-errors': elfErrors };
+const checks = { fram: framCheck, motor: motorCheck, watchdog: watchdogCheck, 'elf-errors': elfErrors, 'image-reset': imageReset };
 if (!checks[check]) {
   process.stderr.write(`unknown check ${check}; one of ${Object.keys(checks).join(', ')}\n`);
   process.exit(2);
