@@ -401,7 +401,11 @@ def test_a_script_with_an_unknown_action_fails_naming_it() -> None:
 
 
 @needs_image
-def test_serve_on_pty_gets_ready_paced_and_stops() -> None:
+def test_serve_on_pty_bridges_cdc1_both_ways_paced_and_stops() -> None:
+    import select
+
+    from botlab.mbot.frame import FrameDecoder, encode
+
     start = time.monotonic()
     with board_emulator.serve_on_pty() as (slave, ready):
         wall_s = time.monotonic() - start
@@ -409,3 +413,15 @@ def test_serve_on_pty_gets_ready_paced_and_stops() -> None:
         assert (ready["vid"], ready["pid"], ready["product"]) == (VID, PID, PRODUCT)
         # never ahead of real time: board time at ready is no more than the wall time
         assert ready["t_us"] / 1e6 <= wall_s
+        fd = os.open(slave, os.O_RDWR | os.O_NOCTTY)
+        try:
+            os.write(fd, encode("MBOT_TIMESYNC", {"utime": 1}))  # brings the image's link up
+            decoder = FrameDecoder()
+            topics: set[str] = set()
+            deadline = time.monotonic() + 60
+            while "MBOT_ENCODERS" not in topics and time.monotonic() < deadline:
+                if select.select([fd], [], [], 1.0)[0]:
+                    topics |= {t for t, _ in decoder.feed(os.read(fd, 4096))}
+            assert "MBOT_ENCODERS" in topics
+        finally:
+            os.close(fd)

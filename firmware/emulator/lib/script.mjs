@@ -53,7 +53,10 @@ export function runScript(board, script) {
   const frames = [];
   const consoleChunks = [];
   let enumeratedUs = null;
-  board.onFrames = (bytes, tNs) => frames.push({ t_us: tNs / 1000, hex: bytesToHex(bytes) });
+  // Zero-length packets end a transfer but carry no bytes: left out.
+  board.onFrames = (bytes, tNs) => {
+    if (bytes.length) frames.push({ t_us: tNs / 1000, hex: bytesToHex(bytes) });
+  };
   board.onConsole = (bytes) => consoleChunks.push(Buffer.from(bytes));
   board.onEnumerated = (_d, tNs) => { enumeratedUs = tNs / 1000; };
   const samples = [];
