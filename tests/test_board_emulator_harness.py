@@ -225,7 +225,10 @@ def test_the_image_reads_the_fram_at_boot(image_run: dict[str, Any]) -> None:
 
 # --- the harness on its own tiny image ------------------------------------
 
-def fram_model(initial: list[int], transfers: list[tuple[int, list[tuple[str, int]]]]) -> tuple[list[int], list[list[int]]]:
+Transfer = tuple[int, list[tuple[str, int]]]  # device address, [("w", byte) | ("r", 0)]
+
+
+def fram_model(initial: list[int], transfers: list[Transfer]) -> tuple[list[int], list[list[int]]]:
     """The MB85RC04V as its datasheet reads: bit 0 of the device address is A8;
     a write is word address then data; reads go on at the current address;
     addresses wrap at 512."""
@@ -395,9 +398,33 @@ def test_a_fram_image_of_the_wrong_size_is_refused() -> None:
 
 
 @needs_image
-def test_a_script_with_an_unknown_action_fails_naming_it() -> None:
-    with pytest.raises(board_emulator.EmulatorFailed, match="unknown action"):
-        board_emulator.run_script([{"t_us": 0, "action": "teleport"}], 1000)
+@pytest.mark.parametrize("actions, duration_us, motor, message", [
+    ([{"t_us": 0, "action": "teleport"}], 1000, None, "unknown action"),
+    ([{"t_us": 0, "action": "write", "cdc": 1, "hex": "abc"}], 1000, None, "even-length hex"),
+    ([{"t_us": 0, "action": "write", "cdc": 1, "hex": "zz"}], 1000, None, "hex"),
+    ([{"t_us": 0, "action": "write", "cdc": 2, "hex": "00"}], 1000, None, "cdc must be 0 or 1"),
+    ([{"t_us": 0, "action": "battery_code", "code": 4096}], 1000, None, "0..4095"),
+    ([{"t_us": 0, "action": "battery_code", "code": 1.5}], 1000, None, "0..4095"),
+    ([{"t_us": 0, "action": "wheel_load", "wheel": "left", "load": None}], 1000, None, r"load must be in \[0, 1\]"),
+    ([{"t_us": 0, "action": "wheel_load", "wheel": "left", "load": 1.5}], 1000, None, r"load must be in \[0, 1\]"),
+    ([{"t_us": 0, "action": "wheel_load", "wheel": "middle", "load": 0}], 1000, None, "no wheel middle"),
+    ([{"t_us": -1, "action": "battery_code", "code": 0}], 1000, None, "t_us must be >= 0"),
+    ([], 0, None, "duration_us must be a number > 0"),
+    ([], 1000, {"time_constant_s": 0}, "timeConstantS must be > 0"),
+    ([], 1000, {"deadband": 1}, r"deadband must be in \[0, 1\)"),
+    ([], 1000, {"left_wiring_sign": 0}, "wiringSign must be 1 or -1"),
+    ([], 1000, {"free_speed": "nan"}, "must be a number"),
+])
+def test_a_bad_script_or_option_fails_naming_it(actions: list[dict[str, Any]], duration_us: int,
+                                                motor: dict[str, Any] | None, message: str) -> None:
+    with pytest.raises(board_emulator.EmulatorFailed, match=message):
+        board_emulator.run_script(actions, duration_us, motor=motor)
+
+
+@needs_image
+def test_a_battery_code_out_of_range_is_refused_before_running() -> None:
+    with pytest.raises(ValueError, match="0..4095"):
+        board_emulator.run_script([], 1000, battery_code=5000)
 
 
 @needs_image

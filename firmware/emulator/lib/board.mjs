@@ -64,6 +64,9 @@ export class EmulatedBoard {
     });
     this.wheels = WHEEL_PINS.map((pins) => {
       const { forwardDirLevel = 1, ...params } = wheels[pins.name] || {};
+      if (forwardDirLevel !== 0 && forwardDirLevel !== 1) {
+        throw new RangeError(`forwardDirLevel must be 0 or 1, got ${forwardDirLevel}`);
+      }
       return { ...pins, forwardDirLevel, model: new WheelModel(params), next: null, searchedUntilNs: -1 };
     });
     this.epochNs = 0; // board time at the current chip's boot

@@ -37,7 +37,12 @@ export function steadySpeed(params, duty, load) {
 export class WheelModel {
   constructor(params = {}) {
     this.params = { ...DEFAULT_MOTOR, ...params };
-    if (!(this.params.timeConstantS > 0)) throw new RangeError('timeConstantS must be > 0');
+    if (!(this.params.freeSpeedCountsPerS >= 0 && Number.isFinite(this.params.freeSpeedCountsPerS))) {
+      throw new RangeError('freeSpeedCountsPerS must be a finite number >= 0');
+    }
+    if (!(this.params.timeConstantS > 0 && Number.isFinite(this.params.timeConstantS))) {
+      throw new RangeError('timeConstantS must be > 0');
+    }
     if (!(this.params.deadband >= 0 && this.params.deadband < 1)) {
       throw new RangeError('deadband must be in [0, 1)');
     }
@@ -58,7 +63,9 @@ export class WheelModel {
   }
 
   setLoad(load) {
-    if (!(load >= 0 && load <= 1)) throw new RangeError(`load must be in [0, 1], got ${load}`);
+    if (!(typeof load === 'number' && load >= 0 && load <= 1)) {
+      throw new RangeError(`load must be in [0, 1], got ${load}`);
+    }
     this.load = load;
   }
 

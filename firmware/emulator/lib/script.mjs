@@ -37,6 +37,15 @@ export function validateScript(script) {
     if (a.action === 'write') {
       if (a.cdc !== 0 && a.cdc !== 1) throw new ScriptError(`action ${i}: cdc must be 0 or 1`);
       hexToBytes(a.hex);
+    } else if (a.action === 'battery_code') {
+      if (!(Number.isInteger(a.code) && a.code >= 0 && a.code <= 4095)) {
+        throw new ScriptError(`action ${i}: battery code must be an integer 0..4095, got ${a.code}`);
+      }
+    } else if (a.action === 'wheel_load') {
+      if (!['left', 'right', 'spare'].includes(a.wheel)) throw new ScriptError(`action ${i}: no wheel ${a.wheel}`);
+      if (!(typeof a.load === 'number' && a.load >= 0 && a.load <= 1)) {
+        throw new ScriptError(`action ${i}: load must be in [0, 1], got ${a.load}`);
+      }
     }
   }
   return { duration, every, actions: [...actions].sort((x, y) => x.t_us - y.t_us) };

@@ -49,7 +49,8 @@ export async function serve(board, { ptyFd, readyExtra = {}, readyTimeoutUs = 10
   while (!stop.requested && board.nowNs - boardStartNs < durationUs * 1000) {
     if (!ready && board.nowNs - boardStartNs > readyTimeoutUs * 1000) {
       const errors = board.usbErrors.map((e) => e.message);
-      process.stdout.write(JSON.stringify({ ready: false, error: 'USB not enumerated', t_us: board.nowUs, usb_errors: errors }) + '\n');
+      const line = { ready: false, error: 'USB not enumerated', t_us: board.nowUs, usb_errors: errors };
+      process.stdout.write(JSON.stringify(line) + '\n');
       return 3;
     }
     board.runUntilNs(board.nowNs + CHUNK_NS);

@@ -73,7 +73,8 @@ export class UsbHost {
     this.reset();
     const clock = rp2040.clock;
     this.gapAlarm = clock.createAlarm(() => this.startNext());
-    this.timeoutAlarm = clock.createAlarm(() => this.fail(`stage ${this.current?.stage} of ${this.current?.name} timed out`));
+    this.timeoutAlarm = clock.createAlarm(() =>
+      this.fail(`stage ${this.current?.stage} of ${this.current?.name} timed out`));
     usb.onUSBEnabled = () => usb.resetDevice();
     usb.onResetReceived = () => this.beginEnumeration();
     usb.onEndpointWrite = (ep, buffer) => this.onInPacket(ep, buffer);

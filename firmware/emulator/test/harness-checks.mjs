@@ -193,7 +193,9 @@ function elfErrors() {
   return out;
 }
 
-const checks = { fram: framCheck, motor: motorCheck, watchdog: watchdogCheck, 'elf-errors': elfErrors, 'image-reset': imageReset };
+const checks = {
+  fram: framCheck, motor: motorCheck, watchdog: watchdogCheck, 'elf-errors': elfErrors, 'image-reset': imageReset,
+};
 if (!checks[check]) {
   process.stderr.write(`unknown check ${check}; one of ${Object.keys(checks).join(', ')}\n`);
   process.exit(2);
