@@ -355,7 +355,7 @@ def test_duty_inside_the_deadband_does_not_turn_the_wheel() -> None:
 
 
 @needs_node
-def test_a_watchdog_reset_boots_the_chip_anew_and_keeps_fram_and_scratch() -> None:
+def test_a_reset_boots_the_chip_anew_and_keeps_fram_and_scratch() -> None:
     out = run_check("watchdog")
     # LOAD 1000 at the model's 2 MHz decrement, enabled at 100 us: fires at 600 us.
     assert out["before"] == 0
@@ -364,6 +364,10 @@ def test_a_watchdog_reset_boots_the_chip_anew_and_keeps_fram_and_scratch() -> No
     assert out["fram7"] == 0x42
     assert out["pc"] == 0x10000108  # the reset handler's loop of the new boot
     assert [r["reason"] for r in out["resets_after_trigger"]] == ["timer", "force"]
+    # SCB.AIRCR.SYSRESETREQ resets too, only with the 0x05FA key; REASON then reads 0
+    assert out["resets_unkeyed"] == 2
+    assert [r["reason"] for r in out["resets_final"]] == ["timer", "force", "sysresetreq"]
+    assert out["reason_final"] == 0
 
 
 @needs_node

@@ -18,6 +18,10 @@ import { UsbHost } from './usb-host.mjs';
 export const VECTOR_TABLE = FLASH_BASE + 0x100;
 const WATCHDOG_PERIPHERAL = 0x40058; // rp2040js's key for WATCHDOG_BASE
 const BATTERY_ADC_CHANNEL = 3;
+const AIRCR = 0xd0c;
+const AIRCR_VECTKEY = 0x05fa;
+const AIRCR_SYSRESETREQ = 1 << 2;
+const WATCHDOG_REASON_FORCE = 2;
 const MAX_SLICE_NS = 20_000; // the longest the CPU runs between two looks at the pins
 const EDGE_HORIZON_NS = 1_000_000; // how far ahead one edge search looks
 
@@ -128,6 +132,16 @@ export class EmulatedBoard {
       watchdog.timer.enable = false;
       this.resetPending = { reason: watchdog.reason, scratch: Uint32Array.from(watchdog.scratchData) };
     };
+    // SCB.AIRCR SYSRESETREQ (cortex-m's sys_reset) resets the chip too;
+    // rp2040js does not model it.
+    const ppbWrite = chip.ppb.writeUint32.bind(chip.ppb);
+    chip.ppb.writeUint32 = (offset, value) => {
+      if (offset === AIRCR && (value >>> 16) === AIRCR_VECTKEY && value & AIRCR_SYSRESETREQ) {
+        this.resetPending = { reason: 0, scratch: Uint32Array.from(watchdog.scratchData), cause: 'sysresetreq' };
+        return;
+      }
+      ppbWrite(offset, value);
+    };
     this.pios = takeOverPio(chip);
     this.bus.attach(chip, 0);
     this.usb.attach(chip);
@@ -137,13 +151,14 @@ export class EmulatedBoard {
   }
 
   resetChip() {
-    const { reason, scratch } = this.resetPending;
+    const { reason, scratch, cause } = this.resetPending;
     this.resetPending = null;
     const tNs = this.nowNs;
     const pc = this.chip.core.PC;
     this.epochNs = tNs;
     this.watchdogCarry = { reason, scratch };
-    this.resets.push({ t_us: tNs / 1000, reason: reason === 2 ? 'force' : 'timer', pc });
+    const why = cause || (reason === WATCHDOG_REASON_FORCE ? 'force' : 'timer');
+    this.resets.push({ t_us: tNs / 1000, reason: why, pc });
     this.boot();
     this.onReset(this.resets[this.resets.length - 1]);
   }

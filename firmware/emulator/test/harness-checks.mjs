@@ -157,7 +157,15 @@ function watchdogCheck() {
   // A forced reset (CTRL.TRIGGER) too.
   board.chip.writeUint32(WD + 0x00, 1 << 31);
   board.runForUs(10);
-  return { before, ...after, resets_after_trigger: board.resets, now_us: board.nowUs };
+  const afterTrigger = board.resets.map((r) => ({ ...r }));
+  // SYSRESETREQ through SCB.AIRCR; a write without the key does nothing.
+  board.chip.writeUint32(0xe000ed0c, 1 << 2);
+  board.runForUs(10);
+  const unkeyed = board.resets.length;
+  board.chip.writeUint32(0xe000ed0c, (0x05fa << 16) | (1 << 2));
+  board.runForUs(10);
+  return { before, ...after, resets_after_trigger: afterTrigger, resets_unkeyed: unkeyed,
+    resets_final: board.resets, reason_final: board.chip.readUint32(WD + 0x08), now_us: board.nowUs };
 }
 
 // The board image after a watchdog reset forced from outside (CTRL.TRIGGER, as
