@@ -438,7 +438,8 @@ def test_serve_on_pty_bridges_cdc1_both_ways_paced_and_stops() -> None:
     from botlab.mbot.frame import FrameDecoder, encode
 
     start = time.monotonic()
-    with board_emulator.serve_on_pty() as (slave, ready):
+    with board_emulator.serve_on_pty() as slave:
+        ready = slave.ready
         wall_s = time.monotonic() - start
         assert os.path.exists(slave)
         assert (ready["vid"], ready["pid"], ready["product"]) == (VID, PID, PRODUCT)

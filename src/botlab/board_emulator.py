@@ -106,6 +106,18 @@ def run_script(actions: Sequence[Mapping[str, Any]], duration_us: int, *, elf: P
     return result
 
 
+class ServedPty(str):
+    """The pseudo-terminal's slave path (a str, to open as a serial port), with
+    the emulator's ready line as `ready` (board time, VID/PID, strings)."""
+
+    ready: dict[str, Any]
+
+    def __new__(cls, path: str, ready: dict[str, Any]) -> ServedPty:
+        self = super().__new__(cls, path)
+        self.ready = ready
+        return self
+
+
 def _stop(proc: subprocess.Popen[bytes], grace_s: float = 3.0) -> None:
     if proc.poll() is None:
         proc.send_signal(signal.SIGTERM)
@@ -119,8 +131,9 @@ def _stop(proc: subprocess.Popen[bytes], grace_s: float = 3.0) -> None:
 @contextlib.contextmanager
 def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = None, fram_save: bool = False,
                  battery_code: int | None = None, motor: Mapping[str, float] | None = None,
-                 ready_timeout_s: float = 120.0) -> Iterator[tuple[str, dict[str, Any]]]:
-    """Runs the board on a pseudo-terminal: yields (slave path, ready line).
+                 ready_timeout_s: float = 120.0) -> Iterator[ServedPty]:
+    """Runs the board on a pseudo-terminal: yields the slave's path (a ServedPty,
+    whose `ready` is the emulator's ready line) once USB is enumerated.
     The node process gets the master fd; its console goes to this process's
     stderr. On exit node is stopped (SIGTERM, then kill) and the fds closed."""
     path = check_ready(elf)
@@ -136,7 +149,7 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
         os.close(master)
         master = -1
         ready = _wait_ready(proc, ready_timeout_s)
-        yield os.ttyname(slave), ready
+        yield ServedPty(os.ttyname(slave), ready)
     finally:
         if proc is not None:
             _stop(proc)
