@@ -36,17 +36,21 @@ pytestmark = pytest.mark.skipif(shutil.which("node") is None or not (ROOT / "fir
 
 
 @contextlib.contextmanager
-def emulated_board(tmp_path: Path):
+def emulated_board(tmp_path: Path, fram: Path | None = None):
     """(Link, path) to the image on a pseudo-terminal.  This process keeps
     both ends open: the master for node (a master whose slave no one holds
     reads EIO), which also makes this process the port's board to
-    open_serial's holder scan, as `botlab serve` is."""
+    open_serial's holder scan, as `botlab serve` is.  fram: the FRAM's
+    512 bytes, loaded at boot (blank when the file does not exist) and saved
+    back when the board stops."""
     if not ELF.exists():
         pytest.fail(f"no image at {ELF}: make -C firmware board")
     master, slave = pty.openpty()
     tty.setraw(slave)
     log = open(tmp_path / "emulator.log", "wb")
-    proc = subprocess.Popen(["node", str(RUN), "--elf", str(ELF), "--pty-fd", str(master), "--battery-v", "12"],
+    fram_args = ["--fram", str(fram), "--fram-save"] if fram is not None else []
+    proc = subprocess.Popen(["node", str(RUN), "--elf", str(ELF), "--pty-fd", str(master), "--battery-v", "12",
+                             *fram_args],
                             pass_fds=(master,), stdout=subprocess.PIPE, stderr=log, cwd=ROOT)
     try:
         ready = proc.stdout.readline().decode()
@@ -58,12 +62,17 @@ def emulated_board(tmp_path: Path):
         finally:
             link.close()
     finally:
-        proc.terminate()
-        proc.wait(10)
-        proc.stdout.close()
-        os.close(slave)
-        os.close(master)
-        log.close()
+        proc.terminate()  # the emulator saves the FRAM as it stops
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        finally:
+            proc.stdout.close()
+            os.close(slave)
+            os.close(master)
+            log.close()
 
 
 def _first_status(link: Link) -> dict:
@@ -74,6 +83,40 @@ def _first_status(link: Link) -> dict:
         link.receive(0.05)
     assert link.board_status is not None, "the image sent no BOTLAB_STATUS"
     return link.board_status
+
+
+# first in the file: while it runs, the module's board below is not up yet (a
+# board whose host stops reading blocks in its pty write once the buffer is
+# full, and then does not stop on SIGTERM: firmware/emulator/lib/serve.mjs)
+
+@pytest.mark.xfail(strict=True, reason="the image's FRAM I/O is a stub (firmware/board/src/pins.rs fram_read and "
+                                       "fram_write return Err): persist_failures 1, and a reboot reads no block")
+def test_the_calibration_survives_a_reboot_in_the_boards_fram(tmp_path):
+    """The exchange, then the board stopped (the emulator saves its FRAM) and
+    booted again on it: its status says botlab's block (source 2), and the
+    block holds the lines sent, to float32."""
+    import struct
+
+    from botlab import _core
+    from test_board_host import fitted_calibration
+
+    fram = tmp_path / "fram.bin"
+    payload = calibration_payload(fitted_calibration(), PROFILE)
+    with emulated_board(tmp_path, fram) as link:
+        _first_status(link)
+        answer = write_to_board(link, payload, ANSWER_TIMEOUT_S)
+    assert answer["outcome"] == "accepted", answer
+    start = _core.MBOT_FRAM_BOTLAB_ADDRESS
+    block = _core.mbot_fram_botlab_parse(fram.read_bytes()[start:start + 72])
+    assert block is not None, "no valid botlab block in the saved FRAM"
+    f32 = lambda x: struct.unpack("<f", struct.pack("<f", x))[0]  # noqa: E731
+    for side in ("left", "right"):
+        for direction in ("forward", "reverse"):
+            for key in ("slope", "intercept"):
+                assert block[side][direction][key] == f32(payload[side][direction][key])
+    assert block["polarity"] == payload["polarity"]
+    with emulated_board(tmp_path, fram) as link:
+        assert _first_status(link)["calibration_source"] == 2
 
 
 @pytest.fixture(scope="module")
@@ -124,3 +167,4 @@ def test_the_image_takes_the_calibrations_payload(board):
     assert answer["calibrations_refused"] == before["calibrations_refused"]
     assert answer["calibration_source"] == "botlab-fram"
     assert answer["outcome"] in ("accepted", "persist-failed")
+
