@@ -6,14 +6,17 @@
 
 import { readFileSync, writeFileSync, existsSync } from 'node:fs';
 import { parseArgs } from 'node:util';
+import { fileURLToPath } from 'node:url';
+import path from 'node:path';
 import { EmulatedBoard } from './lib/board.mjs';
 import { runScript } from './lib/script.mjs';
 import { serve } from './lib/serve.mjs';
 import { FRAM_SIZE_BYTES } from './lib/fram.mjs';
 
 const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N | --duration-us N) [options]
-  --elf PATH              the image (default build/firmware/botlab-mbot.elf)
-  --fram FILE             512 bytes loaded into the FRAM at start (default: all 0xFF... zeros)
+  --elf PATH              the image (default: the repository's build/firmware/botlab-mbot.elf)
+  --fram FILE             512 bytes loaded into the FRAM at start (default: zeros); with
+                          --fram-save a missing FILE is created at exit
   --fram-save             write the FRAM back to --fram at exit
   --battery-code N        ADC channel 3 code, 0..4095 (default 2048)
   --battery-v V           or the battery voltage, with --battery-divider (default 3, as VSYS/3
@@ -33,9 +36,14 @@ function fail(message, code = 2) {
   process.exit(code);
 }
 
-const { values: opt } = parseArgs({
-  options: {
-    elf: { type: 'string', default: 'build/firmware/botlab-mbot.elf' },
+// The default image is the repository's, wherever this is run from.
+const REPO = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
+const DEFAULT_ELF = path.join(REPO, 'build', 'firmware', 'botlab-mbot.elf');
+
+let opt;
+try {
+  ({ values: opt } = parseArgs({ options: {
+    elf: { type: 'string', default: DEFAULT_ELF },
     fram: { type: 'string' },
     'fram-save': { type: 'boolean', default: false },
     'battery-code': { type: 'string' },
@@ -57,8 +65,10 @@ const { values: opt } = parseArgs({
     'chip-log': { type: 'boolean', default: false },
     help: { type: 'boolean', default: false },
   },
-  strict: true,
-});
+  strict: true }));
+} catch (e) {
+  fail(`${e.message}\n${HELP}`);
+}
 if (opt.help) { process.stdout.write(HELP + '\n'); process.exit(0); }
 
 const num = (name) => {
@@ -68,7 +78,7 @@ const num = (name) => {
   return v;
 };
 
-if (!existsSync(opt.elf)) fail(`no image at ${opt.elf} (build it: make firmware-board)`);
+if (!existsSync(opt.elf)) fail(`no image at ${opt.elf} (build it: make firmware)`);
 let fram = null;
 if (opt.fram && existsSync(opt.fram)) {
   fram = readFileSync(opt.fram);
