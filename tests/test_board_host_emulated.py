@@ -31,8 +31,10 @@ PROFILE = load_profile("mbot-105")
 #: status (every 22 passes, 0.1 s of its clock) takes 1.5 s of wall time.
 ANSWER_TIMEOUT_S = 10.0
 
-pytestmark = pytest.mark.skipif(shutil.which("node") is None or not (ROOT / "firmware/emulator/node_modules").is_dir(),
-                                reason="the emulator needs node and firmware/emulator's node_modules")
+# skipped only on a machine that cannot run the emulator at all (no node); a
+# missing image or node_modules fails (make test builds both), as the
+# emulator's own tests do
+pytestmark = pytest.mark.skipif(shutil.which("node") is None, reason="node is not installed: `make emulator` installs it")
 
 
 @contextlib.contextmanager
@@ -45,6 +47,8 @@ def emulated_board(tmp_path: Path, fram: Path | None = None):
     back when the board stops."""
     if not ELF.exists():
         pytest.fail(f"no image at {ELF}: make -C firmware board")
+    if not (RUN.parent / "node_modules").is_dir():
+        pytest.fail(f"no {RUN.parent / 'node_modules'}: make emulator")
     master, slave = pty.openpty()
     tty.setraw(slave)
     log = open(tmp_path / "emulator.log", "wb")
