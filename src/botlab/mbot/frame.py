@@ -31,9 +31,10 @@ OVERHEAD_BYTES: int = _core.MBOT_OVERHEAD_BYTES
 
 @dataclass(frozen=True)
 class Topic:
-    """One stock topic: its id on the serial link, its channel (the LCM
-    channel of the same name), its payload's LCM type and packed size, and
-    its direction, ``"host-to-board"`` (commands) or ``"board-to-host"``."""
+    """One topic: its id on the serial link, its channel (for a stock topic
+    the LCM channel of the same name), its payload's type (a stock topic's
+    LCM type, a board topic's C struct) and packed size, and its direction,
+    ``"host-to-board"`` (commands) or ``"board-to-host"``."""
 
     id: int
     channel: str

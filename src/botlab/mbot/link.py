@@ -263,7 +263,6 @@ class Link:
         #: the last BOTLAB_STATUS of a board running botlab's image (None: a
         #: stock board, or none yet); the first is announced on stderr
         self.board_status: dict[str, Any] | None = None
-        self.announce_board = True
         _OPEN_LINKS.add(self)
 
     # --- opening -------------------------------------------------------------
@@ -336,7 +335,7 @@ class Link:
         connects")."""
         first = self.board_status is None
         self.board_status = fields
-        if first and self.announce_board:
+        if first:
             import sys
 
             from botlab.mbot.board_status import version_line
