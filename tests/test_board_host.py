@@ -406,3 +406,20 @@ def test_calibrate_to_a_refusing_board_exits_1_naming_the_refusal(monkeypatch, t
     assert code == 1 and out.exists()
     assert "refused the calibration (last refusal: calibration)" in captured.err
     assert json.loads(captured.out)["to_board"]["outcome"] == "refused"
+
+
+def test_the_fram_block_of_a_payload_reads_back_and_a_flipped_byte_is_no_block():
+    """mbot_fram_botlab_block takes the payload's nested dict (it looked the
+    full path, "left.forward.slope", up in the leaf table before)."""
+    payload = calibration_payload(fitted_calibration(), PROFILE)
+    block = _core.mbot_fram_botlab_block(payload)
+    assert len(block) == 72 and block[:4] == b"BLCB"
+    back = _core.mbot_fram_botlab_parse(block)
+    assert back["left"] == payload["left"] and back["right"] == payload["right"]  # float32-exact lines
+    assert back["polarity"] == payload["polarity"]
+    assert back["gains"]["left"]["kp"] == struct.unpack("<f", struct.pack("<f", 1.2))[0]
+    flipped = bytearray(block)
+    flipped[20] ^= 0x01
+    assert _core.mbot_fram_botlab_parse(bytes(flipped)) is None
+    with pytest.raises(ValueError, match=r"calibration\.left\.forward\.slope: missing"):
+        _core.mbot_calibration_pack({**payload, "left": {"forward": {}, "reverse": payload["left"]["reverse"]}})
