@@ -457,3 +457,35 @@ def test_serve_on_pty_bridges_cdc1_both_ways_paced_and_stops() -> None:
             assert "MBOT_ENCODERS" in topics
         finally:
             os.close(fd)
+
+
+@needs_image
+def test_a_host_that_stops_reading_the_pty_neither_stalls_nor_keeps_node_from_stopping() -> None:
+    """Node's tty stream writes a pty master synchronously: once the pty's buffer
+    is full of unread frames, the emulator would block in write() and never see
+    SIGTERM. The bridge writes without blocking (and drops past 1 MiB queued)."""
+    import signal
+    import termios
+    import tty
+
+    from botlab.mbot.frame import encode
+
+    master, slave = os.openpty()
+    tty.setraw(slave, termios.TCSANOW)
+    proc = subprocess.Popen([str(NODE), str(board_emulator.RUN_MJS), "--elf", str(ELF), "--pty-fd", str(master)],
+                            pass_fds=(master,), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    os.close(master)
+    try:
+        assert proc.stdout is not None and json.loads(proc.stdout.readline())["ready"]
+        os.write(slave, encode("MBOT_TIMESYNC", {"utime": 1}))  # frames flow, nobody reads them
+        time.sleep(10)
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=5) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        if proc.stdout is not None:
+            proc.stdout.close()
+        os.close(slave)

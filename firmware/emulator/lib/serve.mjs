@@ -2,15 +2,36 @@
 // it sleeps when ahead, and otherwise runs as fast as it can), CDC1 is bridged
 // to an open pseudo-terminal master fd, CDC0's console lines go to stderr.
 
+import net from 'node:net';
 import tty from 'node:tty';
 import { setTimeout as sleep } from 'node:timers/promises';
 
 const CHUNK_NS = 1_000_000; // board time run between two turns of the event loop
 const MAX_QUEUED_OUT = 1 << 20; // bytes held for a pty nobody reads, then dropped
 
+/**
+ * A stream on the pty master that never blocks the emulator. Node's tty stream
+ * writes a pty master synchronously (libuv cannot reopen a master, so it keeps
+ * the fd blocking), and a host that stops reading would then stall the board
+ * and its SIGTERM handler. A pipe handle opened on the fd makes it
+ * non-blocking and queues writes instead.
+ */
+function openPty(fd, log) {
+  try {
+    const { Pipe, constants } = process.binding('pipe_wrap');
+    const handle = new Pipe(constants.SOCKET);
+    const err = handle.open(fd);
+    if (err) throw new Error(`pipe open: ${err}`);
+    return new net.Socket({ handle, readable: true, writable: true });
+  } catch (e) {
+    log(`[emulator] pty fd ${fd} opened as a tty (${e.message}): writes may block if nobody reads`);
+    return new tty.ReadStream(fd);
+  }
+}
+
 export async function serve(board, { ptyFd, readyExtra = {}, readyTimeoutUs = 10_000_000, durationUs = Infinity,
   log = (line) => process.stderr.write(line + '\n'), stop = { requested: false } }) {
-  const pty = ptyFd != null ? new tty.ReadStream(ptyFd) : null;
+  const pty = ptyFd != null ? openPty(ptyFd, log) : null;
   let dropped = 0;
   if (pty) {
     pty.on('data', (d) => board.writeCdc(1, d));
@@ -18,7 +39,7 @@ export async function serve(board, { ptyFd, readyExtra = {}, readyTimeoutUs = 10
     pty.on('error', (e) => log(`[emulator] pty: ${e.code || e.message}`));
   }
   board.onFrames = (bytes) => {
-    if (!pty) return;
+    if (!pty || pty.destroyed) return;
     if (pty.writableLength > MAX_QUEUED_OUT) { dropped += bytes.length; return; }
     pty.write(Buffer.from(bytes));
   };
