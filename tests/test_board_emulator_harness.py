@@ -39,17 +39,18 @@ CHECKS = EMULATOR_DIR / "test" / "harness-checks.mjs"
 NODE = shutil.which("node")
 HAVE_MODULES = (EMULATOR_DIR / "node_modules" / "rp2040js").is_dir()
 
-needs_node = pytest.mark.skipif(
-    NODE is None or not HAVE_MODULES,
-    reason=f"needs node and the emulator's packages (`{board_emulator.NPM_CI}`)",
-)
+# Skipped only without node or without the image (the brief's rule); missing
+# node_modules is a failure that names `make emulator`.
+needs_node = pytest.mark.skipif(NODE is None, reason="needs node (make emulator)")
 needs_image = pytest.mark.skipif(
-    NODE is None or not HAVE_MODULES or not ELF.is_file(),
-    reason=f"needs node, the emulator's packages and the image {ELF} (`make firmware`)",
+    NODE is None or not ELF.is_file(),
+    reason=f"needs node and the image {ELF} (`make firmware`)",
 )
 
 
 def run_check(name: str, params: dict[str, Any] | None = None) -> Any:
+    if not HAVE_MODULES:
+        pytest.fail(f"{EMULATOR_DIR / 'node_modules'} has no rp2040js: run `make emulator`")
     args = [str(NODE), str(CHECKS), name] + ([json.dumps(params)] if params else [])
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300, check=True)
     return json.loads(proc.stdout)
@@ -80,8 +81,8 @@ def image_run() -> dict[str, Any]:
     """One run of the image as a host drives it: TIMESYNC every 50 ms from 50 ms
     (the link), MBOT_MOTOR_PWM_CMD 0.5 on both wheels from 100 to 500 ms, then 0
     so the wheels come to rest (0.5 s is 10 time constants) before the end."""
-    if NODE is None or not HAVE_MODULES or not ELF.is_file():
-        pytest.skip(f"needs node, the emulator's packages and the image {ELF}")
+    if NODE is None or not ELF.is_file():
+        pytest.skip(f"needs node and the image {ELF} (`make firmware`)")
     from botlab.mbot.frame import encode
 
     actions: list[dict[str, Any]] = []
@@ -381,9 +382,10 @@ def test_malformed_elf_files_are_refused_with_a_reason() -> None:
 
 # --- the Python side --------------------------------------------------------
 
+@needs_node
 def test_a_missing_image_names_the_path_and_the_make_target(tmp_path: Path) -> None:
-    if NODE is None or not HAVE_MODULES:
-        pytest.skip("needs node and the emulator's packages")
+    if not HAVE_MODULES:
+        pytest.fail(f"{EMULATOR_DIR / 'node_modules'} has no rp2040js: run `make emulator`")
     missing = tmp_path / "none.elf"
     with pytest.raises(EmulatorUnavailable, match=r"none\.elf.*make firmware"):
         board_emulator.run_script([], 1000, elf=missing)
@@ -391,7 +393,15 @@ def test_a_missing_image_names_the_path_and_the_make_target(tmp_path: Path) -> N
 
 def test_missing_node_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))
-    with pytest.raises(EmulatorUnavailable, match="node is not on PATH"):
+    with pytest.raises(EmulatorUnavailable, match=r"node is not on PATH.*make emulator"):
+        board_emulator.check_ready()
+
+
+@needs_node
+def test_missing_node_modules_name_the_path_and_the_make_target(monkeypatch: pytest.MonkeyPatch,
+                                                               tmp_path: Path) -> None:
+    monkeypatch.setattr(board_emulator, "EMULATOR_DIR", tmp_path)
+    with pytest.raises(EmulatorUnavailable, match=r"node_modules has no rp2040js: run `make emulator`"):
         board_emulator.check_ready()
 
 

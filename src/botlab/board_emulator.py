@@ -8,8 +8,8 @@ docs/firmware.md "The emulator") from Python.
 - `serve_on_pty(...)`: the board paced to real time, its CDC1 bridged to a
   pseudo-terminal; yields the slave's path for a serial client.
 
-Both need node (20 or later), the emulator's node_modules (`npm ci` in
-firmware/emulator) and the image (`make firmware`).
+Both need node (20 or later) and the emulator's node_modules (`make emulator`:
+npm ci in firmware/emulator), and the image (`make firmware`).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ EMULATOR_DIR = ROOT / "firmware" / "emulator"
 RUN_MJS = EMULATOR_DIR / "run.mjs"
 DEFAULT_ELF = ROOT / "build" / "firmware" / "botlab-mbot.elf"
 FRAM_SIZE_BYTES = 512
-NPM_CI = f"npm ci --prefix {EMULATOR_DIR}"
+NPM_CI = "make emulator"  # npm ci in firmware/emulator, from its lock file
 
 
 class EmulatorUnavailable(RuntimeError):
@@ -49,7 +49,7 @@ class EmulatorFailed(RuntimeError):
 def node_path() -> str:
     node = shutil.which("node")
     if node is None:
-        raise EmulatorUnavailable("node is not on PATH: the board emulator needs node 20 or later")
+        raise EmulatorUnavailable("node is not on PATH: the board emulator needs node 20 or later (make emulator)")
     return node
 
 
