@@ -184,6 +184,36 @@ def test_after_a_watchdog_reset_the_image_boots_anew_and_enumerates_again() -> N
     assert out["usb_errors"] == []
 
 
+HANG_MAGIC = int.from_bytes(b"HANG", "big")  # 0x48414E47, firmware/board/src/hang.rs
+IMAGE_WATCHDOG_US = 100_000
+
+
+@needs_image
+def test_a_hung_image_is_reset_by_its_watchdog_and_says_so_after_the_reboot() -> None:
+    """The image's hang request (a RAM word, as a debugger writes it) stops its loop
+    feeding the watchdog: 100 ms later the chip resets, boots anew, enumerates
+    again, and its status reports a watchdog reset once the link is back."""
+    from botlab.mbot.frame import encode
+
+    hang_us = 300_000
+    actions: list[dict[str, Any]] = [
+        {"t_us": t, "action": "write", "cdc": 1, "hex": encode("MBOT_TIMESYNC", {"utime": t}).hex()}
+        for t in range(50_000, 1_200_000, 50_000)]
+    actions.append({"t_us": hang_us, "action": "poke", "symbol": "BOTLAB_HANG_REQUEST", "u32": HANG_MAGIC})
+    run = board_emulator.run_script(actions, 1_200_000)
+    assert [r["reason"] for r in run["resets"]] == ["timer"]
+    # fed last within a pass (1/220 s) before the hang, so it fires 100 ms after, less up to a pass
+    reset_us = run["resets"][0]["t_us"]
+    assert hang_us + IMAGE_WATCHDOG_US - 1e6 / BOARD_RATE_HZ <= reset_us <= hang_us + IMAGE_WATCHDOG_US
+    first, second = run["enumerations_us"]
+    assert second - reset_us == pytest.approx(first, abs=1)
+    messages, _ = decoded(run)
+    statuses = [(t, m) for t, topic, m in messages if topic == "BOTLAB_STATUS"]
+    assert any(not m["watchdog_reset"] for t, m in statuses if t < reset_us)
+    after = [m for t, m in statuses if t > reset_us]
+    assert after and all(m["watchdog_reset"] for m in after)
+
+
 @needs_image
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="the image's ADC read is a stub (pins.rs adc_codes: a fixed 3300)")
@@ -428,6 +458,9 @@ def test_a_fram_image_of_the_wrong_size_is_refused() -> None:
     ([], 1000, {"deadband": 1}, r"deadband must be in \[0, 1\)"),
     ([], 1000, {"left_wiring_sign": 0}, "wiringSign must be 1 or -1"),
     ([], 1000, {"free_speed": "nan"}, "must be a number"),
+    ([{"t_us": 0, "action": "poke", "symbol": "NO_SUCH_SYMBOL", "u32": 1}], 1000, None, "no symbol NO_SUCH_SYMBOL"),
+    ([{"t_us": 0, "action": "poke", "address": 0x20000001, "u32": 1}], 1000, None, "word-aligned"),
+    ([{"t_us": 0, "action": "poke", "symbol": "BOTLAB_HANG_REQUEST", "u32": -1}], 1000, None, "0..0xFFFFFFFF"),
 ])
 def test_a_bad_script_or_option_fails_naming_it(actions: list[dict[str, Any]], duration_us: int,
                                                 motor: dict[str, Any] | None, message: str) -> None:

@@ -7,7 +7,7 @@
 import { RP2040 } from 'rp2040js';
 import { ChipLogger } from './chip-logger.mjs';
 import { signedDuty, pwmDuty, pinLevel } from './drive.mjs';
-import { FLASH_BASE, loadFlashSegments, parseElf } from './elf.mjs';
+import { FLASH_BASE, loadFlashSegments, parseElf, parseSymbols } from './elf.mjs';
 import { Fram } from './fram.mjs';
 import { stepPio, takeOverPio } from './pio-lockstep.mjs';
 import { I2CBus } from './i2c-bus.mjs';
@@ -51,6 +51,8 @@ export class EmulatedBoard {
     this.pioCyclesPerStep = pioCyclesPerStep;
     this.pioCycleDebt = 0; // CPU cycles not yet given to the PIO
     this.elf = parseElf(elf);
+    this.elfBytes = elf;
+    this.symbolTable = null; // read on first use
     this.fram = new Fram(fram);
     this.bus = new I2CBus([this.fram]); // the IMU is absent: its address is NACKed
     this.batteryCode = 0;
@@ -103,6 +105,23 @@ export class EmulatedBoard {
     w.model.beginSegment(this.nowNs, w.model.duty);
     w.next = null;
     w.searchedUntilNs = -1;
+  }
+
+  /** The address of a symbol of the image (its ELF symbol table). */
+  symbol(name) {
+    if (!this.symbolTable) this.symbolTable = parseSymbols(this.elfBytes);
+    const s = this.symbolTable.get(name);
+    if (!s) throw new RangeError(`no symbol ${name} in the image`);
+    return s.value;
+  }
+
+  /** Writes a 32-bit word as a debugger would (RAM or a register), by address or symbol. */
+  pokeU32(target, value) {
+    const address = typeof target === 'string' ? this.symbol(target) : target;
+    if (!Number.isInteger(address) || address % 4 !== 0) {
+      throw new RangeError(`poke needs a word-aligned address, got ${target}`);
+    }
+    this.chip.writeUint32(address >>> 0, value >>> 0);
   }
 
   wheel(name) {

@@ -62,3 +62,40 @@ export function loadFlashSegments(elf, flash) {
   if (loaded === 0) throw new ElfError('no loadable segment in flash (0x10000000..)');
   return loaded;
 }
+
+const SHT_SYMTAB = 2;
+
+/** name -> {value, size} from the ELF's symbol table (empty when stripped). */
+export function parseSymbols(bytes) {
+  const buf = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
+  const view = new DataView(buf.buffer, buf.byteOffset, buf.byteLength);
+  const shoff = view.getUint32(32, true);
+  const shentsize = view.getUint16(46, true);
+  const shnum = view.getUint16(48, true);
+  const symbols = new Map();
+  if (shoff === 0 || shentsize < 40 || shoff + shnum * shentsize > buf.length) return symbols;
+  const section = (i) => {
+    const at = shoff + i * shentsize;
+    return {
+      type: view.getUint32(at + 4, true),
+      offset: view.getUint32(at + 16, true),
+      size: view.getUint32(at + 20, true),
+      link: view.getUint32(at + 24, true),
+      entsize: view.getUint32(at + 36, true),
+    };
+  };
+  for (let i = 0; i < shnum; i++) {
+    const symtab = section(i);
+    if (symtab.type !== SHT_SYMTAB || symtab.entsize < 16 || symtab.link >= shnum) continue;
+    const strtab = section(symtab.link);
+    if (symtab.offset + symtab.size > buf.length || strtab.offset + strtab.size > buf.length) continue;
+    for (let at = symtab.offset; at + 16 <= symtab.offset + symtab.size; at += symtab.entsize) {
+      const nameAt = strtab.offset + view.getUint32(at, true);
+      let end = nameAt;
+      while (end < strtab.offset + strtab.size && buf[end] !== 0) end++;
+      const name = new TextDecoder().decode(buf.subarray(nameAt, end));
+      if (name) symbols.set(name, { value: view.getUint32(at + 4, true), size: view.getUint32(at + 8, true) });
+    }
+  }
+  return symbols;
+}

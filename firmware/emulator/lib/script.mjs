@@ -6,9 +6,11 @@
 //   {"action": "write", "cdc": 0|1, "hex": "..."}      bytes to the device
 //   {"action": "battery_code", "code": 0..4095}
 //   {"action": "wheel_load", "wheel": "left"|"right"|"spare", "load": 0..1}
+//   {"action": "poke", "symbol": NAME | "address": N, "u32": V}   a word written
+//       as a debugger would (the image's hang request, to prove its watchdog)
 // Bytes written before enumeration wait in the host until it is configured.
 
-const ACTIONS = new Set(['write', 'battery_code', 'wheel_load']);
+const ACTIONS = new Set(['write', 'battery_code', 'wheel_load', 'poke']);
 
 export class ScriptError extends Error {}
 
@@ -41,6 +43,13 @@ export function validateScript(script) {
       if (!(Number.isInteger(a.code) && a.code >= 0 && a.code <= 4095)) {
         throw new ScriptError(`action ${i}: battery code must be an integer 0..4095, got ${a.code}`);
       }
+    } else if (a.action === 'poke') {
+      if (typeof a.symbol !== 'string' && !Number.isInteger(a.address)) {
+        throw new ScriptError(`action ${i}: poke needs a symbol or an address`);
+      }
+      if (!(Number.isInteger(a.u32) && a.u32 >= 0 && a.u32 <= 0xffffffff)) {
+        throw new ScriptError(`action ${i}: poke needs u32, an integer 0..0xFFFFFFFF`);
+      }
     } else if (a.action === 'wheel_load') {
       if (!['left', 'right', 'spare'].includes(a.wheel)) throw new ScriptError(`action ${i}: no wheel ${a.wheel}`);
       if (!(typeof a.load === 'number' && a.load >= 0 && a.load <= 1)) {
@@ -55,10 +64,12 @@ function apply(board, a) {
   if (a.action === 'write') board.writeCdc(a.cdc, hexToBytes(a.hex));
   else if (a.action === 'battery_code') board.setBatteryCode(a.code);
   else if (a.action === 'wheel_load') board.setWheelLoad(a.wheel, a.load);
+  else if (a.action === 'poke') board.pokeU32(a.symbol ?? a.address, a.u32);
 }
 
 export function runScript(board, script) {
   const { duration, every, actions } = validateScript(script);
+  for (const a of actions) if (a.action === 'poke' && a.symbol !== undefined) board.symbol(a.symbol);
   const frames = [];
   const consoleChunks = [];
   let enumeratedUs = null;
@@ -67,7 +78,11 @@ export function runScript(board, script) {
     if (bytes.length) frames.push({ t_us: tNs / 1000, hex: bytesToHex(bytes) });
   };
   board.onConsole = (bytes) => consoleChunks.push(Buffer.from(bytes));
-  board.onEnumerated = (_d, tNs) => { enumeratedUs = tNs / 1000; };
+  const enumerations = [];
+  board.onEnumerated = (_d, tNs) => {
+    if (enumeratedUs === null) enumeratedUs = tNs / 1000;
+    enumerations.push(tNs / 1000);
+  };
   const samples = [];
   const startReal = process.hrtime.bigint();
   // Compared in whole ns, so a target always ends its wait (no float rounding).
@@ -99,6 +114,7 @@ export function runScript(board, script) {
     samples,
     true_counts: board.trueCounts(),
     resets: board.resets,
+    enumerations_us: enumerations,
     fram_hex: bytesToHex(board.fram.memory),
     fram_bytes_read: board.fram.bytesRead,
     fram_bytes_written: board.fram.bytesWritten,
