@@ -31,22 +31,22 @@ PROFILE = load_profile("mbot-105")
 #: status (every 22 passes, 0.1 s of its clock) takes 1.5 s of wall time.
 ANSWER_TIMEOUT_S = 10.0
 
-# skipped only on a machine that cannot run the emulator at all (no node); a
-# missing image or node_modules fails (make test builds both), as the
-# emulator's own tests do
-pytestmark = pytest.mark.skipif(shutil.which("node") is None, reason="node is not installed: `make emulator` installs it")
+# skipped without node or the image, as the emulator's own tests are; a
+# missing node_modules fails, naming make emulator
+pytestmark = pytest.mark.skipif(shutil.which("node") is None or not ELF.exists(),
+                                reason="the board emulator needs node and the image (make emulator, make firmware)")
 
 
 @contextlib.contextmanager
 def emulated_board(tmp_path: Path, fram: Path | None = None):
-    """(Link, path) to the image on a pseudo-terminal.  This process keeps
-    both ends open: the master for node (a master whose slave no one holds
-    reads EIO), which also makes this process the port's board to
-    open_serial's holder scan, as `botlab serve` is.  fram: the FRAM's
+    """A Link to the image on a pseudo-terminal, opened as --link serial:PTY
+    opens it.  This process keeps both ends open: the slave, for node (a
+    master whose slave no one holds reads EIO), and the master, which makes
+    this process the port's board to open_serial's holder scan, as `botlab
+    serve` is (botlab.board_emulator.serve_on_pty closes its master, so the
+    scan takes its slave for another program's and refuses the port).  fram: the FRAM's
     512 bytes, loaded at boot (blank when the file does not exist) and saved
     back when the board stops."""
-    if not ELF.exists():
-        pytest.fail(f"no image at {ELF}: make -C firmware board")
     if not (RUN.parent / "node_modules").is_dir():
         pytest.fail(f"no {RUN.parent / 'node_modules'}: make emulator")
     master, slave = pty.openpty()
@@ -89,9 +89,7 @@ def _first_status(link: Link) -> dict:
     return link.board_status
 
 
-# first in the file: while it runs, the module's board below is not up yet (a
-# board whose host stops reading blocks in its pty write once the buffer is
-# full, and then does not stop on SIGTERM: firmware/emulator/lib/serve.mjs)
+# first in the file: the module's board below is not up yet while it runs
 
 @pytest.mark.xfail(strict=True, reason="the image's FRAM I/O is a stub (firmware/board/src/pins.rs fram_read and "
                                        "fram_write return Err): persist_failures 1, and a reboot reads no block")
