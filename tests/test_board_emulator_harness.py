@@ -14,8 +14,9 @@ simulated MBot board around rp2040js's RP2040.
   sees every edge in step with the CPU, watchdog resets that
   boot the chip anew keeping FRAM and the watchdog's scratch, and malformed
   ELF files refused.
-- Features the image does not have yet are xfail(strict=True): they fail once
-  the feature lands, so the mark goes then.
+- The image's board I/O against the harness: the battery code it reports, the
+  duty it drives, its encoder counts equal to the true counts, the FRAM read at
+  boot; and a host on the served pty through botlab's own Link.
 """
 
 from __future__ import annotations
@@ -71,7 +72,9 @@ CDC_UNION, CDC_CALL_MANAGEMENT = 6, 1
 MISC_CLASS, COMMON_SUBCLASS, IAD_PROTOCOL = 0xEF, 0x02, 0x01
 
 
-BATTERY_CODE = 2345
+# 11.35 V by the image's conversion (code / 4096 x 3.0 V x 5): above the core's
+# battery_low_v 10.5 V (mbot_board.h), so drive commands are taken.
+BATTERY_CODE = 3100
 DRIVE_FROM_US, DRIVE_UNTIL_US, RUN_US = 100_000, 500_000, 1_000_000
 BOARD_RATE_HZ = 220
 
@@ -215,8 +218,6 @@ def test_a_hung_image_is_reset_by_its_watchdog_and_says_so_after_the_reboot() ->
 
 
 @needs_image
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the image's ADC read is a stub (pins.rs adc_codes: a fixed 3300)")
 def test_the_image_reports_the_battery_adc_code(image_run: dict[str, Any]) -> None:
     messages, _ = decoded(image_run)
     analog = [m for _, topic, m in messages if topic == "MBOT_ANALOG_IN"]
@@ -224,8 +225,6 @@ def test_the_image_reports_the_battery_adc_code(image_run: dict[str, Any]) -> No
 
 
 @needs_image
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the image's PWM output is a stub (pins.rs set_duties does nothing)")
 def test_the_image_drives_the_commanded_duty(image_run: dict[str, Any]) -> None:
     driving = [s for s in image_run["samples"] if DRIVE_FROM_US + 50_000 <= s["t_us"] < DRIVE_UNTIL_US]
     assert driving
@@ -236,8 +235,6 @@ def test_the_image_drives_the_commanded_duty(image_run: dict[str, Any]) -> None:
 
 
 @needs_image
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the image's encoder read is a stub (pins.rs encoder_counts: zeros)")
 def test_the_images_encoder_count_is_the_harness_count(image_run: dict[str, Any]) -> None:
     messages, _ = decoded(image_run)
     encoders = [m for _, topic, m in messages if topic == "MBOT_ENCODERS"]
@@ -247,8 +244,6 @@ def test_the_images_encoder_count_is_the_harness_count(image_run: dict[str, Any]
 
 
 @needs_image
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the image's FRAM read is a stub (pins.rs fram_read: Err)")
 def test_the_image_reads_the_fram_at_boot(image_run: dict[str, Any]) -> None:
     assert image_run["i2c0_addressed"].get("0x50", {}).get("ack", 0) >= 1
     assert image_run["fram_bytes_read"] >= 256
@@ -366,6 +361,29 @@ def test_a_pio_state_machine_sees_every_edge_in_step_with_the_cpu() -> None:
     # A changes on the way into phases 1 and 3: the odd counts in 1..n
     assert out["pio_a_edges"] == (n + 1) // 2 == -out["pio_x"]
     assert out["sm1_rx_empty"]  # loaded but disabled: it never pushed
+
+
+# The motor model's fastest wheel: free speed at |duty| 1, 20 000 edges/s, 50 us
+# between edges; 200 ms from rest is 4 time constants, near that speed.
+@needs_node
+@pytest.mark.parametrize("cycles_per_step, sleep", [(8, True), (8, False), (128, True), (1, True)])
+def test_pio_sees_every_edge_at_the_fastest_wheel_asleep_or_not(cycles_per_step: int, sleep: bool) -> None:
+    """A settled machine (waiting on an unchanged pin) sleeps until a pin, a
+    register write or a FIFO read changes; asleep or stepped, at the chip's rate
+    or 128 times slower, the edge counter sees every edge."""
+    duration_us = 200_000
+    out = run_check("motor", {"pio": True, "dutyCompare": TOP + 1, "durationUs": duration_us,
+                              "pioCyclesPerStep": cycles_per_step, "pioSleep": sleep})
+    n = out["true_count"]
+    assert n == math.floor(closed_form_position(duration_us / 1e6, FREE, TAU))
+    assert out["pio_a_edges"] == (n + 1) // 2 == -out["pio_x"]
+    assert out["sm1_rx_empty"]
+    steps_due = duration_us * 1000 / 8 / cycles_per_step  # 8 ns a clk_sys cycle
+    if sleep and cycles_per_step <= 8:
+        # between edges the machine waits on its pin: most of its steps are not run
+        assert out["pio_steps_run"] < steps_due / 10
+    elif not sleep:
+        assert out["pio_steps_slept"] == 0 and out["pio_steps_run"] == pytest.approx(steps_due, rel=0.01)
 
 
 @needs_node
@@ -532,3 +550,37 @@ def test_a_host_that_stops_reading_the_pty_neither_stalls_nor_keeps_node_from_st
         if proc.stdout is not None:
             proc.stdout.close()
         os.close(slave)
+
+
+@needs_image
+def test_link_open_takes_the_served_pty_and_a_second_open_is_refused_naming_its_holder(tmp_path: Path) -> None:
+    """serve_on_pty's port opens as `botlab serve --serial-link`'s does: node holds
+    both ends (the board's end is the master's holder, which open_serial's holder
+    scan leaves out), this process neither, so Link.open takes it and hears the
+    board; while that link is open a second open is refused naming this process."""
+    from botlab.mbot.link import Link
+    from botlab.mbot.transport import LinkClosed, open_serial
+
+    port = tmp_path / "mbot"
+    with board_emulator.serve_on_pty(link=port, battery_code=3300) as served:
+        assert served == str(port) and os.path.islink(port)
+        link = Link.open(f"serial:{port}", connect_timeout_s=60)
+        try:
+            assert link.received["MBOT_ENCODERS"] >= 1
+            with pytest.raises(LinkClosed, match=rf"busy: already open in pid {os.getpid()} "):
+                open_serial(str(port))
+        finally:
+            link.close()
+        # closed, the port opens again: the pty outlived its first client
+        again = open_serial(str(port))
+        again.close()
+    assert not os.path.lexists(port)  # the link goes with the server
+
+
+@needs_image
+def test_serve_on_pty_refuses_a_link_path_that_exists(tmp_path: Path) -> None:
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    with pytest.raises(FileExistsError, match="taken exists"):
+        with board_emulator.serve_on_pty(link=taken):
+            pass

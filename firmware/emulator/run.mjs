@@ -6,6 +6,7 @@
 
 import { readFileSync, writeFileSync, existsSync } from 'node:fs';
 import { parseArgs } from 'node:util';
+import { isatty } from 'node:tty';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
 import { EmulatedBoard } from './lib/board.mjs';
@@ -26,9 +27,12 @@ const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N 
   --deadband D            |duty| below which a wheel does not turn (default 0.05)
   --left-wiring-sign S    1 or -1 (-1: A/B swapped), also --right-wiring-sign, --spare-wiring-sign
   --dir-forward-level L   DIR level for forward, 0 or 1 (default 1)
+  --pty-slave-fd N        the pty's slave, held open here (never read) so the pty outlives each client's
+                          close: the serving process then holds both ends, as botlab serve does
   --ready-timeout-us N    board time to wait for USB enumeration in --pty-fd mode (default 10000000)
   --pio-cycles-per-step N PIO state machines step once per N clk_sys cycles (default 8; 1 is the
                           chip's rate, slower to emulate)
+  --no-pio-sleep          step settled state machines too (lib/pio-lockstep.mjs; slower, the same counts)
   --chip-log              pass rp2040js's warnings to stderr`;
 
 function fail(message, code = 2) {
@@ -59,9 +63,11 @@ try {
     'dir-forward-level': { type: 'string' },
     script: { type: 'string' },
     'pty-fd': { type: 'string' },
+    'pty-slave-fd': { type: 'string' },
     'duration-us': { type: 'string' },
     'ready-timeout-us': { type: 'string', default: '10000000' },
     'pio-cycles-per-step': { type: 'string', default: '8' },
+    'no-pio-sleep': { type: 'boolean', default: false },
     'chip-log': { type: 'boolean', default: false },
     help: { type: 'boolean', default: false },
   },
@@ -107,7 +113,7 @@ let board;
 try {
   board = new EmulatedBoard({
     elf: readFileSync(opt.elf), fram, batteryCode: batteryCode ?? 2048, wheels,
-    pioCyclesPerStep: num('pio-cycles-per-step'),
+    pioCyclesPerStep: num('pio-cycles-per-step'), pioSleep: !opt['no-pio-sleep'],
     logSink: opt['chip-log'] ? (m) => process.stderr.write(`[rp2040js] ${m}\n`) : null,
   });
 } catch (e) {
@@ -137,6 +143,10 @@ if (opt.script) {
   const stop = { requested: false };
   for (const sig of ['SIGTERM', 'SIGINT']) process.on(sig, () => { stop.requested = true; });
   const ptyFd = opt['pty-fd'] !== undefined ? num('pty-fd') : null;
+  // Only held: an inherited fd stays open for the process's life.
+  if (opt['pty-slave-fd'] !== undefined && !isatty(num('pty-slave-fd'))) {
+    fail(`--pty-slave-fd ${opt['pty-slave-fd']}: not a terminal`);
+  }
   const durationUs = num('duration-us') ?? Infinity;
   const code = await serve(board, { ptyFd, stop, durationUs, readyTimeoutUs: num('ready-timeout-us') });
   saveFram();

@@ -8,7 +8,7 @@ docs/firmware.md "The emulator") from Python.
 - `serve_on_pty(...)`: the board paced to real time, its CDC1 bridged to a
   pseudo-terminal; yields the slave's path for a serial client.
 
-Both need node (20 or later) and the emulator's node_modules (`make emulator`:
+Both need node (18 or later) and the emulator's node_modules (`make emulator`:
 npm ci in firmware/emulator), and the image (`make firmware`).
 """
 
@@ -49,7 +49,7 @@ class EmulatorFailed(RuntimeError):
 def node_path() -> str:
     node = shutil.which("node")
     if node is None:
-        raise EmulatorUnavailable("node is not on PATH: the board emulator needs node 20 or later (make emulator)")
+        raise EmulatorUnavailable("node is not on PATH: the board emulator needs node 18 or later (make emulator)")
     return node
 
 
@@ -131,33 +131,54 @@ def _stop(proc: subprocess.Popen[bytes], grace_s: float = 3.0) -> None:
 @contextlib.contextmanager
 def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = None, fram_save: bool = False,
                  battery_code: int | None = None, motor: Mapping[str, float] | None = None,
-                 ready_timeout_s: float = 120.0) -> Iterator[ServedPty]:
+                 link: Path | str | None = None, ready_timeout_s: float = 120.0) -> Iterator[ServedPty]:
     """Runs the board on a pseudo-terminal: yields the slave's path (a ServedPty,
-    whose `ready` is the emulator's ready line) once USB is enumerated.
-    The node process gets the master fd; its console goes to this process's
-    stderr. On exit node is stopped (SIGTERM, then kill) and the fds closed."""
+    whose `ready` is the emulator's ready line) once USB is enumerated; with
+    `link`, a symlink there to the slave is made (as `botlab serve
+    --serial-link PATH` makes one) and yielded instead, and removed at exit.
+
+    The port opens as the board's: `open_serial` / `Link.open("serial:PATH")`
+    take it, and refuse a second open naming its holder. Node gets both ends
+    and this process keeps neither: the board's end of a pty is a process
+    holding its master (transport.holders_of leaves it out), and one holding
+    the slave too keeps the pty alive between two clients, as `botlab serve`
+    does. Had this process kept the slave, the holder scan would name it as a
+    competitor of every client. Node's console goes to this process's stderr.
+    On exit node is stopped (SIGTERM, then kill)."""
     path = check_ready(elf)
+    link_path = Path(link) if link is not None else None
+    if link_path is not None and (link_path.exists() or link_path.is_symlink()):
+        raise FileExistsError(f"{link_path} exists: serve_on_pty makes its link only where nothing is")
     master, slave = os.openpty()
     proc: subprocess.Popen[bytes] | None = None
+    made_link = False
     try:
         # Raw, so frame bytes pass unchanged (no echo, no CR/LF mapping).
         tty.setraw(slave, termios.TCSANOW)
         tty.setraw(master, termios.TCSANOW)
+        slave_name = os.ttyname(slave)
         args = _common_args(path, Path(fram) if fram is not None else None, fram_save, battery_code, motor)
-        args += ["--pty-fd", str(master)]
-        proc = subprocess.Popen(args, pass_fds=(master,), stdout=subprocess.PIPE)
+        args += ["--pty-fd", str(master), "--pty-slave-fd", str(slave)]
+        proc = subprocess.Popen(args, pass_fds=(master, slave), stdout=subprocess.PIPE)
         os.close(master)
         master = -1
+        os.close(slave)
+        slave = -1
         ready = _wait_ready(proc, ready_timeout_s)
-        yield ServedPty(os.ttyname(slave), ready)
+        if link_path is not None:
+            os.symlink(slave_name, link_path)
+            made_link = True
+        yield ServedPty(str(link_path) if link_path is not None else slave_name, ready)
     finally:
+        if made_link and link_path is not None and link_path.is_symlink():
+            link_path.unlink()
         if proc is not None:
             _stop(proc)
             if proc.stdout is not None:
                 proc.stdout.close()
-        if master >= 0:
-            os.close(master)
-        os.close(slave)
+        for fd in (master, slave):
+            if fd >= 0:
+                os.close(fd)
 
 
 def _wait_ready(proc: subprocess.Popen[bytes], timeout_s: float) -> dict[str, Any]:

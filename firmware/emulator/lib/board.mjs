@@ -9,7 +9,7 @@ import { ChipLogger } from './chip-logger.mjs';
 import { signedDuty, pwmDuty, pinLevel } from './drive.mjs';
 import { FLASH_BASE, loadFlashSegments, parseElf, parseSymbols } from './elf.mjs';
 import { Fram } from './fram.mjs';
-import { stepPio, takeOverPio } from './pio-lockstep.mjs';
+import { PioLockstep } from './pio-lockstep.mjs';
 import { I2CBus } from './i2c-bus.mjs';
 import { WheelModel } from './motor.mjs';
 import { UsbHost } from './usb-host.mjs';
@@ -44,12 +44,14 @@ export class EmulatedBoard {
    * @param {number} [o.batteryCode] 12-bit ADC code on channel 3
    * @param {object} [o.wheels] per wheel name: WheelModel params and forwardDirLevel
    */
-  constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null, pioCyclesPerStep = 8 } = {}) {
+  constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null, pioCyclesPerStep = 8,
+    pioSleep = true } = {}) {
     if (!(Number.isInteger(pioCyclesPerStep) && pioCyclesPerStep >= 1)) {
       throw new RangeError(`pioCyclesPerStep must be an integer >= 1, got ${pioCyclesPerStep}`);
     }
     this.pioCyclesPerStep = pioCyclesPerStep;
     this.pioCycleDebt = 0; // CPU cycles not yet given to the PIO
+    this.pioSleep = pioSleep; // settled state machines sleep (pio-lockstep.mjs)
     this.elf = parseElf(elf);
     this.elfBytes = elf;
     this.symbolTable = null; // read on first use
@@ -161,7 +163,7 @@ export class EmulatedBoard {
       }
       ppbWrite(offset, value);
     };
-    this.pios = takeOverPio(chip);
+    this.pio = new PioLockstep(chip, { sleep: this.pioSleep });
     this.bus.attach(chip, 0);
     this.usb.attach(chip);
     chip.adc.channelValues[BATTERY_ADC_CHANNEL] = this.batteryCode;
@@ -228,37 +230,40 @@ export class EmulatedBoard {
     const { core, clock } = chip;
     const endLocal = endNs - this.epochNs;
     const cycleNs = 1e9 / chip.clkSys;
-    const pios = this.pios;
-    // Whether a PIO block runs is looked at once per slice (<= 20 us late).
-    if (pios[0].stopped && pios[1].stopped) {
-      while (clock.nanos < endLocal && !this.resetPending) {
-        if (core.waiting) {
-          // WFI/WFE: jump to the next event, but not past the slice.
-          const toAlarm = clock.nextAlarm ? clock.nanosToNextAlarm : Infinity;
-          clock.tick(Math.max(0, Math.min(toAlarm, endLocal - clock.nanos)));
-        } else {
-          clock.tick(core.executeInstruction() * cycleNs);
-        }
-      }
-      return;
-    }
+    const pio = this.pio;
     const per = this.pioCyclesPerStep;
+    // Whether a PIO block runs is looked at once per slice (<= 20 us late).
+    const pioRuns = pio.running;
     let debt = this.pioCycleDebt;
-    while (clock.nanos < endLocal && !this.resetPending) {
+    // clock.nanosCounter, not the clock.nanos getter: this loop runs once per instruction.
+    while (clock.nanosCounter < endLocal && !this.resetPending) {
       if (core.waiting) {
-        // Sleeping CPU, running PIO: time goes by one PIO step at a time.
+        // WFI/WFE: jump to the next event, but not past the slice; with a
+        // machine awake, one PIO step at a time.
         const toAlarm = clock.nextAlarm ? clock.nanosToNextAlarm : Infinity;
-        stepPio(pios, 1);
-        clock.tick(Math.max(0, Math.min(toAlarm, endLocal - clock.nanos, cycleNs * per)));
-      } else {
-        const cycles = core.executeInstruction();
+        let dt = Math.min(toAlarm, endLocal - clock.nanos);
+        if (pioRuns && pio.busy) {
+          pio.step(1);
+          dt = Math.min(dt, cycleNs * per);
+        }
+        clock.tick(Math.max(0, dt));
+        continue;
+      }
+      const cycles = core.executeInstruction();
+      const dtNs = cycles * cycleNs;
+      // clock.tick inlined for the common case of no alarm due: the call and
+      // its loop are a tenth of the time an instruction takes here.
+      const target = clock.nanosCounter + dtNs;
+      const alarm = clock.nextAlarm;
+      if (alarm && alarm.nanos <= target) clock.tick(dtNs);
+      else clock.nanosCounter = target;
+      if (pioRuns) {
         debt += cycles;
         if (debt >= per) {
           const steps = Math.floor(debt / per);
           debt -= steps * per;
-          stepPio(pios, steps);
+          if (pio.busy) pio.step(steps);
         }
-        clock.tick(cycles * cycleNs);
       }
     }
     this.pioCycleDebt = debt;

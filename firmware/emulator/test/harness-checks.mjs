@@ -58,9 +58,9 @@ function framCheck() {
 
 function motorCheck() {
   const { dutyCompare = 6250, top = 12499, dirHigh = true, durationUs = 500000, wiringSign = 1,
-    freeSpeed = 20000, tau = 0.05, deadband = 0.05, load = 0 } = params;
+    freeSpeed = 20000, tau = 0.05, deadband = 0.05, load = 0, pioCyclesPerStep = 8, pioSleep = true } = params;
   const board = new EmulatedBoard({
-    elf: tinyLoopElf(),
+    elf: tinyLoopElf(), pioCyclesPerStep, pioSleep,
     wheels: { left: { freeSpeedCountsPerS: freeSpeed, timeConstantS: tau, deadband, wiringSign } },
   });
   if (load) board.setWheelLoad('left', load);
@@ -99,7 +99,8 @@ function motorCheck() {
   return {
     ...(params.pio ? { pio_a_edges: pioLast === null ? null : -pioLast,
       pio_x: board.chip.pio[0].machines[0].x | 0,
-      sm1_rx_empty: !!(board.chip.readUint32(PIO0 + 0x004) & (1 << 9)) } : {}),
+      sm1_rx_empty: !!(board.chip.readUint32(PIO0 + 0x004) & (1 << 9)),
+      pio_steps_run: board.pio.stepsRun, pio_steps_slept: board.pio.stepsSlept } : {}),
     start_ns: startNs,
     end_ns: board.nowNs - startNs,
     true_count: board.wheel('left').model.trueCount,
