@@ -70,18 +70,46 @@ CARGO ?= /usr/bin/cargo
 RUSTC ?= /usr/bin/rustc
 BOARD_BUILD := $(BUILD)/board
 BOARD_CONFIG_H := $(BOARD_BUILD)/generated/botlab_config.h
-BOARD_SRC := $(FW_DIR)/board/shim/board_shim.c $(FW_DIR)/int64_to_float.c
+BOARD_SRC := $(FW_DIR)/board/shim/board_shim.c
 BOARD_OBJ := $(patsubst $(FW_DIR)/%.c,$(BOARD_BUILD)/obj/%.o,$(BOARD_SRC))
 BOARD_LIB := $(BOARD_BUILD)/libbotlab_board.a
+# The board's own copy of the core, at -O2: the pass's time is its budget
+# (docs/firmware.md, "Budget": -O2 took 7 % off the worst pass for 6 KB of
+# flash); the bench image keeps -Os, whose size its budgets measure.
+BOARD_CFLAGS := $(filter-out -Os,$(CFLAGS)) -O2
+# With the core, so that its int64 -> float conversions find botlab's float-only
+# __aeabi_l2f / __aeabi_ul2f in the same archive, before libgcc's (which go
+# through double: "Two things the cross build found").
+BOARD_CORE_OBJ := $(patsubst $(ROOT)/core/src/%.c,$(BOARD_BUILD)/core/%.o,$(CORE_SRC)) \
+  $(BOARD_BUILD)/core/int64_to_float.o
+BOARD_CORE_LIB := $(BOARD_BUILD)/libbotlab_core.a
 BOARD_ELF := $(BUILD)/botlab-mbot.elf
 BOARD_UF2 := $(BUILD)/botlab-mbot.uf2
 CARGO_TARGET := $(BOARD_BUILD)/cargo
 
 board: $(BOARD_UF2)
 
+# The BHI160B needs its vendor RAM patch and the vendor's driver, neither of which
+# botlab has (docs/firmware.md, "The IMU"): a patch alone cannot be used.
+ifneq ($(BHI160_PATCH),)
+$(error BHI160_PATCH: the board image has no BHI160B driver, so it cannot use the IMU's RAM patch $(BHI160_PATCH); it runs without the IMU (docs/firmware.md, "The IMU"))
+endif
+
 $(BOARD_BUILD)/obj/%.o: $(FW_DIR)/%.c $(BOARD_CONFIG_H)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) -I$(BOARD_BUILD)/generated $(CFLAGS) -c $< -o $@
+	$(CC) $(CPPFLAGS) -I$(BOARD_BUILD)/generated $(BOARD_CFLAGS) -c $< -o $@
+
+$(BOARD_BUILD)/core/%.o: $(ROOT)/core/src/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(BOARD_CFLAGS) -c $< -o $@
+
+$(BOARD_BUILD)/core/int64_to_float.o: $(FW_DIR)/int64_to_float.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(BOARD_CFLAGS) -c $< -o $@
+
+$(BOARD_CORE_LIB): $(BOARD_CORE_OBJ) $(BUILD)/core/sources.txt
+	rm -f $@
+	$(AR) rcs $@ $(BOARD_CORE_OBJ)
 
 $(BOARD_CONFIG_H): FORCE | $(BOARD_BUILD)/generated
 	@command -v $(PYTHON) >/dev/null || { echo "firmware: $(PYTHON) not found: run make install" \
@@ -94,9 +122,9 @@ $(BOARD_LIB): $(BOARD_OBJ)
 	$(AR) rcs $@ $(BOARD_OBJ)
 
 # cargo decides itself what to rebuild (build.rs watches the two archives).
-$(BOARD_ELF): $(BOARD_LIB) $(LIB) FORCE
+$(BOARD_ELF): $(BOARD_LIB) $(BOARD_CORE_LIB) FORCE
 	cd $(FW_DIR)/board && RUSTC_BOOTSTRAP=1 RUSTC=$(RUSTC) CARGO_TARGET_DIR=$(CARGO_TARGET) \
-	  BOTLAB_FW_LIB_DIR=$(BUILD) BOTLAB_BOARD_LIB_DIR=$(BOARD_BUILD) \
+	  BOTLAB_BOARD_LIB_DIR=$(BOARD_BUILD) \
 	  $(CARGO) build --release --locked --quiet
 	@cmp -s $(CARGO_TARGET)/thumbv6m-none-eabi/release/botlab-mbot $@ || \
 	  cp $(CARGO_TARGET)/thumbv6m-none-eabi/release/botlab-mbot $@
@@ -152,4 +180,4 @@ clean:
 .PHONY: FORCE
 FORCE:
 
--include $(CORE_OBJ:.o=.d) $(APP_OBJ:.o=.d)
+-include $(CORE_OBJ:.o=.d) $(APP_OBJ:.o=.d) $(BOARD_CORE_OBJ:.o=.d) $(BOARD_OBJ:.o=.d)

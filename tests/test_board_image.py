@@ -146,3 +146,17 @@ def test_the_uf2_writer_refuses_a_file_that_is_not_an_rp2040_elf(tmp_path: Path,
     assert not out.exists()
     with pytest.raises(uf2.ImageError, match=message):
         uf2.uf2_from_elf(content, str(path))
+
+
+def test_the_board_image_has_no_double_precision_no_heap_and_no_stdio(image: Path) -> None:
+    """As the bench image (test_firmware_build): the core runs float only on the
+    board too. The board's link found one way back to double: libgcc's int64 ->
+    float went through it until botlab's __aeabi_l2f sat with the core."""
+    from tests.test_firmware_build import forbidden_double, forbidden_heap_stdio
+
+    nm = subprocess.run(["arm-none-eabi-nm", "--defined-only", str(image)], check=True,
+                        capture_output=True, text=True).stdout
+    symbols = {line.split()[-1] for line in nm.splitlines() if line.strip()}
+    assert forbidden_double(symbols) == set()
+    assert forbidden_heap_stdio(symbols) == set()
+    assert "__aeabi_l2f" in symbols and "__aeabi_ul2f" in symbols

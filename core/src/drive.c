@@ -112,7 +112,7 @@ botlab_status_t botlab_drive_heading_gains_validate(const botlab_drive_heading_g
     }
     BOTLAB_CHECK_FIELDS(BOTLAB_DRIVE_HEADING_GAINS_FIELDS);
     /* The largest correction must be a float, or the turn command overflows. */
-    if (!isfinite(cfg->kp * cfg->error_limit_rad)) {
+    if (!botlab_isfinite(cfg->kp * cfg->error_limit_rad)) {
         return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "kp");
     }
     return botlab_field_path_set(where, BOTLAB_OK, NULL);
@@ -193,10 +193,10 @@ botlab_status_t botlab_drive_validate(const botlab_drive_config_t *cfg, botlab_f
     /* init's frame-loop limits, 2 m and 4 m / b, must be finite floats: a
      * denormal base or slope would otherwise pass here and fail in init. */
     const float m = resolved_max_wheel_speed(cfg);
-    if (!isfinite(2.0f * m)) {
+    if (!botlab_isfinite(2.0f * m)) {
         return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "max_wheel_speed_m_s");
     }
-    if (!isfinite(4.0f * m / cfg->wheel_base_m)) {
+    if (!botlab_isfinite(4.0f * m / cfg->wheel_base_m)) {
         return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "wheel_base_m");
     }
     BOTLAB_DRIVE_GAINS_FIELDS(DRIVE_CHECK_LOOP_F, DRIVE_CHECK_LOOP_E, DRIVE_CHECK_LOOP_S)
@@ -363,8 +363,8 @@ botlab_status_t botlab_drive_command(botlab_drive_t *drive, const botlab_drive_c
     if (drive == NULL || cmd == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    if (!isfinite(cmd->vx_m_s) || !isfinite(cmd->wz_rad_s) || !isfinite(cmd->left_m_s) ||
-        !isfinite(cmd->right_m_s) || !isfinite(cmd->duty_left) || !isfinite(cmd->duty_right)) {
+    if (!botlab_isfinite(cmd->vx_m_s) || !botlab_isfinite(cmd->wz_rad_s) || !botlab_isfinite(cmd->left_m_s) ||
+        !botlab_isfinite(cmd->right_m_s) || !botlab_isfinite(cmd->duty_left) || !botlab_isfinite(cmd->duty_right)) {
         stop(drive);
         return BOTLAB_ERR_NONFINITE;
     }
@@ -382,7 +382,7 @@ botlab_status_t botlab_drive_command(botlab_drive_t *drive, const botlab_drive_c
     if (cmd->kind == BOTLAB_SETPOINT_WHEELS) {
         float v, w;
         forward_kinematics(cmd->left_m_s, cmd->right_m_s, drive->cfg.wheel_base_m, &v, &w);
-        if (!isfinite(v) || !isfinite(w)) {
+        if (!botlab_isfinite(v) || !botlab_isfinite(w)) {
             stop(drive);
             return BOTLAB_ERR_NONFINITE;
         }
@@ -432,7 +432,7 @@ _Static_assert(sizeof k_modes / sizeof k_modes[0] == BOTLAB_DRIVE_MODE_COUNT,
 /* Non-finite never reaches the motors; the range is [-1, 1]. */
 static float clamp_duty(float duty)
 {
-    return isfinite(duty) ? botlab_clampf(duty, -1.0f, 1.0f) : 0.0f;
+    return botlab_isfinite(duty) ? botlab_clampf(duty, -1.0f, 1.0f) : 0.0f;
 }
 
 static float approach(float current, float target, float max_step)
@@ -534,7 +534,7 @@ static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode,
         const bool ff = mode->frame_feedforward;
         /* The given rate when there is one (a gyro sees the true turn), the
          * wheels' otherwise; the turn PID keeps the wheels' (drive.h). */
-        o->heading_from_gyro = isfinite(yaw_rate_rad_s);
+        o->heading_from_gyro = botlab_isfinite(yaw_rate_rad_s);
         const float hold = heading_hold(drive, o->w_target_rad_s, o->heading_from_gyro ? yaw_rate_rad_s : w_meas);
         o->heading_error_rad = drive->heading_error_rad;
         v_cmd = botlab_pid_step(&drive->forward_pid, o->v_target_m_s, v_meas, ff ? o->v_target_m_s : 0.0f);
@@ -549,7 +549,7 @@ static void wheel_setpoints(botlab_drive_t *drive, const drive_mode_row_t *mode,
  * Non-finite duties are left to clamp_duty. */
 static void desaturate(float *left, float *right)
 {
-    if (!isfinite(*left) || !isfinite(*right)) {
+    if (!botlab_isfinite(*left) || !botlab_isfinite(*right)) {
         return;
     }
     const float hi = *left > *right ? *left : *right;
@@ -620,9 +620,9 @@ static void velocity_step(botlab_drive_t *drive, float speed_left_m_s, float spe
 static bool measure(const botlab_drive_t *drive, float speed_left_m_s, float speed_right_m_s,
                     float *v_meas, float *w_meas)
 {
-    if (isfinite(speed_left_m_s) && isfinite(speed_right_m_s)) {
+    if (botlab_isfinite(speed_left_m_s) && botlab_isfinite(speed_right_m_s)) {
         forward_kinematics(speed_left_m_s, speed_right_m_s, drive->cfg.wheel_base_m, v_meas, w_meas);
-        if (isfinite(*v_meas) && isfinite(*w_meas)) {
+        if (botlab_isfinite(*v_meas) && botlab_isfinite(*w_meas)) {
             return true;
         }
     }

@@ -14,16 +14,16 @@ static botlab_status_t check_products(const botlab_encoder_config_t *cfg, botlab
 {
     /* Each factor valid, resolution * gear ratio can still overflow float
      * (2 pi / inf = 0 would silently freeze the wheel): blame the float one. */
-    if (!isfinite((float)cfg->encoder_resolution * cfg->gear_ratio)) {
+    if (!botlab_isfinite((float)cfg->encoder_resolution * cfg->gear_ratio)) {
         return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "gear_ratio");
     }
     /* ... or be so small that the angle of 2^31 counts overflows: a
      * denormal gear ratio gives inf rad. */
-    if (!isfinite(BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio) * 2147483648.0f)) {
+    if (!botlab_isfinite(BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio) * 2147483648.0f)) {
         return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "gear_ratio");
     }
     /* Likewise that step's arc, or odometry would be handed an infinite arc. */
-    if (!isfinite(cfg->wheel_radius_m * (BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio)) *
+    if (!botlab_isfinite(cfg->wheel_radius_m * (BOTLAB_TWO_PI_F / ((float)cfg->encoder_resolution * cfg->gear_ratio)) *
                   2147483648.0f)) {
         return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "wheel_radius_m");
     }
@@ -108,7 +108,7 @@ botlab_status_t botlab_encoder_step(botlab_encoder_t *enc, uint32_t raw_count, f
         return BOTLAB_ERR_NULL;
     }
     if (enc->primed) {
-        const bool dt_ok = measured_dt_s > 0.0f && isfinite(measured_dt_s);
+        const bool dt_ok = measured_dt_s > 0.0f && botlab_isfinite(measured_dt_s);
         const float span_s = enc->rejected ? enc->held_dt_s + measured_dt_s : measured_dt_s;
         /* In int64 so that polarity -1 on a half-turn (-2^31) cannot overflow. */
         dcounts = (int64_t)enc->cfg.polarity * (int64_t)wrapped_difference(raw_count, enc->last_raw);
@@ -133,7 +133,7 @@ botlab_status_t botlab_encoder_step(botlab_encoder_t *enc, uint32_t raw_count, f
         dphi_rad = (float)dcounts * enc->rad_per_count;
         arc_m = enc->cfg.wheel_radius_m * dphi_rad;
         /* A denormal dt can make arc / dt overflow: treat it as no period. */
-        if (dt_ok && isfinite(arc_m / span_s)) {
+        if (dt_ok && botlab_isfinite(arc_m / span_s)) {
             enc->speed_m_s = arc_m / span_s;
         } else {
             st = BOTLAB_ERR_PERIOD;

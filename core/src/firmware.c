@@ -94,7 +94,7 @@ static float guard_speed(const botlab_wheel_calibration_t *cal, float max_wheel_
         v = max_wheel_speed_m_s;
     }
     v *= BOTLAB_FIRMWARE_ENCODER_SPEED_MARGIN;
-    return isfinite(v) && v > 0.0f ? v : 0.0f;
+    return botlab_isfinite(v) && v > 0.0f ? v : 0.0f;
 }
 
 botlab_status_t botlab_firmware_init(botlab_firmware_t *fw, const botlab_firmware_config_t *cfg)
@@ -194,7 +194,7 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
         const bool still = out->left.delta_counts == 0 && out->right.delta_counts == 0;
         float dt_s = in->measured_dt_s;
         float bias;
-        if (!(isfinite(dt_s) && dt_s > 0.0f)) {
+        if (!(botlab_isfinite(dt_s) && dt_s > 0.0f)) {
             dt_s = fw->cfg.drive.dt_s;
         }
         out->imu_state = botlab_imu_health_step(&fw->imu_health, in->gyro_new_sample, in->gyro_z_rad_s, dt_s);
@@ -235,7 +235,7 @@ static botlab_status_t heading_step(botlab_firmware_t *fw, const botlab_firmware
 static void age_command(botlab_firmware_t *fw, float measured_dt_s)
 {
     botlab_drive_t *d = &fw->drive;
-    if (!(measured_dt_s > 0.0f) || !isfinite(measured_dt_s)) {
+    if (!(measured_dt_s > 0.0f) || !botlab_isfinite(measured_dt_s)) {
         return; /* no period: the nominal one, as the gyro increment does */
     }
     if (d->has_command && d->cfg.command_timeout_s > 0.0f && !(d->command_age_s > d->cfg.command_timeout_s)) {

@@ -29,7 +29,7 @@ botlab_status_t botlab_gyrodometry_validate(const botlab_gyrodometry_config_t *c
         /* The product can overflow, or underflow to 0 (a threshold of 0
          * would make every gyro increment win). */
         const float threshold_rad = cfg->threshold_rate_rad_s * cfg->dt_s;
-        if (!isfinite(threshold_rad) || threshold_rad <= 0.0f) {
+        if (!botlab_isfinite(threshold_rad) || threshold_rad <= 0.0f) {
             return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "threshold");
         }
     }
@@ -74,11 +74,11 @@ float botlab_gyrodometry_step(botlab_gyrodometry_t *g, float dtheta_odometry_rad
     float dtheta;
     if (g == NULL) return dtheta_odometry_rad;
     g->difference_rad = 0.0f;
-    if (!isfinite(dtheta_odometry_rad)) {
+    if (!botlab_isfinite(dtheta_odometry_rad)) {
         g->source = BOTLAB_GYRODOMETRY_SOURCE_NONE;
         return dtheta_odometry_rad;
     }
-    gyro_usable = isfinite(dtheta_gyro_rad) && (imu_trusted || !g->cfg.use_health);
+    gyro_usable = botlab_isfinite(dtheta_gyro_rad) && (imu_trusted || !g->cfg.use_health);
     dtheta = dtheta_odometry_rad;
     g->source = BOTLAB_GYRODOMETRY_SOURCE_ODOMETRY;
     if (gyro_usable) {
@@ -98,14 +98,14 @@ float botlab_gyrodometry_step(botlab_gyrodometry_t *g, float dtheta_odometry_rad
         if (!gyro_usable) g->ignored_gyro_steps = saturating_increment(g->ignored_gyro_steps);
     }
     if (g->cfg.use_health) {
-        if (imu_trusted && isfinite(dtheta + g->pending_rad)) {
+        if (imu_trusted && botlab_isfinite(dtheta + g->pending_rad)) {
             dtheta += g->pending_rad; /* the held ticks were a live gyro */
         }
         g->pending_rad = 0.0f;
     }
     {
         const float heading_rad = g->heading_rad + dtheta;
-        if (isfinite(heading_rad)) g->heading_rad = heading_rad; /* never poisoned */
+        if (botlab_isfinite(heading_rad)) g->heading_rad = heading_rad; /* never poisoned */
     }
     return dtheta;
 }
@@ -115,7 +115,7 @@ float botlab_gyrodometry_step_provisional(botlab_gyrodometry_t *g, float dtheta_
 {
     float pending;
     if (g == NULL) return dtheta_odometry_rad;
-    if (!isfinite(dtheta_odometry_rad) || !isfinite(dtheta_gyro_rad) || !g->cfg.use_health) {
+    if (!botlab_isfinite(dtheta_odometry_rad) || !botlab_isfinite(dtheta_gyro_rad) || !g->cfg.use_health) {
         /* nothing to hold (or no monitor): an ordinary untrusted step */
         return botlab_gyrodometry_step(g, dtheta_odometry_rad, dtheta_gyro_rad, !g->cfg.use_health);
     }
@@ -126,11 +126,11 @@ float botlab_gyrodometry_step_provisional(botlab_gyrodometry_t *g, float dtheta_
         pending += g->difference_rad; /* rule(...) - dtheta_odometry */
         g->source = BOTLAB_GYRODOMETRY_SOURCE_PENDING;
     }
-    if (isfinite(pending)) g->pending_rad = pending;
+    if (botlab_isfinite(pending)) g->pending_rad = pending;
     g->odometry_steps = saturating_increment(g->odometry_steps);
     {
         const float heading_rad = g->heading_rad + dtheta_odometry_rad;
-        if (isfinite(heading_rad)) g->heading_rad = heading_rad;
+        if (botlab_isfinite(heading_rad)) g->heading_rad = heading_rad;
     }
     return dtheta_odometry_rad;
 }

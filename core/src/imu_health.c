@@ -82,7 +82,7 @@ static void judge_sample(botlab_imu_health_t *mon, float gyro_z_rad_s)
     uint32_t bits;
     mon->started = true;
     mon->since_sample_s = 0.0f;
-    if (!isfinite(gyro_z_rad_s)) {
+    if (!botlab_isfinite(gyro_z_rad_s)) {
         mon->have_previous = false; /* a bad sample ends the identical run */
         mon->identical_count = 0u;
         enter_fault(mon, BOTLAB_IMU_NONFINITE);
@@ -121,7 +121,7 @@ static void no_sample(botlab_imu_health_t *mon, float dt_s)
 {
     const float limit_s = mon->started ? mon->stale_after_s : mon->not_started_after_s;
     /* Stop adding once the limit is reached, so the sum can never overflow. */
-    if (isfinite(dt_s) && dt_s > 0.0f && mon->since_sample_s < limit_s) {
+    if (botlab_isfinite(dt_s) && dt_s > 0.0f && mon->since_sample_s < limit_s) {
         mon->since_sample_s += dt_s;
     }
     if (mon->since_sample_s < limit_s) {

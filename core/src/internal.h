@@ -22,7 +22,7 @@ static inline float botlab_clampf(float x, float lo, float hi)
 /* NONFINITE for NaN or inf, `st_negative` below 0: a gain or a time constant. */
 static inline botlab_status_t botlab_check_nonnegative_as(float value, botlab_status_t st_negative)
 {
-    if (!isfinite(value)) {
+    if (!botlab_isfinite(value)) {
         return BOTLAB_ERR_NONFINITE;
     }
     return (value < 0.0f) ? st_negative : BOTLAB_OK;

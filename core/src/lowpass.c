@@ -50,7 +50,7 @@ void botlab_lowpass_reset(botlab_lowpass_t *lp)
 
 void botlab_lowpass_reset_to(botlab_lowpass_t *lp, float value)
 {
-    if (lp != NULL && isfinite(value)) {
+    if (lp != NULL && botlab_isfinite(value)) {
         lp->output = value;
     }
 }
@@ -60,12 +60,12 @@ float botlab_lowpass_step(botlab_lowpass_t *lp, float x)
     if (lp == NULL) {
         return 0.0f;
     }
-    if (!isfinite(x)) {
+    if (!botlab_isfinite(x)) {
         return lp->output; /* a bad sample must not poison the state */
     }
     /* alpha == 1 is assigned, never computed, so the pass-through is exact. */
     const float y = (lp->alpha >= 1.0f) ? x : lp->output + lp->alpha * (x - lp->output);
-    if (isfinite(y)) { /* x - y may overflow for finite x near +-FLT_MAX */
+    if (botlab_isfinite(y)) { /* x - y may overflow for finite x near +-FLT_MAX */
         lp->output = y;
     }
     return lp->output;

@@ -44,7 +44,7 @@ botlab_status_t botlab_maneuver_start(botlab_maneuver_t *m, float x_m, float y_m
     if (m == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(heading_unwrapped_rad)) {
+    if (!botlab_isfinite(x_m) || !botlab_isfinite(y_m) || !botlab_isfinite(heading_unwrapped_rad)) {
         return BOTLAB_ERR_NONFINITE;
     }
     m->x0_m = x_m;
@@ -89,7 +89,7 @@ botlab_status_t botlab_maneuver_step(botlab_maneuver_t *m, float x_m, float y_m,
         stopped(out, m->status, 0.0f);
         return BOTLAB_ERR_RANGE;
     }
-    if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(heading_unwrapped_rad) || !isfinite(elapsed_s)) {
+    if (!botlab_isfinite(x_m) || !botlab_isfinite(y_m) || !botlab_isfinite(heading_unwrapped_rad) || !botlab_isfinite(elapsed_s)) {
         stopped(out, m->status, m->progress);
         return BOTLAB_ERR_NONFINITE;
     }

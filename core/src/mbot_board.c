@@ -194,7 +194,7 @@ static botlab_drive_command_t zero_command(void)
 static botlab_mbot_refusal_t check_values(const float *v, unsigned n, float limit)
 {
     for (unsigned i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
+        if (!botlab_isfinite(v[i])) {
             return BOTLAB_MBOT_REFUSAL_NONFINITE;
         }
     }
@@ -588,7 +588,7 @@ botlab_status_t botlab_mbot_board_pass(botlab_mbot_board_t *board, const botlab_
     if (b->driving && out->firmware.drive.timed_out) {
         stop(b, BOTLAB_MBOT_STOP_COMMAND_TIMEOUT);
     }
-    if (gyro && isfinite(in->gyro_rad_s[2]) && dt_s > 0.0f) {
+    if (gyro && botlab_isfinite(in->gyro_rad_s[2]) && dt_s > 0.0f) {
         b->imu_yaw_rad = wrap_rad(b->imu_yaw_rad + in->gyro_rad_s[2] * dt_s);
     }
     b->passes += 1u;

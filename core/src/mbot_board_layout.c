@@ -243,15 +243,15 @@ botlab_status_t botlab_mbot_stock_to_calibration(const botlab_mbot_stock_params_
     if (p == NULL || base == NULL || cal == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    if (!(isfinite(wheel_radius_m) && wheel_radius_m > 0.0f)) {
+    if (!(botlab_isfinite(wheel_radius_m) && wheel_radius_m > 0.0f)) {
         return BOTLAB_ERR_RADIUS;
     }
     for (unsigned w = 0; w < 2u; ++w) {
         if (!unit_polarity(p->motor_polarity[w]) || !unit_polarity(p->encoder_polarity[w])) {
             return BOTLAB_ERR_POLARITY;
         }
-        if (!(isfinite(p->slope_pos[w]) && isfinite(p->itrcpt_pos[w]) && isfinite(p->slope_neg[w]) &&
-              isfinite(p->itrcpt_neg[w]))) {
+        if (!(botlab_isfinite(p->slope_pos[w]) && botlab_isfinite(p->itrcpt_pos[w]) && botlab_isfinite(p->slope_neg[w]) &&
+              botlab_isfinite(p->itrcpt_neg[w]))) {
             return BOTLAB_ERR_NONFINITE;
         }
     }
@@ -270,8 +270,8 @@ botlab_status_t botlab_mbot_stock_to_calibration(const botlab_mbot_stock_params_
     c.left_encoder_polarity = (int8_t)p->encoder_polarity[0];
     c.right_motor_polarity = (int8_t)(-p->motor_polarity[1]);
     c.right_encoder_polarity = (int8_t)(-p->encoder_polarity[1]);
-    if (!(isfinite(c.left.forward.slope) && isfinite(c.left.reverse.slope) && isfinite(c.right.forward.slope) &&
-          isfinite(c.right.reverse.slope))) {
+    if (!(botlab_isfinite(c.left.forward.slope) && botlab_isfinite(c.left.reverse.slope) && botlab_isfinite(c.right.forward.slope) &&
+          botlab_isfinite(c.right.reverse.slope))) {
         return BOTLAB_ERR_NONFINITE; /* a slope / r overflowing */
     }
     *cal = c;

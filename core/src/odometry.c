@@ -18,7 +18,7 @@ botlab_status_t botlab_odometry_validate(const botlab_odometry_config_t *cfg, bo
     BOTLAB_CHECK_FIELDS(BOTLAB_ODOMETRY_CONFIG_FIELDS);
     /* Each positive, the product can still overflow or underflow to 0. */
     const float effective_base_m = cfg->wheel_base_factor * cfg->wheel_base_m;
-    if (!isfinite(effective_base_m)) {
+    if (!botlab_isfinite(effective_base_m)) {
         return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "wheel_base_factor");
     }
     if (effective_base_m <= 0.0f) {
@@ -58,7 +58,7 @@ void botlab_odometry_reset(botlab_odometry_t *odo)
 
 void botlab_odometry_reset_to(botlab_odometry_t *odo, float x_m, float y_m, float heading_rad)
 {
-    if (odo == NULL || !isfinite(x_m) || !isfinite(y_m) || !isfinite(heading_rad)) {
+    if (odo == NULL || !botlab_isfinite(x_m) || !botlab_isfinite(y_m) || !botlab_isfinite(heading_rad)) {
         return;
     }
     odo->pose.x_m = x_m;
@@ -93,7 +93,7 @@ botlab_status_t botlab_odometry_step(botlab_odometry_t *odo, float arc_left_m, f
     if (odo == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    if (!isfinite(arc_left_m) || !isfinite(arc_right_m)) {
+    if (!botlab_isfinite(arc_left_m) || !botlab_isfinite(arc_right_m)) {
         return BOTLAB_ERR_NONFINITE;
     }
     botlab_odometry_increments(odo, arc_left_m, arc_right_m, &distance_m, &dtheta_rad);
@@ -109,7 +109,7 @@ botlab_status_t botlab_odometry_step_increments(botlab_odometry_t *odo, float di
     if (odo == NULL) {
         return BOTLAB_ERR_NULL;
     }
-    if (!isfinite(distance_m) || !isfinite(dtheta_rad)) {
+    if (!botlab_isfinite(distance_m) || !botlab_isfinite(dtheta_rad)) {
         return BOTLAB_ERR_NONFINITE;
     }
 
@@ -144,7 +144,7 @@ botlab_status_t botlab_odometry_step_increments(botlab_odometry_t *odo, float di
     x_m = odo->pose.x_m + length_m * cosf(direction_rad);
     y_m = odo->pose.y_m + length_m * sinf(direction_rad);
     unwrapped_rad = odo->pose.heading_unwrapped_rad + dtheta_rad;
-    if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(unwrapped_rad)) {
+    if (!botlab_isfinite(x_m) || !botlab_isfinite(y_m) || !botlab_isfinite(unwrapped_rad)) {
         return BOTLAB_ERR_NONFINITE; /* overflow: keep the last good pose */
     }
     odo->pose.x_m = x_m;
@@ -164,7 +164,7 @@ const botlab_pose_t *botlab_odometry_pose(const botlab_odometry_t *odo)
 float botlab_wrap_angle(float angle_rad)
 {
     float r;
-    if (!isfinite(angle_rad)) {
+    if (!botlab_isfinite(angle_rad)) {
         return angle_rad; /* nothing sensible to wrap to; let NaN show */
     }
     if (angle_rad > -BOTLAB_PI_F && angle_rad <= BOTLAB_PI_F) {

@@ -189,9 +189,9 @@ static botlab_status_t refuse_waypoint(botlab_field_path_t *where, uint32_t k, c
 /* The first non-finite member of w, or NULL. */
 static const char *nonfinite_member(const botlab_waypoint_t *w)
 {
-    if (!isfinite(w->x_m)) return ".x_m";
-    if (!isfinite(w->y_m)) return ".y_m";
-    if (!isfinite(w->heading_rad)) return ".heading_rad";
+    if (!botlab_isfinite(w->x_m)) return ".x_m";
+    if (!botlab_isfinite(w->y_m)) return ".y_m";
+    if (!botlab_isfinite(w->heading_rad)) return ".heading_rad";
     return NULL;
 }
 
@@ -453,7 +453,7 @@ static command_t pure_pursuit(const botlab_path_follower_t *pf, const robot_t *r
 static botlab_status_t check_estimate(const botlab_path_follower_t *pf, const botlab_pose_t *p)
 {
     const float jump = pf->cfg.max_pose_jump_m;
-    if (!isfinite(p->x_m) || !isfinite(p->y_m) || !isfinite(p->heading_rad)) return BOTLAB_ERR_NONFINITE;
+    if (!botlab_isfinite(p->x_m) || !botlab_isfinite(p->y_m) || !botlab_isfinite(p->heading_rad)) return BOTLAB_ERR_NONFINITE;
     if (pf->started) {
         /* Per axis first: the squared distance of far-apart points can overflow. */
         const float jx = fabsf(p->x_m - pf->last_x_m), jy = fabsf(p->y_m - pf->last_y_m);
@@ -562,7 +562,7 @@ botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botl
 
     if (pf == NULL || estimate == NULL || out == NULL || pf->path == NULL) return BOTLAB_ERR_NULL;
     cfg = &pf->cfg;
-    if (!isfinite(dt_s) || dt_s <= 0.0f) {
+    if (!botlab_isfinite(dt_s) || dt_s <= 0.0f) {
         zero_output(pf, out);
         return BOTLAB_ERR_PERIOD;
     }
@@ -580,7 +580,7 @@ botlab_status_t botlab_path_follower_step(botlab_path_follower_t *pf, const botl
     /* Finite but huge coordinates (a waypoint near FLT_MAX) overflow a
      * segment's vector to inf and its projection to 0 * inf = NaN: as
      * unusable as a NaN estimate. */
-    if (!isfinite(c.v) || !isfinite(c.w)) return abort_run(pf, BOTLAB_ERR_NONFINITE, out);
+    if (!botlab_isfinite(c.v) || !botlab_isfinite(c.w)) return abort_run(pf, BOTLAB_ERR_NONFINITE, out);
 
     pf->v_m_s = maxf(0.0f, ramp(pf->v_m_s, c.v, cfg->max_accel_m_s2, dt_s));
     pf->w_rad_s = c.w_ramped ? c.w : ramp(pf->w_rad_s, c.w, cfg->max_angular_accel_rad_s2, dt_s);

@@ -43,7 +43,7 @@ static void resolve_tracking(botlab_pid_t *pid)
         }
     }
     pid->tracking_time_s = tt;
-    if (!isfinite(tt)) {
+    if (!botlab_isfinite(tt)) {
         pid->tracking_gain = 0.0f;
     } else if (tt <= c->dt_s) {
         pid->tracking_gain = 1.0f; /* beyond 1 the correction overshoots the limit */
@@ -90,13 +90,13 @@ void botlab_pid_reset(botlab_pid_t *pid)
 
 void botlab_pid_reset_to(botlab_pid_t *pid, float output, float feedforward)
 {
-    if (pid == NULL || !isfinite(output) || !isfinite(feedforward)) {
+    if (pid == NULL || !botlab_isfinite(output) || !botlab_isfinite(feedforward)) {
         return;
     }
     const botlab_pid_config_t *c = &pid->cfg;
     const float out = botlab_clampf(output, c->out_min, c->out_max);
     const float integral = botlab_clampf(out - feedforward, c->integral_min, c->integral_max);
-    if (!isfinite(integral)) {
+    if (!botlab_isfinite(integral)) {
         return; /* out - feedforward overflowed */
     }
     botlab_pid_reset(pid);
@@ -140,7 +140,7 @@ botlab_status_t botlab_pid_step_checked(botlab_pid_t *pid, float setpoint, float
     }
     const botlab_pid_config_t *c = &pid->cfg;
     const float e = setpoint - measurement;
-    if (!isfinite(setpoint) || !isfinite(measurement) || !isfinite(feedforward) || !isfinite(e)) {
+    if (!botlab_isfinite(setpoint) || !botlab_isfinite(measurement) || !botlab_isfinite(feedforward) || !botlab_isfinite(e)) {
         return hold(pid, out);
     }
     const float p = c->kp * e;
@@ -152,7 +152,7 @@ botlab_status_t botlab_pid_step_checked(botlab_pid_t *pid, float setpoint, float
     float d = 0.0f;
     if (pid->has_prev) {
         const float slope = (signal - pid->prev_signal) / c->dt_s;
-        if (!isfinite(slope)) {
+        if (!botlab_isfinite(slope)) {
             return hold(pid, out);
         }
         d = c->kd * botlab_lowpass_step(&d_filter, slope);
@@ -190,7 +190,7 @@ botlab_status_t botlab_pid_step_checked(botlab_pid_t *pid, float setpoint, float
         integral = botlab_clampf(integral + pid->tracking_gain * (o - u), c->integral_min,
                           c->integral_max);
     }
-    if (!isfinite(p) || !isfinite(d) || !isfinite(u) || !isfinite(integral)) {
+    if (!botlab_isfinite(p) || !botlab_isfinite(d) || !botlab_isfinite(u) || !botlab_isfinite(integral)) {
         return hold(pid, out); /* overflow of finite inputs: keep the state finite */
     }
 

@@ -9,8 +9,8 @@ enum { PHASE_LEAD = 0, PHASE_RUN = 1, PHASE_SETTLE = 2, PHASE_FAULT_STOP = 3 };
 
 static bool command_finite(const botlab_drive_command_t *c)
 {
-    return isfinite(c->vx_m_s) && isfinite(c->wz_rad_s) && isfinite(c->left_m_s) && isfinite(c->right_m_s) &&
-           isfinite(c->duty_left) && isfinite(c->duty_right);
+    return botlab_isfinite(c->vx_m_s) && botlab_isfinite(c->wz_rad_s) && botlab_isfinite(c->left_m_s) && botlab_isfinite(c->right_m_s) &&
+           botlab_isfinite(c->duty_left) && botlab_isfinite(c->duty_right);
 }
 
 static botlab_status_t check_step(const botlab_plan_step_t *s, botlab_field_path_t *where)
@@ -25,9 +25,9 @@ static botlab_status_t check_step(const botlab_plan_step_t *s, botlab_field_path
     if (!command_finite(&s->command)) {
         return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "command");
     }
-    if (!isfinite(s->duration_s)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "duration_s");
+    if (!botlab_isfinite(s->duration_s)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "duration_s");
     if (s->duration_s < 0.0) return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "duration_s");
-    if (!isfinite(s->settle_s)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "settle_s");
+    if (!botlab_isfinite(s->settle_s)) return botlab_field_path_set(where, BOTLAB_ERR_NONFINITE, "settle_s");
     if (s->settle_s < 0.0) return botlab_field_path_set(where, BOTLAB_ERR_RANGE, "settle_s");
     if (s->kind == BOTLAB_PLAN_HOLD || s->kind == BOTLAB_PLAN_WAIT) {
         return BOTLAB_OK;
@@ -106,7 +106,7 @@ botlab_status_t botlab_plan_init(botlab_plan_t *plan, const botlab_plan_step_t *
     if (plan == NULL || (count > 0 && results == NULL) || (trace == NULL && trace_capacity > 0)) {
         return BOTLAB_ERR_NULL;
     }
-    if (!isfinite(period_s) || !(period_s > 0.0)) {
+    if (!botlab_isfinite(period_s) || !(period_s > 0.0)) {
         return BOTLAB_ERR_PERIOD;
     }
     st = botlab_plan_validate(steps, count, NULL);
@@ -370,7 +370,7 @@ botlab_status_t botlab_plan_start(botlab_plan_t *plan, double t_s, botlab_plan_o
     if (plan->started) {
         return BOTLAB_ERR_RANGE;
     }
-    if (!isfinite(t_s)) {
+    if (!botlab_isfinite(t_s)) {
         return BOTLAB_ERR_NONFINITE;
     }
     plan->started = true;
@@ -394,7 +394,7 @@ botlab_status_t botlab_plan_step(botlab_plan_t *plan, double t_s, const botlab_p
     if (!plan->started) {
         return BOTLAB_ERR_RANGE;
     }
-    if (!isfinite(t_s)) {
+    if (!botlab_isfinite(t_s)) {
         return BOTLAB_ERR_NONFINITE;
     }
     if (plan->done) {

@@ -55,7 +55,7 @@ float botlab_wheel_calibration_duty(const botlab_wheel_calibration_t *cal, float
 {
     const botlab_calibration_line_t *line;
     /* A NaN command must never reach the motor as "full duty": no motion. */
-    if (cal == NULL || !isfinite(rim_speed_m_s) || rim_speed_m_s == 0.0f) {
+    if (cal == NULL || !botlab_isfinite(rim_speed_m_s) || rim_speed_m_s == 0.0f) {
         return 0.0f;
     }
     line = rim_speed_m_s > 0.0f ? &cal->cfg.forward : &cal->cfg.reverse;
@@ -64,7 +64,7 @@ float botlab_wheel_calibration_duty(const botlab_wheel_calibration_t *cal, float
 
 float botlab_wheel_calibration_speed(const botlab_wheel_calibration_t *cal, float duty)
 {
-    if (cal == NULL || !isfinite(duty)) {
+    if (cal == NULL || !botlab_isfinite(duty)) {
         return 0.0f;
     }
     if (duty > cal->cfg.forward.intercept) {

@@ -4,6 +4,8 @@
 // row order, nested paths).
 #include <gtest/gtest.h>
 
+#include <cfloat>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -328,4 +330,44 @@ TEST(FieldTable, ModuleDefaultsAreTheirTables)
     EXPECT_TABLE_DEFAULTS(fw.odometry, BOTLAB_ODOMETRY_CONFIG_FIELDS);
     EXPECT_TABLE_DEFAULTS(botlab_wheel_calibration_default_config().reverse,
                           BOTLAB_CALIBRATION_LINE_CONFIG_FIELDS);
+}
+
+// botlab_float_is_finite (params.h) is the core's isfinite for floats: an
+// exponent test. It must answer as the library does for every float: the
+// special values by name, every exponent with edge mantissas, and random bits.
+TEST(FloatIsFinite, AgreesWithTheLibraryOnSpecialValues)
+{
+    const float values[] = {0.0f, -0.0f, 1.0f, -1.0f, FLT_MIN, -FLT_MIN, FLT_MAX, -FLT_MAX,
+                            FLT_TRUE_MIN, -FLT_TRUE_MIN, INFINITY, -INFINITY, NAN, -NAN};
+    for (float v : values) {
+        EXPECT_EQ(botlab_float_is_finite(v), static_cast<bool>(std::isfinite(v))) << v;
+    }
+    EXPECT_FALSE(botlab_float_is_finite(INFINITY));
+    EXPECT_FALSE(botlab_float_is_finite(NAN));
+    EXPECT_TRUE(botlab_float_is_finite(FLT_MAX));
+}
+
+TEST(FloatIsFinite, AgreesWithTheLibraryOnEveryExponentAndRandomBits)
+{
+    auto from_bits = [](uint32_t u) {
+        float f;
+        std::memcpy(&f, &u, sizeof f);
+        return f;
+    };
+    for (uint32_t sign = 0; sign < 2; ++sign) {
+        for (uint32_t exponent = 0; exponent < 256; ++exponent) {
+            for (uint32_t mantissa : {0u, 1u, 0x400000u, 0x7FFFFFu}) {
+                const float f = from_bits(sign << 31 | exponent << 23 | mantissa);
+                ASSERT_EQ(botlab_float_is_finite(f), static_cast<bool>(std::isfinite(f))) << exponent;
+            }
+        }
+    }
+    uint32_t state = 12345u; // xorshift32: a fixed sequence on every machine
+    for (int i = 0; i < 1000000; ++i) {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        const float f = from_bits(state);
+        ASSERT_EQ(botlab_float_is_finite(f), static_cast<bool>(std::isfinite(f))) << state;
+    }
 }

@@ -1,6 +1,6 @@
 //! Links the C side of the image: botlab's core (libbotlab_core.a) and the board
 //! shim (libbotlab_board.a, with the generated config), cross-compiled by
-//! firmware/Makefile into BOTLAB_FW_LIB_DIR and BOTLAB_BOARD_LIB_DIR, plus newlib's libm and libgcc for
+//! firmware/Makefile into BOTLAB_BOARD_LIB_DIR, plus newlib's libm and libgcc for
 //! the float functions the core calls (docs/firmware.md, "The image").
 use std::{env, fs, path::PathBuf, process::Command};
 
@@ -17,16 +17,13 @@ fn main() {
     fs::copy("memory.x", out.join("memory.x")).unwrap();
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
-    println!("cargo:rerun-if-env-changed=BOTLAB_FW_LIB_DIR");
     let board_dir = env::var("BOTLAB_BOARD_LIB_DIR")
         .expect("BOTLAB_BOARD_LIB_DIR: build the image with `make firmware` (firmware/Makefile sets it)");
     println!("cargo:rerun-if-env-changed=BOTLAB_BOARD_LIB_DIR");
-    println!("cargo:rerun-if-changed={board_dir}/libbotlab_board.a");
+    for lib in ["libbotlab_board.a", "libbotlab_core.a"] {
+        println!("cargo:rerun-if-changed={board_dir}/{lib}");
+    }
     println!("cargo:rustc-link-search=native={board_dir}");
-    let lib_dir = env::var("BOTLAB_FW_LIB_DIR")
-        .expect("BOTLAB_FW_LIB_DIR: build the image with `make firmware` (firmware/Makefile sets it)");
-    println!("cargo:rerun-if-changed={lib_dir}/libbotlab_core.a");
-    println!("cargo:rustc-link-search=native={lib_dir}");
     println!("cargo:rustc-link-lib=static=botlab_board");
     println!("cargo:rustc-link-lib=static=botlab_core");
     let libm = gcc_print("-print-file-name=libm.a");

@@ -71,6 +71,33 @@
 extern "C" {
 #endif
 
+/* isfinite for the core: for a float, a test of its exponent bits (IEEE-754
+ * binary32: finite <=> the 8 exponent bits are not all ones), the library's
+ * isfinite otherwise.  Why: without an FPU (the RP2040's Cortex-M0+) the
+ * library's isfinite(float) is two soft-float calls (__aeabi_fcmpun and a
+ * comparison against FLT_MAX), and the core checks the finiteness of nearly
+ * every input of every step: at the board image's 220 Hz that was about a
+ * tenth of its pass (docs/firmware.md, "Budget").  The bit test answers the
+ * same for every float (core/tests/test_params.cpp compares the two on the
+ * special values and on random bit patterns) on every target. */
+static inline bool botlab_float_is_finite(float x)
+{
+    const union {
+        float f;
+        uint32_t u;
+    } bits = {x};
+    return (bits.u & 0x7F800000u) != 0x7F800000u;
+}
+static inline bool botlab_double_is_finite(double x)
+{
+    return isfinite(x);
+}
+#ifdef __cplusplus
+#define botlab_isfinite(x) (std::isfinite(x))
+#else
+#define botlab_isfinite(x) _Generic((x), float: botlab_float_is_finite, default: botlab_double_is_finite)(x)
+#endif
+
 typedef enum {
     BOTLAB_BOUNDS_ANY = 0,
     BOTLAB_BOUNDS_FINITE = 1,
@@ -151,7 +178,7 @@ static inline botlab_profile_key_t botlab_profile_key_make(const char *key_path,
         if (bounds == BOTLAB_BOUNDS_ANY) {                                               \
             return BOTLAB_OK;                                                            \
         }                                                                                \
-        if (!isfinite(value)) {                                                          \
+        if (!botlab_isfinite(value)) {                                                          \
             return BOTLAB_ERR_NONFINITE;                                                 \
         }                                                                                \
         if (bounds == BOTLAB_BOUNDS_FINITE) {                                            \

@@ -13,7 +13,11 @@
 #![no_std]
 #![no_main]
 
+mod battery;
 mod core_ffi;
+mod encoders;
+mod fram;
+mod motors;
 mod hang;
 mod pins;
 mod txqueue;
@@ -126,6 +130,8 @@ fn main() -> ! {
         if now_us < due_us {
             continue;
         }
+        // The pass's own time, from here: the USB work above is the loop's, not the pass's.
+        let now_us = timer.get_counter().ticks();
         let pass_start_us = now_us;
         let counts = io.encoder_counts();
         let codes = io.adc_codes();
@@ -136,11 +142,6 @@ fn main() -> ! {
         }
         if let Some((address, bytes)) = core_ffi::persist_request() {
             core_ffi::persisted(io.fram_write(address, bytes).is_ok());
-        }
-        if now_us >= next_console_us {
-            next_console_us += CONSOLE_EVERY_US;
-            let n = core_ffi::console_line(now_us, &mut line);
-            console_out.push_all(&line[..n]);
         }
         hang::check();
         watchdog.feed();
@@ -153,6 +154,12 @@ fn main() -> ! {
             pass_index = (end_us - start_us) * 1000 / period_ns;
         }
         core_ffi::note_pass((end_us - pass_start_us) as u32, overran);
+        // The console's line is the loop's housekeeping, after the pass.
+        if end_us >= next_console_us {
+            next_console_us += CONSOLE_EVERY_US;
+            let n = core_ffi::console_line(end_us, &mut line);
+            console_out.push_all(&line[..n]);
+        }
     }
 }
 
