@@ -6,7 +6,9 @@ docs/firmware.md "The emulator") from Python.
   CDC1 with their board arrival time, console text, PWM/DIR samples, true
   encoder counts, watchdog resets, the FRAM at the end, the USB descriptors).
 - `serve_on_pty(...)`: the board paced to real time, its CDC1 bridged to a
-  pseudo-terminal; yields the slave's path for a serial client.
+  pseudo-terminal; yields the slave's path (or a symlink to it) that
+  `open_serial` / `Link.open("serial:PATH")` take as they take
+  `botlab serve --serial-link`'s.
 
 Both need node (18 or later) and the emulator's node_modules (`make emulator`:
 npm ci in firmware/emulator), and the image (`make firmware`).
@@ -107,8 +109,9 @@ def run_script(actions: Sequence[Mapping[str, Any]], duration_us: int, *, elf: P
 
 
 class ServedPty(str):
-    """The pseudo-terminal's slave path (a str, to open as a serial port), with
-    the emulator's ready line as `ready` (board time, VID/PID, strings)."""
+    """The pseudo-terminal's slave path or the symlink to it (a str, to open as a
+    serial port), with the emulator's ready line as `ready` (board time, VID/PID,
+    strings)."""
 
     ready: dict[str, Any]
 
