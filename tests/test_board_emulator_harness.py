@@ -584,3 +584,25 @@ def test_serve_on_pty_refuses_a_link_path_that_exists(tmp_path: Path) -> None:
     with pytest.raises(FileExistsError, match="taken exists"):
         with board_emulator.serve_on_pty(link=taken):
             pass
+
+
+IMAGE_BATTERY_SCALE_V = 3.0 * 5 / 4096  # the image's volts per code (docs/firmware.md)
+
+
+@needs_image
+def test_a_battery_voltage_reaches_the_image_as_the_code_it_converts_back() -> None:
+    from botlab.mbot.frame import encode
+
+    actions = [{"t_us": 50_000, "action": "write", "cdc": 1, "hex": encode("MBOT_TIMESYNC", {"utime": 1}).hex()}]
+    run = board_emulator.run_script(actions, 150_000, battery_v=12.0)
+    messages, _ = decoded(run)
+    analog = [m for _, topic, m in messages if topic == "MBOT_ANALOG_IN"]
+    assert analog and analog[-1]["raw"][3] == round(12.0 / IMAGE_BATTERY_SCALE_V) == 3277
+    assert analog[-1]["volts"][3] == pytest.approx(12.0, abs=IMAGE_BATTERY_SCALE_V / 2)
+
+
+@needs_node
+@pytest.mark.parametrize("volts", [float("nan"), -1.0, float("inf")])
+def test_a_battery_voltage_that_is_no_voltage_is_refused(volts: float) -> None:
+    with pytest.raises(ValueError, match="battery_v must be a finite voltage >= 0"):
+        board_emulator._common_args(ELF, None, False, None, None, volts)

@@ -20,8 +20,9 @@ const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N 
                           --fram-save a missing FILE is created at exit
   --fram-save             write the FRAM back to --fram at exit
   --battery-code N        ADC channel 3 code, 0..4095 (default 2048)
-  --battery-v V           or the battery voltage, with --battery-divider (default 3, as VSYS/3
-                          on GPIO29) and --adc-vref (default 3.3)
+  --battery-v V           or the battery voltage, with --battery-divider (default 5) and --adc-vref
+                          (default 3.0): code = round(V / divider / vref x 4096), the inverse of the
+                          image's volts = code / 4096 x 3.0 V x 5 (docs/firmware.md)
   --free-speed C          motor free speed, quadrature edges/s at |duty| 1 (default 20000)
   --time-constant-s S     motor time constant (default 0.05)
   --deadband D            |duty| below which a wheel does not turn (default 0.05)
@@ -52,8 +53,8 @@ try {
     'fram-save': { type: 'boolean', default: false },
     'battery-code': { type: 'string' },
     'battery-v': { type: 'string' },
-    'battery-divider': { type: 'string', default: '3' },
-    'adc-vref': { type: 'string', default: '3.3' },
+    'battery-divider': { type: 'string', default: '5' },
+    'adc-vref': { type: 'string', default: '3.0' },
     'free-speed': { type: 'string' },
     'time-constant-s': { type: 'string' },
     deadband: { type: 'string' },

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import select
 import shutil
@@ -67,7 +68,7 @@ def check_ready(elf: Path | str | None = None) -> Path:
 
 
 def _common_args(elf: Path, fram: Path | None, fram_save: bool, battery_code: int | None,
-                 motor: Mapping[str, float] | None) -> list[str]:
+                 motor: Mapping[str, float] | None, battery_v: float | None = None) -> list[str]:
     args = [node_path(), str(RUN_MJS), "--elf", str(elf)]
     if fram is not None:
         args += ["--fram", str(fram)]
@@ -77,6 +78,11 @@ def _common_args(elf: Path, fram: Path | None, fram_save: bool, battery_code: in
         if not 0 <= battery_code <= 4095:
             raise ValueError(f"battery_code must be 0..4095, got {battery_code}")
         args += ["--battery-code", str(int(battery_code))]
+    if battery_v is not None:
+        # run.mjs turns it into the code the image converts back to these volts
+        if not (battery_v >= 0 and math.isfinite(battery_v)):
+            raise ValueError(f"battery_v must be a finite voltage >= 0, got {battery_v}")
+        args += ["--battery-v", repr(float(battery_v))]
     for key, value in (motor or {}).items():
         args += [f"--{key.replace('_', '-')}", str(value)]
     return args
@@ -84,11 +90,14 @@ def _common_args(elf: Path, fram: Path | None, fram_save: bool, battery_code: in
 
 def run_script(actions: Sequence[Mapping[str, Any]], duration_us: int, *, elf: Path | str | None = None,
                fram: bytes | None = None, battery_code: int | None = None, sample_every_us: int = 0,
-               motor: Mapping[str, float] | None = None, timeout_s: float = 600.0) -> dict[str, Any]:
+               motor: Mapping[str, float] | None = None, battery_v: float | None = None,
+               timeout_s: float = 600.0) -> dict[str, Any]:
     """Runs the image for `duration_us` of board time with `actions` (see
     firmware/emulator/lib/script.mjs for their form) and returns the JSON result.
     `fram` (512 bytes) is the FRAM at power-on; `motor` holds run.mjs's motor
-    options by name (free_speed, time_constant_s, deadband, left_wiring_sign...)."""
+    options by name (free_speed, time_constant_s, deadband, left_wiring_sign...);
+    `battery_v`, instead of `battery_code`, the battery's volts as the image
+    converts its ADC code."""
     path = check_ready(elf)
     if fram is not None and len(fram) != FRAM_SIZE_BYTES:
         raise ValueError(f"fram must be {FRAM_SIZE_BYTES} bytes, got {len(fram)}")
@@ -100,7 +109,7 @@ def run_script(actions: Sequence[Mapping[str, Any]], duration_us: int, *, elf: P
         if fram is not None:
             fram_path = Path(tmp) / "fram.bin"
             fram_path.write_bytes(fram)
-        args = _common_args(path, fram_path, False, battery_code, motor) + ["--script", str(script)]
+        args = _common_args(path, fram_path, False, battery_code, motor, battery_v) + ["--script", str(script)]
         proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, check=False)
     if proc.returncode != 0:
         raise EmulatorFailed(f"emulator exited {proc.returncode}: {proc.stderr.strip()}")
@@ -134,7 +143,8 @@ def _stop(proc: subprocess.Popen[bytes], grace_s: float = 3.0) -> None:
 @contextlib.contextmanager
 def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = None, fram_save: bool = False,
                  battery_code: int | None = None, motor: Mapping[str, float] | None = None,
-                 link: Path | str | None = None, ready_timeout_s: float = 120.0) -> Iterator[ServedPty]:
+                 link: Path | str | None = None, battery_v: float | None = None, stderr: Any = None,
+                 ready_timeout_s: float = 120.0) -> Iterator[ServedPty]:
     """Runs the board on a pseudo-terminal: yields the slave's path (a ServedPty,
     whose `ready` is the emulator's ready line) once USB is enumerated; with
     `link`, a symlink there to the slave is made (as `botlab serve
@@ -146,7 +156,9 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
     holding its master (transport.holders_of leaves it out), and one holding
     the slave too keeps the pty alive between two clients, as `botlab serve`
     does. Had this process kept the slave, the holder scan would name it as a
-    competitor of every client. Node's console goes to this process's stderr.
+    competitor of every client. Node's console (the board's CDC0 lines and
+    its own) goes to `stderr` (a file, fd or subprocess constant; default
+    this process's stderr).
     On exit node is stopped (SIGTERM, then kill)."""
     path = check_ready(elf)
     link_path = Path(link) if link is not None else None
@@ -160,9 +172,10 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
         tty.setraw(slave, termios.TCSANOW)
         tty.setraw(master, termios.TCSANOW)
         slave_name = os.ttyname(slave)
-        args = _common_args(path, Path(fram) if fram is not None else None, fram_save, battery_code, motor)
+        args = _common_args(path, Path(fram) if fram is not None else None, fram_save, battery_code, motor,
+                            battery_v)
         args += ["--pty-fd", str(master), "--pty-slave-fd", str(slave)]
-        proc = subprocess.Popen(args, pass_fds=(master, slave), stdout=subprocess.PIPE)
+        proc = subprocess.Popen(args, pass_fds=(master, slave), stdout=subprocess.PIPE, stderr=stderr)
         os.close(master)
         master = -1
         os.close(slave)
