@@ -269,6 +269,27 @@ botlab_mbot_stock_params_t stock_from_py(nb::dict d)
     return p;
 }
 
+// The bytes of a C struct through its pack function (N: its packed size).
+template <typename T, size_t N, botlab_status_t (*Pack)(const T *, uint8_t *, size_t)>
+nb::bytes packed(const T &value, const char *what)
+{
+    uint8_t out[N];
+    botlab_check(Pack(&value, out, sizeof out), what, nullptr);
+    return nb::bytes(out, sizeof out);
+}
+
+// A C struct from its packed bytes; ValueError naming the topic when the size is not its own.
+template <typename T, botlab_status_t (*Unpack)(const uint8_t *, size_t, T *)>
+T unpacked(nb::bytes data, const char *name, size_t bytes)
+{
+    T value{};
+    if (Unpack(static_cast<const uint8_t *>(data.data()), data.size(), &value) != BOTLAB_OK) {
+        throw nb::value_error((std::string(name) + " packs to " + std::to_string(bytes) + " bytes, got " +
+                               std::to_string(data.size())).c_str());
+    }
+    return value;
+}
+
 } // namespace
 
 void bind_mbot_board(nb::module_ &m)
@@ -298,38 +319,24 @@ void bind_mbot_board(nb::module_ &m)
     m.attr("MBOT_FRAM_BOTLAB_ADDRESS") = BOTLAB_MBOT_FRAM_BOTLAB_ADDRESS;
 
     m.def("mbot_status_unpack", [](nb::bytes data) {
-        botlab_mbot_status_t st{};
-        if (botlab_mbot_status_unpack(bytes_of(data), data.size(), &st) != BOTLAB_OK) {
-            throw nb::value_error(("BOTLAB_STATUS packs to " + std::to_string(BOTLAB_MBOT_STATUS_BYTES) +
-                                   " bytes, got " + std::to_string(data.size())).c_str());
-        }
-        return status_to_py(st);
+        return status_to_py(unpacked<botlab_mbot_status_t, botlab_mbot_status_unpack>(
+            data, "BOTLAB_STATUS", BOTLAB_MBOT_STATUS_BYTES));
     }, nb::arg("data"), "The dict of a BOTLAB_STATUS payload");
     m.def("mbot_status_pack", [](nb::dict d) {
-        const botlab_mbot_status_t st = status_from_py(d);
-        uint8_t out[BOTLAB_MBOT_STATUS_BYTES];
-        botlab_check(botlab_mbot_status_pack(&st, out, sizeof out), "status", nullptr);
-        return nb::bytes(out, sizeof out);
+        return packed<botlab_mbot_status_t, BOTLAB_MBOT_STATUS_BYTES, botlab_mbot_status_pack>(status_from_py(d),
+                                                                                                 "status");
     }, nb::arg("status"), "The BOTLAB_STATUS payload of a status dict (mbot_status_unpack's keys)");
     m.def("mbot_calibration_pack", [](nb::dict d) {
-        const botlab_mbot_calibration_t cal = calibration_from_py(d);
-        uint8_t out[BOTLAB_MBOT_CALIBRATION_BYTES];
-        botlab_check(botlab_mbot_calibration_pack(&cal, out, sizeof out), "calibration", nullptr);
-        return nb::bytes(out, sizeof out);
+        return packed<botlab_mbot_calibration_t, BOTLAB_MBOT_CALIBRATION_BYTES, botlab_mbot_calibration_pack>(
+            calibration_from_py(d), "calibration");
     }, nb::arg("calibration"), "The BOTLAB_CALIBRATION payload of a calibration dict");
     m.def("mbot_calibration_unpack", [](nb::bytes data) {
-        botlab_mbot_calibration_t cal{};
-        if (botlab_mbot_calibration_unpack(bytes_of(data), data.size(), &cal) != BOTLAB_OK) {
-            throw nb::value_error(("BOTLAB_CALIBRATION packs to " + std::to_string(BOTLAB_MBOT_CALIBRATION_BYTES) +
-                                   " bytes, got " + std::to_string(data.size())).c_str());
-        }
-        return calibration_to_py(cal);
+        return calibration_to_py(unpacked<botlab_mbot_calibration_t, botlab_mbot_calibration_unpack>(
+            data, "BOTLAB_CALIBRATION", BOTLAB_MBOT_CALIBRATION_BYTES));
     }, nb::arg("data"), "The calibration dict of a BOTLAB_CALIBRATION payload");
     m.def("mbot_fram_botlab_block", [](nb::dict d) {
-        const botlab_mbot_calibration_t cal = calibration_from_py(d);
-        uint8_t out[BOTLAB_MBOT_FRAM_BOTLAB_BYTES];
-        botlab_check(botlab_mbot_botlab_block_compose(&cal, out, sizeof out), "calibration", nullptr);
-        return nb::bytes(out, sizeof out);
+        return packed<botlab_mbot_calibration_t, BOTLAB_MBOT_FRAM_BOTLAB_BYTES, botlab_mbot_botlab_block_compose>(
+            calibration_from_py(d), "calibration");
     }, nb::arg("calibration"), "botlab's FRAM block (at MBOT_FRAM_BOTLAB_ADDRESS) holding a calibration");
     m.def("mbot_fram_botlab_parse", [](nb::bytes data) -> nb::object {
         botlab_mbot_calibration_t cal{};
