@@ -191,6 +191,20 @@ def _host_write(t_s: float, frame: bytes) -> dict:
     return {"t_us": round(t_s * 1e6), "action": "write", "cdc": 1, "hex": frame.hex()}
 
 
+def test_the_stock_frame_rules_as_written_here_agree_with_the_docs_and_drop_bad_bytes():
+    # docs/mbot.md's (and botlab.mbot.frame.encode's doctest) TIMESYNC of utime 1
+    timesync = _stock_frame(TIMESYNC_TOPIC, struct.pack("<q", 1))
+    assert timesync.hex(" ") == "ff fe 08 00 f7 c9 00 01 00 00 00 00 00 00 00 35"
+    bad_cs2 = timesync[:-1] + bytes([timesync[-1] ^ 0x01])
+    bad_cs1 = timesync[:4] + bytes([timesync[4] ^ 0x80]) + timesync[5:]
+    stream = b"\x00\xff\x17" + bad_cs2 + bad_cs1 + timesync + timesync[:9]
+    frames, bad, rest = _stock_frames(stream)
+    assert frames == [(TIMESYNC_TOPIC, struct.pack("<q", 1))]
+    assert bad == 2  # each failed candidate counted once, the search resuming after its FF
+    assert stream[rest:] == timesync[:9]  # a frame not yet whole waits
+    assert _stock_frames(b"\x01\xff")[2] == 1  # a trailing FF may start the next frame
+
+
 @pytest.fixture(scope="module")
 def stock_host_run() -> dict:
     """TIMESYNC at 0.05 s and 1.05 s (then the bridge is gone), VEL_CMD vx 0.2
