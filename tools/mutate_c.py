@@ -57,8 +57,8 @@ MUTATIONS = [
              ": distance_m * 1.0f;", "exact arc without its chord factor (= midpoint)"),
     Mutation("odometry-wrap-dropped", "core/src/odometry.c", "odo->pose.heading_rad = botlab_wrap_angle(theta_rad + dtheta_rad);",
              "odo->pose.heading_rad = theta_rad + dtheta_rad;", "heading never wrapped"),
-    Mutation("odometry-overflow-check-y", "core/src/odometry.c", "if (!isfinite(x_m) || !isfinite(y_m) || !isfinite(unwrapped_rad)) {",
-             "if (!isfinite(x_m) || !isfinite(unwrapped_rad)) {", "overflow of y not caught"),
+    Mutation("odometry-overflow-check-y", "core/src/odometry.c", "if (!botlab_isfinite(x_m) || !botlab_isfinite(y_m) || !botlab_isfinite(unwrapped_rad)) {",
+             "if (!botlab_isfinite(x_m) || !botlab_isfinite(unwrapped_rad)) {", "overflow of y not caught"),
     # pid.c
     Mutation("clamp-lower-limit-dropped", "core/src/internal.h", "return (x < lo) ? lo : ((x > hi) ? hi : x);",
              "return (x < lo) ? x : ((x > hi) ? hi : x);", "every clamp ignores its lower limit"),
