@@ -17,6 +17,19 @@ ROOT = Path(__file__).resolve().parents[1]
 import os
 ELF = Path(os.environ.get("BOTLAB_TEST_ELF", ROOT / "build" / "firmware" / "botlab-mbot.elf"))
 
+def expected_commit() -> str:
+    """The commit the image reports, as firmware/Makefile takes it: the first 8
+    characters of HEAD's id, or "unknown" in a tree without git (a fresh root)."""
+    import subprocess
+
+    try:
+        done = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=8", "HEAD"], capture_output=True,
+                              text=True, check=False)
+    except OSError:
+        return "unknown"
+    return done.stdout.strip() if done.returncode == 0 and done.stdout.strip() else "unknown"
+
+
 #: The board's pass (1/220 s) in µs.
 PASS_US = 1e6 / 220.0
 

@@ -25,6 +25,7 @@ import pytest
 from botlab.mbot.board_calibration import calibration_payload, write_to_board
 from botlab.mbot.link import Link
 from botlab.robot.profile import load_profile
+from tests.board_runs import expected_commit
 
 ROOT = Path(__file__).resolve().parents[1]
 ELF = ROOT / "build" / "firmware" / "botlab-mbot.elf"
@@ -331,7 +332,7 @@ def test_botlab_step_drives_the_emulated_board_over_its_port(tmp_path, controlle
         run = subprocess.run([*argv, "--link", f"serial:{port}", *(["--board-control"] if board_control else [])],
                              capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert run.returncode == 0, run.stderr
-    version = r"^botlab: the board runs botlab-mbot 0\.1\.0 \(commit [0-9a-f]{8}\)$"
+    version = rf"^botlab: the board runs botlab-mbot 0\.1\.0 \(commit {re.escape(expected_commit())}\)$"
     assert re.search(version, run.stderr, re.M), run.stderr
     result = json.loads(run.stdout)
     link = result["link"]
@@ -362,7 +363,8 @@ def board(tmp_path_factory):
 
 def test_the_host_names_the_image_and_reads_its_status(board):
     _, status, printed = board
-    assert re.fullmatch(r"botlab: the board runs botlab-mbot 0\.1\.0 \(commit [0-9a-f]{8}\)\n", printed), printed
+    assert re.fullmatch(rf"botlab: the board runs botlab-mbot 0\.1\.0 \(commit {re.escape(expected_commit())}\)\n",
+                        printed), printed
     assert status["version"] == (0, 1, 0) and status["link_up"] is True
     assert status["calibration_source"] == 0  # a blank FRAM: the image's own config
     assert status["calibrations_accepted"] == status["calibrations_refused"] == 0

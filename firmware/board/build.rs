@@ -32,10 +32,9 @@ fn main() {
     println!("cargo:rustc-link-search=native={}", libgcc.parent().unwrap().display());
     println!("cargo:rustc-link-lib=static=m");
     println!("cargo:rustc-link-lib=static=gcc");
-    // The commit and version the status topic reports.
-    let commit = Command::new("git").args(["rev-parse", "--short=8", "HEAD"]).output().ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into());
+    // The commit the status topic reports: firmware/Makefile passes it (from git;
+    // "unknown" in a tree without git), so a new commit rebuilds the image.
+    println!("cargo:rerun-if-env-changed=BOTLAB_FW_COMMIT");
+    let commit = env::var("BOTLAB_FW_COMMIT").unwrap_or_else(|_| "unknown".into());
     println!("cargo:rustc-env=BOTLAB_FW_COMMIT={commit}");
 }
