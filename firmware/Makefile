@@ -86,7 +86,8 @@ BOARD_CORE_LIB := $(BOARD_BUILD)/libbotlab_core.a
 BOARD_ELF := $(BUILD)/botlab-mbot.elf
 BOARD_UF2 := $(BUILD)/botlab-mbot.uf2
 CARGO_TARGET := $(BOARD_BUILD)/cargo
-# The commit the image reports (its status topic): "unknown" where there is no git.
+# The commit the image reports (its status topic): "unknown" where there is no git;
+# written beside the image too (commit.txt), for the tests to know what it took.
 BOARD_COMMIT := $(or $(shell git -C $(ROOT) rev-parse --short=8 HEAD 2>/dev/null),unknown)
 
 board: $(BOARD_UF2)
@@ -128,6 +129,7 @@ $(BOARD_ELF): $(BOARD_LIB) $(BOARD_CORE_LIB) FORCE
 	cd $(FW_DIR)/board && RUSTC_BOOTSTRAP=1 RUSTC=$(RUSTC) CARGO_TARGET_DIR=$(CARGO_TARGET) \
 	  BOTLAB_BOARD_LIB_DIR=$(BOARD_BUILD) BOTLAB_FW_COMMIT=$(BOARD_COMMIT) \
 	  $(CARGO) build --release --locked --quiet
+	@echo $(BOARD_COMMIT) > $(BOARD_BUILD)/commit.txt
 	@cmp -s $(CARGO_TARGET)/thumbv6m-none-eabi/release/botlab-mbot $@ || \
 	  cp $(CARGO_TARGET)/thumbv6m-none-eabi/release/botlab-mbot $@
 	$(SIZE) $@

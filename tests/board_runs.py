@@ -18,16 +18,12 @@ import os
 ELF = Path(os.environ.get("BOTLAB_TEST_ELF", ROOT / "build" / "firmware" / "botlab-mbot.elf"))
 
 def expected_commit() -> str:
-    """The commit the image reports, as firmware/Makefile takes it: the first 8
-    characters of HEAD's id, or "unknown" in a tree without git (a fresh root)."""
-    import subprocess
-
-    try:
-        done = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=8", "HEAD"], capture_output=True,
-                              text=True, check=False)
-    except OSError:
-        return "unknown"
-    return done.stdout.strip() if done.returncode == 0 and done.stdout.strip() else "unknown"
+    """The commit the image reports: what firmware/Makefile took when it built it
+    (the first 8 characters of HEAD's id, or "unknown" where git was missing, as
+    in a fresh root before npm brings git in), which it writes beside the image."""
+    path = ROOT / "build" / "firmware" / "board" / "commit.txt"
+    assert path.is_file(), f"{path} is missing: build the image with make firmware"
+    return path.read_text().strip()
 
 
 #: The board's pass (1/220 s) in µs.
