@@ -89,6 +89,10 @@ CARGO_TARGET := $(BOARD_BUILD)/cargo
 # The commit the image reports (its status topic): "unknown" where there is no git;
 # written beside the image too (commit.txt), for the tests to know what it took.
 BOARD_COMMIT := $(or $(shell git -C $(ROOT) rev-parse --short=8 HEAD 2>/dev/null),unknown)
+BOARD_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' $(FW_DIR)/board/Cargo.toml | head -n 1)
+# Beside the image, what it was built for: `botlab serve --firmware` serves the
+# robot the image's config was generated from, and says its version.
+BOARD_MANIFEST := $(BUILD)/botlab-mbot.json
 
 board: $(BOARD_UF2)
 
@@ -130,6 +134,9 @@ $(BOARD_ELF): $(BOARD_LIB) $(BOARD_CORE_LIB) FORCE
 	  BOTLAB_BOARD_LIB_DIR=$(BOARD_BUILD) BOTLAB_FW_COMMIT=$(BOARD_COMMIT) \
 	  $(CARGO) build --release --locked --quiet
 	@echo $(BOARD_COMMIT) > $(BOARD_BUILD)/commit.txt
+	@printf '{"image": "botlab-mbot", "version": "%s", "commit": "%s", "robot": "%s", "calibration": "%s"}\n' \
+	  '$(BOARD_VERSION)' '$(BOARD_COMMIT)' '$(ROBOT)' '$(notdir $(CALIBRATION))' > $(BOARD_MANIFEST).tmp
+	@mv $(BOARD_MANIFEST).tmp $(BOARD_MANIFEST)
 	@cmp -s $(CARGO_TARGET)/thumbv6m-none-eabi/release/botlab-mbot $@ || \
 	  cp $(CARGO_TARGET)/thumbv6m-none-eabi/release/botlab-mbot $@
 	$(SIZE) $@

@@ -292,22 +292,6 @@ STEP_DURATION_S = 1.0
 COUNT_PER_TICK_M_S = 2 * math.pi / COUNTS_PER_REV * WHEEL_RADIUS_M * PROFILE.control_rate_hz
 
 
-def _warm_up(port: str) -> None:
-    """A first host on the served port until 0.3 s of the board's clock has
-    passed, closed before the CLI opens it.  The emulator's first pass with a
-    BOTLAB_STATUS after the link comes up (board time ~0.09 s after the first
-    TIMESYNC) takes it 0.12-0.15 s of wall time, once (node compiling a path
-    seen for the first time; later arrivals are 0.02-0.07 s apart): on a loaded
-    machine that alone exceeds the host's 0.2 s encoder timeout, which is a
-    real board's and is not loosened here."""
-    link = Link.open(f"serial:{port}", connect_timeout_s=ANSWER_TIMEOUT_S)
-    try:
-        while link.board_time_s < 0.3:
-            link.receive(0.05)
-    finally:
-        link.close()
-
-
 @pytest.mark.parametrize(("controller", "board_control"), [("wheel-pid", False), ("frame-advanced", True)])
 def test_botlab_step_drives_the_emulated_board_over_its_port(tmp_path, controller, board_control):
     """`botlab step --link serial:PTY --json`: exit 0, the board's version line
@@ -328,7 +312,6 @@ def test_botlab_step_drives_the_emulated_board_over_its_port(tmp_path, controlle
     argv = [str(Path(sys.executable).parent / "botlab"), "step", "--robot", "mbot-105", "--controller", controller,
             "--vx", str(STEP_VX_M_S), "--duration", str(STEP_DURATION_S), "--json"]
     with serve_on_pty(ELF, battery_code=3300, motor=MATCHED_MOTOR) as port:
-        _warm_up(port)
         run = subprocess.run([*argv, "--link", f"serial:{port}", *(["--board-control"] if board_control else [])],
                              capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert run.returncode == 0, run.stderr

@@ -9,7 +9,8 @@ import { parseArgs } from 'node:util';
 import { isatty } from 'node:tty';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
-import { EmulatedBoard } from './lib/board.mjs';
+import { EmulatedBoard, batteryCodeForVolts } from './lib/board.mjs';
+import { PlantLink } from './lib/plant-link.mjs';
 import { runScript } from './lib/script.mjs';
 import { serve } from './lib/serve.mjs';
 import { FRAM_SIZE_BYTES } from './lib/fram.mjs';
@@ -28,9 +29,15 @@ const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N 
   --deadband D            |duty| below which a wheel does not turn (default 0.05)
   --left-wiring-sign S    1 or -1 (-1: A/B swapped), also --right-wiring-sign, --spare-wiring-sign
   --dir-forward-level L   DIR level for forward, 0 or 1 (default 1)
-  --pty-slave-fd N        the pty's slave, held open here (never read) so the pty outlives each client's
-                          close: the serving process then holds both ends, as botlab serve does
+  --pty-slave-fd N        the pty's slave, held open here so the pty outlives each client's
+                          close: the serving process then holds both ends, as botlab serve does; what a
+                          client left unread is dropped 1.1 s of board time after its last write
   --ready-timeout-us N    board time to wait for USB enumeration in --pty-fd mode (default 10000000)
+  --plant-fds IN,OUT      with --pty-fd: the left and right encoders and the battery are a plant's, stepped
+                          by the process at the other end of these pipes (lib/plant-link.mjs; botlab serve
+                          --firmware); the motor options then do not apply to them
+  --rate X                with --pty-fd: board time runs at most X times the wall clock's pace; max: as fast
+                          as it runs (default 1)
   --pio-cycles-per-step N PIO state machines step once per N clk_sys cycles (default 8; 1 is the
                           chip's rate, slower to emulate)
   --no-pio-sleep          step settled state machines too (lib/pio-lockstep.mjs; slower, the same counts)
@@ -67,6 +74,8 @@ try {
     'pty-slave-fd': { type: 'string' },
     'duration-us': { type: 'string' },
     'ready-timeout-us': { type: 'string', default: '10000000' },
+    'plant-fds': { type: 'string' },
+    rate: { type: 'string', default: '1' },
     'pio-cycles-per-step': { type: 'string', default: '8' },
     'no-pio-sleep': { type: 'boolean', default: false },
     'chip-log': { type: 'boolean', default: false },
@@ -95,8 +104,11 @@ if (opt.fram && existsSync(opt.fram)) {
 }
 let batteryCode = num('battery-code');
 if (opt['battery-v'] !== undefined) {
-  const v = num('battery-v') / num('battery-divider');
-  batteryCode = Math.max(0, Math.min(4095, Math.round((v / num('adc-vref')) * 4096)));
+  try {
+    batteryCode = batteryCodeForVolts(num('battery-v'), num('battery-divider'), num('adc-vref'));
+  } catch (e) {
+    fail(`--battery-v: ${e.message}`);
+  }
 }
 const motor = {};
 if (num('free-speed') !== undefined) motor.freeSpeedCountsPerS = num('free-speed');
@@ -110,11 +122,23 @@ for (const name of ['left', 'right', 'spare']) {
   if (s !== undefined) wheels[name].wiringSign = s;
 }
 
+let plant = null;
+if (opt['plant-fds'] !== undefined) {
+  const fds = opt['plant-fds'].split(',').map(Number);
+  if (fds.length !== 2 || !fds.every((fd) => Number.isInteger(fd) && fd >= 0)) {
+    fail(`--plant-fds must be two file descriptors IN,OUT, got ${JSON.stringify(opt['plant-fds'])}`);
+  }
+  if (opt['pty-fd'] === undefined) fail('--plant-fds needs --pty-fd (the plant steps a served board)');
+  plant = new PlantLink(fds[0], fds[1]);
+}
+const rate = opt.rate === 'max' ? Infinity : num('rate');
+if (!(rate > 0)) fail(`--rate must be a number > 0 or max, got ${JSON.stringify(opt.rate)}`);
+
 let board;
 try {
   board = new EmulatedBoard({
     elf: readFileSync(opt.elf), fram, batteryCode: batteryCode ?? 2048, wheels,
-    pioCyclesPerStep: num('pio-cycles-per-step'), pioSleep: !opt['no-pio-sleep'],
+    pioCyclesPerStep: num('pio-cycles-per-step'), pioSleep: !opt['no-pio-sleep'], plant: plant !== null,
     logSink: opt['chip-log'] ? (m) => process.stderr.write(`[rp2040js] ${m}\n`) : null,
   });
 } catch (e) {
@@ -149,7 +173,9 @@ if (opt.script) {
     fail(`--pty-slave-fd ${opt['pty-slave-fd']}: not a terminal`);
   }
   const durationUs = num('duration-us') ?? Infinity;
-  const code = await serve(board, { ptyFd, stop, durationUs, readyTimeoutUs: num('ready-timeout-us') });
+  const slaveFd = opt['pty-slave-fd'] !== undefined ? num('pty-slave-fd') : null;
+  const code = await serve(board, { ptyFd, stop, durationUs, readyTimeoutUs: num('ready-timeout-us'), plant, rate,
+    slaveFd });
   saveFram();
   process.exit(code);
 }

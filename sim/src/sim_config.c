@@ -210,6 +210,7 @@ void botlab_sim_reset(botlab_sim_t *sim)
     sim->event_count = 0;
     sim->next_event = 0;
     sim->hand_turn_rad_s = 0.0;
+    sim->board_outside = false;
     botlab_sim_faults_reset(sim);
     sim->supply_v = sim->battery.terminal_v;
 }

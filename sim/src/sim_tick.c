@@ -71,10 +71,12 @@ static bool control_tick(botlab_sim_t *sim, double t_s, botlab_sim_log_row_t *ro
     battery_tick(sim, t_s);
     gyro = botlab_sim_imu_read(&sim->imu);
     firmware_input(sim, t_s, &gyro, &in);
-    (void)botlab_firmware_step(&sim->fw, &in, &sim->out);
-    /* H-bridge duty to the wheel's forward sense, through the wiring. */
-    sim->duty[LEFT] = clamp_duty(sim->out.duty_left) * (double)cfg->left_motor.polarity;
-    sim->duty[RIGHT] = clamp_duty(sim->out.duty_right) * (double)cfg->right_motor.polarity;
+    if (!sim->board_outside) {
+        (void)botlab_firmware_step(&sim->fw, &in, &sim->out);
+        /* H-bridge duty to the wheel's forward sense, through the wiring. */
+        sim->duty[LEFT] = clamp_duty(sim->out.duty_left) * (double)cfg->left_motor.polarity;
+        sim->duty[RIGHT] = clamp_duty(sim->out.duty_right) * (double)cfg->right_motor.polarity;
+    }
     botlab_sim_log_fill(&sim->last_row, sim, &in, &gyro, t_s);
     if (row != NULL) {
         *row = sim->last_row;

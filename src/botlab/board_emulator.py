@@ -144,7 +144,7 @@ def _stop(proc: subprocess.Popen[bytes], grace_s: float = 3.0) -> None:
 def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = None, fram_save: bool = False,
                  battery_code: int | None = None, motor: Mapping[str, float] | None = None,
                  link: Path | str | None = None, battery_v: float | None = None, stderr: Any = None,
-                 ready_timeout_s: float = 120.0) -> Iterator[ServedPty]:
+                 ready_timeout_s: float = 120.0, rate: float = 1.0) -> Iterator[ServedPty]:
     """Runs the board on a pseudo-terminal: yields the slave's path (a ServedPty,
     whose `ready` is the emulator's ready line) once USB is enumerated; with
     `link`, a symlink there to the slave is made (as `botlab serve
@@ -159,7 +159,8 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
     competitor of every client. Node's console (the board's CDC0 lines and
     its own) goes to `stderr` (a file, fd or subprocess constant; default
     this process's stderr).
-    On exit node is stopped (SIGTERM, then kill)."""
+    `rate`: board time per wall time at most (math.inf: as fast as node
+    runs it).  On exit node is stopped (SIGTERM, then kill)."""
     path = check_ready(elf)
     link_path = Path(link) if link is not None else None
     if link_path is not None and (link_path.exists() or link_path.is_symlink()):
@@ -174,7 +175,8 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
         slave_name = os.ttyname(slave)
         args = _common_args(path, Path(fram) if fram is not None else None, fram_save, battery_code, motor,
                             battery_v)
-        args += ["--pty-fd", str(master), "--pty-slave-fd", str(slave)]
+        args += ["--pty-fd", str(master), "--pty-slave-fd", str(slave),
+                 "--rate", "max" if math.isinf(rate) else repr(float(rate))]
         proc = subprocess.Popen(args, pass_fds=(master, slave), stdout=subprocess.PIPE, stderr=stderr)
         os.close(master)
         master = -1

@@ -1,6 +1,7 @@
 //! botlab's firmware image for the MBot's RP2040 control board (docs/firmware.md).
 //!
-//! The main loop polls USB continuously and runs one pass every 1/220 s of the
+//! The main loop polls USB whenever it wakes (sleep.rs: it sleeps until the next pass
+//! or USB activity) and runs one pass every 1/220 s of the
 //! board's microsecond timer (the period is the generated config's dt_s): read the
 //! encoders and the ADC, hand them with the time to the core's board logic
 //! (botlab/mbot_board.h, through the shim), write the duties it returns to the
@@ -20,6 +21,7 @@ mod fram;
 mod motors;
 mod hang;
 mod pins;
+mod sleep;
 mod txqueue;
 mod usb;
 
@@ -39,6 +41,9 @@ const XOSC_HZ: u32 = 12_000_000;
 /// A pass that has not fed the watchdog for this long resets the board: about 20
 /// passes, so a slow pass never trips it and a hung loop stops the robot at once.
 const WATCHDOG_PERIOD_US: u32 = 100_000;
+/// The loop stops its USB work this long before each pass: longer than the most
+/// it does on one wake (a frame read and the pass's frames queued: about 10 us).
+const PASS_LEAD_US: u64 = 25;
 /// The console's status line, once a second.
 const CONSOLE_EVERY_US: u64 = 1_000_000;
 const VERSION: [u8; 3] = parse_version(env!("CARGO_PKG_VERSION"));
@@ -80,7 +85,8 @@ fn main() -> ! {
     .ok()
     .unwrap();
     watchdog.start(WATCHDOG_PERIOD_US.micros());
-    let timer = hal::Timer::new(p.TIMER, &mut p.RESETS, &clocks);
+    let mut timer = hal::Timer::new(p.TIMER, &mut p.RESETS, &clocks);
+    let mut alarm = timer.alarm_0().unwrap();
     let sio = hal::Sio::new(p.SIO);
     let gpio = hal::gpio::Pins::new(p.IO_BANK0, p.PADS_BANK0, sio.gpio_bank0, &mut p.RESETS);
     let mut io = pins::BoardIo::new(gpio, p.PWM, p.PIO0, p.ADC, p.I2C0, &mut p.RESETS, &clocks);
@@ -107,29 +113,34 @@ fn main() -> ! {
     let mut pass_index: u64 = 0;
     let mut next_console_us = start_us + CONSOLE_EVERY_US;
     loop {
-        let now_us = timer.get_counter().ticks();
-        if ports.device.poll(&mut [&mut ports.console, &mut ports.frames]) {
-            while let Ok(n) = ports.frames.read(&mut rx) {
-                if n == 0 {
-                    break;
-                }
-                core_ffi::receive(&rx[..n], now_us);
-            }
-            // The console takes no input; drain it so the host's writes never block.
-            while let Ok(n) = ports.console.read(&mut rx) {
-                if n == 0 {
-                    break;
-                }
-            }
-        }
-        flush(&mut ports.frames, &mut frames_out);
-        flush(&mut ports.console, &mut console_out);
-
-        // Passes sit on the grid start + k T (T from the config), never drifting.
+        // Passes sit on the grid start + k T (T from the config), never drifting. The
+        // loop sleeps between its USB work until PASS_LEAD_US before a pass, then waits
+        // for it with nothing else to do, so that a burst of USB work never delays it.
         let due_us = start_us + (pass_index + 1) * period_ns / 1000;
-        if now_us < due_us {
+        let wake_us = due_us - PASS_LEAD_US;
+        if timer.get_counter().ticks() < wake_us {
+            let now_us = timer.get_counter().ticks();
+            if ports.device.poll(&mut [&mut ports.console, &mut ports.frames]) {
+                while let Ok(n) = ports.frames.read(&mut rx) {
+                    if n == 0 {
+                        break;
+                    }
+                    core_ffi::receive(&rx[..n], now_us);
+                }
+                // The console takes no input; drain it so the host's writes never block.
+                while let Ok(n) = ports.console.read(&mut rx) {
+                    if n == 0 {
+                        break;
+                    }
+                }
+            }
+            flush(&mut ports.frames, &mut frames_out);
+            flush(&mut ports.console, &mut console_out);
+            // Frames still queued go when the host has taken the last: that wakes it too.
+            sleep::until(&mut alarm, wake_us);
             continue;
         }
+        while timer.get_counter().ticks() < due_us {}
         // The pass's own time, from here: the USB work above is the loop's, not the pass's.
         let now_us = timer.get_counter().ticks();
         let pass_start_us = now_us;

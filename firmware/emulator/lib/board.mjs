@@ -12,6 +12,7 @@ import { Fram } from './fram.mjs';
 import { PioLockstep } from './pio-lockstep.mjs';
 import { I2CBus } from './i2c-bus.mjs';
 import { WheelModel } from './motor.mjs';
+import { PlantWheel } from './plant-wheel.mjs';
 import { UsbHost } from './usb-host.mjs';
 
 // Boot stage 2 fills the first 256 bytes of flash; the vector table follows.
@@ -31,6 +32,20 @@ export const WHEEL_PINS = Object.freeze([
   { name: 'spare', pwmPin: 12, dirPin: 13, encA: 10, encB: 11 },
 ]);
 
+// The battery divider and the ADC's reference, as the image converts its code
+// (docs/firmware.md): volts = code / 4096 x 3.0 V x 5.
+export const BATTERY_DIVIDER = 5;
+export const ADC_VREF_V = 3.0;
+
+/** The ADC code the image reads for a battery at volts (its conversion's inverse). */
+export function batteryCodeForVolts(volts, divider = BATTERY_DIVIDER, vref = ADC_VREF_V) {
+  if (!(Number.isFinite(volts) && volts >= 0)) throw new RangeError(`battery volts must be finite and >= 0, got ${volts}`);
+  return Math.max(0, Math.min(4095, Math.round((volts / divider / vref) * 4096)));
+}
+
+// The wheels a plant outside drives (plant-link.mjs); the spare keeps its model.
+const PLANT_WHEELS = ['left', 'right'];
+
 export const CDC0_IN = 2; // console
 export const CDC0_OUT = 2;
 export const CDC1_IN = 5; // frames
@@ -43,9 +58,10 @@ export class EmulatedBoard {
    * @param {Uint8Array} [o.fram] 512 bytes of FRAM contents
    * @param {number} [o.batteryCode] 12-bit ADC code on channel 3
    * @param {object} [o.wheels] per wheel name: WheelModel params and forwardDirLevel
+   * @param {boolean} [o.plant] the left and right encoders are a plant's outside (setPlantStep)
    */
   constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null, pioCyclesPerStep = 8,
-    pioSleep = true } = {}) {
+    pioSleep = true, plant = false } = {}) {
     if (!(Number.isInteger(pioCyclesPerStep) && pioCyclesPerStep >= 1)) {
       throw new RangeError(`pioCyclesPerStep must be an integer >= 1, got ${pioCyclesPerStep}`);
     }
@@ -75,7 +91,8 @@ export class EmulatedBoard {
       if (forwardDirLevel !== 0 && forwardDirLevel !== 1) {
         throw new RangeError(`forwardDirLevel must be 0 or 1, got ${forwardDirLevel}`);
       }
-      return { ...pins, forwardDirLevel, model: new WheelModel(params), next: null, searchedUntilNs: -1 };
+      const model = plant && PLANT_WHEELS.includes(pins.name) ? new PlantWheel() : new WheelModel(params);
+      return { ...pins, forwardDirLevel, model, next: null, searchedUntilNs: -1 };
     });
     this.epochNs = 0; // board time at the current chip's boot
     this.resets = [];
@@ -107,6 +124,26 @@ export class EmulatedBoard {
     w.model.beginSegment(this.nowNs, w.model.duty);
     w.next = null;
     w.searchedUntilNs = -1;
+  }
+
+  /** The H-bridge duties the image drives now on the left and right motor pins. */
+  plantDuties() {
+    return PLANT_WHEELS.map((name) => {
+      const w = this.wheel(name);
+      return signedDuty(this.chip, w.pwmPin, w.dirPin, w.forwardDirLevel);
+    });
+  }
+
+  /** The plant's next coupling step: its end (board ns), the encoders' counters there, the battery. */
+  setPlantStep(endNs, leftCounts, rightCounts, batteryV) {
+    const now = this.nowNs;
+    for (const [name, counts] of [['left', leftCounts], ['right', rightCounts]]) {
+      const w = this.wheel(name);
+      w.model.setSegment(now, endNs, counts);
+      w.next = null;
+      w.searchedUntilNs = -1;
+    }
+    this.setBatteryCode(batteryCodeForVolts(batteryV));
   }
 
   /** The address of a symbol of the image (its ELF symbol table). */

@@ -230,6 +230,7 @@ typedef struct {
     double supply_v;               /* what the motors see until the next tick */
     int32_t held_mask;             /* wheels the plant holds still (1 left, 2 right): a fault's doing */
     botlab_plan_t *plan;           /* while botlab_sim_run_plan runs; else NULL */
+    bool board_outside;            /* the duties come from a board outside the sim (sim_board.h) */
 } botlab_sim_t;
 
 /* The table's defaults, the terrains' own (mat, sand, asphalt), no

@@ -21,6 +21,7 @@
 
 extern "C" {
 #include "botlab/sim.h"
+#include "botlab/sim_board.h"
 }
 
 
@@ -313,7 +314,21 @@ void bind_handle(nb::module_ &m)
             return make_log(one, 1);
         })
         .def("max_rows", [](const Sim &s, double d) { return botlab_sim_max_rows(s.state.get(), d); })
-        .def("core_state", &core_state);
+        .def("core_state", &core_state)
+        // The board outside the sim (sim_board.h): its duties held for
+        // duration_s, then what its pins read, (left counts, right counts,
+        // battery V).  One call per coupling step of the board in the loop.
+        .def("drive_board", [](Sim &s, double duty_left, double duty_right, double duration_s) {
+            botlab_check(botlab_sim_set_board_duties(s.state.get(), duty_left, duty_right), "Sim.drive_board",
+                         nullptr);
+            const botlab_status_t st = botlab_sim_advance(s.state.get(), duration_s, nullptr, 0, nullptr);
+            if (st != BOTLAB_ERR_RANGE) { // RANGE: the ticks' rows, unkept (no log asked for)
+                botlab_check(st, "Sim.drive_board", nullptr);
+            }
+            botlab_sim_board_pins_t pins;
+            botlab_sim_board_pins(s.state.get(), &pins);
+            return std::make_tuple(pins.encoder_counts[0], pins.encoder_counts[1], pins.battery_v);
+        }, nb::arg("duty_left"), nb::arg("duty_right"), nb::arg("duration_s"));
 
     std::vector<std::string> names(botlab_sim_log_column_names,
                                    botlab_sim_log_column_names + BOTLAB_SIM_LOG_COLUMNS);

@@ -31,10 +31,14 @@ class LabContext:
     calibrations: dict[str, Calibration] = field(default_factory=dict)
     calibration_runs: dict[str, CalibrationRun] = field(default_factory=dict)
     umbmark_runs: dict[str, UmbmarkRun] = field(default_factory=dict)
+    link: str | None = None  # the link the lab drives its one robot on (None: the simulator)
 
     def profiles(self) -> dict[str, RobotProfile]:
-        """This robot's profile, then every other shipped one (the comparison's peers)."""
+        """This robot's profile, then every other shipped one (the comparison's
+        peers); on a link only this robot's: a link drives one robot."""
         profiles = {self.profile.name: self.profile}
+        if self.link is not None:
+            return profiles
         for name in shipped_profiles():
             if name not in profiles:
                 profiles[name] = load_profile(name)
@@ -42,6 +46,13 @@ class LabContext:
 
     def robot_factory(self, profile: RobotProfile | None = None) -> RobotFactory:
         return self.factory(profile or self.profile)
+
+    def simulator_only(self, what: str) -> str | None:
+        """Why `what` is not run on this lab's link (None: the lab simulates)."""
+        if self.link is None:
+            return None
+        return f"Not run on {self.link}: {what}. Run `botlab lab` without --link for this section."
+
 
     def umbmark(self, name: str, profile: RobotProfile) -> UmbmarkRun | None:
         """UMBmark on this robot, once (the maze needs its factors before the

@@ -107,13 +107,24 @@ def _odometry(ctx: LabContext) -> list:
                               calibration=ctx.calibrations.get(ctx.profile.name))
 
 
-def _gyrodometry(ctx: LabContext) -> dict:
+# What a link cannot do: the sections that need the simulator's own controls.
+_GYRO_NEEDS = "its scenarios inject IMU faults, slip and a hand turn, which only the simulator can"
+_COMPARISON_NEEDS = "it drives every shipped robot, on mat and on sand, and a link drives one robot on its floor"
+_TUNING_NEEDS = ("the lab tunes in the simulator, robustly over every shipped robot; `botlab tune --link` tunes "
+                 "the robot on the link by measurement")
+
+
+def _gyrodometry(ctx: LabContext) -> dict | None:
+    if ctx.simulator_only(_GYRO_NEEDS):
+        return None
     # the scenarios of docs/gyrodometry.md, three estimators each: about 2 s
     return run_scenarios(ctx.robot_factory(), ctx.profile, seed=ctx.seed,
                          calibration=ctx.calibrations.get(ctx.profile.name))
 
 
-def _gyrodometry_section(experiment: Experiment, ctx: LabContext, results: dict) -> Section:
+def _gyrodometry_section(experiment: Experiment, ctx: LabContext, results: dict | None) -> Section:
+    if results is None:
+        return experiment.not_built(ctx.simulator_only(_GYRO_NEEDS) or "")
     return gyrodometry_section(experiment, results, ctx.profile.name, ctx.profile.control.gyro_threshold_rate_rad_s,
                                ctx.profile.dt_s)
 
@@ -123,7 +134,9 @@ def _square(ctx: LabContext):
                       calibration=ctx.calibrations.get(ctx.profile.name))
 
 
-def _comparison(ctx: LabContext) -> list:
+def _comparison(ctx: LabContext) -> list | None:
+    if ctx.simulator_only(_COMPARISON_NEEDS):
+        return None
     profiles = ctx.profiles()
     factories = {name: ctx.robot_factory(p) for name, p in profiles.items()}
     return run_comparison(factories, profiles, ctx.calibrations, seed=ctx.seed)
@@ -173,7 +186,15 @@ def _umbmark_section(experiment: Experiment, ctx: LabContext, results: tuple[lis
     return umbmark_section(experiment, runs, truths)
 
 
+def _comparison_section(experiment: Experiment, ctx: LabContext, rows: list | None) -> Section:
+    if rows is None:
+        return experiment.not_built(ctx.simulator_only(_COMPARISON_NEEDS) or "")
+    return comparison_section(experiment, rows)
+
+
 def _tuning(ctx: LabContext):
+    if ctx.simulator_only(_TUNING_NEEDS):
+        return None
     # the wheel loop tuned nominally and robustly, on the lab's calibrations: about 1 s
     return run_tuning(ctx.profiles(), ctx.profile.name, ctx.calibrations, seed=ctx.seed)
 
@@ -191,11 +212,12 @@ GYRODOMETRY = Experiment("gyrodometry", "Gyrodometry", _gyrodometry, _gyrodometr
 SQUARE = Experiment("square", "Dead-reckoning square", _square,
                     lambda experiment, ctx, result: square_section(experiment, result))
 COMPARISON = Experiment("comparison", "Open loop against feedback, on mat and sand", _comparison,
-                        lambda experiment, ctx, rows: comparison_section(experiment, rows))
+                        _comparison_section)
 MAZE = Experiment("maze", "Maze drive", _maze, _maze_section)
 UMBMARK = Experiment("umbmark", "UMBmark odometry calibration", _umbmark, _umbmark_section)
 TUNING = Experiment("tuning", "Tuning the wheel loop by measurement", _tuning,
-                    lambda experiment, ctx, run: tuning_section(experiment, run))
+                    lambda experiment, ctx, run: experiment.not_built(ctx.simulator_only(_TUNING_NEEDS) or "")
+                    if run is None else tuning_section(experiment, run))
 
 EXPERIMENTS: tuple[Experiment, ...] = (CALIBRATE, OPEN_CLOSED, FRAME, ODOMETRY, GYRODOMETRY, SQUARE, COMPARISON,
                                        MAZE, UMBMARK, TUNING)

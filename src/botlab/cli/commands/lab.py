@@ -1,6 +1,7 @@
 """botlab lab: every experiment of the report, one report.
 
     botlab lab --robot mbot-105 --out report
+    botlab lab --robot mbot-105 --link serial:/tmp/mbot --out report    # a board, or `botlab serve [--firmware]`
 
 Writes OUT/index.html (one self-contained page), OUT/metrics.json and the run
 data to re-render it (`botlab report --from OUT`).  The directory is written
@@ -13,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from botlab.cli.commands._common import add_calibration_argument, add_view_arguments, check_output_directory, \
+from botlab.cli.commands._common import add_calibration_argument, add_link_arguments, check_output_directory, \
     factory_for, progress, robot_and_calibration, view_session
 
 NAME = "lab"
@@ -25,7 +26,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from botlab.cli.commands._common import declare_output
     declare_output(parser, "--out", kind="directory")
     add_calibration_argument(parser)
-    add_view_arguments(parser)
+    add_link_arguments(parser)
 
 
 def print_summary(run_data) -> None:
@@ -61,8 +62,14 @@ def run(args: argparse.Namespace) -> dict:
     check_replaceable(Path(args.out))  # before a 35 s run, not after it
     profile, calibration = robot_and_calibration(args)
     view = view_session(args)  # --mcap, --live: every robot of every section, one timeline
-    ctx = LabContext(profile=profile, factory=lambda p: factory_for(p, args), seed=args.seed,
-                     calibration=calibration)
+    if args.link != "sim":
+        # one link for the whole lab, opened once: its sections drive its one robot
+        factory = factory_for(profile, args)
+        ctx = LabContext(profile=profile, factory=lambda p: factory, seed=args.seed, calibration=calibration,
+                         link=args.link)
+    else:
+        ctx = LabContext(profile=profile, factory=lambda p: factory_for(p, args), seed=args.seed,
+                         calibration=calibration)
     with progress(f"lab on {profile.name}", view=view) as update:
         run_data, extra = run_lab(ctx, ["botlab", *sys.argv[1:]], update)
     failed = [s for s in run_data.sections if s.status == "failed"]

@@ -34,6 +34,16 @@ RATE_RANGE = (0.1, 100.0)
 RATE_MEASURED_WITH_A_HOST = 10.0
 
 
+def _rate(text: str) -> float:
+    """--rate X, or max (math.inf): as fast as it runs."""
+    if text.strip().lower() == "max":
+        return math.inf
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number or max, got {text!r}") from None
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--serial-link", metavar="PATH",
@@ -41,10 +51,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
                             "PATH must not exist, or be a stale link of a serve that was killed")
     where.add_argument("--lcm", metavar="URL",
                        help="serve on this LCM bus, e.g. memq:// or udpm://239.255.76.67:7667?ttl=0 (the MBot's)")
-    parser.add_argument("--rate", type=float, default=1.0, metavar="X",
+    parser.add_argument("--rate", type=_rate, default=None, metavar="X",
                         help=f"sim time runs X times faster than the wall clock, {RATE_RANGE[0]:g} to "
                              f"{RATE_RANGE[1]:g} (default 1: real time; a host over the link was measured up to "
-                             f"{RATE_MEASURED_WITH_A_HOST:g})")
+                             f"{RATE_MEASURED_WITH_A_HOST:g}); with --firmware, board time per wall time, capped "
+                             f"at what the machine emulates (said on stderr), or max")
+    parser.add_argument("--firmware", nargs="?", const="", default=None, metavar="IMAGE",
+                        help="serve botlab's board image (an ELF; default: the one `make firmware` built, "
+                             "build/firmware/botlab-mbot.elf) in the RP2040 emulator, driving the simulated robot "
+                             "(docs/firmware.md, \"The board in the loop\"); --serial-link only")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S seconds of sim time, at least one board pass (1/220 s) (default: "
                              "serve until Ctrl-C or SIGTERM)")
@@ -64,7 +79,19 @@ def _check(args: argparse.Namespace) -> None:
     from botlab.mbot.board import BOARD_RATE_HZ
 
     low, high = RATE_RANGE
-    if not low <= args.rate <= high:  # NaN and inf too
+    if args.firmware is not None:
+        if args.serial_link is None:
+            raise ValueError("--firmware serves the board image on its USB serial port: give --serial-link PATH "
+                             "(--lcm: run the stock bridge on that port)")
+        if args.mcap is not None or args.live is not None:
+            raise ValueError("--firmware: --mcap and --live are not recorded for the board in the loop; record "
+                             "the host's side (e.g. botlab step --link serial:PATH --mcap FILE)")
+        args.rate = 1.0 if args.rate is None else args.rate
+        if not (args.rate == math.inf or 0.0 < args.rate <= high):  # NaN too
+            raise ValueError(f"--rate must be a number > 0 and at most {high:g}, or max, got {args.rate}")
+    else:
+        args.rate = 1.0 if args.rate is None else args.rate
+    if args.firmware is None and not low <= args.rate <= high:  # NaN and inf too
         raise ValueError(f"--rate must be a finite number from {low:g} to {high:g} (docs/mbot.md), got {args.rate}")
     pass_s = 1.0 / BOARD_RATE_HZ  # a shorter serve would serve nothing (the longest: botlab.cli.bounds)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= pass_s):
@@ -144,6 +171,8 @@ def run(args: argparse.Namespace) -> dict:
         profile = load_robot(args.robot)
     except ValueError as error:
         raise ValueError(f"--robot: {error}") from None
+    if args.firmware is not None:
+        return _run_firmware(args, profile)
     # --mcap, --live: every pass the board publishes; serve runs until it is stopped,
     # so a stop finishes the recording and keeps it
     view = view_session(args, paced=False, keep_on_stop=True)
@@ -170,6 +199,47 @@ def run(args: argparse.Namespace) -> dict:
         print(f"{profile.name}: served {summary['sim_time_s']:g} s on {where}: {sent} messages sent, "
               f"{sum(summary['commands_received'].values())} commands, "
               f"{sum(summary['commands_refused'].values())} refused, {summary['watchdog_timeouts']} timeouts")
+    return summary
+
+
+def _run_firmware(args: argparse.Namespace, profile) -> dict:
+    """The board image in the emulator, its pins on the simulated robot (--firmware)."""
+    from botlab.board_emulator import EmulatorUnavailable
+    from botlab.mbot.serve import check_link_path
+    from botlab.mbot.serve_firmware import FirmwareServed
+
+    try:
+        check_link_path(args.serial_link)
+    except ValueError as error:
+        raise ValueError(f"--serial-link {error}") from None
+    calibration, calibration_info = board_calibration(args, profile)
+    try:
+        served = FirmwareServed(args.serial_link, profile, args.seed, elf=args.firmware or None,
+                                calibration=calibration, rate=args.rate, duration_s=args.duration)
+    except EmulatorUnavailable as error:
+        raise ValueError(f"--firmware: {error}") from None
+    except ValueError as error:  # the image's manifest, its robot, the link path
+        raise ValueError(f"--firmware: {error}") from None
+    try:
+        served.wait_ready()
+        print(f"serving {profile.name} (firmware {served.version}) on {served.name}", file=sys.stderr, flush=True)
+        for note in served.notes:
+            print(f"botlab serve: note: {note}", file=sys.stderr, flush=True)
+        print(f"botlab serve: note: {_calibration_note(calibration_info)} (in the emulated FRAM)", file=sys.stderr,
+              flush=True)
+        try:
+            served.run()
+        except KeyboardInterrupt:
+            if args.json:
+                _print_json({**served.summary(), "calibration": calibration_info})
+            raise
+    finally:
+        served.close()
+    summary = {**served.summary(), "calibration": calibration_info}
+    if not args.json:
+        print(f"{profile.name}: served the firmware {summary['board_time_s']:g} s of board time on {served.name} "
+              f"at {summary['achieved_rate']}x the wall clock, {summary['watchdog_resets']} watchdog resets",
+              file=sys.stderr)
     return summary
 
 

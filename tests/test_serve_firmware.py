@@ -1,0 +1,255 @@
+"""The board in the loop (docs/firmware.md, "The board in the loop"): botlab's
+board image in the RP2040 emulator driving the simulator's C plant, served by
+`botlab serve --firmware` (botlab.mbot.serve_firmware).
+
+The slow figures (every experiment against the loop) are `make bench`'s; these
+are the short end-to-end checks and the coupling's own."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from botlab.mbot.serve_firmware import REPLY, REQUEST, CouplingLost, PlantLoop, image_manifest, serve_firmware
+from botlab.robot.profile import load_profile
+from tests.board_runs import expected_commit
+
+ROOT = Path(__file__).resolve().parents[1]
+ELF = ROOT / "build" / "firmware" / "botlab-mbot.elf"
+BOTLAB = str(Path(sys.executable).parent / "botlab")
+#: the report's frame-advanced step figures (docs/lab.md): the issue's targets
+OVERSHOOT_MAX_PCT = 5.0
+SETTLING_MAX_S = 0.3
+
+
+def _need_image() -> None:
+    if not ELF.is_file() or not (ROOT / "firmware" / "emulator" / "node_modules" / "rp2040js").is_dir():
+        pytest.fail("no board image or emulator: make firmware emulator")
+
+
+# --- the coupling, without the emulator ---------------------------------------
+
+def _request(board_ns: float, left: float = 0.0, right: float = 0.0) -> bytes:
+    return REQUEST.pack(board_ns, left, right, 0, 0)
+
+
+def test_the_plant_answers_each_step_at_the_next_millisecond_with_the_encoders_and_battery():
+    plant = PlantLoop(load_profile("mbot-105"), seed=1)
+    assert plant.step_s == pytest.approx(1e-3, abs=1e-15)  # the profiles' 1 kHz physics: one step per ms
+    end_ns, left, right, battery_v = REPLY.unpack(plant.step(_request(0.0, 0.5, 0.5)))
+    assert end_ns == pytest.approx(1e6, abs=1e-6)
+    for k in range(1, 2000):  # 2 s at duty 0.5 (the H-bridge's: the right motor is mirrored)
+        end_ns, left, right, battery_v = REPLY.unpack(plant.step(_request(end_ns, 0.5, 0.5)))
+    # both clocks count the same steps: no drift after 2000 of them
+    assert end_ns == pytest.approx(2e9, abs=1e-3)
+    # both wheels turn at about the true line's speed (duty 0.5 on mbot-105's plant)
+    counts_per_m = 1560 / (2 * math.pi * 0.042)
+    speed_left = left / counts_per_m / 2.0
+    assert 0.2 < speed_left < 0.35
+    # the right encoder counts down going forward (mbot-105's polarity), and its
+    # motor is mirrored: +0.5 H-bridge turns it backwards, so it counts up
+    assert right > 0.0
+    assert 11.0 < battery_v < 12.6
+
+
+def test_a_board_out_of_step_with_the_plant_is_refused():
+    """The monitor: a request at another instant than the plant's is a broken
+    coupling; within an instruction's lateness it is not."""
+    plant = PlantLoop(load_profile("mbot-105"), seed=1)
+    plant.step(_request(0.0))
+    plant.step(_request(1e6 + 40.0))  # 40 ns late: an instruction at 125 MHz
+    with pytest.raises(CouplingLost, match="no longer share one clock"):
+        plant.step(_request(2e6 + 5_000.0))
+    with pytest.raises(CouplingLost):
+        plant.step(_request(float("nan")))
+
+
+def test_the_image_manifest_names_what_it_was_built_for(tmp_path):
+    _need_image()
+    manifest = image_manifest(ELF)
+    assert manifest["robot"] == "mbot-105" and manifest["commit"] == expected_commit()
+    copy = tmp_path / "image.elf"
+    shutil.copy(ELF, copy)
+    with pytest.raises(ValueError, match=r"no build manifest .*image\.json"):
+        image_manifest(copy)
+    (tmp_path / "image.json").write_text('{"version": "0.1.0", "robot": "mbot-105"}')
+    with pytest.raises(ValueError, match=r"image\.json: key 'commit'"):
+        image_manifest(copy)
+
+
+# --- the CLI's refusals (before any emulator starts) ----------------------------
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--lcm", "memq://"], "--firmware serves the board image on its USB serial port"),
+    (["--serial-link", "{link}", "--rate", "0"], "--rate must be a number > 0"),
+    (["--serial-link", "{link}", "--rate", "fast"], "must be a number or max"),
+    (["--serial-link", "{link}", "--mcap", "{tmp}/x.mcap"], "--mcap and --live are not recorded"),
+])
+def test_serve_firmware_refuses_what_it_cannot_serve(tmp_path, extra, message):
+    args = [a.format(link=tmp_path / "mbot", tmp=tmp_path) for a in extra]
+    run = subprocess.run([BOTLAB, "serve", "--firmware", *args], capture_output=True, text=True, timeout=60)
+    assert run.returncode != 0
+    assert message in run.stderr, run.stderr
+    assert not (tmp_path / "mbot").exists()
+
+
+def test_serve_firmware_refuses_an_image_built_for_another_robot(tmp_path):
+    _need_image()
+    copy = tmp_path / "other.elf"
+    shutil.copy(ELF, copy)
+    (tmp_path / "other.json").write_text(json.dumps({"version": "0.1.0", "commit": "x", "robot": "mbot-26"}))
+    run = subprocess.run([BOTLAB, "serve", "--robot", "mbot-105", "--serial-link", str(tmp_path / "mbot"),
+                          "--firmware", str(copy)], capture_output=True, text=True, timeout=60)
+    assert run.returncode != 0
+    assert "was built for mbot-26, not mbot-105" in run.stderr and "ROBOT=mbot-105" in run.stderr, run.stderr
+    assert not (tmp_path / "mbot").exists()
+
+
+# --- end to end ----------------------------------------------------------------
+
+def _wait_line(proc: subprocess.Popen, pattern: str, timeout_s: float) -> str:
+    """Reads proc's stderr until a line matches; returns it."""
+    deadline = time.monotonic() + timeout_s
+    assert proc.stderr is not None
+    seen = []
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        seen.append(line)
+        if re.search(pattern, line):
+            return line
+    raise AssertionError(f"no line matching {pattern!r} within {timeout_s} s: {''.join(seen)}")
+
+
+def test_a_frame_advanced_step_through_the_emulated_firmware_meets_the_report(tmp_path):
+    """`botlab serve --firmware` serves the image at its path; `botlab step
+    --board-control` (VEL_CMD, the image's own frame-advanced loop) at 0.5 m/s
+    settles within the report's figures; the plant moved as the board drove
+    it, and board and plant time stayed one clock."""
+    _need_image()
+    link = tmp_path / "mbot"
+    serve = subprocess.Popen([BOTLAB, "serve", "--robot", "mbot-105", "--serial-link", str(link), "--firmware",
+                              "--json", "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    try:
+        ready = _wait_line(serve, r"^serving ", 120)
+        assert ready.strip() == f"serving mbot-105 (firmware 0.1.0, commit {expected_commit()}) on {link}"
+        step = subprocess.run([BOTLAB, "step", "--robot", "mbot-105", "--link", f"serial:{link}",
+                               "--controller", "frame-advanced", "--board-control", "--vx", "0.5",
+                               "--duration", "1", "--json"], capture_output=True, text=True, timeout=300)
+        assert step.returncode == 0, step.stderr
+        result = json.loads(step.stdout)
+        assert result["overshoot_pct"] <= OVERSHOOT_MAX_PCT, result
+        assert result["settling_time_s"] <= SETTLING_MAX_S, result
+        assert result["link"]["frames_lost"] == 0, result["link"]
+        assert result["link"]["board"]["drive_mode"] == 4  # the board's frame-advanced loop ran
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        out, err = serve.communicate(timeout=60)
+    summary = json.loads(out)
+    # the coupling: 1 ms steps, every step's end reached within an instruction
+    assert summary["coupling_step_s"] == pytest.approx(1e-3)
+    assert summary["coupling_steps"] == round(summary["board_time_s"] / 1e-3)
+    assert summary["coupling_max_skew_ns"] <= 1_000.0
+    assert summary["watchdog_resets"] == 0
+    # the simulated robot went forward along x, about the step's distance
+    assert 0.3 < summary["truth"]["x_m"] < 0.8, summary["truth"]
+    assert abs(summary["truth"]["y_m"]) < 0.02
+    assert not link.exists()  # the link goes with the serve
+
+
+def test_serve_firmware_from_python_reports_the_pace_and_stops_cleanly(tmp_path):
+    _need_image()
+    link = tmp_path / "mbot"
+    with serve_firmware(link, "mbot-105", 1) as served:
+        assert os.readlink(link).startswith("/dev/pts/")
+        start = served.plant.time_s
+        served.run(0.5)
+        assert served.plant.time_s == pytest.approx(start + 0.5, abs=1e-9)
+        assert served.achieved_rate() > 0.0
+        summary = served.summary()
+    assert summary["firmware"]["robot"] == "mbot-105"
+    assert not link.exists()
+
+
+def test_the_plants_counter_becomes_edges_where_its_linear_run_crosses_each_count():
+    """plant-wheel.mjs: over a step the counter runs linearly from where it is
+    to the plant's value, and an edge falls where floor(counter) changes:
+    forward at q = n, back where q falls below n; at the step's end the count
+    is exactly floor(q1)."""
+    _need_image()
+    script = """
+import { PlantWheel } from './lib/plant-wheel.mjs';
+const w = new PlantWheel();
+const edges = [];
+function run(t1, q1) {
+  w.setSegment(w.t1, t1, q1);
+  let t = w.t0;
+  for (let e = w.nextEdge(t, t1); e; e = w.nextEdge(t, t1)) { w.takeEdge(e.dir); edges.push([e.tNs, e.dir]); t = e.tNs; }
+}
+run(1e6, 5.5);     // forward: edges at q = 1..5
+run(2e6, 2.2);     // back: below 5, 4, 3
+run(3e6, 2.7);     // no edge
+run(4e6, -1.0);    // back through 2, 1, 0 and below -0: to floor(-1.0) = -1
+console.log(JSON.stringify({ edges, count: w.trueCount }));
+"""
+    out = subprocess.run(["node", "--input-type=module", "-e", script], capture_output=True, text=True, timeout=60,
+                         cwd=ROOT / "firmware" / "emulator", check=True)
+    got = json.loads(out.stdout)
+    expected = [(k / 5.5 * 1e6, 1) for k in range(1, 6)]
+    expected += [(1e6 + (5.5 - level) / 3.3 * 1e6, -1) for level in (5, 4, 3)]
+    expected += [(3e6 + (2.7 - level) / 3.7 * 1e6, -1) for level in (2, 1, 0)]
+    assert len(got["edges"]) == len(expected)
+    for (t, d), (te, de) in zip(got["edges"], expected):
+        assert d == de and t == pytest.approx(te, abs=1e-6)
+    assert got["count"] == -1
+
+
+def test_a_program_on_the_port_reads_nothing_the_one_before_it_left(tmp_path):
+    """A first host reads the board for a while and closes; the board publishes
+    on until its watchdog (1 s without TIMESYNC), into a port nobody reads.
+    The bridge drops that once the host is gone (as botlab serve does at its
+    watchdog, and as a real board's host stops reading a closed port), so the
+    next program's run sees no stale frames: none lost, none of the old clock."""
+    from botlab.mbot.link import Link
+
+    _need_image()
+    link = tmp_path / "mbot"
+    with serve_firmware(link, "mbot-105", 1) as served:
+        # the plant served meanwhile from a thread: this one is the first host
+        done = threading.Event()
+        plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
+        plant.start()
+        try:
+            first = Link.open(f"serial:{link}", connect_timeout_s=10.0)
+            try:
+                while first.board_time_s < 0.3:
+                    first.receive(0.05)
+            finally:
+                first.close()
+        finally:
+            done.set()
+            plant.join(30)
+        gone_s = served.plant.time_s
+        served.serve_until(lambda: served.plant.time_s > gone_s + 1.5)
+        step = subprocess.Popen([BOTLAB, "step", "--robot", "mbot-105", "--link", f"serial:{link}", "--controller",
+                                 "wheel-pid", "--vx", "0.2", "--duration", "1", "--json"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        served.serve_until(lambda: step.poll() is not None, timeout_s=300)
+        out, err = step.communicate(timeout=60)
+    assert step.returncode == 0, err
+    result = json.loads(out)
+    assert result["link"]["frames_lost"] == 0, result["link"]
