@@ -105,7 +105,7 @@ asan-ctest: $(ASAN_BUILD)/build.ninja
 pytest: install chromium arm-toolchain firmware emulator
 	$(PY) -m pytest
 
-bench: install firmware
+bench: install firmware emulator
 	$(PIP) install -q --disable-pip-version-check $$($(PY) tools/requirements.py bench)
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(PY) "$$b"; done
 

@@ -253,3 +253,147 @@ def test_a_program_on_the_port_reads_nothing_the_one_before_it_left(tmp_path):
     assert step.returncode == 0, err
     result = json.loads(out)
     assert result["link"]["frames_lost"] == 0, result["link"]
+
+
+# --- the stock host's view, with the plant in the loop ---------------------------
+# The stock bridge's side written out (tests/test_board_host_emulated.py's frame
+# rules, checked there against docs/mbot.md): TIMESYNC, then VEL_CMD at 10 Hz,
+# on the served port as a raw terminal.  Frames are placed in board time by
+# their utime (the last TIMESYNC's plus the board time since it arrived).
+
+def _board_calibration():
+    """The calibration `botlab serve --firmware` puts in the board's FRAM by
+    default: botlab calibrate's procedure on the plant, at the board's rate."""
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.robot.profile import board_profile
+    from botlab.sim.robot import sim_robot_factory
+
+    board = board_profile(load_profile("mbot-105"))
+    return run_calibration(sim_robot_factory(board), board, seed=1).calibration
+
+
+@pytest.fixture(scope="module")
+def stock_loop_run(tmp_path_factory) -> dict:
+    import termios
+    import tty
+
+    from tests.test_board_host_emulated import (HOST_EPOCH_US, STOCK_TOPICS, TIMESYNC_TOPIC, VEL_CMD_TOPIC,
+                                                _stock_frame, _stock_frames)
+
+    _need_image()
+    link = tmp_path_factory.mktemp("stock") / "mbot"
+    with serve_firmware(link, "mbot-105", 1, calibration=_board_calibration()) as served:
+        done = threading.Event()
+        plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
+        plant.start()
+        fd = os.open(link, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        tty.setraw(fd, termios.TCSANOW)
+        data, syncs = bytearray(), []
+        try:
+            start = time.monotonic()
+
+            def read_for(seconds: float) -> None:
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    try:
+                        data.extend(os.read(fd, 65536))
+                    except BlockingIOError:
+                        time.sleep(0.002)
+
+            def sync() -> None:
+                utime = HOST_EPOCH_US + round((time.monotonic() - start) * 1e6)
+                syncs.append(utime)
+                os.write(fd, _stock_frame(TIMESYNC_TOPIC, struct.pack("<q", utime)))
+
+            sync()
+            for k in range(15):  # VEL_CMD 0.2 m/s at 10 Hz for 1.5 s, a TIMESYNC every 0.5 s
+                if k in (5, 10):
+                    sync()
+                os.write(fd, _stock_frame(VEL_CMD_TOPIC, struct.pack("<qfff", syncs[-1], 0.2, 0.0, 0.0)))
+                read_for(0.1)
+            read_for(2.0)  # the watchdog's second after the last TIMESYNC, and silence after it
+        finally:
+            os.close(fd)
+            done.set()
+            plant.join(30)
+    frames, bad, rest = _stock_frames(bytes(data))
+    assert bad == 0
+    return {"frames": [(t, p) for t, p in frames if t in STOCK_TOPICS], "syncs": syncs}
+
+
+def test_the_stock_host_reads_seven_topics_a_pass_at_220_hz_with_the_plant_in_the_loop(stock_loop_run):
+    from tests.test_board_host_emulated import PASS_HZ, STOCK_TOPICS
+
+    frames = stock_loop_run["frames"]
+    order = [t for t, _ in frames]
+    first = order.index(221)  # passes start with ENCODERS... then the stock order, whole passes
+    passes = [order[i:i + 7] for i in range(first, len(order) - 6, 7)]
+    assert len(passes) >= 200 and all(sorted(p) == sorted(STOCK_TOPICS) for p in passes)
+    assert all(p == passes[0] for p in passes)
+    # the board's clock: consecutive ENCODERS step by 1/220 s of board time
+    # delta_time (int64 utime, int64 ticks[3], int32 delta_ticks[3], int32 delta_time): the
+    # board's µs since its last pass
+    deltas = [struct.unpack_from("<i", p, 44)[0] for t, p in frames if t == 221][1:]
+    assert all(abs(d - 1e6 / PASS_HZ) <= 3.0 for d in deltas), sorted(set(deltas))
+
+
+def test_the_watchdog_stops_publishing_a_second_of_board_time_after_the_last_timesync(stock_loop_run):
+    from tests.test_board_host_emulated import PASS_HZ
+
+    encoders = [struct.unpack_from("<q", p)[0] for t, p in stock_loop_run["frames"] if t == 221]
+    last_sync = stock_loop_run["syncs"][-1]
+    since = max(encoders) - last_sync  # board time from that TIMESYNC's arrival to the last pass
+    assert 1e6 - 1e6 / PASS_HZ <= since <= 1e6 + 1e6 / PASS_HZ, since
+
+
+def test_vel_cmd_drives_the_simulated_robot_at_the_commanded_speed(stock_loop_run):
+    """MBOT_VEL's vx from 0.7 s to 1.2 s of board time after the robot starts
+    (settled: the frame loop's rise is 0.15 s; the commands go on for 1.5 s of
+    wall time, at least as much board time), against the 0.2 m/s sent.  Board
+    time is counted in passes, one MBOT_VEL each (utime jumps at each TIMESYNC
+    by what the board's clock lags the host's).  The mean over N passes is the
+    counts over the window's time: within one count per wheel at each end,
+    2 · 0.0372 / N m/s, of the robot's mean speed as the firmware measures it."""
+    from tests.test_board_host_emulated import COUNT_PER_PASS_M_S, PASS_HZ
+
+    vx = [struct.unpack_from("<qfff", p)[1] for t, p in stock_loop_run["frames"] if t == 234]
+    start = next(i for i, v in enumerate(vx) if v > 0.0)
+    window = vx[start + round(0.7 * PASS_HZ):start + round(1.2 * PASS_HZ)]
+    assert len(window) == round(0.5 * PASS_HZ)
+    mean = sum(window) / len(window)
+    assert abs(mean - 0.2) <= 2 * COUNT_PER_PASS_M_S / len(window), mean
+
+
+def test_the_measured_pass_and_stack_agree_with_the_boards_own_figures(tmp_path):
+    """measure.mjs counts each botlab_shim_pass call in cycles; the image times
+    its whole pass itself (max_pass_us in its status: the C pass and the Rust
+    around it), so the worst C pass is within it.  One call a pass, at 220 Hz
+    of board time.  The stack's high-water mark is a painted RAM's, below the
+    256 KB of SRAM and above what the loop's own buffers take (5 KB)."""
+    from botlab.mbot.link import Link
+
+    _need_image()
+    link = tmp_path / "mbot"
+    with serve_firmware(link, "mbot-105", 1, measure=True, rate=math.inf) as served:
+        done = threading.Event()
+        plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
+        plant.start()
+        try:
+            host = Link.open(f"serial:{link}", connect_timeout_s=10.0)
+            try:
+                while host.board_time_s < 1.0 or host.board_status is None:
+                    host.receive(0.05)
+                status = dict(host.board_status)
+            finally:
+                host.close()
+        finally:
+            done.set()
+            plant.join(30)
+        board_s = served.plant.time_s
+    measured = served.measurements["measurements"]
+    passes = measured["pass"]
+    # the grid starts after the boot's own work (clocks, the FRAM read, USB: under 20 ms)
+    assert (board_s - 0.02) * 220 <= passes["passes"] <= board_s * 220, (passes, board_s)
+    assert passes["worst_cycles"] / 125 <= status["max_pass_us"] + 1
+    assert 0 < passes["mean_cycles"] <= passes["worst_cycles"]
+    assert 5_000 < measured["stack_high_water_bytes"] < 256 * 1024

@@ -464,3 +464,46 @@ def test_equal_speeds_are_refused_whatever_their_rounding():
         for n in (3, 5, 7):
             with pytest.raises(ValueError, match="same speed"):
                 fit_line([v] * n, [0.2 + 0.1 * i for i in range(n)])
+
+
+def _gyroless_factory(profile, has_gyro: bool):
+    """Robots whose gyro reads exactly 0 (botlab's board image has no IMU
+    driver), saying so (has_gyro False) or not."""
+    factory = sim_robot_factory(profile)
+
+    def make(firmware, **options):
+        robot = RecordingRobot(factory(firmware, **options), dead=("gyro",))
+        robot.has_gyro = has_gyro
+        return robot
+    return make
+
+
+def test_a_board_without_an_imu_is_calibrated_on_its_profiles_polarities_and_says_so():
+    from botlab.experiments.calibrate.run import run_calibration
+
+    profile = load_profile("mbot-105")
+    run = run_calibration(_gyroless_factory(profile, has_gyro=False), profile, seed=1)
+    g, p = profile.geometry, run.calibration.polarity
+    assert (p.left_motor, p.right_motor, p.left_encoder, p.right_encoder) == (
+        g.left_motor_polarity, g.right_motor_polarity, g.left_encoder_polarity, g.right_encoder_polarity)
+    assert run.calibration.meta["polarity_source"] == "profile (the board has no IMU)"
+    slope, intercept = line_errors(profile, run.calibration.lines)
+    assert slope <= BOUNDS["mbot-105"][0] and intercept <= BOUNDS["mbot-105"][1]
+
+
+def test_a_robot_with_an_imu_that_reads_nothing_still_fails_the_polarity_check():
+    # a stock board's IMU reading 0 is a fault, not a board without one: no fallback
+    from botlab.experiments.calibrate.run import run_calibration
+
+    profile = load_profile("mbot-105")
+    with pytest.raises(RuntimeError, match=r"gyro read exactly 0 throughout.*--assume-polarity"):
+        run_calibration(_gyroless_factory(profile, has_gyro=True), profile, seed=1)
+
+
+def test_assume_polarity_skips_the_check_and_takes_the_profiles():
+    from botlab.experiments.calibrate.run import run_calibration
+
+    profile = load_profile("mbot-105")
+    run = run_calibration(_gyroless_factory(profile, has_gyro=True), profile, seed=1, assume_polarity=True)
+    assert run.polarity_trials == []
+    assert run.calibration.meta["polarity_source"] == "profile (assumed)"

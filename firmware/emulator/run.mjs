@@ -38,6 +38,8 @@ const HELP = `usage: node run.mjs [--elf PATH] (--script FILE.json | --pty-fd N 
                           --firmware); the motor options then do not apply to them
   --rate X                with --pty-fd: board time runs at most X times the wall clock's pace; max: as fast
                           as it runs (default 1)
+  --measure               with --pty-fd: at the end, one JSON line on stdout with the control pass's cycles
+                          (botlab_shim_pass: mean, worst, p99) and the stack's high-water mark (lib/measure.mjs)
   --pio-cycles-per-step N PIO state machines step once per N clk_sys cycles (default 8; 1 is the
                           chip's rate, slower to emulate)
   --no-pio-sleep          step settled state machines too (lib/pio-lockstep.mjs; slower, the same counts)
@@ -76,6 +78,7 @@ try {
     'ready-timeout-us': { type: 'string', default: '10000000' },
     'plant-fds': { type: 'string' },
     rate: { type: 'string', default: '1' },
+    measure: { type: 'boolean', default: false },
     'pio-cycles-per-step': { type: 'string', default: '8' },
     'no-pio-sleep': { type: 'boolean', default: false },
     'chip-log': { type: 'boolean', default: false },
@@ -139,6 +142,7 @@ try {
   board = new EmulatedBoard({
     elf: readFileSync(opt.elf), fram, batteryCode: batteryCode ?? 2048, wheels,
     pioCyclesPerStep: num('pio-cycles-per-step'), pioSleep: !opt['no-pio-sleep'], plant: plant !== null,
+    measure: opt.measure,
     logSink: opt['chip-log'] ? (m) => process.stderr.write(`[rp2040js] ${m}\n`) : null,
   });
 } catch (e) {

@@ -13,6 +13,7 @@ import { PioLockstep } from './pio-lockstep.mjs';
 import { I2CBus } from './i2c-bus.mjs';
 import { WheelModel } from './motor.mjs';
 import { PlantWheel } from './plant-wheel.mjs';
+import { PassMeter, StackMeter } from './measure.mjs';
 import { UsbHost } from './usb-host.mjs';
 
 // Boot stage 2 fills the first 256 bytes of flash; the vector table follows.
@@ -61,7 +62,7 @@ export class EmulatedBoard {
    * @param {boolean} [o.plant] the left and right encoders are a plant's outside (setPlantStep)
    */
   constructor({ elf, fram = null, batteryCode = 0, wheels = {}, logSink = null, pioCyclesPerStep = 8,
-    pioSleep = true, plant = false } = {}) {
+    pioSleep = true, plant = false, measure = false } = {}) {
     if (!(Number.isInteger(pioCyclesPerStep) && pioCyclesPerStep >= 1)) {
       throw new RangeError(`pioCyclesPerStep must be an integer >= 1, got ${pioCyclesPerStep}`);
     }
@@ -98,7 +99,16 @@ export class EmulatedBoard {
     this.resets = [];
     this.resetPending = null;
     this.watchdogCarry = null;
+    // measure.mjs: the pass's cycles and the stack's depth (the bench's figures)
+    this.passMeter = measure ? new PassMeter(this) : null;
+    this.stackMeter = measure ? new StackMeter(this) : null;
     this.boot();
+  }
+
+  /** The bench's figures (measure: true), or null. */
+  measurements() {
+    if (!this.passMeter) return null;
+    return { pass: this.passMeter.summary(), stack_high_water_bytes: this.stackMeter.read(this.chip) };
   }
 
   get nowNs() {
@@ -200,6 +210,11 @@ export class EmulatedBoard {
       }
       ppbWrite(offset, value);
     };
+    if (this.stackMeter) {
+      if (this.chip) this.stackMeter.read(this.chip); // the chip before a reset
+      this.stackMeter.paint(chip);
+      this.passMeter.reset();
+    }
     this.pio = new PioLockstep(chip, { sleep: this.pioSleep });
     this.bus.attach(chip, 0);
     this.usb.attach(chip);
@@ -272,6 +287,7 @@ export class EmulatedBoard {
     // Whether a PIO block runs is looked at once per slice (<= 20 us late).
     const pioRuns = pio.running;
     let debt = this.pioCycleDebt;
+    const meter = this.passMeter;
     // clock.nanosCounter, not the clock.nanos getter: this loop runs once per instruction.
     while (clock.nanosCounter < endLocal && !this.resetPending) {
       if (core.waiting) {
@@ -286,6 +302,7 @@ export class EmulatedBoard {
         clock.tick(Math.max(0, dt));
         continue;
       }
+      if (meter !== null) meter.step(core.PC, clock.nanosCounter, core, cycleNs);
       const cycles = core.executeInstruction();
       const dtNs = cycles * cycleNs;
       // clock.tick inlined for the common case of no alarm due: the call and

@@ -155,6 +155,8 @@ export async function serve(board, { ptyFd, readyExtra = {}, readyTimeoutUs = 10
     else await new Promise((r) => setImmediate(r));
   }
   if (dropped) log(`[emulator] ${dropped} bytes of CDC1 dropped: nobody read the pty`);
+  const measured = board.measurements();
+  if (measured) process.stdout.write(JSON.stringify({ measurements: measured, cdc1_dropped_bytes: dropped }) + '\n');
   if (pty) pty.destroy();
   return 0;
 }

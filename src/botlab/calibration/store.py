@@ -39,7 +39,7 @@ GAIN_KEYS = ("kp", "ki", "kd", "d_cutoff_hz", "integral_limit", "integral_band",
 # [meta]: where the file came from.  The tools write these; any other key is
 # refused like a typo anywhere else in the file.
 META_KEYS = (
-    "robot", "terrain", "seed", "date", "botlab_version", "source", "duty_step", "step_s", "repeats",
+    "robot", "terrain", "seed", "date", "botlab_version", "source", "duty_step", "step_s", "repeats", "polarity_source",
     "umbmark_date", "umbmark_botlab_version", "umbmark_seed", "umbmark_side_m", "umbmark_runs", "umbmark_terrain",
     "umbmark_source", "umbmark_e_d", "umbmark_e_b", "umbmark_emax_syst_before_m", "umbmark_emax_syst_after_m",
     "tune_date", "tune_botlab_version", "tune_seed", "tune_loop", "tune_terrain", "tune_robust", "tune_plants",

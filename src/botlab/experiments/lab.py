@@ -15,7 +15,7 @@ from typing import Callable
 
 from botlab.calibration.store import Calibration, calibration_to_toml
 from botlab.experiments.calibrate.run import CalibrationRun
-from botlab.experiments.registry import EXPERIMENTS
+from botlab.experiments.registry import EXPERIMENTS, UMBMARK_NEEDS
 from botlab.experiments.umbmark.run import UmbmarkRun, has_odometry_factors, run_umbmark
 from botlab.report import RunData, Section, new_meta
 from botlab.robot.profile import RobotProfile, load_profile, shipped_profiles
@@ -32,6 +32,7 @@ class LabContext:
     calibration_runs: dict[str, CalibrationRun] = field(default_factory=dict)
     umbmark_runs: dict[str, UmbmarkRun] = field(default_factory=dict)
     link: str | None = None  # the link the lab drives its one robot on (None: the simulator)
+    assume_polarity: bool = False  # calibrate without the gyro's polarity check (a board without an IMU)
 
     def profiles(self) -> dict[str, RobotProfile]:
         """This robot's profile, then every other shipped one (the comparison's
@@ -51,7 +52,7 @@ class LabContext:
         """Why `what` is not run on this lab's link (None: the lab simulates)."""
         if self.link is None:
             return None
-        return f"Not run on {self.link}: {what}. Run `botlab lab` without --link for this section."
+        return f"Not run on {self.link}: {what}. `botlab lab` without --link runs it in the simulator."
 
 
     def umbmark(self, name: str, profile: RobotProfile) -> UmbmarkRun | None:
@@ -64,7 +65,7 @@ class LabContext:
         cal = self.calibrations.get(name)
         if cal is None:
             raise ValueError(f"UMBmark needs {name}'s wheel-speed calibration, and the calibration stage has none")
-        if has_odometry_factors(cal):
+        if has_odometry_factors(cal) or self.simulator_only(UMBMARK_NEEDS):
             return None
         run = run_umbmark(self.robot_factory(profile), profile, cal, seed=self.seed)
         self.umbmark_runs[name] = run

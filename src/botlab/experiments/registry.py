@@ -54,6 +54,9 @@ class Experiment:
     def not_built(self, why: str = "") -> Section:
         return Section.not_built(self.key, self.title, why)
 
+    def not_run(self, why: str) -> Section:
+        return Section.not_run(self.key, self.title, why)
+
     def failed(self, error: BaseException) -> Section:
         return Section.failed(self.key, self.title, error)
 
@@ -65,7 +68,8 @@ def _calibrate(ctx: LabContext) -> dict:
         if name == ctx.profile.name and ctx.calibration is not None:
             ctx.calibrations[name] = ctx.calibration
             continue
-        run = run_calibration(ctx.robot_factory(profile), profile, seed=ctx.seed)
+        run = run_calibration(ctx.robot_factory(profile), profile, seed=ctx.seed,
+                              assume_polarity=ctx.assume_polarity)
         ctx.calibration_runs[name] = run
         ctx.calibrations[name] = run.calibration
     return ctx.calibration_runs
@@ -110,6 +114,9 @@ def _odometry(ctx: LabContext) -> list:
 # What a link cannot do: the sections that need the simulator's own controls.
 _GYRO_NEEDS = "its scenarios inject IMU faults, slip and a hand turn, which only the simulator can"
 _COMPARISON_NEEDS = "it drives every shipped robot, on mat and on sand, and a link drives one robot on its floor"
+#: Why UMBmark is not run on a link: its end positions are measured, not known.
+UMBMARK_NEEDS = ("UMBmark needs each run's true end position, which only the simulator knows; on a robot, "
+                 "`botlab umbmark --link ... --measured FILE` takes the tape-measured ones")
 _TUNING_NEEDS = ("the lab tunes in the simulator, robustly over every shipped robot; `botlab tune --link` tunes "
                  "the robot on the link by measurement")
 
@@ -124,7 +131,7 @@ def _gyrodometry(ctx: LabContext) -> dict | None:
 
 def _gyrodometry_section(experiment: Experiment, ctx: LabContext, results: dict | None) -> Section:
     if results is None:
-        return experiment.not_built(ctx.simulator_only(_GYRO_NEEDS) or "")
+        return experiment.not_run(ctx.simulator_only(_GYRO_NEEDS) or "")
     return gyrodometry_section(experiment, results, ctx.profile.name, ctx.profile.control.gyro_threshold_rate_rad_s,
                                ctx.profile.dt_s)
 
@@ -152,6 +159,8 @@ def _maze(ctx: LabContext) -> tuple[list, list[str]]:
             notes.append(f"{name}: odometry corrected by the UMBmark section's factors: left radius "
                          f"{o.left_radius_factor:.5f}, right {o.right_radius_factor:.5f}, base "
                          f"{o.wheel_base_factor:.5f}, distance scale {o.distance_scale:.5f}.")
+        if ctx.simulator_only(UMBMARK_NEEDS):
+            notes.append(f"{name}: odometry as calibrated, not corrected: {UMBMARK_NEEDS}.")
         cal = ctx.calibrations.get(name)
         for world in shipped_worlds():
             maze = load_maze(world)
@@ -181,6 +190,8 @@ def _umbmark(ctx: LabContext) -> tuple[list, dict]:
 
 def _umbmark_section(experiment: Experiment, ctx: LabContext, results: tuple[list, dict]) -> Section:
     runs, truths = results
+    if not runs and ctx.simulator_only(UMBMARK_NEEDS):
+        return experiment.not_run(ctx.simulator_only(UMBMARK_NEEDS) or "")
     if not runs:
         return experiment.not_built("The calibrations given already carry odometry factors: no UMBmark test was run.")
     return umbmark_section(experiment, runs, truths)
@@ -188,7 +199,7 @@ def _umbmark_section(experiment: Experiment, ctx: LabContext, results: tuple[lis
 
 def _comparison_section(experiment: Experiment, ctx: LabContext, rows: list | None) -> Section:
     if rows is None:
-        return experiment.not_built(ctx.simulator_only(_COMPARISON_NEEDS) or "")
+        return experiment.not_run(ctx.simulator_only(_COMPARISON_NEEDS) or "")
     return comparison_section(experiment, rows)
 
 
@@ -216,12 +227,12 @@ COMPARISON = Experiment("comparison", "Open loop against feedback, on mat and sa
 MAZE = Experiment("maze", "Maze drive", _maze, _maze_section)
 UMBMARK = Experiment("umbmark", "UMBmark odometry calibration", _umbmark, _umbmark_section)
 TUNING = Experiment("tuning", "Tuning the wheel loop by measurement", _tuning,
-                    lambda experiment, ctx, run: experiment.not_built(ctx.simulator_only(_TUNING_NEEDS) or "")
+                    lambda experiment, ctx, run: experiment.not_run(ctx.simulator_only(_TUNING_NEEDS) or "")
                     if run is None else tuning_section(experiment, run))
 
 EXPERIMENTS: tuple[Experiment, ...] = (CALIBRATE, OPEN_CLOSED, FRAME, ODOMETRY, GYRODOMETRY, SQUARE, COMPARISON,
                                        MAZE, UMBMARK, TUNING)
 BY_KEY: dict[str, Experiment] = {e.key: e for e in EXPERIMENTS}
 
-__all__ = ["BY_KEY", "CALIBRATE", "COMPARISON", "EXPERIMENTS", "Experiment", "FRAME", "GYRODOMETRY", "MAZE",
+__all__ = ["BY_KEY", "UMBMARK_NEEDS", "CALIBRATE", "COMPARISON", "EXPERIMENTS", "Experiment", "FRAME", "GYRODOMETRY", "MAZE",
            "ODOMETRY", "OPEN_CLOSED", "SQUARE", "TUNING", "UMBMARK"]

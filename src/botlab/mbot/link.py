@@ -516,6 +516,12 @@ class LinkRobot:
     has_truth = False
     faults = None
 
+    @property
+    def has_gyro(self) -> bool:
+        """False on a board running botlab's image, which has no IMU driver
+        (docs/firmware.md, "The IMU"): its MBOT_IMU is all zeros."""
+        return self.link.board_status is None
+
     def __init__(self, link: Link, profile: RobotProfile, firmware: FirmwareConfig, *,
                  board_control: bool = False) -> None:
         self.link = link

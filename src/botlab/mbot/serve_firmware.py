@@ -130,7 +130,8 @@ class FirmwareServed:
     plant; ``ready`` (the emulator's ready line) once USB is enumerated."""
 
     def __init__(self, path, profile, seed: int = 1, *, elf: Path | str | None = None, calibration=None,
-                 rate: float = 1.0, duration_s: float | None = None, stderr: Any = None) -> None:
+                 rate: float = 1.0, duration_s: float | None = None, stderr: Any = None,
+                 measure: bool = False) -> None:
         if not (rate > 0.0):
             raise ValueError(f"rate must be > 0 (math.inf: as fast as the emulator runs), got {rate}")
         self.profile = profile
@@ -142,6 +143,9 @@ class FirmwareServed:
         self.rate = rate
         self.plant = PlantLoop(profile, seed)
         self.ready: dict[str, Any] | None = None
+        self.measure = measure
+        #: with measure: the control pass's cycles and the stack's high-water mark, once stopped
+        self.measurements: dict[str, Any] | None = None
         self.notes: list[str] = []
         self.closed = False
         self._stdout = b""
@@ -183,6 +187,8 @@ class FirmwareServed:
                       "--rate", "max" if math.isinf(self.rate) else repr(self.rate)]
             if duration_s is not None:
                 args += ["--duration-us", str(int(round(duration_s * 1e6)))]
+            if self.measure:
+                args.append("--measure")
             self._proc = subprocess.Popen(args, pass_fds=(master, slave, to_node_r, from_node_w),
                                           stdout=subprocess.PIPE, stderr=stderr)
         finally:
@@ -231,6 +237,9 @@ class FirmwareServed:
         while b"\n" in self._stdout:
             line, self._stdout = self._stdout.split(b"\n", 1)
             message = json.loads(line)
+            if "measurements" in message:
+                self.measurements = message
+                continue
             if not message.get("ready"):
                 raise board_emulator.EmulatorFailed(f"the emulator is not ready: {message}")
             if self.ready is None:
@@ -300,6 +309,7 @@ class FirmwareServed:
             "coupling_step_s": self.plant.step_s, "coupling_steps": self.plant.steps,
             "coupling_max_skew_ns": self.plant.max_skew_ns, "watchdog_resets": self.plant.watchdog_resets,
             "truth": self.plant.truth(),
+            **({"measurements": self.measurements} if self.measurements is not None else {}),
         }
 
     def close(self) -> None:
@@ -313,12 +323,23 @@ class FirmwareServed:
                 os.close(fd)
         try:
             if self._proc is not None:
+                if self.measure and self._proc.stdout is not None:
+                    self._read_until_exit(10.0)  # its last line: the measurements
                 board_emulator._stop(self._proc)
                 if self._proc.stdout is not None:
                     self._proc.stdout.close()
         finally:
             self._claim.release()
             self._tmp.cleanup()
+
+    def _read_until_exit(self, timeout_s: float) -> None:
+        assert self._proc is not None and self._proc.stdout is not None
+        fd = self._proc.stdout.fileno()
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            readable, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+            if not readable or not self._read_stdout(fd):
+                return
 
     def __enter__(self) -> FirmwareServed:
         return self

@@ -20,8 +20,8 @@ import numpy as np
 
 __all__ = ["STATUSES", "Table", "Figure", "Section", "RunData", "new_meta", "check_id"]
 
-STATUSES = ("done", "not_built", "failed")
-Status = Literal["done", "not_built", "failed"]
+STATUSES = ("done", "not_built", "not_run", "failed")
+Status = Literal["done", "not_built", "not_run", "failed"]
 Cell = str | float | int | None
 
 # Section keys and figure names become array keys, file names and HTML ids.
@@ -108,6 +108,11 @@ class Section:
         """A placeholder the page shows (never drops) until the experiment exists."""
         text = "This experiment is not built yet, so this run has no results for it."
         return cls(key, title, "not_built", [text + (f" {what}" if what else "")])
+
+    @classmethod
+    def not_run(cls, key: str, title: str, why: str) -> Section:
+        """An experiment this run could not do (a link's robot, not the simulator): why."""
+        return cls(key, title, "not_run", [why])
 
     @classmethod
     def failed(cls, key: str, title: str, error: BaseException | str) -> Section:

@@ -31,6 +31,7 @@ _WORD_MAX = 24  # longer words may break rather than widen their column
 _NOTICE = {
     "not_built": ("Not built yet.", "This experiment is not part of botlab yet; the section stays on "
                   "the page so it is clear what is missing."),
+    "not_run": ("Not run.", "This run could not do this experiment on its robot; the reason follows."),
     "failed": ("Failed.", "This experiment raised an error in this run; its results are missing and "
                "the other sections are unaffected."),
 }

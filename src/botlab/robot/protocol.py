@@ -170,6 +170,9 @@ class Robot(Protocol):
     @property
     def has_truth(self) -> bool: ...
 
+    @property
+    def has_gyro(self) -> bool: ...  # whether its IMU's z gyro reads anything
+
     def command(self, command: DriveCommand) -> None: ...
 
     def advance(self, duration_s: float) -> Telemetry: ...

@@ -42,6 +42,7 @@ class SimFaults:
 
 class SimRobot:
     has_truth = True
+    has_gyro = True
 
     def __init__(self, profile: RobotProfile, firmware: FirmwareConfig, *, seed: int = 1, terrain: str = "mat",
                  maze=None, regions: Sequence[Region] = (), start: tuple[float, float, float] | None = None,

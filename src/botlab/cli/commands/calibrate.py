@@ -33,6 +33,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--to-board", action="store_true",
                         help="with --link serial:PATH to a board running botlab's image: after the file, send the "
                              "calibration (lines, polarities, wheel gains) to the board, which keeps it in its FRAM")
+    parser.add_argument("--assume-polarity", action="store_true",
+                        help="take the profile's motor and encoder polarities instead of checking them with the "
+                             "gyro: for a board without an IMU, such as botlab's image (docs/firmware.md)")
     add_terrain_argument(parser)
     add_html_argument(parser)
 
@@ -50,7 +53,8 @@ def run(args: argparse.Namespace) -> dict:
     check_step_time(args.step_time, profile.control_rate_hz, "--step-time")  # before the robot moves
     try:
         result = run_calibration(factory_for(profile, args), profile, seed=args.seed, terrain=args.terrain,
-                                 duty_step=args.duty_step, step_s=args.step_time)
+                                 duty_step=args.duty_step, step_s=args.step_time,
+                                 assume_polarity=args.assume_polarity)
     except PoorFit as poor:  # exit 1, the lines in --json, no file (docs/calibration.md, "Fit quality")
         raise ExperimentFailed(str(poor), calibration_metrics(poor.run)) from None
     path = write_calibration(args.out, result.calibration)

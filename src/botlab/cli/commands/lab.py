@@ -26,6 +26,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from botlab.cli.commands._common import declare_output
     declare_output(parser, "--out", kind="directory")
     add_calibration_argument(parser)
+    parser.add_argument("--assume-polarity", action="store_true",
+                        help="calibrate with the profile's polarities, not the gyro's check: for a board without "
+                             "an IMU, such as botlab's image (docs/firmware.md)")
     add_link_arguments(parser)
 
 
@@ -66,10 +69,10 @@ def run(args: argparse.Namespace) -> dict:
         # one link for the whole lab, opened once: its sections drive its one robot
         factory = factory_for(profile, args)
         ctx = LabContext(profile=profile, factory=lambda p: factory, seed=args.seed, calibration=calibration,
-                         link=args.link)
+                         link=args.link, assume_polarity=args.assume_polarity)
     else:
         ctx = LabContext(profile=profile, factory=lambda p: factory_for(p, args), seed=args.seed,
-                         calibration=calibration)
+                         calibration=calibration, assume_polarity=args.assume_polarity)
     with progress(f"lab on {profile.name}", view=view) as update:
         run_data, extra = run_lab(ctx, ["botlab", *sys.argv[1:]], update)
     failed = [s for s in run_data.sections if s.status == "failed"]

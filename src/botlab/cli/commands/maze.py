@@ -47,9 +47,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"give up after this many seconds (default {DEFAULT_TIMEOUT_S:g})")
     add_calibration_argument(parser)
     parser.add_argument("--calibrate", action="store_true",
-                        help="calibrate in the simulator first: wheel lines (as botlab calibrate, unless "
-                             "--calibration gives them) and odometry factors by UMBmark (unless the calibration "
-                             "has them)")
+                        help="calibrate first: wheel lines (as botlab calibrate, unless --calibration gives "
+                             "them) and, in the simulator, odometry factors by UMBmark (unless the calibration "
+                             "has them; on a link UMBmark needs measured end positions: botlab umbmark)")
     add_html_argument(parser)
 
 
@@ -95,7 +95,12 @@ def run(args: argparse.Namespace) -> dict:
             print("calibrating the wheel lines ...", file=sys.stderr, flush=True)
             view_note(args, "info", "calibrating the wheel lines")
             calibration = run_calibration(factory, profile, seed=args.seed).calibration
-        if not has_odometry_factors(calibration):
+        if not has_odometry_factors(calibration) and getattr(args, "link", "sim") != "sim":
+            # UMBmark needs each run's true end position, which a link's robot does not know
+            print("botlab maze: note: --calibrate on a link calibrates the wheel lines only: UMBmark needs the "
+                  "tape-measured end positions (botlab umbmark --link ... --measured FILE)", file=sys.stderr,
+                  flush=True)
+        elif not has_odometry_factors(calibration):
             print("measuring the odometry factors (UMBmark in the simulator) ...", file=sys.stderr, flush=True)
             view_note(args, "info", "measuring the odometry factors (UMBmark)")
             calibration = umbmark_calibration(factory, profile, calibration, seed=args.seed)

@@ -185,21 +185,31 @@ def run(args: argparse.Namespace) -> dict:
             watch_board(view, served.board)
         print(f"serving {profile.name} on {where}", file=sys.stderr, flush=True)
         _print_notes(args, served, calibration_info)  # after the line a program waits for, which stays the first
-        try:
-            served.run(args.duration, rate=args.rate)
-        except KeyboardInterrupt:
-            if args.json:  # what was served until the stop, then the usual exit status
-                _print_json({**served.summary(), "calibration": calibration_info})
-            raise
+        summary = _serve_to_the_end(args, served, lambda: served.run(args.duration, rate=args.rate),
+                                    calibration_info)
     finally:
         served.close()
-    summary = {**served.summary(), "calibration": calibration_info}
     if not args.json:
         sent = sum(summary["messages_sent"].values())
         print(f"{profile.name}: served {summary['sim_time_s']:g} s on {where}: {sent} messages sent, "
               f"{sum(summary['commands_received'].values())} commands, "
               f"{sum(summary['commands_refused'].values())} refused, {summary['watchdog_timeouts']} timeouts")
     return summary
+
+
+def _serve_to_the_end(args: argparse.Namespace, served, serve, calibration_info: dict) -> dict:
+    """Runs serve() until its duration or a stop; the summary of what was
+    served (closing it first: a serve's last figures come as it stops).  On a
+    Ctrl-C or SIGTERM --json still prints it, then the usual exit status."""
+    try:
+        serve()
+    except KeyboardInterrupt:
+        if args.json:
+            served.close()
+            _print_json({**served.summary(), "calibration": calibration_info})
+        raise
+    served.close()
+    return {**served.summary(), "calibration": calibration_info}
 
 
 def _run_firmware(args: argparse.Namespace, profile) -> dict:
@@ -227,15 +237,9 @@ def _run_firmware(args: argparse.Namespace, profile) -> dict:
             print(f"botlab serve: note: {note}", file=sys.stderr, flush=True)
         print(f"botlab serve: note: {_calibration_note(calibration_info)} (in the emulated FRAM)", file=sys.stderr,
               flush=True)
-        try:
-            served.run()
-        except KeyboardInterrupt:
-            if args.json:
-                _print_json({**served.summary(), "calibration": calibration_info})
-            raise
+        summary = _serve_to_the_end(args, served, served.run, calibration_info)
     finally:
         served.close()
-    summary = {**served.summary(), "calibration": calibration_info}
     if not args.json:
         print(f"{profile.name}: served the firmware {summary['board_time_s']:g} s of board time on {served.name} "
               f"at {summary['achieved_rate']}x the wall clock, {summary['watchdog_resets']} watchdog resets",

@@ -87,6 +87,21 @@ def _raw_polarity_config(profile: RobotProfile) -> FirmwareConfig:
     return firmware_config(profile, polarity=Polarity(1, 1, 1, 1))
 
 
+class PolarityCheckFailed(RuntimeError):
+    """No combination turned the robot counter-clockwise on the gyro; no_gyro:
+    the gyro read exactly 0 throughout (a board without an IMU)."""
+
+    def __init__(self, message: str, trials: list[dict[str, float]], no_gyro: bool) -> None:
+        super().__init__(message)
+        self.trials = trials
+        self.no_gyro = no_gyro
+
+
+def profile_polarity(profile: RobotProfile) -> Polarity:
+    g = profile.geometry
+    return Polarity(g.left_encoder_polarity, g.right_encoder_polarity, g.left_motor_polarity, g.right_motor_polarity)
+
+
 def detect_polarity(robot: Robot) -> tuple[Polarity, list[dict[str, float]]]:
     trials = []
     for left in (POLARITY_DUTY, -POLARITY_DUTY):
@@ -105,9 +120,13 @@ def detect_polarity(robot: Robot) -> tuple[Polarity, list[dict[str, float]]]:
             robot.advance(POLARITY_REST_S)
     ccw = max(trials, key=lambda t: t["gyro_z_rad_s"])
     if not ccw["gyro_z_rad_s"] > 0.0 or wheel_silent(ccw["counts_left"]) or wheel_silent(ccw["counts_right"]):
-        raise RuntimeError(f"polarity check failed: {polarity_failure(trials, robot.profile)} (gyro z "
+        no_gyro = all(t["gyro_z_rad_s"] == 0.0 for t in trials)
+        raise PolarityCheckFailed(f"polarity check failed: {polarity_failure(trials, robot.profile)} (gyro z "
                            f"{ccw['gyro_z_rad_s']:.3g} rad/s, counts {ccw['counts_left']}, {ccw['counts_right']} in "
-                           "the most counter-clockwise combination)")
+                           "the most counter-clockwise combination)"
+                           + ("; the gyro read exactly 0 throughout, as a board without an IMU does (botlab's "
+                              "image): --assume-polarity takes the profile's polarities instead" if no_gyro else ""),
+                                  trials, no_gyro)
     # In the CCW combination the left wheel went backward and the right forward.
     polarity = Polarity(
         left_encoder=-int(np.sign(ccw["counts_left"])),
@@ -223,7 +242,11 @@ def robot_polarity(robot: Robot, side: str) -> int:
 
 def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, terrain: str = "mat",
                     duty_step: float = 0.05, step_s: float = 0.5, settle_fraction: float = 0.5,
-                    repeats: int = 2, meta: dict[str, Any] | None = None) -> CalibrationRun:
+                    repeats: int = 2, meta: dict[str, Any] | None = None,
+                    assume_polarity: bool = False) -> CalibrationRun:
+    """The calibration procedure; assume_polarity: take the profile's
+    polarities instead of checking them with the gyro (a board without an IMU,
+    such as botlab's image: docs/firmware.md, "The IMU")."""
     if not 0.0 < duty_step <= 0.5:
         raise ValueError(f"duty_step must be in (0, 0.5], got {duty_step}")
     if not step_s > 0.0 or not 0.0 <= settle_fraction < 1.0:
@@ -234,8 +257,19 @@ def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, 
     # the sweeps' logs are kept until the fit: refuse a procedure they would not fit
     check_run_fits(calibration_duration_s(duty_step, step_s, repeats), profile.control_rate_hz,
                    f"the calibration ({repeats} sweeps of {step_s:g} s per duty step of {duty_step:g})")
-    robot = factory(_raw_polarity_config(profile), terrain=terrain, seed=seed)
-    polarity, trials = detect_polarity(robot)
+    polarity_source = "gyro check"
+    if assume_polarity:
+        polarity, trials, polarity_source = profile_polarity(profile), [], "profile (assumed)"
+    else:
+        robot = factory(_raw_polarity_config(profile), terrain=terrain, seed=seed)
+        try:
+            polarity, trials = detect_polarity(robot)
+        except PolarityCheckFailed as failed:
+            # a robot that says it has no gyro (botlab's board image): its profile's, said so
+            if not (failed.no_gyro and not getattr(robot, "has_gyro", True)):
+                raise
+            polarity, trials = profile_polarity(profile), failed.trials
+            polarity_source = "profile (the board has no IMU)"
     robot = factory(firmware_config(profile, polarity=polarity), terrain=terrain, seed=seed + 1)
     sweeps = [sweep(robot, profile, duty_step, step_s, settle_fraction) for _ in range(repeats)]
     points = fastest_of([points for points, _ in sweeps])
@@ -245,7 +279,8 @@ def run_calibration(factory: RobotFactory, profile: RobotProfile, *, seed: int, 
     info = {"robot": profile.name, "terrain": terrain, "seed": seed,
             "date": datetime.now(timezone.utc).replace(microsecond=0).isoformat(),
             "botlab_version": __version__, "source": "botlab calibrate",
-            "duty_step": duty_step, "step_s": step_s, "repeats": repeats}
+            "duty_step": duty_step, "step_s": step_s, "repeats": repeats,
+            "polarity_source": polarity_source}
     info.update(meta or {})
     calibration = Calibration(lines=lines, polarity=polarity, meta=info)
     run = CalibrationRun(calibration, points, trials, log)

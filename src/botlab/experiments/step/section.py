@@ -144,6 +144,7 @@ def step_section(result: StepResult, key: str = "step", title: str = "Step respo
 
 def frame_section(experiment: Experiment, results: list[StepResult]) -> Section:
     rows, figures, metrics = [], [], {}
+    truth = all(r.true_metrics is not None for r in results)  # a link's robot has none
     for r in results:
         unit = "m/s" if r.quantity == "v" else "rad/s"
         rows.append(_metric_row(r.controller, f"{r.setpoint:.4g} {unit}", r.metrics, r.true_metrics))
@@ -163,6 +164,7 @@ def frame_section(experiment: Experiment, results: list[StepResult]) -> Section:
         "The encoders quantise the measured turn rate to about 0.056 rad/s per count per tick "
         "(8.5 mm/s of rim speed over the 0.15 m base at 50 Hz): at pi/8 rad/s that is 14 %, so the "
         "measured overshoot and settling of the small turn steps are quantisation; the true ones are beside them."],
-        tables=[Table("Step metrics on the measured (encoder) body velocity, and the true overshoot and settling.",
-                      METRIC_COLUMNS + TRUTH_COLUMNS, rows)],
+        tables=[Table("Step metrics on the measured (encoder) body velocity"
+                      + (", and the true overshoot and settling." if truth else "."),
+                      METRIC_COLUMNS + (TRUTH_COLUMNS if truth else []), rows)],
         figures=figures, metrics=metrics)
