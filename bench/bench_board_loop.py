@@ -37,11 +37,15 @@ WALL_PER_20_S_MAX = 120.0
 
 def served_run(tmp: Path, argv: list[str]) -> tuple[dict, dict, float]:
     """One command against a fresh `serve --firmware` (as fast as it emulates,
-    measuring): its JSON result, the serve's summary, the wall time."""
+    measuring, with the calibration `botlab serve --firmware` gives the board
+    by default): its JSON result, the serve's summary, the wall time."""
+    from botlab.mbot.board_calibration import self_calibration
     from botlab.mbot.serve_firmware import serve_firmware
+    from botlab.robot.profile import load_profile
 
     link = tmp / "mbot"
-    with serve_firmware(link, ROBOT, 1, rate=math.inf, measure=True) as served:
+    calibration = self_calibration(load_profile(ROBOT))
+    with serve_firmware(link, ROBOT, 1, rate=math.inf, measure=True, calibration=calibration) as served:
         start_s, wall = served.plant.time_s, time.monotonic()
         proc = subprocess.Popen([BOTLAB, *argv, "--robot", ROBOT, "--link", f"serial:{link}", "--json"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -261,17 +261,6 @@ def test_a_program_on_the_port_reads_nothing_the_one_before_it_left(tmp_path):
 # on the served port as a raw terminal.  Frames are placed in board time by
 # their utime (the last TIMESYNC's plus the board time since it arrived).
 
-def _board_calibration():
-    """The calibration `botlab serve --firmware` puts in the board's FRAM by
-    default: botlab calibrate's procedure on the plant, at the board's rate."""
-    from botlab.experiments.calibrate.run import run_calibration
-    from botlab.robot.profile import board_profile
-    from botlab.sim.robot import sim_robot_factory
-
-    board = board_profile(load_profile("mbot-105"))
-    return run_calibration(sim_robot_factory(board), board, seed=1).calibration
-
-
 @pytest.fixture(scope="module")
 def stock_loop_run(tmp_path_factory) -> dict:
     import termios
@@ -282,7 +271,10 @@ def stock_loop_run(tmp_path_factory) -> dict:
 
     _need_image()
     link = tmp_path_factory.mktemp("stock") / "mbot"
-    with serve_firmware(link, "mbot-105", 1, calibration=_board_calibration()) as served:
+    from botlab.mbot.board_calibration import self_calibration
+
+    # the calibration `botlab serve --firmware` puts in the board's FRAM by default
+    with serve_firmware(link, "mbot-105", 1, calibration=self_calibration(load_profile("mbot-105"))) as served:
         done = threading.Event()
         plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
         plant.start()

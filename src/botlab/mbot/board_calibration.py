@@ -30,6 +30,18 @@ WRITE_TIMEOUT_S = 3.0
 POLL_S = 0.05
 
 
+def self_calibration(profile: "RobotProfile", seed: int = 1, meta: dict[str, Any] | None = None) -> "Calibration":
+    """The calibration a served board carries by default (`botlab serve`, with
+    or without --firmware): `botlab calibrate`'s procedure on the board's own
+    plant at its main loop's rate, as a stock MBot was calibrated once."""
+    from botlab.experiments.calibrate.run import run_calibration
+    from botlab.robot.profile import board_profile
+    from botlab.sim.robot import sim_robot_factory
+
+    board = board_profile(profile)
+    return run_calibration(sim_robot_factory(board), board, seed=seed, meta=meta).calibration
+
+
 def wheel_gains(calibration: "Calibration", profile: "RobotProfile") -> tuple[Any, Any, str]:
     """The wheel loops' gains the board gets: the calibration's (tuned) if it
     has any, else the profile's preset, as botlab.robot.config.drive_config

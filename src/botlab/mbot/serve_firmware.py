@@ -152,11 +152,11 @@ class FirmwareServed:
         self._requests = b""
         self._wall_ready: float | None = None
         self._rate_noted = False
+        self._tmp = tempfile.TemporaryDirectory(prefix="botlab-board-")
         self._claim = claim_link(path)
         self.name = str(self._claim.link)
         if self._claim.note:
             self.notes.append(self._claim.note)
-        self._tmp = tempfile.TemporaryDirectory(prefix="botlab-board-")
         self._proc: subprocess.Popen[bytes] | None = None
         try:
             self._start(calibration, duration_s, stderr)
@@ -271,6 +271,10 @@ class FirmwareServed:
         duration_s more of board time (None: until stopped)."""
         end_s = None if duration_s is None else self.plant.time_s + duration_s
         self.serve_until(lambda: end_s is not None and self.plant.time_s >= end_s - 1e-12)
+        code = self._proc.poll() if self._proc is not None else None
+        if code:  # a crash, not the end of its --duration
+            raise board_emulator.EmulatorFailed(f"the emulator exited {code} after {self.plant.time_s:g} s of "
+                                                f"board time (its messages are above)")
 
     # --- pacing -----------------------------------------------------------------
     def achieved_rate(self) -> float | None:

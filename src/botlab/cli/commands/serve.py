@@ -112,14 +112,9 @@ def board_calibration(args: argparse.Namespace, profile) -> tuple[object, dict]:
 
         _, calibration = robot_and_calibration(args)
         return calibration, {"source": "file", "file": args.calibration, "lines": _lines(calibration)}
-    from botlab.experiments.calibrate.run import run_calibration
-    from botlab.mbot.board import board_profile
-    from botlab.sim.robot import sim_robot_factory
+    from botlab.mbot.board_calibration import self_calibration
 
-    # the procedure of `botlab calibrate` on the board's own plant, at its main loop's rate
-    board = board_profile(profile)
-    calibration = run_calibration(sim_robot_factory(board), board, seed=args.seed,
-                                  meta={"source": "botlab serve: the board's own, made at start"}).calibration
+    calibration = self_calibration(profile, args.seed, meta={"source": "botlab serve: the board's own, made at start"})
     return calibration, {"source": "self", "lines": _lines(calibration)}
 
 
