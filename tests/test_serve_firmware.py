@@ -7,6 +7,7 @@ are the short end-to-end checks and the coupling's own."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -37,6 +38,19 @@ SETTLING_MAX_S = 0.3
 def _need_image() -> None:
     if not ELF.is_file() or not (ROOT / "firmware" / "emulator" / "node_modules" / "rp2040js").is_dir():
         pytest.fail("no board image or emulator: make firmware emulator")
+
+
+@contextlib.contextmanager
+def plant_served_meanwhile(served):
+    """The plant served from a thread while this one is a host on the port."""
+    done = threading.Event()
+    plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
+    plant.start()
+    try:
+        yield
+    finally:
+        done.set()
+        plant.join(30)
 
 
 # --- the coupling, without the emulator ---------------------------------------
@@ -229,20 +243,13 @@ def test_a_program_on_the_port_reads_nothing_the_one_before_it_left(tmp_path):
     _need_image()
     link = tmp_path / "mbot"
     with serve_firmware(link, "mbot-105", 1) as served:
-        # the plant served meanwhile from a thread: this one is the first host
-        done = threading.Event()
-        plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
-        plant.start()
-        try:
+        with plant_served_meanwhile(served):  # this thread is the first host
             first = Link.open(f"serial:{link}", connect_timeout_s=10.0)
             try:
                 while first.board_time_s < 0.3:
                     first.receive(0.05)
             finally:
                 first.close()
-        finally:
-            done.set()
-            plant.join(30)
         gone_s = served.plant.time_s
         served.serve_until(lambda: served.plant.time_s > gone_s + 1.5)
         step = subprocess.Popen([BOTLAB, "step", "--robot", "mbot-105", "--link", f"serial:{link}", "--controller",
@@ -275,39 +282,35 @@ def stock_loop_run(tmp_path_factory) -> dict:
 
     # the calibration `botlab serve --firmware` puts in the board's FRAM by default
     with serve_firmware(link, "mbot-105", 1, calibration=self_calibration(load_profile("mbot-105"))) as served:
-        done = threading.Event()
-        plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
-        plant.start()
         fd = os.open(link, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         tty.setraw(fd, termios.TCSANOW)
         data, syncs = bytearray(), []
-        try:
-            start = time.monotonic()
+        with plant_served_meanwhile(served):
+            try:
+                start = time.monotonic()
 
-            def read_for(seconds: float) -> None:
-                end = time.monotonic() + seconds
-                while time.monotonic() < end:
-                    try:
-                        data.extend(os.read(fd, 65536))
-                    except BlockingIOError:
-                        time.sleep(0.002)
+                def read_for(seconds: float) -> None:
+                    end = time.monotonic() + seconds
+                    while time.monotonic() < end:
+                        try:
+                            data.extend(os.read(fd, 65536))
+                        except BlockingIOError:
+                            time.sleep(0.002)
 
-            def sync() -> None:
-                utime = HOST_EPOCH_US + round((time.monotonic() - start) * 1e6)
-                syncs.append(utime)
-                os.write(fd, _stock_frame(TIMESYNC_TOPIC, struct.pack("<q", utime)))
+                def sync() -> None:
+                    utime = HOST_EPOCH_US + round((time.monotonic() - start) * 1e6)
+                    syncs.append(utime)
+                    os.write(fd, _stock_frame(TIMESYNC_TOPIC, struct.pack("<q", utime)))
 
-            sync()
-            for k in range(15):  # VEL_CMD 0.2 m/s at 10 Hz for 1.5 s, a TIMESYNC every 0.5 s
-                if k in (5, 10):
-                    sync()
-                os.write(fd, _stock_frame(VEL_CMD_TOPIC, struct.pack("<qfff", syncs[-1], 0.2, 0.0, 0.0)))
-                read_for(0.1)
-            read_for(2.0)  # the watchdog's second after the last TIMESYNC, and silence after it
-        finally:
-            os.close(fd)
-            done.set()
-            plant.join(30)
+                sync()
+                for k in range(15):  # VEL_CMD 0.2 m/s at 10 Hz for 1.5 s, a TIMESYNC every 0.5 s
+                    if k in (5, 10):
+                        sync()
+                    os.write(fd, _stock_frame(VEL_CMD_TOPIC, struct.pack("<qfff", syncs[-1], 0.2, 0.0, 0.0)))
+                    read_for(0.1)
+                read_for(2.0)  # the watchdog's second after the last TIMESYNC, and silence after it
+            finally:
+                os.close(fd)
     frames, bad, rest = _stock_frames(bytes(data))
     assert bad == 0
     return {"frames": [(t, p) for t, p in frames if t in STOCK_TOPICS], "syncs": syncs}
@@ -367,10 +370,7 @@ def test_the_measured_pass_and_stack_agree_with_the_boards_own_figures(tmp_path)
     _need_image()
     link = tmp_path / "mbot"
     with serve_firmware(link, "mbot-105", 1, measure=True, rate=math.inf) as served:
-        done = threading.Event()
-        plant = threading.Thread(target=served.serve_until, args=(done.is_set,), daemon=True)
-        plant.start()
-        try:
+        with plant_served_meanwhile(served):
             host = Link.open(f"serial:{link}", connect_timeout_s=10.0)
             try:
                 while host.board_time_s < 1.0 or host.board_status is None:
@@ -378,9 +378,6 @@ def test_the_measured_pass_and_stack_agree_with_the_boards_own_figures(tmp_path)
                 status = dict(host.board_status)
             finally:
                 host.close()
-        finally:
-            done.set()
-            plant.join(30)
         board_s = served.plant.time_s
     measured = served.measurements["measurements"]
     passes = measured["pass"]
