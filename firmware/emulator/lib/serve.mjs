@@ -138,6 +138,7 @@ export async function serve(board, { ptyFd, readyExtra = {}, readyTimeoutUs = 10
       if (endNs === null) { log('[emulator] the plant closed its pipe: stopping'); break; }
     }
     board.runUntilNs(endNs);
+    if (pty) pump(); // a write the pty finished after the last frame came
     if (!hostGone && board.nowNs - lastHostNs > HOST_GONE_NS) {
       hostGone = true;
       if (slaveFd != null && pty) {
