@@ -78,6 +78,17 @@ def test_the_plant_answers_each_step_at_the_next_millisecond_with_the_encoders_a
     assert 11.0 < battery_v < 12.6
 
 
+def test_the_simulator_refuses_a_board_duty_that_is_not_finite_and_keeps_its_state():
+    from botlab.sim.simulator import Simulator
+
+    sim = Simulator(load_profile("mbot-105"))
+    with pytest.raises(ValueError, match="Sim.drive_board: non-finite"):
+        sim.drive_board(float("nan"), 0.0, 1e-3)
+    assert sim.time_s == 0.0  # refused before it ran
+    left, right, _ = sim.drive_board(0.0, 0.0, 0.01)
+    assert (left, right) == (0.0, 0.0) and sim.time_s == pytest.approx(0.01)
+
+
 def test_a_board_out_of_step_with_the_plant_is_refused():
     """The monitor: a request at another instant than the plant's is a broken
     coupling; within an instruction's lateness it is not."""

@@ -4,7 +4,7 @@ robot, stepped from this process (docs/firmware.md, "The board in the loop").
 
 Each coupling step (the largest whole number of physics steps within 1 ms of
 board time): the board says what its pins drive at the step's start; the plant
-(``SimC.drive_board``, sim_board.h) runs the step with those duties held and
+(``Simulator.drive_board``, sim_board.h) runs the step with those duties held and
 answers with the step's end and what the pins read there (the encoders' raw
 counters, the battery); the board runs to that instant.  Both clocks count the
 same steps, so they never drift.  CDC1 is the pseudo-terminal linked at the
@@ -39,8 +39,6 @@ MAX_SKEW_NS = 1_000.0
 #: board -> plant and plant -> board (firmware/emulator/lib/plant-link.mjs).
 REQUEST = struct.Struct("<dffII")
 REPLY = struct.Struct("<dddd")
-#: --rate's highest finite value (board time per wall time).
-RATE_MAX_FINITE = 100.0
 #: When the rate the machine sustains is first said (wall time after ready).
 RATE_NOTE_AFTER_S = 5.0
 
@@ -98,17 +96,16 @@ class PlantLoop:
                                f"{self.sim.time_s * 1e9:.0f} ns: board and plant no longer share one clock")
         self.max_skew_ns = max(self.max_skew_ns, abs(skew_ns))
         self.watchdog_resets = resets
-        left, right, battery_v = self.sim._c.drive_board(float(duty_left), float(duty_right), self.step_s)
+        left, right, battery_v = self.sim.drive_board(duty_left, duty_right, self.step_s)
         self.steps += 1
         return REPLY.pack(self.sim.time_s * 1e9, left, right, battery_v)
 
     def truth(self) -> dict[str, float]:
         """The plant's pose at its last tick (the simulator's ground truth)."""
-        from botlab import _core
         from botlab.mbot.board import TRUTH_COLUMNS
 
-        row = self.sim._c.last_row()[0]
-        return {name: float(row[_core.SIM_LOG_COLUMNS.index(name)]) for name in TRUTH_COLUMNS}
+        last = self.sim.last
+        return {name: float(getattr(last, name)[0]) for name in TRUTH_COLUMNS}
 
 
 def fram_with(calibration, profile) -> bytes:

@@ -176,6 +176,13 @@ class Simulator:
         self._check_fits(duration_s)
         return SimLog(self._c.advance(float(duration_s)))
 
+    def drive_board(self, duty_left: float, duty_right: float, duration_s: float) -> tuple[float, float, float]:
+        """The board outside (sim_board.h: botlab's image in the emulator):
+        its H-bridge duties held for duration_s, the core no longer driving; what
+        its pins then read: the left and right encoders' raw counters as real
+        numbers, and the battery's volts."""
+        return self._c.drive_board(float(duty_left), float(duty_right), float(duration_s))
+
     def reset_odometry(self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0) -> None:
         """As the firmware's ODOMETRY_RESET message: the core's pose is set."""
         self._c.reset_odometry(float(x_m), float(y_m), float(heading_rad))
