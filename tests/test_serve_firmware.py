@@ -397,3 +397,27 @@ def test_the_measured_pass_and_stack_agree_with_the_boards_own_figures(tmp_path)
     assert passes["worst_cycles"] / 125 <= status["max_pass_us"] + 1
     assert 0 < passes["mean_cycles"] <= passes["worst_cycles"]
     assert 5_000 < measured["stack_high_water_bytes"] < 256 * 1024
+
+
+def test_board_time_never_runs_ahead_of_the_rate_asked_and_a_rate_not_kept_is_said(tmp_path, capsys):
+    """--rate X: the board never ahead of X times the wall clock (a slower
+    machine only runs it slower, so the bound holds anywhere); a rate no
+    machine here emulates (100x: the emulator runs about 1.5x) is said on
+    stderr, with what it sustains, once RATE_NOTE_AFTER_S have passed."""
+    from botlab.mbot import serve_firmware as module
+
+    _need_image()
+    with serve_firmware(tmp_path / "slow", "mbot-105", 1, rate=0.5) as served:
+        served.serve_until(lambda: False, timeout_s=1.5)
+        # the pace counts from node's start (a board behind it, as while node
+        # loads, catches up), which is after this process's spawn time
+        board_s, wall_s = served.plant.time_s, time.monotonic() - served._wall_start
+    # one coupling step and node's 1 ms sleep granularity past the pace, at most
+    assert board_s <= 0.5 * wall_s + 0.002, (board_s, wall_s)
+    with serve_firmware(tmp_path / "fast", "mbot-105", 1, rate=100.0) as served:
+        served.serve_until(lambda: False, timeout_s=module.RATE_NOTE_AFTER_S + 1.0)
+        rate = served.achieved_rate()
+    assert rate < 95.0
+    err = capsys.readouterr().err
+    assert re.search(r"botlab serve: note: --rate 100 is more than this machine emulates: board time runs at "
+                     r"\d+\.\d\dx the wall clock", err), err

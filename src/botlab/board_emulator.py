@@ -165,23 +165,12 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
     link_path = Path(link) if link is not None else None
     if link_path is not None and (link_path.exists() or link_path.is_symlink()):
         raise FileExistsError(f"{link_path} exists: serve_on_pty makes its link only where nothing is")
-    master, slave = os.openpty()
     proc: subprocess.Popen[bytes] | None = None
     made_link = False
     try:
-        # Raw, so frame bytes pass unchanged (no echo, no CR/LF mapping).
-        tty.setraw(slave, termios.TCSANOW)
-        tty.setraw(master, termios.TCSANOW)
-        slave_name = os.ttyname(slave)
         args = _common_args(path, Path(fram) if fram is not None else None, fram_save, battery_code, motor,
                             battery_v)
-        args += ["--pty-fd", str(master), "--pty-slave-fd", str(slave),
-                 "--rate", "max" if math.isinf(rate) else repr(float(rate))]
-        proc = subprocess.Popen(args, pass_fds=(master, slave), stdout=subprocess.PIPE, stderr=stderr)
-        os.close(master)
-        master = -1
-        os.close(slave)
-        slave = -1
+        proc, slave_name = spawn_on_pty(args, rate, stderr=stderr)
         ready = _wait_ready(proc, ready_timeout_s)
         if link_path is not None:
             os.symlink(slave_name, link_path)
@@ -194,9 +183,27 @@ def serve_on_pty(elf: Path | str | None = None, *, fram: Path | str | None = Non
             _stop(proc)
             if proc.stdout is not None:
                 proc.stdout.close()
-        for fd in (master, slave):
-            if fd >= 0:
-                os.close(fd)
+
+
+def spawn_on_pty(args: list[str], rate: float, *, extra_fds: Sequence[int] = (),
+                 stderr: Any = None) -> tuple[subprocess.Popen[bytes], str]:
+    """run.mjs (`args`) serving CDC1 on a new pseudo-terminal at `rate` (math.inf:
+    max), both ends handed to node (serve_on_pty's docstring says why) and
+    closed here; `extra_fds` are passed too.  Returns node, its stdout a pipe
+    (the ready line), and the slave's path."""
+    master, slave = os.openpty()
+    try:
+        # Raw, so frame bytes pass unchanged (no echo, no CR/LF mapping).
+        tty.setraw(slave, termios.TCSANOW)
+        tty.setraw(master, termios.TCSANOW)
+        slave_name = os.ttyname(slave)
+        args = [*args, "--pty-fd", str(master), "--pty-slave-fd", str(slave),
+                "--rate", "max" if math.isinf(rate) else repr(float(rate))]
+        proc = subprocess.Popen(args, pass_fds=(master, slave, *extra_fds), stdout=subprocess.PIPE, stderr=stderr)
+    finally:
+        os.close(master)
+        os.close(slave)
+    return proc, slave_name
 
 
 def _wait_ready(proc: subprocess.Popen[bytes], timeout_s: float) -> dict[str, Any]:

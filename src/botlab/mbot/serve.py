@@ -248,6 +248,22 @@ class LinkClaim:
         os.ftruncate(self.lock_fd, 0)
         os.pwrite(self.lock_fd, f"pid {os.getpid()}\nlink {target}\n".encode(), 0)
 
+    def link_to(self, target: str) -> None:
+        """Makes the link point at target: recorded first (a serve killed from
+        here on leaves a link its record names), then an atomic rename over the
+        path, so a program opening it never sees it half made."""
+        temporary = self.link.with_name(f".{self.link.name}.{os.getpid()}.tmp")
+        try:
+            if temporary.is_symlink():
+                temporary.unlink()
+            os.symlink(target, temporary)
+            self.record(target)
+            os.replace(temporary, self.link)
+        except BaseException:
+            if temporary.is_symlink():
+                temporary.unlink()
+            raise
+
     def release(self) -> None:
         """Removes the link if it is still this serve's, then the lock file."""
         if self.lock_fd < 0:
@@ -350,20 +366,12 @@ def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, 
     except BaseException:
         claim.release()
         raise
-    temporary = link.with_name(f".{link.name}.{os.getpid()}.tmp")
     try:
         configure_raw(slave_fd)
-        slave_name = os.ttyname(slave_fd)
-        if temporary.is_symlink():
-            temporary.unlink()
-        os.symlink(slave_name, temporary)
-        claim.record(slave_name)  # before the link: a serve killed from here on leaves a link its record names
-        os.replace(temporary, link)
+        claim.link_to(os.ttyname(slave_fd))
     except BaseException:
         os.close(master_fd)
         os.close(slave_fd)
-        if temporary.is_symlink():
-            temporary.unlink()
         claim.release()
         raise
     transport = BoardSerialTransport(master_fd, slave_fd, f"serial:{link}")

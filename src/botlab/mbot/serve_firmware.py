@@ -170,29 +170,19 @@ class FirmwareServed:
         fram.write_bytes(fram_with(calibration, self.plant.sim.profile))
         to_node_r, self._to_node = os.pipe()
         self._from_node, from_node_w = os.pipe()
-        master, slave = os.openpty()
+        args = board_emulator._common_args(self.elf, fram, True, None, None)
+        args += ["--plant-fds", f"{to_node_r},{from_node_w}"]
+        if duration_s is not None:
+            args += ["--duration-us", str(int(round(duration_s * 1e6)))]
+        if self.measure:
+            args.append("--measure")
         try:
-            import termios
-            import tty
-
-            tty.setraw(slave, termios.TCSANOW)
-            tty.setraw(master, termios.TCSANOW)
-            slave_name = os.ttyname(slave)
-            args = board_emulator._common_args(self.elf, fram, True, None, None)
-            args += ["--pty-fd", str(master), "--pty-slave-fd", str(slave),
-                      "--plant-fds", f"{to_node_r},{from_node_w}",
-                      "--rate", "max" if math.isinf(self.rate) else repr(self.rate)]
-            if duration_s is not None:
-                args += ["--duration-us", str(int(round(duration_s * 1e6)))]
-            if self.measure:
-                args.append("--measure")
-            self._proc = subprocess.Popen(args, pass_fds=(master, slave, to_node_r, from_node_w),
-                                          stdout=subprocess.PIPE, stderr=stderr)
+            self._proc, self._slave_name = board_emulator.spawn_on_pty(
+                args, self.rate, extra_fds=(to_node_r, from_node_w), stderr=stderr)
         finally:
-            for fd in (master, slave, to_node_r, from_node_w):
-                os.close(fd)
+            os.close(to_node_r)
+            os.close(from_node_w)
         self._wall_start = time.monotonic()
-        self._slave_name = slave_name
 
     # --- the loop ---------------------------------------------------------------
     def serve_until(self, done: Callable[[], bool], timeout_s: float | None = None) -> bool:
@@ -243,16 +233,8 @@ class FirmwareServed:
                 self.ready = message
                 self._wall_ready = time.monotonic()
                 self._board_ready_s = self.plant.time_s
-                self._link()
+                self._claim.link_to(self._slave_name)
         return True
-
-    def _link(self) -> None:
-        temporary = self._claim.link.with_name(f".{self._claim.link.name}.{os.getpid()}.tmp")
-        if temporary.is_symlink():
-            temporary.unlink()
-        os.symlink(self._slave_name, temporary)
-        self._claim.record(self._slave_name)
-        os.replace(temporary, self._claim.link)
 
     def wait_ready(self, timeout_s: float = 120.0) -> dict[str, Any]:
         if not self.serve_until(lambda: self.ready is not None, timeout_s):
