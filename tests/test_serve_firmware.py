@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 from botlab.mbot.serve_firmware import REPLY, REQUEST, CouplingLost, PlantLoop, image_manifest, serve_firmware
+from botlab.mbot.truth import TruthProbe, truth_path
 from botlab.robot.profile import load_profile
 from tests.board_runs import expected_commit
 
@@ -181,6 +182,9 @@ def test_a_frame_advanced_step_through_the_emulated_firmware_meets_the_report(tm
         assert result["settling_time_s"] <= SETTLING_MAX_S, result
         assert result["link"]["frames_lost"] == 0, result["link"]
         assert result["link"]["board"]["drive_mode"] == 4  # the board's frame-advanced loop ran
+        time.sleep(1.0)  # the robot at rest: the pose the serve reports at its end
+        with TruthProbe(truth_path(link)) as probe:
+            at_rest = probe.read()
     finally:
         serve.send_signal(signal.SIGTERM)
         out, err = serve.communicate(timeout=60)
@@ -193,7 +197,12 @@ def test_a_frame_advanced_step_through_the_emulated_firmware_meets_the_report(tm
     # the simulated robot went forward along x, about the step's distance
     assert 0.3 < summary["truth"]["x_m"] < 0.8, summary["truth"]
     assert abs(summary["truth"]["y_m"]) < 0.02
-    assert not link.exists()  # the link goes with the serve
+    # the plant's truth socket read the same plant (the robot at rest since)
+    assert summary["truth_socket"] == str(truth_path(link))
+    for key in ("x_m", "y_m", "heading_rad"):
+        assert at_rest[key] == pytest.approx(summary["truth"][key], abs=1e-6), key
+    assert at_rest["time_s"] <= summary["truth"]["time_s"]  # the same tick, or an earlier one
+    assert not link.exists() and not truth_path(link).exists()  # the link and its truth go with the serve
 
 
 def test_serve_firmware_from_python_reports_the_pace_and_stops_cleanly(tmp_path):

@@ -19,7 +19,7 @@ from botlab.experiments.registry import EXPERIMENTS, UMBMARK_NEEDS
 from botlab.experiments.umbmark.run import UmbmarkRun, has_odometry_factors, run_umbmark
 from botlab.report import RunData, Section, new_meta
 from botlab.robot.profile import RobotProfile, load_profile, shipped_profiles
-from botlab.robot.protocol import RobotFactory
+from botlab.robot.protocol import RobotFactory, TruthProbe
 
 
 @dataclass
@@ -33,6 +33,7 @@ class LabContext:
     umbmark_runs: dict[str, UmbmarkRun] = field(default_factory=dict)
     link: str | None = None  # the link the lab drives its one robot on (None: the simulator)
     assume_polarity: bool = False  # calibrate without the gyro's polarity check (a board without an IMU)
+    truth: TruthProbe | None = None  # on a link to a served simulator: its plant's truth (UMBmark's tape)
 
     def profiles(self) -> dict[str, RobotProfile]:
         """This robot's profile, then every other shipped one (the comparison's
@@ -54,6 +55,9 @@ class LabContext:
             return None
         return f"Not run on {self.link}: {what}. `botlab lab` without --link runs it in the simulator."
 
+    def umbmark_not_run(self) -> str | None:
+        """Why UMBmark is not run (None: it is): on a link without a truth probe."""
+        return None if self.truth is not None else self.simulator_only(UMBMARK_NEEDS)
 
     def umbmark(self, name: str, profile: RobotProfile) -> UmbmarkRun | None:
         """UMBmark on this robot, once (the maze needs its factors before the
@@ -65,9 +69,9 @@ class LabContext:
         cal = self.calibrations.get(name)
         if cal is None:
             raise ValueError(f"UMBmark needs {name}'s wheel-speed calibration, and the calibration stage has none")
-        if has_odometry_factors(cal) or self.simulator_only(UMBMARK_NEEDS):
+        if has_odometry_factors(cal) or self.umbmark_not_run():
             return None
-        run = run_umbmark(self.robot_factory(profile), profile, cal, seed=self.seed)
+        run = run_umbmark(self.robot_factory(profile), profile, cal, seed=self.seed, probe=self.truth)
         self.umbmark_runs[name] = run
         self.calibrations[name] = run.calibration
         return run

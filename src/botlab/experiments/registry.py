@@ -116,7 +116,8 @@ _GYRO_NEEDS = "its scenarios inject IMU faults, slip and a hand turn, which only
 _COMPARISON_NEEDS = "it drives every shipped robot, on mat and on sand, and a link drives one robot on its floor"
 #: Why UMBmark is not run on a link: its end positions are measured, not known.
 UMBMARK_NEEDS = ("UMBmark needs each run's true end position, which only the simulator knows; on a robot, "
-                 "`botlab umbmark --link ... --measured FILE` takes the tape-measured ones")
+                 "`botlab umbmark --link ... --measured FILE` takes the tape-measured ones, and on a served "
+                 "simulator `--truth PATH.truth` reads its plant's")
 _TUNING_NEEDS = ("the lab tunes in the simulator, robustly over every shipped robot; `botlab tune --link` tunes "
                  "the robot on the link by measurement")
 
@@ -159,7 +160,7 @@ def _maze(ctx: LabContext) -> tuple[list, list[str]]:
             notes.append(f"{name}: odometry corrected by the UMBmark section's factors: left radius "
                          f"{o.left_radius_factor:.5f}, right {o.right_radius_factor:.5f}, base "
                          f"{o.wheel_base_factor:.5f}, distance scale {o.distance_scale:.5f}.")
-        if ctx.simulator_only(UMBMARK_NEEDS):
+        if ctx.umbmark_not_run():
             notes.append(f"{name}: odometry as calibrated, not corrected: {UMBMARK_NEEDS}.")
         cal = ctx.calibrations.get(name)
         for world in shipped_worlds():
@@ -190,8 +191,8 @@ def _umbmark(ctx: LabContext) -> tuple[list, dict]:
 
 def _umbmark_section(experiment: Experiment, ctx: LabContext, results: tuple[list, dict]) -> Section:
     runs, truths = results
-    if not runs and ctx.simulator_only(UMBMARK_NEEDS):
-        return experiment.not_run(ctx.simulator_only(UMBMARK_NEEDS) or "")
+    if not runs and ctx.umbmark_not_run():
+        return experiment.not_run(ctx.umbmark_not_run() or "")
     if not runs:
         return experiment.not_built("The calibrations given already carry odometry factors: no UMBmark test was run.")
     return umbmark_section(experiment, runs, truths)

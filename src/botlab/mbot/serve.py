@@ -30,6 +30,7 @@ from typing import Any
 
 from botlab.mbot import lcmtypes
 from botlab.mbot.board import BOARD_RATE_HZ, Board
+from botlab.mbot.truth import offer_truth
 from botlab.mbot.transport import (COMMAND_CHANNELS, LcmTransport, SerialTransport, configure_raw, holders_of,
                                    process_command)
 
@@ -91,6 +92,7 @@ class Served:
         self._host_epoch_us = int(time.time() * 1e6)  # the embedded bridge's clock at sim time 0
         self._last_bridge_sync_s: float | None = None
         self.notes: list[str] = []  # what serving here replaced (a stale link), for the caller to say
+        self.truth_socket: Path | None = None  # the plant's truth beside a served port (botlab.mbot.truth)
         self.closed = False
 
     # --- one step of the loop --------------------------------------------------
@@ -175,6 +177,7 @@ class Served:
             "messages_sent": dict(self.board.published), "commands_received": dict(self.board.received),
             "commands_refused": dict(self.board.refused), "messages_ignored": dict(self.board.ignored),
             "dropped": dropped, "frames_ok": counters.get("frames_ok"),
+            "truth_socket": None if self.truth_socket is None else str(self.truth_socket),
         }
 
     def close(self) -> None:
@@ -376,8 +379,18 @@ def serve_serial(path: str | os.PathLike[str], robot="mbot-105", seed: int = 1, 
         raise
     transport = BoardSerialTransport(master_fd, slave_fd, f"serial:{link}")
     board.on_link_down = transport.on_link_down
-    served = Served(board, transport, str(link), timesync="bus", cleanup=claim.release)
-    served.notes = [claim.note] if claim.note else []
+    truth, truth_note = offer_truth(link, lambda: board.truth)  # the board's last pass: written whole
+
+    def cleanup() -> None:
+        try:
+            if truth is not None:
+                truth.close()
+        finally:
+            claim.release()
+
+    served = Served(board, transport, str(link), timesync="bus", cleanup=cleanup)
+    served.truth_socket = truth.path if truth is not None else None
+    served.notes = ([claim.note] if claim.note else []) + [truth_note]
     return served
 
 

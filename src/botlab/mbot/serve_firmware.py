@@ -30,6 +30,7 @@ from typing import Any, Callable
 
 from botlab import board_emulator
 from botlab.mbot.serve import claim_link
+from botlab.mbot.truth import TruthServer, offer_truth
 
 #: The coupling step's bound (board time), the issue's.
 COUPLING_MAX_S = 1e-3
@@ -155,6 +156,8 @@ class FirmwareServed:
         if self._claim.note:
             self.notes.append(self._claim.note)
         self._proc: subprocess.Popen[bytes] | None = None
+        self._truth: TruthServer | None = None
+        self.truth_socket: Path | None = None
         try:
             self._start(calibration, duration_s, stderr)
         except BaseException:
@@ -234,6 +237,9 @@ class FirmwareServed:
                 self._wall_ready = time.monotonic()
                 self._board_ready_s = self.plant.time_s
                 self._claim.link_to(self._slave_name)
+                self._truth, note = offer_truth(self._claim.link, self.plant.truth)
+                self.truth_socket = self._truth.path if self._truth is not None else None
+                self.notes.append(note)
         return True
 
     def wait_ready(self, timeout_s: float = 120.0) -> dict[str, Any]:
@@ -292,6 +298,7 @@ class FirmwareServed:
             "coupling_step_s": self.plant.step_s, "coupling_steps": self.plant.steps,
             "coupling_max_skew_ns": self.plant.max_skew_ns, "watchdog_resets": self.plant.watchdog_resets,
             "truth": self.plant.truth(),
+            "truth_socket": None if self.truth_socket is None else str(self.truth_socket),
             **({"measurements": self.measurements} if self.measurements is not None else {}),
         }
 
@@ -312,8 +319,12 @@ class FirmwareServed:
                 if self._proc.stdout is not None:
                     self._proc.stdout.close()
         finally:
-            self._claim.release()
-            self._tmp.cleanup()
+            try:
+                if self._truth is not None:
+                    self._truth.close()
+            finally:
+                self._claim.release()
+                self._tmp.cleanup()
 
     def _read_until_exit(self, timeout_s: float) -> None:
         assert self._proc is not None and self._proc.stdout is not None

@@ -182,6 +182,14 @@ class Robot(Protocol):
     def reset_odometry(self) -> None: ...
 
 
+class TruthProbe(Protocol):
+    """Where a robot without truth of its own is measured from outside: the
+    tape measure's place, read by a program (a served simulator's plant,
+    botlab.mbot.truth.TruthProbe).  Read while the robot stands still."""
+
+    def pose(self) -> tuple[float, float, float]: ...  # (x_m, y_m, heading_rad), the world's frame
+
+
 def require_faults(robot: Robot, needed_by: str) -> FaultInjection:
     """The robot's fault injection, or a RobotCapabilityError naming who needed it."""
     faults = robot.faults

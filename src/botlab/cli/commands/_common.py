@@ -25,6 +25,32 @@ def add_calibration_argument(parser: argparse.ArgumentParser) -> None:
     add_force_argument(parser)
 
 
+def add_truth_argument(parser: argparse.ArgumentParser) -> None:
+    """--truth SOCKET: a served simulator's plant in place of the tape measure (botlab.mbot.truth)."""
+    parser.add_argument("--truth", metavar="SOCKET",
+                        help="on a link to `botlab serve --serial-link PATH` (with or without --firmware): read "
+                             "the true end positions from the served plant at SOCKET (PATH.truth, which the serve "
+                             "names) in place of the tape measure (docs/mbot.md, \"The served plant's truth\")")
+
+
+def truth_probe(args: argparse.Namespace):
+    """The --truth socket's probe, answering (None without --truth); refused
+    before the robot moves when no served plant answers there."""
+    if not getattr(args, "truth", None):
+        return None
+    if (getattr(args, "link", "sim") or "sim") == "sim":
+        raise ValueError("--truth reads a served simulator's plant beside its link: give --link serial:PATH "
+                         "(the simulator, --link sim, has its own truth)")
+    from botlab.mbot.truth import TruthProbe, TruthUnavailable
+
+    probe = TruthProbe(args.truth)
+    try:
+        probe.read()
+    except TruthUnavailable as error:
+        raise ValueError(str(error)) from None
+    return probe
+
+
 def add_force_argument(parser: argparse.ArgumentParser) -> None:
     """--force: the one way past check_calibration_robot, for every command with --calibration."""
     parser.add_argument("--force", action="store_true",

@@ -2,6 +2,7 @@
 
     botlab lab --robot mbot-105 --out report
     botlab lab --robot mbot-105 --link serial:/tmp/mbot --out report    # a board, or `botlab serve [--firmware]`
+    botlab lab --robot mbot-105 --link serial:/tmp/mbot --truth /tmp/mbot.truth --out report   # served: UMBmark too
 
 Writes OUT/index.html (one self-contained page), OUT/metrics.json and the run
 data to re-render it (`botlab report --from OUT`).  The directory is written
@@ -14,8 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from botlab.cli.commands._common import add_calibration_argument, add_link_arguments, check_output_directory, \
-    factory_for, progress, robot_and_calibration, view_session
+from botlab.cli.commands._common import add_calibration_argument, add_link_arguments, add_truth_argument, \
+    check_output_directory, factory_for, progress, robot_and_calibration, truth_probe, view_session
 
 NAME = "lab"
 HELP = "run every experiment and write the report (index.html, metrics.json)"
@@ -30,6 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="calibrate with the profile's polarities, not the gyro's check: for a board without "
                              "an IMU, such as botlab's image (docs/firmware.md)")
     add_link_arguments(parser)
+    add_truth_argument(parser)
 
 
 def print_summary(run_data) -> None:
@@ -48,11 +50,17 @@ def print_summary(run_data) -> None:
                   f"{s['overshoot_pct']:.2f} %, steady-state error {s['steady_state_error']:+.4f} m/s")
         elif section.key == ODOMETRY.key:
             for key, t in m.items():
-                print(f"  odometry {key}: error {t['error_pct']:+.3f} %")
+                print(f"  odometry {key}: error {_figure(t.get('error_pct'), '+.3f', '%')}")
         elif section.key == SQUARE.key:
-            print(f"  1 m square: {m['time_s']:.1f} s, true end position error {m['true_end_position_error_m']:.3f} m")
+            print(f"  1 m square: {m['time_s']:.1f} s, true end position error "
+                  f"{_figure(m.get('true_end_position_error_m'), '.3f', 'm')}")
         else:
             print(f"  {section.title}: done")
+
+
+def _figure(value, spec: str, unit: str) -> str:
+    """A figure, or why there is none: a robot on a link has no truth to measure against."""
+    return "not measured (no truth on the link)" if value is None else f"{value:{spec}} {unit}"
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -65,11 +73,12 @@ def run(args: argparse.Namespace) -> dict:
     check_replaceable(Path(args.out))  # before a 35 s run, not after it
     profile, calibration = robot_and_calibration(args)
     view = view_session(args)  # --mcap, --live: every robot of every section, one timeline
+    probe = truth_probe(args)  # a served plant's truth for UMBmark: answering, or refused now
     if args.link != "sim":
         # one link for the whole lab, opened once: its sections drive its one robot
         factory = factory_for(profile, args)
         ctx = LabContext(profile=profile, factory=lambda p: factory, seed=args.seed, calibration=calibration,
-                         link=args.link, assume_polarity=args.assume_polarity)
+                         link=args.link, assume_polarity=args.assume_polarity, truth=probe)
     else:
         ctx = LabContext(profile=profile, factory=lambda p: factory_for(p, args), seed=args.seed,
                          calibration=calibration, assume_polarity=args.assume_polarity)

@@ -4,10 +4,12 @@ A straight run for the distance scale, the bidirectional square test, its analys
 (E_max,syst, E_d, E_b), the corrections written into the calibration file as the
 odometry's factors (implausible ones refused, nothing written), and the test driven
 again with them.  --measured FILE and --measured-distance put your tape-measure
-readings in place of the truth.
+readings in place of the truth; on a served simulator (`botlab serve`, with or
+without --firmware) --truth reads its plant's instead.
 
     botlab umbmark --robot mbot-26 --out calib.toml              # simulator: truth from the plant
     botlab umbmark --robot mbot-26 --calibration calib.toml      # extends calib.toml in place
+    botlab umbmark --link serial:/tmp/mbot --truth /tmp/mbot.truth --out calib.toml   # a served board
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import math
 import sys
 
 from botlab.cli.commands._common import (add_calibration_argument, add_link_arguments, add_terrain_argument,
-                                         check_output_file, factory_for, progress, robot_and_calibration)
+                                         add_truth_argument, check_output_file, factory_for, progress,
+                                         robot_and_calibration, truth_probe)
 from botlab.experiments.umbmark.options import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S
 
 NAME = "umbmark"
@@ -40,6 +43,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="measured end positions (CSV direction,run,x_m,y_m; docs/umbmark.md) instead of truth")
     parser.add_argument("--measured-distance", type=float, metavar="M",
                         help="measured length of the straight run in m (start to end, straight) instead of truth")
+    add_truth_argument(parser)
     parser.add_argument("--straight", type=float, metavar="M",
                         help="length of the distance-scale run in m (default: the side)")
     add_calibration_argument(parser)
@@ -64,13 +68,17 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
     if not (math.isfinite(args.side) and args.side > 0.0):
         raise ValueError(f"--side must be a positive number of metres, got {args.side}")
+    if args.truth and (args.measured or args.measured_distance is not None):
+        raise ValueError("--truth reads the end positions from the served plant: give it or --measured and "
+                         "--measured-distance (the tape's), not both")
     # Read the measurements first: a malformed file is refused before the robot moves.
     measured = read_measured_positions(args.measured, runs=args.runs) if args.measured else None
     profile, calibration = robot_and_calibration(args)
     # before the calibration sweep: a leg too long to hold is refused at once
     check_leg_fits(profile.control_rate_hz, max(args.side, args.straight or 0.0), SPEED_M_S, "--side")
+    probe = truth_probe(args)  # answering, or refused before the robot moves
     ask_distance, ask_end = None, None
-    if getattr(args, "link", "sim") != "sim" and measured is None:
+    if getattr(args, "link", "sim") != "sim" and measured is None and probe is None:
         ask_distance, ask_end = tape_prompts(args)
         input("Place the robot at the start, facing +x, with room for the square, and press Enter: ")
     factory = factory_for(profile, args)
@@ -82,7 +90,7 @@ def run(args: argparse.Namespace) -> dict:
                              terrain=args.terrain, straight_m=args.straight, measured=measured,
                              measured_distance_m=args.measured_distance,
                              measured_source=f"measured: {args.measured}" if args.measured else "",
-                             progress=update, ask_distance=ask_distance, ask_end=ask_end)
+                             progress=update, ask_distance=ask_distance, ask_end=ask_end, probe=probe)
     path = write_calibration(out, result.calibration)
     report = result.as_dict()
     report["calibration"] = str(path)
@@ -106,7 +114,8 @@ def tape_prompts(args: argparse.Namespace):
     on the terminal after each run (or read from --measured FILE)."""
     if not sys.stdin.isatty():
         raise ValueError("on a real robot UMBmark needs the tape-measured end positions: give --measured FILE "
-                         "(and --measured-distance M), or run it in a terminal to be asked after each run")
+                         "(and --measured-distance M), or run it in a terminal to be asked after each run; a "
+                         "served simulator's plant answers --truth PATH.truth")
 
     def number_pair(prompt: str) -> tuple[float, float]:
         while True:

@@ -24,7 +24,7 @@ from botlab.experiments.umbmark import analysis
 from botlab.experiments.umbmark.options import DEFAULT_RUNS, DEFAULT_SIDE_M, SPEED_M_S, TURN_RATE_RAD_S
 from botlab.robot.config import firmware_config
 from botlab.robot.profile import RobotProfile
-from botlab.robot.protocol import RobotFactory, Telemetry
+from botlab.robot.protocol import RobotFactory, Telemetry, TruthProbe
 
 
 TURN_DIRECTIONS = analysis.TURN_DIRECTIONS  # ("cw", "ccw")
@@ -40,7 +40,7 @@ class StraightRun:
     true_m: float                 # ground truth, or the measured distance
     source: str                   # "truth" or "measured"
     scale: float                  # true / odometry: multiplies the calibration's distance scale
-    robot_has_truth: bool         # the robot knows its true pose (a simulator)
+    robot_has_truth: bool         # the true pose is known: a simulator, or a probe of a served one's plant
     telemetry: Telemetry | None = field(default=None, repr=False)
 
 
@@ -137,8 +137,13 @@ def true_corrections(profile: RobotProfile, factors: OdometryCalibration) -> dic
 
 def _start_frame(x: np.ndarray, y: np.ndarray, heading0: float) -> np.ndarray:
     """The last point of (x, y) in the frame of the first point and heading0."""
-    dx, dy = float(x[-1] - x[0]), float(y[-1] - y[0])
-    c, s = math.cos(heading0), math.sin(heading0)
+    return _in_frame((float(x[0]), float(y[0]), heading0), (float(x[-1]), float(y[-1])))
+
+
+def _in_frame(start: tuple[float, float, float], end: tuple[float, ...]) -> np.ndarray:
+    """The point `end` (x, y, ...) in the frame of the pose `start`: x forward, y left."""
+    dx, dy = end[0] - start[0], end[1] - start[1]
+    c, s = math.cos(start[2]), math.sin(start[2])
     return np.array([c * dx + s * dy, -s * dx + c * dy])
 
 
@@ -146,6 +151,12 @@ def _robot(factory: RobotFactory, profile: RobotProfile, calibration: Calibratio
     # UMBmark calibrates the wheels' odometry: the gyro stays out of the heading.
     config = firmware_config(profile, calibration, gains="frame-advanced", heading_source="odometry")
     return factory(config, seed=seed, terrain=terrain)
+
+
+def _probe_before(probe: TruthProbe | None, robot, needed: bool) -> tuple[float, float, float] | None:
+    """The probe's pose before a run, where it is the run's truth: needed (no
+    tape readings given) and the robot has none of its own."""
+    return probe.pose() if probe is not None and needed and not robot.has_truth else None
 
 
 # On a robot without ground truth the tape measure gives it, after each run:
@@ -157,32 +168,42 @@ AskEnd = Callable[[str, int], tuple[float, float]]
 
 def straight_run(factory: RobotFactory, profile: RobotProfile, calibration: Calibration, *, distance_m: float,
                  seed: int, terrain: str = "mat", measured_m: float | None = None,
-                 speed_m_s: float = SPEED_M_S, ask_distance: AskDistance | None = None) -> StraightRun:
+                 speed_m_s: float = SPEED_M_S, ask_distance: AskDistance | None = None,
+                 probe: TruthProbe | None = None) -> StraightRun:
     """Drives distance_m straight on odometry; scale = true / odometry distance.
     The true distance is the tape's (measured_m, start to end, straight; or
-    asked for once the run is over) or the truth."""
+    asked for once the run is over), the truth, or the probe's (read before
+    and after the run, the robot standing still)."""
     robot = _robot(factory, profile, calibration, seed, terrain)
+    start = _probe_before(probe, robot, measured_m is None)
     log = drive_distance(robot, distance_m, speed_m_s=speed_m_s)
     odometry_m = math.hypot(log.last("odo_x_m") - log.odo_x_m[0], log.last("odo_y_m") - log.odo_y_m[0])
+    has_truth = bool(robot.has_truth) or probe is not None
     if measured_m is not None:
         true_m, source = float(measured_m), "measured"
     elif robot.has_truth:
         true_m, source = math.hypot(log.last("x_m") - log.x_m[0], log.last("y_m") - log.y_m[0]), "truth"
+    elif start is not None:
+        assert probe is not None
+        true_m, source = float(np.hypot(*_in_frame(start, probe.pose()))), "truth"
     elif ask_distance is not None:
         true_m, source = float(ask_distance()), "measured"
     else:
         raise ValueError("the robot has no ground truth: give the straight run's measured distance")
     scale = analysis.distance_scale([true_m], [odometry_m])
-    return StraightRun(distance_m, odometry_m, true_m, source, scale, bool(robot.has_truth), log)
+    return StraightRun(distance_m, odometry_m, true_m, source, scale, has_truth, log)
 
 
 def square_test(factory: RobotFactory, profile: RobotProfile, calibration: Calibration, *, side_m: float,
                 runs: int, first_seed: int, terrain: str = "mat",
                 measured: analysis.MeasuredPositions | None = None, speed_m_s: float = SPEED_M_S,
                 turn_rate_rad_s: float = TURN_RATE_RAD_S, progress: Progress | None = None,
-                progress_offset: int = 0, progress_total: int = 0, ask_end: AskEnd | None = None) -> SquareTest:
+                progress_offset: int = 0, progress_total: int = 0, ask_end: AskEnd | None = None,
+                probe: TruthProbe | None = None) -> SquareTest:
     """runs CW then runs CCW, each a fresh robot; true ends from `measured`,
-    the truth, or (a robot without truth) asked for after each run."""
+    the truth, the probe (read before and after each run: each end in its
+    run's start frame, so the robot need not be put back), or (a robot
+    without truth) asked for after each run."""
     true_end: dict[str, list] = {d: [] for d in TURN_DIRECTIONS}
     odometry_end: dict[str, list] = {d: [] for d in TURN_DIRECTIONS}
     seeds: dict[str, list[int]] = {d: [] for d in TURN_DIRECTIONS}
@@ -192,11 +213,15 @@ def square_test(factory: RobotFactory, profile: RobotProfile, calibration: Calib
             progress(f"{direction.upper()} run {run + 1} of {runs}", progress_offset + k, progress_total)
         seed = first_seed + k
         robot = _robot(factory, profile, calibration, seed, terrain)
+        start = _probe_before(probe, robot, measured is None)
         log = drive_square(robot, side_m, speed_m_s, turn_rate_rad_s, clockwise=direction == "cw")
         odometry_end[direction].append(_start_frame(log.odo_x_m, log.odo_y_m, log.odo_heading_unwrapped_rad[0]))
         if measured is None:
             if robot.has_truth:
                 true_end[direction].append(_start_frame(log.x_m, log.y_m, log.heading_unwrapped_rad[0]))
+            elif start is not None:
+                assert probe is not None
+                true_end[direction].append(_in_frame(start, probe.pose()))
             elif ask_end is not None:
                 true_end[direction].append(np.array(ask_end(direction, run), dtype=float))
                 asked = True
@@ -225,15 +250,17 @@ def run_umbmark(factory: RobotFactory, profile: RobotProfile, calibration: Calib
                 measured_distance_m: float | None = None, measured_source: str = "",
                 speed_m_s: float = SPEED_M_S, turn_rate_rad_s: float = TURN_RATE_RAD_S,
                 progress: Progress | None = None, ask_distance: AskDistance | None = None,
-                ask_end: AskEnd | None = None) -> UmbmarkRun:
+                ask_end: AskEnd | None = None, probe: TruthProbe | None = None) -> UmbmarkRun:
     """The whole procedure of the module docstring on the robot from ``factory``.
 
     ``calibration`` is the one to extend (its motor lines drive the robot, its
     odometry factors are the starting point).  ``measured`` (from
     ``analysis.read_measured_positions``) replaces the ground truth of the
     first test's end positions, ``measured_distance_m`` that of the straight
-    run.  Raises ValueError, before anything could be written, when a
-    correction is implausible (E_d or E_b outside 0.9-1.1, a scale or a
+    run.  ``probe`` stands in for the truth on a robot without its own (a
+    served simulator's plant, botlab.mbot.truth): the test is then driven
+    again with the corrections, as in the simulator.  Raises ValueError,
+    before anything could be written, when a correction is implausible (E_d or E_b outside 0.9-1.1, a scale or a
     resulting factor outside 0.9-1.1) or the errors do not fit the model.
     """
     if not (isinstance(runs, int) and runs >= 1):
@@ -252,14 +279,16 @@ def run_umbmark(factory: RobotFactory, profile: RobotProfile, calibration: Calib
     if progress:
         progress("straight run (distance scale)", 0, total)
     straight = straight_run(factory, profile, calibration, distance_m=straight_m, seed=seed, terrain=terrain,
-                            measured_m=measured_distance_m, speed_m_s=speed_m_s, ask_distance=ask_distance)
+                            measured_m=measured_distance_m, speed_m_s=speed_m_s, ask_distance=ask_distance,
+                            probe=probe)
     scaled = OdometryCalibration(previous.left_radius_factor, previous.right_radius_factor,
                              previous.wheel_base_factor, previous.distance_scale * straight.scale)
     check_factors(scaled, "the corrected calibration")
     test_calibration = calibration.with_odometry(scaled)
     before = square_test(factory, profile, test_calibration, side_m=side_m, runs=runs, first_seed=seed + 1,
                          terrain=terrain, measured=measured, speed_m_s=speed_m_s, turn_rate_rad_s=turn_rate_rad_s,
-                         progress=progress, progress_offset=1, progress_total=total, ask_end=ask_end)
+                         progress=progress, progress_offset=1, progress_total=total, ask_end=ask_end,
+                         probe=probe)
     errors = before.errors_m
     believed_base_m = profile.geometry.wheel_base_m * scaled.wheel_base_factor
     result = analysis.analyse(errors["cw"], errors["ccw"], side_m, believed_base_m)  # refuses implausible ones
@@ -285,7 +314,7 @@ def run_umbmark(factory: RobotFactory, profile: RobotProfile, calibration: Calib
     if straight.robot_has_truth:
         after = square_test(factory, profile, corrected, side_m=side_m, runs=runs, first_seed=seed + 1 + 2 * runs,
                             terrain=terrain, speed_m_s=speed_m_s, turn_rate_rad_s=turn_rate_rad_s,
-                            progress=progress, progress_offset=1 + 2 * runs, progress_total=total)
+                            progress=progress, progress_offset=1 + 2 * runs, progress_total=total, probe=probe)
         corrected = corrected.with_odometry(after_factors, umbmark_emax_syst_after_m=after.e_max_syst_m)
     if progress:
         progress("done", total, total)
