@@ -54,11 +54,11 @@ def test_no_serve_there_or_one_that_stopped_is_a_clear_error(tmp_path):
     with pytest.raises(TruthUnavailable, match=r"no served plant answers there.*botlab serve"):
         TruthProbe(tmp_path / "none.truth").read()
     server = TruthServer(tmp_path / "m.truth", _pose)
-    with TruthProbe(server.path) as probe:
+    with TruthProbe(server.path, timeout_s=2.0) as probe:
         probe.read()
-        server.close()
+        server.close()  # it hangs up on its probes: they hear the end, not a silence as long as their timeout
         assert not server.path.exists()  # the socket goes with the serve
-        with pytest.raises(TruthUnavailable, match="closed the socket|did not answer"):
+        with pytest.raises(TruthUnavailable, match="closed the socket"):
             probe.read()
 
 
@@ -120,8 +120,9 @@ def test_umbmark_over_a_link_measured_by_the_probe_finds_the_plants_corrections(
     the known answer (true_corrections, from the plant's own radii and base)
     within docs/umbmark.md's 0.1 % and 0.5 %, and against the simulator's own
     UMBmark of the same seed (a second method: fresh robots that know their
-    truth), measured 1e-7 apart in E_d and 2e-6 in E_b with seed 1 (bound
-    1e-4: the link's latency moves the ends, the probe must not)."""
+    truth).  Measured apart: E_d 2e-7 and 2.1e-6, E_b 1.9e-6 and 4.5e-5, the
+    straight run 0.11 and 0.45 mm (seeds 1, 2); bounds 1e-4 and 1 mm, about
+    twice the worst (the link's latency moves the ends; lockstep: exact runs)."""
     from botlab.experiments.umbmark.run import run_umbmark, true_corrections
     from botlab.mbot.link import link_robot_factory
     from botlab.robot.profile import load_profile

@@ -181,10 +181,12 @@ class TruthProbe:
             self._file.write(b"pose\n")
             self._file.flush()
             line = self._file.readline()
-        except OSError as error:  # socket.timeout too
+        except TimeoutError:
             self.close()
-            raise TruthUnavailable(f"--truth {self.path}: the served plant did not answer: "
-                                   f"{error.strerror or error or 'timed out'}") from None
+            raise TruthUnavailable(f"--truth {self.path}: the served plant did not answer within "
+                                   f"{self.timeout_s:g} s") from None
+        except OSError:  # a broken pipe, a reset: the serve went
+            line = b""
         if not line:
             self.close()
             raise TruthUnavailable(f"--truth {self.path}: the serve closed the socket (it stopped)")
