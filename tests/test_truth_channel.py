@@ -9,6 +9,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 
 import pytest
 from lockstep import lockstep_link
@@ -37,6 +38,21 @@ def test_a_request_it_does_not_know_is_answered_with_an_error_not_a_hang_up(tmp_
             stream.flush()
             assert "unknown request" in json.loads(stream.readline())["error"]
             assert set(json.loads(stream.readline())) == set(POSE_KEYS)
+
+
+def test_a_probe_that_hangs_up_unanswered_leaves_no_traceback_and_the_next_is_answered(tmp_path, capsys):
+    with TruthServer(tmp_path / "m.truth", lambda: _pose(2.0)) as server:
+        with socket.socket(socket.AF_UNIX) as rude:
+            rude.connect(str(server.path))
+            rude.sendall(b"pose\n" * 20000)  # more answers than a socket buffers, and none read
+        deadline = time.monotonic() + 10.0
+        while server._server.connections and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not server._server.connections  # its handler ended
+        with TruthProbe(server.path) as probe:
+            assert probe.pose()[0] == 2.0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "Exception occurred" not in err, err
 
 
 def test_a_plant_that_cannot_be_read_is_said_to_the_probe(tmp_path):

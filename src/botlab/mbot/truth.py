@@ -59,6 +59,12 @@ class _Handler(socketserver.StreamRequestHandler):
         super().finish()
 
     def handle(self) -> None:
+        try:
+            self._answer_each_line()
+        except OSError:  # the probe went without reading its answers: nothing to tell the serve's user
+            pass
+
+    def _answer_each_line(self) -> None:
         for raw in self.rfile:
             request = raw.decode("utf-8", "replace").strip()
             if request == "pose":

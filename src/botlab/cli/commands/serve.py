@@ -8,8 +8,10 @@ runs at the wall clock's pace (--rate X: X times faster) for --duration S of sim
 time, or until Ctrl-C or SIGTERM; `serving ROBOT on PATH` on stderr says the robot
 is ready.  The board carries a calibration, as a real one does in its FRAM: by
 default one it makes for itself at start, or --calibration FILE, or none with
---uncalibrated.  docs/mbot.md, "The simulator served as an MBot", "The served
-board's calibration" and "One program per port"."""
+--uncalibrated.  On --serial-link PATH the plant's true pose is also answered
+on the socket PATH.truth (umbmark and lab read it with --truth).  docs/mbot.md,
+"The simulator served as an MBot", "The served board's calibration", "One
+program per port" and "The served plant's truth"."""
 
 from __future__ import annotations
 
