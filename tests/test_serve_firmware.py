@@ -25,6 +25,7 @@ import pytest
 
 from botlab.mbot.serve_firmware import REPLY, REQUEST, CouplingLost, PlantLoop, image_manifest, serve_firmware
 from botlab.mbot.truth import TruthProbe, truth_path
+from botlab.metrics import SETTLING_BAND
 from botlab.robot.profile import load_profile
 from tests.board_runs import expected_commit
 
@@ -366,9 +367,16 @@ def test_vel_cmd_drives_the_simulated_robot_at_the_commanded_speed(stock_loop_ru
     (settled: the frame loop's rise is 0.15 s; the commands go on for 1.5 s of
     wall time, at least as much board time), against the 0.2 m/s sent.  Board
     time is counted in passes, one MBOT_VEL each (utime jumps at each TIMESYNC
-    by what the board's clock lags the host's).  The mean over N passes is the
-    counts over the window's time: within one count per wheel at each end,
-    2 · 0.0372 / N m/s, of the robot's mean speed as the firmware measures it."""
+    by what the board's clock lags the host's).
+
+    The bound is the report's settling band, 2 % of the set-point (settled,
+    the speed stays inside it, so its mean does), plus how well N passes'
+    counts measure the mean: one count per wheel at each end, 2 · 0.0372 / N
+    m/s.  Not tighter: the window is not steady state.  The wheel integrals
+    (band 0.05 m/s) wind up during the rise by an amount that depends on the
+    pass at which the command lands, and decay with a 7 s time constant
+    (core/include/botlab/drive.h), so over 0.7-1.2 s the mean reads 0.1999 or
+    0.2028-0.2038 m/s from start to start (docs/firmware.md)."""
     from tests.test_board_host_emulated import COUNT_PER_PASS_M_S, PASS_HZ
 
     vx = [struct.unpack_from("<qfff", p)[1] for t, p in stock_loop_run["frames"] if t == 234]
@@ -376,7 +384,7 @@ def test_vel_cmd_drives_the_simulated_robot_at_the_commanded_speed(stock_loop_ru
     window = vx[start + round(0.7 * PASS_HZ):start + round(1.2 * PASS_HZ)]
     assert len(window) == round(0.5 * PASS_HZ)
     mean = sum(window) / len(window)
-    assert abs(mean - 0.2) <= 2 * COUNT_PER_PASS_M_S / len(window), mean
+    assert abs(mean - 0.2) <= SETTLING_BAND * 0.2 + 2 * COUNT_PER_PASS_M_S / len(window), mean
 
 
 def test_the_measured_pass_and_stack_agree_with_the_boards_own_figures(tmp_path):

@@ -18,6 +18,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+#: the settling band, a fraction of |r| ("settling (2 %)" in the report's figures)
+SETTLING_BAND = 0.02
 from numpy.typing import ArrayLike
 
 
@@ -68,7 +71,7 @@ def rise_time(t: np.ndarray, y_norm: np.ndarray, low: float = 0.1, high: float =
     return _first_crossing(t, y_norm, high) - _first_crossing(t, y_norm, low)
 
 
-def settling_time(t: np.ndarray, y_norm: np.ndarray, band: float = 0.02) -> float:
+def settling_time(t: np.ndarray, y_norm: np.ndarray, band: float = SETTLING_BAND) -> float:
     """Time from t[0] after which |y_norm - 1| <= band for good; nan if never settled."""
     outside = np.abs(y_norm - 1.0) > band
     k = outside.size - 1 - int(outside[::-1].argmax())  # the last sample outside the band
@@ -83,7 +86,7 @@ def settling_time(t: np.ndarray, y_norm: np.ndarray, band: float = 0.02) -> floa
 
 
 def step_metrics(t: ArrayLike, y: ArrayLike, setpoint: float, tail_fraction: float = 0.2,
-                 band: float = 0.02) -> StepMetrics:
+                 band: float = SETTLING_BAND) -> StepMetrics:
     """Metrics of the response y(t) to a step of size `setpoint` at t[0]."""
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
