@@ -12,6 +12,7 @@ pass, the 1 s TIMESYNC watchdog, the profile's command timeout, the PWM wrap.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -211,6 +212,62 @@ def test_a_hung_loop_resets_the_board_through_the_hardware_watchdog_into_a_stopp
     assert status and status[-1].fields["watchdog_reset"] is True
     before = of(msgs, "BOTLAB_STATUS", 0, 0.6e6)
     assert before and before[-1].fields["watchdog_reset"] is False
+
+
+# --- an image whose own config the core refuses --------------------------------------
+
+def image_with_config_value(elf: Path, out: Path, field: str, value: float) -> Path:
+    """A copy of `elf` whose botlab_fw_config holds `value` (a float) in `field`,
+    as a corrupted flash would: the byte at the symbol's address is found
+    through the program header that loads it."""
+    import struct
+    import subprocess
+
+    from botlab import _core
+    from tests.test_firmware_build import _layout
+
+    nm = subprocess.run(["arm-none-eabi-nm", "--defined-only", str(elf)], check=True, capture_output=True,
+                        text=True).stdout
+    address = next(int(line.split()[0], 16) for line in nm.splitlines() if line.endswith(" botlab_fw_config"))
+    offset_in_config = next(offset for path, offset, fmt in _layout(_core.FirmwareConfigC)[0]
+                            if path == field and fmt == "<f")
+    data = bytearray(elf.read_bytes())
+    phoff, = struct.unpack_from("<I", data, 28)
+    phentsize, phnum = struct.unpack_from("<HH", data, 42)
+    for k in range(phnum):
+        p_type, p_offset, p_vaddr, _paddr, p_filesz = struct.unpack_from("<IIIII", data, phoff + k * phentsize)
+        if p_type == 1 and p_vaddr <= address < p_vaddr + p_filesz:
+            struct.pack_into("<f", data, p_offset + address - p_vaddr + offset_in_config, value)
+            out.write_bytes(bytes(data))
+            return out
+    raise AssertionError(f"no loaded segment holds botlab_fw_config at {address:#x}")
+
+
+@pytest.fixture(scope="module")
+def refused_run(tmp_path_factory) -> dict:
+    """The image with a NaN pass period in its config; a host syncs at 0.2 s and
+    commands half duty at 0.3 s, as it would on any board; 2.5 s of board time."""
+    elf = image_with_config_value(ELF, tmp_path_factory.mktemp("refused") / "nan-dt.elf", "dt_s", math.nan)
+    actions = [timesync(0.2, 1_000_000), pwm(0.3, 0.5, 0.5), timesync(1.0, 1_800_000), pwm(1.1, 0.5, 0.5)]
+    return run_script(actions, int(2.5e6), elf=elf, battery_code=3300, sample_every_us=10_000)
+
+
+def test_an_image_whose_config_is_refused_stays_up_stopped_and_says_why(refused_run):
+    """No pass runs: nothing published, the motors at 0 throughout whatever the
+    host sends, no reset (one would only refuse the same config again), and the
+    console's line names the status once a second (at 1 s and 2 s, as the
+    running image's line)."""
+    from botlab import _core
+
+    assert refused_run["resets"] == []
+    msgs, _ = messages(refused_run)
+    assert msgs == []
+    assert refused_run["samples"], "no pin samples"
+    for sample in refused_run["samples"]:
+        assert all(w["pwm_duty"] == 0.0 for w in sample["wheels"]), sample
+    why = (f"botlab-mbot 0.1.0 cannot start: its config is refused ({_core.status_name(_core.Status.NONFINITE)}): "
+           "the motors stay off and nothing is published")
+    assert refused_run["console"] == f"{why}\r\n" * 2, refused_run["console"]
 
 
 # --- the FRAM ----------------------------------------------------------------------

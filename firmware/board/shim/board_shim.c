@@ -26,8 +26,13 @@ void botlab_shim_note_pass(uint32_t pass_us, bool overran);
 uint32_t botlab_shim_period_ns(void);
 size_t botlab_shim_tx_bytes(void);
 size_t botlab_shim_console_line(uint64_t now_us, char *out, size_t capacity);
+size_t botlab_shim_refused_line(char *out, size_t capacity);
 
 static botlab_mbot_board_persist_t botlab_persist;
+/* What init said, and the version it was given: the refused line needs both,
+ * and the board instance holds neither when init refused its config. */
+static botlab_status_t botlab_init_status = BOTLAB_OK;
+static uint8_t botlab_version[3];
 
 uint32_t botlab_shim_init(const uint8_t *fram, size_t fram_len, const uint8_t version[3],
                           const uint8_t commit[8], bool watchdog_reset)
@@ -35,13 +40,15 @@ uint32_t botlab_shim_init(const uint8_t *fram, size_t fram_len, const uint8_t ve
     botlab_mbot_board_identity_t identity = {.watchdog_reset = watchdog_reset};
     for (size_t i = 0u; i < 3u; ++i) {
         identity.version[i] = version[i];
+        botlab_version[i] = version[i];
     }
     for (size_t i = 0u; i < 8u; ++i) {
         identity.commit[i] = commit[i];
     }
     const botlab_mbot_board_config_t board_cfg = botlab_mbot_board_default_config();
-    return (uint32_t)botlab_mbot_board_init(&botlab_board, &botlab_fw_config, &board_cfg, &identity,
-                                            botlab_decoder_buf, sizeof botlab_decoder_buf, fram, fram_len);
+    botlab_init_status = botlab_mbot_board_init(&botlab_board, &botlab_fw_config, &board_cfg, &identity,
+                                                botlab_decoder_buf, sizeof botlab_decoder_buf, fram, fram_len);
+    return (uint32_t)botlab_init_status;
 }
 
 void botlab_shim_receive(const uint8_t *bytes, size_t n, uint64_t now_us)
@@ -145,6 +152,16 @@ static void put_volts(line_t *line, float volts)
     put_u32(line, centivolts % 100u);
 }
 
+static void put_version(line_t *line, const uint8_t version[3])
+{
+    put(line, "botlab-mbot ");
+    put_u32(line, version[0]);
+    put(line, ".");
+    put_u32(line, version[1]);
+    put(line, ".");
+    put_u32(line, version[2]);
+}
+
 static const char *stop_name(uint8_t stop)
 {
     static const char *const names[] = {"none", "no-timesync", "command-timeout", "battery-low", "no-command"};
@@ -169,12 +186,7 @@ size_t botlab_shim_console_line(uint64_t now_us, char *out, size_t capacity)
     const uint32_t dropped = d->dropped_bad_header + d->dropped_oversized + d->dropped_bad_checksum +
                              d->dropped_unknown_topic + d->dropped_wrong_size;
     line_t line = {out, capacity, 0u};
-    put(&line, "botlab-mbot ");
-    put_u32(&line, st.version[0]);
-    put(&line, ".");
-    put_u32(&line, st.version[1]);
-    put(&line, ".");
-    put_u32(&line, st.version[2]);
+    put_version(&line, st.version);
     put(&line, " passes ");
     put_u32(&line, st.passes);
     put(&line, st.link_up ? " link up" : " link down");
@@ -193,6 +205,23 @@ size_t botlab_shim_console_line(uint64_t now_us, char *out, size_t capacity)
     put(&line, " V calibration ");
     put(&line, source_name(st.calibration_source));
     put(&line, st.watchdog_reset ? " watchdog-reset\r\n" : "\r\n");
+    out[line.len] = '\0';
+    return line.len;
+}
+
+/* "botlab-mbot 0.1.0 cannot start: its config is refused (nonfinite): the
+ * motors stay off and nothing is published\r\n": the console's line, once a
+ * second, when init refused the image's own config (main.rs then runs no pass). */
+size_t botlab_shim_refused_line(char *out, size_t capacity)
+{
+    if (out == NULL || capacity == 0u) {
+        return 0u;
+    }
+    line_t line = {out, capacity, 0u};
+    put_version(&line, botlab_version);
+    put(&line, " cannot start: its config is refused (");
+    put(&line, botlab_status_name(botlab_init_status));
+    put(&line, "): the motors stay off and nothing is published\r\n");
     out[line.len] = '\0';
     return line.len;
 }

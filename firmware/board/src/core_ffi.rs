@@ -14,6 +14,7 @@ extern "C" {
     fn botlab_shim_period_ns() -> u32;
     fn botlab_shim_tx_bytes() -> usize;
     fn botlab_shim_console_line(now_us: u64, out: *mut u8, capacity: usize) -> usize;
+    fn botlab_shim_refused_line(out: *mut u8, capacity: usize) -> usize;
 }
 
 /// The largest frame bytes one pass writes (the 7 stock frames and the status).
@@ -66,4 +67,9 @@ pub fn period_ns() -> u32 {
 
 pub fn console_line(now_us: u64, out: &mut [u8]) -> usize {
     unsafe { botlab_shim_console_line(now_us, out.as_mut_ptr(), out.len()) }
+}
+
+/// The console's line when init refused the image's config (init's status not 0).
+pub fn refused_line(out: &mut [u8]) -> usize {
+    unsafe { botlab_shim_refused_line(out.as_mut_ptr(), out.len()) }
 }

@@ -10,7 +10,10 @@
 //!
 //! Safety: the motors are at 0 from reset; the hardware watchdog is fed once a pass,
 //! so a loop that hangs resets the board, which boots stopped; a panic stops the
-//! motors and waits for that reset.
+//! motors and waits for that reset.  An image whose own config the core refuses at
+//! init (a corrupted flash: the build validates it) never runs a pass: it keeps the
+//! motors off and says why on the console, and is not reset, since a reset would
+//! refuse the same config again.
 #![no_std]
 #![no_main]
 
@@ -46,6 +49,9 @@ const WATCHDOG_PERIOD_US: u32 = 100_000;
 const PASS_LEAD_US: u64 = 25;
 /// The console's status line, once a second.
 const CONSOLE_EVERY_US: u64 = 1_000_000;
+/// A board whose config was refused still wakes this often to feed the watchdog
+/// (its period is 100 ms) and to answer USB.
+const REFUSED_WAKE_US: u64 = 10_000;
 const VERSION: [u8; 3] = parse_version(env!("CARGO_PKG_VERSION"));
 
 const fn parse_version(text: &str) -> [u8; 3] {
@@ -96,7 +102,7 @@ fn main() -> ! {
         Ok(()) => fram.len(),
         Err(()) => 0, // no FRAM: the image's own calibration
     };
-    let _init = core_ffi::init(&fram[..fram_len], VERSION, commit_bytes(), watchdog_reset);
+    let init_status = core_ffi::init(&fram[..fram_len], VERSION, commit_bytes(), watchdog_reset);
 
     let bus = UsbBusAllocator::new(hal::usb::UsbBus::new(
         p.USBCTRL_REGS, p.USBCTRL_DPRAM, clocks.usb_clock, true, &mut p.RESETS,
@@ -107,6 +113,27 @@ fn main() -> ! {
     let mut pass_tx = [0u8; core_ffi::PASS_TX_BYTES];
     let mut rx = [0u8; 64];
     let mut line = [0u8; 192];
+
+    if init_status != 0 {
+        io.set_duties(0.0, 0.0);
+        // The first line a second after boot, as in the loop below: USB is enumerated by then.
+        let mut next_console_us = timer.get_counter().ticks() + CONSOLE_EVERY_US;
+        loop {
+            let now_us = timer.get_counter().ticks();
+            if ports.device.poll(&mut [&mut ports.console, &mut ports.frames]) {
+                read_all(&mut ports.frames, &mut rx, |_| {});
+                read_all(&mut ports.console, &mut rx, |_| {});
+            }
+            if now_us >= next_console_us {
+                next_console_us = now_us + CONSOLE_EVERY_US;
+                let n = core_ffi::refused_line(&mut line);
+                console_out.push_all(&line[..n]);
+            }
+            flush(&mut ports.console, &mut console_out);
+            watchdog.feed();
+            sleep::until(&mut alarm, (now_us + REFUSED_WAKE_US).min(next_console_us));
+        }
+    }
 
     let period_ns = u64::from(core_ffi::period_ns());
     let start_us = timer.get_counter().ticks();
@@ -121,18 +148,9 @@ fn main() -> ! {
         if timer.get_counter().ticks() < wake_us {
             let now_us = timer.get_counter().ticks();
             if ports.device.poll(&mut [&mut ports.console, &mut ports.frames]) {
-                while let Ok(n) = ports.frames.read(&mut rx) {
-                    if n == 0 {
-                        break;
-                    }
-                    core_ffi::receive(&rx[..n], now_us);
-                }
+                read_all(&mut ports.frames, &mut rx, |bytes| core_ffi::receive(bytes, now_us));
                 // The console takes no input; drain it so the host's writes never block.
-                while let Ok(n) = ports.console.read(&mut rx) {
-                    if n == 0 {
-                        break;
-                    }
-                }
+                read_all(&mut ports.console, &mut rx, |_| {});
             }
             flush(&mut ports.frames, &mut frames_out);
             flush(&mut ports.console, &mut console_out);
@@ -171,6 +189,16 @@ fn main() -> ! {
             let n = core_ffi::console_line(end_us, &mut line);
             console_out.push_all(&line[..n]);
         }
+    }
+}
+
+/// Everything the host has written to `port`, a buffer at a time, to `take`.
+fn read_all<B: usb_device::bus::UsbBus>(port: &mut usb::Port<'_, B>, rx: &mut [u8; 64], mut take: impl FnMut(&[u8])) {
+    while let Ok(n) = port.read(rx) {
+        if n == 0 {
+            break;
+        }
+        take(&rx[..n]);
     }
 }
 
