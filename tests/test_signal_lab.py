@@ -32,7 +32,7 @@ from botlab.cli.app import STOP_DEADLINE_S
 from botlab.workerpool import TEARDOWN_S
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-from signal_soak import children as _children, cpu_s as _cpu_s  # noqa: E402  (one copy: the soak's)
+from signal_soak import page_cpu_s, workers_cpu_s  # noqa: E402  (one copy: the soak's)
 
 # The watchdog's deadline plus as much again for a loaded machine: the clean-up
 # itself takes TEARDOWN_S at most for a pool, and under 0.5 s here for the
@@ -70,11 +70,6 @@ def _assert_nothing_left(mark: str) -> None:
     while (left := _marked(mark)) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not left, f"processes left behind: {left}"
-
-
-def _workers_cpu_s(pid: int) -> tuple[int, float]:
-    kids = _children(pid)
-    return len(kids), sum(_cpu_s(k) for k in kids)
 
 
 def start_marked(args: list[str], cwd: Path, mark: str) -> subprocess.Popen:
@@ -282,22 +277,35 @@ def _alternate(k: int) -> tuple[int, bool]:
     return (signal.SIGTERM, signal.SIGINT)[k % 2], k % 4 >= 2
 
 
+#: Unsignalled redraws measured for the figure phase's CPU time: one redraw's
+#: varies from run to run (4.3-6.3 s for its workers over 12 runs here, 2026-12-24,
+#: on an idle machine), so the least of three is taken.
+BASELINE_REDRAWS = 3
+#: Where the test signals a redraw, as shares of that least figure.  The last is
+#: 0.7, not more: a redraw that took under 80 % of the earlier figure (0.76 of the
+#: most was seen) ended before a 0.8 point was reached, and the test then failed
+#: on the machine's speed, not on the code (fresh-check of b8b94fd).
+SIGNAL_SHARES = [0.0, 0.2, 0.4, 0.6, 0.7]
+
+
 @pytest.fixture(scope="module")
 def lab_run(tmp_path_factory, loaded):
-    """One whole lab, not signalled: the run data `report --from` redraws, and
-    the CPU time its figure workers take (the points of the figure phase)."""
+    """One whole lab, not signalled: the run data `report --from` redraws; and
+    the CPU time a redraw's figure workers take (the points of the figure
+    phase), measured on the same command the tests signal, the least of
+    BASELINE_REDRAWS."""
     where = tmp_path_factory.mktemp("lab")
     mark = uuid.uuid4().hex
     process = start_marked(_botlab("lab", "--out", "saved"), where, mark)
-    read_until(process, "[10/10] done")
-    total_s = 0.0
-    while process.poll() is None:
-        total_s = max(total_s, _workers_cpu_s(process.pid)[1])
-        time.sleep(0.005)
     _, err = process.communicate()
     assert process.returncode in (0, 1), err
+    saved = where / "saved"
+    baselines = [where / f"baseline{k}" for k in range(BASELINE_REDRAWS)]
+    for scratch in baselines:
+        scratch.mkdir()
+    total_s = min(page_cpu_s(saved, scratch) for scratch in baselines)
     assert total_s > 0, "the figures were not drawn by workers"
-    return where / "saved", total_s
+    return saved, total_s
 
 
 @pytest.mark.parametrize("k, after", list(enumerate(["[1/10]", "[4/10]", "[7/10]", "[10/10] done"])))
@@ -312,7 +320,7 @@ def test_the_lab_stops_cleanly_at_each_step(tmp_path, loaded, k, after):
     assert [p.name for p in tmp_path.iterdir()] == []  # no report, no temporary beside it
 
 
-@pytest.mark.parametrize("k, fraction", list(enumerate([0.0, 0.2, 0.4, 0.6, 0.8])))
+@pytest.mark.parametrize("k, fraction", list(enumerate(SIGNAL_SHARES)))
 def test_redrawing_the_page_stops_cleanly_while_the_figures_are_drawn(tmp_path, lab_run, k, fraction):
     """Signalled once the figure workers have used `fraction` of the CPU time
     they took for the whole page: while they draw, whatever the machine's speed."""
@@ -321,7 +329,7 @@ def test_redrawing_the_page_stops_cleanly_while_the_figures_are_drawn(tmp_path, 
     mark = uuid.uuid4().hex
     process = start_marked(_botlab("report", "--from", str(saved), "--out", "page"), tmp_path, mark)
     while True:
-        count, used_s = _workers_cpu_s(process.pid)
+        count, used_s = workers_cpu_s(process.pid)
         if count and used_s >= fraction * total_s:
             break
         assert process.poll() is None, f"finished before {fraction:.0%} of the figures: {process.communicate()[1]}"

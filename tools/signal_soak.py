@@ -36,17 +36,34 @@ def children(pid: int) -> list[int]:
     return kids
 
 
-def cpu_s(pid: int) -> float:
+def _stat_fields(pid: int) -> list[str] | None:
+    """/proc/PID/stat from its third field (state) on, or None once it is gone."""
     try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+        return None
+
+
+def cpu_s(pid: int) -> float:
+    """The CPU time PID itself has used (utime + stime)."""
+    fields = _stat_fields(pid)
+    return 0.0 if fields is None else (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def reaped_children_cpu_s(pid: int) -> float:
+    """The CPU time of PID's children it has waited for (cutime + cstime)."""
+    fields = _stat_fields(pid)
+    return 0.0 if fields is None else (int(fields[13]) + int(fields[14])) / CLK_TCK
 
 
 def workers_cpu_s(pid: int) -> tuple[int, float]:
+    """(live children, CPU time of every child so far): the live ones' own and the
+    reaped ones', so the figure never falls when a worker exits before the others
+    (the live sum alone does).  The reaped part is read first: a child reaped
+    between the two reads is missed for that sample rather than counted twice."""
+    reaped_s = reaped_children_cpu_s(pid)
     kids = children(pid)
-    return len(kids), sum(cpu_s(k) for k in kids)
+    return len(kids), reaped_s + sum(cpu_s(k) for k in kids)
 
 
 def redraw(run: Path, out: Path) -> subprocess.Popen:
