@@ -18,10 +18,10 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: the settling band, a fraction of |r| ("settling (2 %)" in the report's figures)
 SETTLING_BAND = 0.02
-from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)

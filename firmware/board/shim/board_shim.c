@@ -209,8 +209,8 @@ size_t botlab_shim_console_line(uint64_t now_us, char *out, size_t capacity)
     return line.len;
 }
 
-/* "botlab-mbot 0.1.0 cannot start: its config is refused (nonfinite): the
- * motors stay off and nothing is published\r\n": the console's line, once a
+/* "botlab-mbot 0.1.0 cannot start: its config is refused (non-finite value):
+ * the motors stay off and nothing is published\r\n": the console's line, once a
  * second, when init refused the image's own config (main.rs then runs no pass). */
 size_t botlab_shim_refused_line(char *out, size_t capacity)
 {
