@@ -289,17 +289,19 @@ def test_a_program_on_the_port_reads_nothing_the_one_before_it_left(tmp_path):
 # on the served port as a raw terminal.  Frames are placed in board time by
 # their utime (the last TIMESYNC's plus the board time since it arrived).
 
-@pytest.fixture(scope="module")
-def stock_loop_run(tmp_path_factory) -> dict:
+def run_stock_loop(link: Path, first_command_after_s: float = 0.0) -> dict:
+    """The stock host's run on the image served at `link` with the default
+    calibration in its FRAM: TIMESYNC, then VEL_CMD 0.2 m/s at 10 Hz for 1.5 s,
+    a TIMESYNC every 0.5 s, then 2 s of reading.  `first_command_after_s` of
+    wall time pass between the plant's start and the first TIMESYNC (the test
+    waits none; tools/firmware_start_sweep.py varies it).  Its frames and the
+    TIMESYNCs' utimes."""
     import termios
     import tty
 
+    from botlab.mbot.board_calibration import self_calibration
     from tests.test_board_host_emulated import (HOST_EPOCH_US, STOCK_TOPICS, TIMESYNC_TOPIC, VEL_CMD_TOPIC,
                                                 _stock_frame, _stock_frames)
-
-    _need_image()
-    link = tmp_path_factory.mktemp("stock") / "mbot"
-    from botlab.mbot.board_calibration import self_calibration
 
     # the calibration `botlab serve --firmware` puts in the board's FRAM by default
     with serve_firmware(link, "mbot-105", 1, calibration=self_calibration(load_profile("mbot-105"))) as served:
@@ -308,6 +310,7 @@ def stock_loop_run(tmp_path_factory) -> dict:
         data, syncs = bytearray(), []
         with plant_served_meanwhile(served):
             try:
+                time.sleep(first_command_after_s)
                 start = time.monotonic()
 
                 def read_for(seconds: float) -> None:
@@ -335,6 +338,22 @@ def stock_loop_run(tmp_path_factory) -> dict:
     frames, bad, rest = _stock_frames(bytes(data))
     assert bad == 0
     return {"frames": [(t, p) for t, p in frames if t in STOCK_TOPICS], "syncs": syncs}
+
+
+def vel_window_m_s(run: dict) -> list[float]:
+    """MBOT_VEL's vx over 0.7-1.2 s of board time after the robot starts,
+    counted in passes (one MBOT_VEL each)."""
+    from tests.test_board_host_emulated import PASS_HZ
+
+    vx = [struct.unpack_from("<qfff", p)[1] for t, p in run["frames"] if t == 234]
+    start = next(i for i, v in enumerate(vx) if v > 0.0)
+    return vx[start + round(0.7 * PASS_HZ):start + round(1.2 * PASS_HZ)]
+
+
+@pytest.fixture(scope="module")
+def stock_loop_run(tmp_path_factory) -> dict:
+    _need_image()
+    return run_stock_loop(tmp_path_factory.mktemp("stock") / "mbot")
 
 
 def test_the_stock_host_reads_seven_topics_a_pass_at_220_hz_with_the_plant_in_the_loop(stock_loop_run):
@@ -375,13 +394,12 @@ def test_vel_cmd_drives_the_simulated_robot_at_the_commanded_speed(stock_loop_ru
     m/s.  Not tighter: the window is not steady state.  The wheel integrals
     (band 0.05 m/s) wind up during the rise by an amount that depends on the
     pass at which the command lands, and decay with a 7 s time constant
-    (core/include/botlab/drive.h), so over 0.7-1.2 s the mean reads 0.1999 or
-    0.2028-0.2038 m/s from start to start (docs/firmware.md)."""
+    (core/include/botlab/drive.h), so over 0.7-1.2 s the mean reads 0.1999-0.2038
+    m/s from start to start (docs/firmware.md; measured by
+    tools/firmware_start_sweep.py)."""
     from tests.test_board_host_emulated import COUNT_PER_PASS_M_S, PASS_HZ
 
-    vx = [struct.unpack_from("<qfff", p)[1] for t, p in stock_loop_run["frames"] if t == 234]
-    start = next(i for i, v in enumerate(vx) if v > 0.0)
-    window = vx[start + round(0.7 * PASS_HZ):start + round(1.2 * PASS_HZ)]
+    window = vel_window_m_s(stock_loop_run)
     assert len(window) == round(0.5 * PASS_HZ)
     mean = sum(window) / len(window)
     assert abs(mean - 0.2) <= SETTLING_BAND * 0.2 + 2 * COUNT_PER_PASS_M_S / len(window), mean

@@ -260,8 +260,9 @@ def run_umbmark(factory: RobotFactory, profile: RobotProfile, calibration: Calib
     run.  ``probe`` stands in for the truth on a robot without its own (a
     served simulator's plant, botlab.mbot.truth): the test is then driven
     again with the corrections, as in the simulator.  Raises ValueError,
-    before anything could be written, when a correction is implausible (E_d or E_b outside 0.9-1.1, a scale or a
-    resulting factor outside 0.9-1.1) or the errors do not fit the model.
+    before anything could be written, when a correction is implausible (E_d
+    or E_b outside 0.9-1.1, a scale or a resulting factor outside 0.9-1.1) or
+    the errors do not fit the model.
     """
     if not (isinstance(runs, int) and runs >= 1):
         raise ValueError(f"runs must be a whole number >= 1, got {runs!r}")
